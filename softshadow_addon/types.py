@@ -1,0 +1,80 @@
+"""Plain data types shared by the whole engine.
+
+Conventions (everything in world units, float64):
+- positions are (3,) arrays; a sun's ``direction`` is the unit direction its light *travels*
+  (from the sun towards the scene);
+- angles are radians; ``Light.angle`` is a sun's *full* angular diameter, as in Blender;
+- shadow density f_sd: 0 = fully lit, 1 = umbra.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+LIGHT_TYPES = ("sphere", "sun", "spot", "area")
+PRIMITIVE_TYPES = ("sphere", "segment", "triangle")
+BLEND_MODES = ("sum", "smooth", "union")
+COMBINES = ("max", "multiply")
+
+
+@dataclass(frozen=True)
+class Light:
+    """A light as the scene file gives it (``type`` one of LIGHT_TYPES).
+
+    sphere/spot: ``position`` and ``radius`` (0 = hard point light). spot adds ``direction``
+    (unit, the way the cone points) and ``spot_size`` (full cone angle). sun: ``direction``
+    (unit, travel) and ``angle`` (full angular diameter, 0 = hard). area: ``position``,
+    ``direction`` (unit, the way it emits), ``shape`` and ``size``/``size_y``.
+    ``energy`` is informational (0 lets the planner skip the light).
+    """
+
+    name: str
+    type: str
+    position: np.ndarray | None = None
+    radius: float = 0.0
+    direction: np.ndarray | None = None
+    angle: float = 0.0
+    spot_size: float = np.pi
+    shape: str = "SQUARE"
+    size: float = 0.0
+    size_y: float = 0.0
+    energy: float = 1.0
+
+
+@dataclass(frozen=True)
+class Primitive:
+    """One implicit primitive; ``type`` is one of PRIMITIVE_TYPES.
+
+    ``points`` is (k, 3): k = 1 (sphere centre), 2 (segment p, q) or 3 (triangle vertices);
+    ``radii`` is (k,) and > 0. ``falloff_radii`` (k,) are the paper's r_ss (section 5), used
+    for the penumbra border inside blend groups; they default to 2 x radii.
+    ``group`` is None for the scene's union. ``name`` is for messages only.
+    """
+
+    type: str
+    points: np.ndarray
+    radii: np.ndarray
+    falloff_radii: np.ndarray
+    group: str | None = None
+    name: str = ""
+
+
+@dataclass(frozen=True)
+class Group:
+    """A soft-object blend group: ``blend`` is one of BLEND_MODES."""
+
+    name: str
+    blend: str = "sum"
+
+
+@dataclass(frozen=True)
+class Scene:
+    """A parsed, validated scene description (see docs/scene_format.md)."""
+
+    lights: tuple[Light, ...]
+    primitives: tuple[Primitive, ...]
+    groups: dict[str, Group] = field(default_factory=dict)
+    combine: str = "max"
+    version: int = 1
