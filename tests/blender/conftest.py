@@ -1,0 +1,51 @@
+"""Blender test harness: real bpy, isolated user folders, the add-on loaded from this checkout.
+
+Run with a bpy virtual environment, e.g. ``.venvs/blender-4.2/bin/python -m pytest tests/blender``
+(``./softshadow test`` does this for each supported version).
+
+Fixtures:
+- ``addon``: the add-on package (imported as ``softshadow`` from a symlink to the repo root) and
+  registered once per session; ``addon.operators.<module>`` gives each module.
+- ``scene``: a fresh empty file (``read_homefile(use_empty=True)``) with a camera-less scene;
+  returns ``bpy.context.scene``.
+- ``tmp_path`` as usual for outputs.
+"""
+
+import os
+import sys
+import tempfile
+from pathlib import Path
+
+import pytest
+
+REPO = Path(__file__).resolve().parents[2]
+_USER = Path(tempfile.mkdtemp(prefix="softshadow-test-user-"))
+for var, sub in (("BLENDER_USER_CONFIG", "config"), ("BLENDER_USER_SCRIPTS", "scripts"),
+                 ("BLENDER_USER_EXTENSIONS", "extensions"), ("BLENDER_USER_DATAFILES", "datafiles")):
+    (_USER / sub).mkdir(parents=True, exist_ok=True)
+    os.environ[var] = str(_USER / sub)
+
+import bpy  # noqa: E402  (must come after the environment above)
+
+_LINKS = _USER / "pkg"
+_LINKS.mkdir(exist_ok=True)
+if not (_LINKS / "softshadow").exists():
+    (_LINKS / "softshadow").symlink_to(REPO, target_is_directory=True)
+sys.path.insert(0, str(_LINKS))
+
+BLENDER_VERSION = bpy.app.version[:2]
+
+
+@pytest.fixture(scope="session")
+def addon():
+    import softshadow
+
+    softshadow.register()
+    yield softshadow
+    softshadow.unregister()
+
+
+@pytest.fixture
+def scene(addon):
+    bpy.ops.wm.read_homefile(use_empty=True)
+    return bpy.context.scene
