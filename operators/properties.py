@@ -1,0 +1,164 @@
+"""Settings stored in the .blend: per object, per light (on the light *data*) and per scene.
+
+- ``Object.softshadow`` (:class:`SOFTSHADOW_PG_object`): what kind of shadow primitive the object
+  stands for, how its radii are scaled, its blend group, and the mesh whose own engine shadow it
+  replaces (the capsule-shadow proxy workflow). Radii are *derived* from the object (empty display
+  size, curve bevel depth and point radius, metaball element radius) times ``radius_scale``.
+- ``Light.softshadow`` (:class:`SOFTSHADOW_PG_light`): whether the light casts primitive soft
+  shadows, and how strongly (0 = no shadow, 1 = full density).
+- ``Scene.softshadow`` (:class:`SOFTSHADOW_PG_scene`): model, samples, output folder,
+  anti-aliasing, render engine, union combine, and per-group blend settings.
+
+Nothing here has update callbacks with side effects: geometry follows edits through the
+depsgraph handler in ``geometry.py``.
+"""
+
+import bpy
+from bpy.props import (
+    BoolProperty,
+    CollectionProperty,
+    EnumProperty,
+    FloatProperty,
+    IntProperty,
+    PointerProperty,
+    StringProperty,
+)
+
+KIND_ITEMS = (
+    ("NONE", "None", "Not a shadow primitive"),
+    ("SPHERE", "Sphere", "An empty of display type Sphere: centre and radius "
+     "(display size x largest world scale)"),
+    ("SEGMENTS", "Segments", "A curve: one capsule (cone-sphere) between each pair of consecutive "
+     "points; radius = point radius x bevel depth x largest world scale"),
+    ("TRIANGLES", "Triangles", "A curve of three-point splines, or a mesh's faces (triangulated): "
+     "rounded triangles"),
+    ("METABALL", "Metaball", "A metaball's elements: BALL to sphere, CAPSULE to segment, "
+     "blended in one group named after the object"),
+)
+
+MODEL_ITEMS = (
+    ("paper", "Paper", "The 1999 paper's formulas as written (with the errata fixed)"),
+    ("exact_tangent", "Exact tangent", "Exact common-tangent penumbra borders, linear ramp"),
+    ("smooth", "Smooth", "Exact borders with a physically shaped profile"),
+    ("physical", "Physical", "Occluded fraction of the light's solid angle (recommended)"),
+    ("reference", "Reference", "Numerical integration over the light (slow; the yardstick)"),
+)
+
+ENGINE_ITEMS = (
+    ("CYCLES", "Cycles", "Render passes with Cycles"),
+    ("EEVEE", "EEVEE", "Render passes with EEVEE"),
+)
+
+COMBINE_ITEMS = (
+    ("max", "Max", "Union of occluders: the largest density"),
+    ("multiply", "Multiply", "Union of occluders: 1 - product of (1 - density)"),
+)
+
+BLEND_ITEMS = (
+    ("sum", "Sum", "Soft-object blend: densities added, then clamped to 1"),
+    ("smooth", "Smooth", "Max plus a term that decreases with the difference of the densities"),
+    ("union", "Union", "No blending: treated like the scene's union"),
+)
+
+
+def _poll_mesh(_self, obj):
+    return obj.type == "MESH"
+
+
+class SOFTSHADOW_PG_group(bpy.types.PropertyGroup):
+    """Settings of one blend group (``name`` as in ``Object.softshadow.group``)."""
+
+    blend: EnumProperty(name="Blend", items=BLEND_ITEMS, default="sum",
+                        description="How the densities of this group's primitives combine")
+
+
+class SOFTSHADOW_PG_object(bpy.types.PropertyGroup):
+    """Per-object primitive settings. Units: world units; scales are plain factors."""
+
+    enabled: BoolProperty(name="Enabled", default=True,
+                          description="Cast primitive soft shadows from this object")
+    kind: EnumProperty(name="Primitive", items=KIND_ITEMS, default="NONE",
+                       description="Which kind of shadow primitive this object stands for")
+    radius_scale: FloatProperty(
+        name="Radius Scale", default=1.0, min=0.0, soft_max=10.0,
+        description="Multiplies the radii derived from the object (0 is refused at export)")
+    falloff_scale: FloatProperty(
+        name="Falloff Scale", default=2.0, min=0.0, soft_max=10.0,
+        description="Falloff radius (the paper's r_ss, used inside blend groups) = "
+                    "falloff scale x radius")
+    mesh_radius: FloatProperty(
+        name="Mesh Radius", default=0.05, min=0.0, soft_max=1.0, unit="LENGTH",
+        description="Radius (world units, before Radius Scale) of the rounded triangles made "
+                    "from a mesh's faces")
+    group: StringProperty(
+        name="Group", default="",
+        description="Blend group name; empty = the scene's union. A metaball's elements always "
+                    "form one group named after the object")
+    shadow_of: PointerProperty(
+        name="Shadow Of", type=bpy.types.Object, poll=_poll_mesh,
+        description="A mesh whose own shadow this primitive replaces: the bake turns that mesh's "
+                    "engine shadow off")
+    generated: BoolProperty(
+        name="Generated", default=False, options={"HIDDEN"},
+        description="Made by Soft Shadows' geometry generator; ignored by export")
+    source: PointerProperty(
+        name="Source", type=bpy.types.Object, options={"HIDDEN"},
+        description="For generated geometry: the primitive object it was made from")
+    source_key: StringProperty(
+        name="Source Key", default="", options={"HIDDEN"},
+        description="For generated geometry: the primitive or group it was made for")
+
+
+class SOFTSHADOW_PG_light(bpy.types.PropertyGroup):
+    """Per-light settings (stored on the light data, shared by its instances)."""
+
+    enabled: BoolProperty(name="Casts Primitive Soft Shadows", default=False,
+                          description="This light casts primitive soft shadows")
+    strength: FloatProperty(name="Strength", default=1.0, min=0.0, max=1.0, subtype="FACTOR",
+                            description="Scales this light's shadow density: 0 = none, 1 = full")
+
+
+class SOFTSHADOW_PG_scene(bpy.types.PropertyGroup):
+    """Per-scene settings of the bake."""
+
+    model: EnumProperty(name="Model", items=MODEL_ITEMS, default="physical",
+                        description="The penumbra model the engine evaluates")
+    samples: IntProperty(name="Light Samples", default=64, min=1, soft_max=1024,
+                         description="Light samples of the reference model")
+    output_dir: StringProperty(name="Output Folder", default="//softshadow/", subtype="DIR_PATH",
+                               description="Where the bake writes its passes and composites")
+    aa: IntProperty(name="Anti-Aliasing", default=1, min=1, max=4,
+                    description="Position-pass supersampling per axis (1 = none)")
+    engine: EnumProperty(name="Engine", items=ENGINE_ITEMS, default="CYCLES",
+                         description="Render engine of the position and lighting passes")
+    render_samples: IntProperty(name="Render Samples", default=16, min=1, soft_max=4096,
+                                description="Samples of the pass renders")
+    combine: EnumProperty(name="Combine", items=COMBINE_ITEMS, default="max",
+                          description="How densities of separate occluders combine")
+    groups: CollectionProperty(type=SOFTSHADOW_PG_group, name="Groups",
+                               description="Blend settings per blend group (default: sum)")
+    groups_index: IntProperty(name="Active Group", default=0, options={"HIDDEN"})
+    primitives_index: IntProperty(name="Active Primitive", default=0, options={"HIDDEN"})
+    auto_geometry: BoolProperty(
+        name="Update Geometry", default=True,
+        description="Rebuild generated geometry when primitives change")
+
+
+classes = (
+    SOFTSHADOW_PG_group,
+    SOFTSHADOW_PG_object,
+    SOFTSHADOW_PG_light,
+    SOFTSHADOW_PG_scene,
+)
+
+
+def register():
+    bpy.types.Object.softshadow = PointerProperty(type=SOFTSHADOW_PG_object)
+    bpy.types.Light.softshadow = PointerProperty(type=SOFTSHADOW_PG_light)
+    bpy.types.Scene.softshadow = PointerProperty(type=SOFTSHADOW_PG_scene)
+
+
+def unregister():
+    for owner in (bpy.types.Scene, bpy.types.Light, bpy.types.Object):
+        if hasattr(owner, "softshadow"):
+            del owner.softshadow
