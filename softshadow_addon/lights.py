@@ -1,0 +1,162 @@
+"""What the models see of a light: a sphere light or a sun (``ModelLight``), plus emitter facts.
+
+Models only ever see two kinds (``ModelLight.kind``):
+
+- ``"sphere"``: a spherical light, centre ``center`` (3,) and radius ``radius`` >= 0
+  (0 = a hard point light);
+- ``"sun"``: a light at infinity, unit ``direction`` (3,) in which its light *travels* (from the
+  sun towards the scene) and half-angle ``theta`` = angle / 2 >= 0 (radians; 0 = hard).
+
+Blender's light types map as follows (``model_light``):
+
+- point / sphere -> sphere (position, radius);
+- spot -> sphere plus a cone (``cone_axis``, unit, the way the spot points; ``cone_half_angle`` =
+  spot_size / 2); ``lit_mask`` says which points lie inside the cone;
+- sun -> sun (theta = angle / 2, as Blender's ``angle`` is the full angular diameter);
+- area -> an *equal-area* sphere light at the light's position: a sphere whose silhouette disk has
+  the emitter's area, radius sqrt(area / pi) (square of side a: a / sqrt(pi); rectangle a x b:
+  sqrt(a b / pi); disk of diameter a: a / 2; ellipse of diameters a, b: sqrt(a b) / 2). This is
+  exact for a disk seen face on and ignores the foreshortening of the emitter seen at a slant and
+  the corners of rectangles; its error against ``reference`` is listed in docs/method.md.
+  The true emitter is kept (``emitter``, ``emitter_axes``, ``emitter_half_sizes``,
+  ``emitter_normal``) for the ``reference`` model to sample; ``lit_mask`` removes the points
+  behind an area light (it emits only to its front).
+
+Blender gives an area light's normal but not its rotation about the normal in ``types.Light``;
+``emitter_axes`` then uses ``geometry.perpendicular_basis(normal)`` (deterministic). If the
+scene's Light carries ``axis_x`` (a unit vector in the emitter's plane), it is used instead.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from . import geometry as geo
+from .types import Light
+
+#: ModelLight.kind values
+KINDS = ("sphere", "sun")
+#: ModelLight.emitter values: the true shape for the reference model to sample
+EMITTERS = ("sphere", "sun", "rectangle", "ellipse")
+
+
+@dataclass(frozen=True, eq=False)
+class ModelLight:
+    """A light as the models see it (see the module docstring).
+
+    kind: "sphere" or "sun". center (3,) and radius (>= 0) for spheres; direction (3,), unit,
+    the direction of travel, and theta (half-angle, radians, >= 0) for suns.
+    emitter: the real shape ("sphere", "sun", "rectangle", "ellipse"); for rectangle/ellipse,
+    emitter_axes (2, 3) unit in-plane axes, emitter_half_sizes (2,) half extents along them,
+    emitter_normal (3,) unit, the side it emits to. cone_axis (3,) unit and cone_half_angle
+    (radians) for spots, None otherwise. name is for messages.
+    """
+
+    kind: str
+    center: np.ndarray | None = None
+    radius: float = 0.0
+    direction: np.ndarray | None = None
+    theta: float = 0.0
+    emitter: str = "sphere"
+    emitter_axes: np.ndarray | None = None
+    emitter_half_sizes: np.ndarray | None = None
+    emitter_normal: np.ndarray | None = None
+    cone_axis: np.ndarray | None = None
+    cone_half_angle: float | None = None
+    name: str = ""
+
+
+def sphere_light(center, radius: float, name: str = "") -> ModelLight:
+    """A sphere light at ``center`` (3,) with ``radius`` >= 0 (world units)."""
+    return ModelLight(kind="sphere", center=_vec(center), radius=float(radius), name=name)
+
+
+def sun_light(direction, angle: float, name: str = "") -> ModelLight:
+    """A sun whose light travels along ``direction`` (normalised here), full angle ``angle``."""
+    d = geo.safe_normalize(_vec(direction), fallback=(0.0, 0.0, -1.0))
+    return ModelLight(kind="sun", direction=d, theta=0.5 * float(angle), emitter="sun", name=name)
+
+
+def _vec(v) -> np.ndarray:
+    return np.asarray(v, dtype=np.float64).reshape(3).copy()
+
+
+def area_equivalent_radius(shape: str, size: float, size_y: float) -> float:
+    """Radius of the sphere light whose silhouette has the area of the emitter (see module)."""
+    a = float(size)
+    b = float(size_y) if shape in ("RECTANGLE", "ELLIPSE") else a
+    if shape in ("DISK", "ELLIPSE"):
+        return 0.5 * float(np.sqrt(a * b))
+    return float(np.sqrt(a * b / np.pi))
+
+
+def _map_point(light: Light) -> ModelLight:
+    return sphere_light(light.position, light.radius, light.name)
+
+
+def _map_spot(light: Light) -> ModelLight:
+    axis = geo.safe_normalize(_vec(light.direction), fallback=(0.0, 0.0, -1.0))
+    return ModelLight(kind="sphere", center=_vec(light.position), radius=float(light.radius),
+                      cone_axis=axis, cone_half_angle=0.5 * float(light.spot_size),
+                      name=light.name)
+
+
+def _map_sun(light: Light) -> ModelLight:
+    return sun_light(light.direction, light.angle, light.name)
+
+
+def _map_area(light: Light) -> ModelLight:
+    shape = light.shape
+    normal = geo.safe_normalize(_vec(light.direction), fallback=(0.0, 0.0, -1.0))
+    axis_x = getattr(light, "axis_x", None)
+    if axis_x is not None:
+        u = _vec(axis_x)
+        u = geo.safe_normalize(u - geo.dot(u, normal) * normal)
+        v = np.cross(normal, u)
+    else:
+        u, v = geo.perpendicular_basis(normal)
+    a = float(light.size)
+    b = float(light.size_y) if shape in ("RECTANGLE", "ELLIPSE") else a
+    emitter = "ellipse" if shape in ("DISK", "ELLIPSE") else "rectangle"
+    return ModelLight(kind="sphere", center=_vec(light.position),
+                      radius=area_equivalent_radius(shape, a, b), emitter=emitter,
+                      emitter_axes=np.stack([u, v]), emitter_half_sizes=np.array([a, b]) / 2,
+                      emitter_normal=normal, name=light.name)
+
+
+#: types.Light.type -> mapping function (point lights arrive as "sphere")
+_MAPPERS = {"sphere": _map_point, "point": _map_point, "spot": _map_spot, "sun": _map_sun,
+            "area": _map_area}
+
+
+def model_light(light: Light) -> ModelLight:
+    """Map a scene ``types.Light`` to the ModelLight the models see (table in the module doc)."""
+    try:
+        mapper = _MAPPERS[light.type]
+    except KeyError:
+        raise ValueError(f"light {light.name!r}: unknown type {light.type!r}") from None
+    return mapper(light)
+
+
+def lit_mask(light: ModelLight, x) -> np.ndarray:
+    """(N,) bool: True where the light can reach x at all (ignoring occluders).
+
+    False outside a spot's cone (angle between x - center and the cone axis > cone_half_angle)
+    and behind an area light's plane ((x - center) . emitter_normal <= 0). What a point outside
+    gets is the caller's choice (it receives none of this light's energy either way).
+    """
+    x = geo.as_points(x)
+    mask = np.ones(len(x), dtype=bool)
+    if light.kind == "sun":
+        return mask
+    rel = x - light.center
+    if light.cone_axis is not None and light.cone_half_angle is not None:
+        if light.cone_half_angle < np.pi:
+            along = geo.dot(rel, light.cone_axis)
+            across = geo.norm(np.cross(rel, light.cone_axis))
+            mask &= np.arctan2(across, along) <= light.cone_half_angle
+    if light.emitter in ("rectangle", "ellipse") and light.emitter_normal is not None:
+        mask &= geo.dot(rel, light.emitter_normal) > 0
+    return mask

@@ -1,0 +1,340 @@
+"""The machinery the paper, exact_tangent and smooth models share (paper sections 3.1 to 3.3).
+
+A model here is a ``Spec``: how to place the umbra border d1 and the penumbra border d2 for a
+sphere light (``sphere_borders``) and for a sun (``sun_borders``), and a ``profile`` that turns
+the distance d of x from the light-occluder axis into a density between the borders. Everything
+else is the same for the three models:
+
+- sphere occluder (3.1): lambda = (x - p).(p - s) / |p - s|^2 (> 0 behind the occluder),
+  d = |x - (p + lambda (p - s))|; lambda <= 0 casts nothing (f = 0);
+- segment (3.2): reduce to one sphere of interpolated radius on pq (``segment_density``);
+- triangle (3.3): the line s-x meets the plane; barycentric case table (``triangle_density``).
+
+All computations are relative to the primitive (x - p, s - p), in float64, so translating the
+whole scene changes nothing but rounding. Units: world units, radians. 0 = lit, 1 = umbra.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from .. import geometry as geo
+
+#: relative width under which the ramp between d1 and d2 is replaced by a step (lambda -> 0,
+#: r_s = 0, sun angle 0): f = 1 for d <= (d1 + d2) / 2, else 0.
+STEP_EPS = 1e-12
+#: smallest cosine used by the exact borders (about 87.1 degrees): where the common tangent
+#: does not exist (light touching or overlapping the occluder) the border is clamped to
+#: d / COS_MIN instead of going to infinity.
+COS_MIN = 0.05
+
+
+@dataclass(frozen=True)
+class Spec:
+    """Borders and profile of a model.
+
+    sphere_borders(lam, D, r, r2, rs) -> (d1, d2): lam as above, D = |p - s|, r the occluder
+    radius (umbra border), r2 the radius for the penumbra border (r, or the falloff radius),
+    rs the light radius. sun_borders(t, r, r2, theta) -> (d1, d2), t = (x - p).direction the
+    depth behind the occluder centre along the light's travel, theta the half-angle.
+    profile(d, d1, d2) -> f: 1 for d <= d1, 0 for d >= d2, decreasing in between.
+    """
+
+    name: str
+    sphere_borders: Callable
+    sun_borders: Callable
+    profile: Callable
+
+
+# ---- profiles ---------------------------------------------------------------------------------
+
+def _step_or(ramp: Callable, d, d1, d2) -> np.ndarray:
+    width = d2 - d1
+    tol = STEP_EPS * (np.abs(d1) + np.abs(d2))
+    wide = width > tol
+    step = (d <= 0.5 * (d1 + d2)).astype(np.float64)
+    u = geo.safe_divide(d - d1, width, 0.0, tol=tol)          # 0 at d1, 1 at d2
+    return np.where(wide, ramp(np.clip(u, 0.0, 1.0)), step)
+
+
+def linear_profile(d, d1, d2) -> np.ndarray:
+    """The paper's linear ramp f = (d2 - d) / (d2 - d1), with a step where d2 - d1 -> 0."""
+    return _step_or(lambda u: 1.0 - u, d, d1, d2)
+
+
+def edge_coverage(u) -> np.ndarray:
+    """Straight-edge coverage F(w) = (acos w - w sqrt(1 - w^2)) / pi with w = 2u - 1, u in [0, 1].
+
+    The occluded fraction of a unit disk cut by a straight edge at signed offset w (radii):
+    1 at u = 0 (d = d1), 0.5 in the middle, 0 at u = 1 (d = d2).
+    """
+    w = np.clip(2.0 * np.asarray(u, dtype=np.float64) - 1.0, -1.0, 1.0)
+    return np.clip((np.arccos(w) - w * np.sqrt(np.maximum(1.0 - w * w, 0.0))) / np.pi, 0.0, 1.0)
+
+
+def coverage_profile(d, d1, d2) -> np.ndarray:
+    """``edge_coverage`` mapped over [d1, d2], with a step where d2 - d1 -> 0."""
+    return _step_or(edge_coverage, d, d1, d2)
+
+
+# ---- borders ----------------------------------------------------------------------------------
+
+def paper_sphere_borders(lam, D, r, r2, rs):
+    """Paper 3.1 (errata applied): d1 = r + lam (r - rs), d2 = r2 + lam (r2 + rs)."""
+    return r + lam * (r - rs), r2 + lam * (r2 + rs)
+
+
+def paper_sun_borders(t, r, r2, theta):
+    """Paper limit for a sun: d1 = r - t sin(theta), d2 = r2 + t sin(theta)."""
+    s = np.sin(theta)
+    return r - t * s, r2 + t * s
+
+
+def _cos_from_sin(k) -> np.ndarray:
+    return np.maximum(np.sqrt(np.maximum(1.0 - np.square(k), 0.0)), COS_MIN)
+
+
+def exact_sphere_borders(lam, D, r, r2, rs):
+    """Appendix's common tangents: d1* = d1 / sqrt(1 - ((rs - r)/D)^2), d2* likewise with rs + r2.
+
+    The square roots are the cosines of the tangent cones' half-angles, clamped to >= COS_MIN
+    where the tangent does not exist (the light touches, overlaps or contains the occluder).
+    """
+    d1, d2 = paper_sphere_borders(lam, D, r, r2, rs)
+    k1 = geo.safe_divide(rs - r, D, 0.0)
+    k2 = geo.safe_divide(rs + r2, D, 1.0)
+    return d1 / _cos_from_sin(k1), d2 / _cos_from_sin(k2)
+
+
+def exact_sun_borders(t, r, r2, theta):
+    """Exact sun borders: d1 = r / cos(theta) - t tan(theta), d2 = r2 / cos(theta) + t tan."""
+    c = max(np.cos(theta), COS_MIN)
+    tn = np.sin(theta) / c
+    return r / c - t * tn, r2 / c + t * tn
+
+
+# ---- the sphere kernel --------------------------------------------------------------------------
+
+def sphere_density(spec: Spec, c, r, r2, light, x) -> np.ndarray:
+    """Density (N,) of spheres centred at c ((3,) or (N, 3)) with radii r, r2 ((N,) or scalar).
+
+    r is the umbra-border radius, r2 the penumbra-border radius (r, or the falloff radius).
+    Light centre at the occluder centre (|p - s| ~ 0): f = 1 where r > 0 (the light is inside).
+    """
+    x = geo.as_points(x)
+    c = np.asarray(c, dtype=np.float64)
+    r = np.broadcast_to(np.asarray(r, dtype=np.float64), (len(x),))
+    r2 = np.broadcast_to(np.asarray(r2, dtype=np.float64), (len(x),))
+    v = x - c                                       # x relative to the occluder centre
+    if light.kind == "sun":
+        t, dist = geo.project_on_line(v, light.direction)
+        d1, d2 = spec.sun_borders(t, r, r2, light.theta)
+        return np.where(t > 0, spec.profile(dist, d1, d2), 0.0)
+    rs = float(light.radius)
+    w = np.broadcast_to(c - light.center, x.shape)  # light centre -> occluder centre
+    big_d = geo.norm(w)
+    lam, dist = geo.project_on_line(v, w)
+    d1, d2 = spec.sphere_borders(lam, big_d, r, r2, rs)
+    f = np.where(lam > 0, spec.profile(dist, d1, d2), 0.0)
+    coincident = big_d <= geo.REL_EPS * (r + rs + geo.norm(v))
+    return np.where(coincident, (r > 0).astype(np.float64), f)
+
+
+# ---- segment (paper 3.2) --------------------------------------------------------------------
+
+def segment_nu(light, p, q, x) -> np.ndarray:
+    """Paper 3.2: parameter nu (N,) of the point of line pq that casts the shadow at x.
+
+    Sphere light: project x on the plane p, q, s (lambda, mu by the A..F formulas), then solve
+    H = nu J + eta G by cross products with G, using the component of J x G with the largest
+    |value|. Sun: the plane through pq containing the travel direction, G = direction.
+    Where J x G vanishes (the line from the light through x-bar parallel to pq, or x-bar at the
+    light) nu falls back to the orthogonal projection of x on pq. The light on the line pq is
+    handled by the caller (``segment_density``). Not clipped.
+    """
+    x = geo.as_points(x)
+    j = q - p
+    v = x - p
+    if light.kind == "sun":
+        g = np.broadcast_to(light.direction, x.shape)
+        n = np.cross(light.direction, j)
+        nn = geo.dot(n, n)
+        h = v - geo.safe_divide(geo.dot(v, n), nn)[:, None] * n   # x-bar - p
+    else:
+        w = p - light.center                       # p - s
+        xs = v + w                                 # x - s
+        a = geo.dot(xs, w)
+        b = geo.dot(w, w)
+        cc = geo.dot(j, w)
+        dd = geo.dot(xs, j)
+        e = cc
+        ff = geo.dot(j, j)
+        det = b * ff - cc * e
+        lam = geo.safe_divide(a * ff - cc * dd, det)
+        mu = geo.safe_divide(a * e - b * dd, cc * e - b * ff)
+        g = lam[:, None] * w + mu[:, None] * j      # x-bar - s
+        h = g - w                                  # x-bar - p
+    jxg = np.cross(j, g)
+    hxg = np.cross(h, g)
+    k = geo.largest_component(jxg)
+    den = geo.take_component(jxg, k)
+    num = geo.take_component(hxg, k)
+    tol = geo.REL_EPS * geo.norm(j) * geo.norm(g)
+    fallback = geo.safe_divide(geo.dot(v, j), geo.dot(j, j))
+    return np.where(np.abs(den) > tol, geo.safe_divide(num, den, 0.0, tol=0.0), fallback)
+
+
+def segment_density(spec: Spec, p, q, rp, rq, fp, fq, light, x) -> np.ndarray:
+    """Density (N,) of the cone-sphere p, q with radii rp, rq (penumbra radii fp, fq), paper 3.2.
+
+    nu < 0 -> sphere p, nu > 1 -> sphere q, else the sphere of radius (1 - nu) rp + nu rq at
+    p + nu (q - p). A zero-length segment is the sphere of radius max(rp, rq). The light on the
+    line pq (sphere light) or a sun along pq: the endpoint sphere closest to the light.
+    """
+    x = geo.as_points(x)
+    p = np.asarray(p, dtype=np.float64)
+    q = np.asarray(q, dtype=np.float64)
+    j = q - p
+    jj = geo.norm(j)
+    scale = max(float(rp), float(rq), 1e-300)
+    if jj <= geo.REL_EPS * max(scale, geo.norm(p - _light_anchor(light, p))):
+        return sphere_density(spec, 0.5 * (p + q), max(rp, rq), max(fp, fq), light, x)
+    if light.kind == "sun":
+        along = geo.norm(np.cross(light.direction, j)) <= 1e-9 * jj
+        p_first = geo.dot(j, light.direction) >= 0     # light meets p before q
+    else:
+        w = p - light.center
+        wq = q - light.center
+        along = geo.norm(np.cross(w, j)) <= 1e-9 * jj * max(geo.norm(w), 1e-300)
+        p_first = geo.norm(w) <= geo.norm(wq)
+    if along:
+        if p_first:
+            return sphere_density(spec, p, rp, fp, light, x)
+        return sphere_density(spec, q, rq, fq, light, x)
+    nu = np.clip(segment_nu(light, p, q, x), 0.0, 1.0)
+    c = p + nu[:, None] * j
+    r = (1.0 - nu) * rp + nu * rq
+    r2 = (1.0 - nu) * fp + nu * fq
+    return sphere_density(spec, c, r, r2, light, x)
+
+
+def _light_anchor(light, p) -> np.ndarray:
+    return p if light.kind == "sun" else light.center
+
+
+# ---- triangle (paper 3.3) --------------------------------------------------------------------
+
+#: number of negative barycentric coordinates -> what casts the shadow (paper 3.3)
+TRIANGLE_CASES = {0: "inside", 1: "edge", 2: "vertex", 3: "vertex"}
+
+
+def triangle_barycentrics(light, pts, x):
+    """Barycentrics (N, 3) of x-bar, where the line light-x meets the triangle's plane, and
+    ``behind`` (N,) bool: the plane separates x from the light (x is in the triangle's shadow
+    side). Where that line is parallel to the plane, the barycentric *direction* of the line
+    (coordinates summing to 0) is returned instead: only its signs are used, and behind is False.
+    Requires a non-degenerate triangle.
+    """
+    x = geo.as_points(x)
+    p0 = pts[0]
+    e1 = pts[1] - p0
+    e2 = pts[2] - p0
+    n = np.cross(e1, e2)
+    nn = geo.dot(n, n)
+    nh = n / np.sqrt(nn)
+    v = x - p0
+    hx = geo.dot(v, nh)
+    size = max(geo.norm(e1), geo.norm(e2), geo.norm(pts[2] - pts[1]))
+    if light.kind == "sun":
+        dn = float(geo.dot(light.direction, nh))
+        parallel = np.full(len(x), abs(dn) <= 1e-12)
+        tau = geo.safe_divide(-hx, dn)
+        xbar = v + tau[:, None] * light.direction            # relative to p0
+        direction = np.broadcast_to(light.direction, x.shape)
+        behind = (tau < 0) & ~parallel
+    else:
+        sr = light.center - p0
+        hs = float(geo.dot(sr, nh))
+        den = hs - hx
+        parallel = np.abs(den) <= geo.REL_EPS * (abs(hs) + np.abs(hx) + size)
+        t = geo.safe_divide(hs, den)
+        xbar = sr + t[:, None] * (v - sr)
+        direction = v - sr
+        behind = (hs * hx < 0) & ~parallel
+    pos = np.where(parallel[:, None], direction, xbar)
+    b1 = geo.dot(np.cross(pos, e2), n) / nn
+    b2 = geo.dot(np.cross(e1, pos), n) / nn
+    b0 = np.where(parallel, -b1 - b2, 1.0 - b1 - b2)
+    return np.stack([b0, b1, b2], axis=1), behind
+
+
+def triangle_density(spec: Spec, pts, radii, fradii, light, x) -> np.ndarray:
+    """Density (N,) of the implicit triangle (paper 3.3).
+
+    All barycentrics >= 0 and x behind the plane -> 1 (not behind -> 0); one negative ->
+    the segment of the opposite edge; two negative -> the sphere of the remaining vertex.
+    A collinear or zero-area triangle is the union (max) of its three edge segments.
+    """
+    x = geo.as_points(x)
+    pts = np.asarray(pts, dtype=np.float64)
+    e1 = pts[1] - pts[0]
+    e2 = pts[2] - pts[0]
+    size = max(geo.norm(e1), geo.norm(e2), geo.norm(pts[2] - pts[1]))
+    area2 = geo.norm(np.cross(e1, e2))
+    out = np.zeros(len(x))
+    if area2 <= 1e-9 * size * size or size == 0.0:
+        for i in range(3):
+            a, b = (i + 1) % 3, (i + 2) % 3
+            out = np.maximum(out, segment_density(spec, pts[a], pts[b], radii[a], radii[b],
+                                                  fradii[a], fradii[b], light, x))
+        return out
+    bary, behind = triangle_barycentrics(light, pts, x)
+    neg = bary < 0
+    count = neg.sum(axis=1)
+    out[(count == 0) & behind] = 1.0
+    for i in range(3):
+        a, b = (i + 1) % 3, (i + 2) % 3
+        sel = (count == 1) & neg[:, i]
+        if sel.any():
+            out[sel] = segment_density(spec, pts[a], pts[b], radii[a], radii[b], fradii[a],
+                                       fradii[b], light, x[sel])
+        vsel = (count >= 2) & (np.argmax(bary, axis=1) == i)
+        if vsel.any():
+            out[vsel] = sphere_density(spec, pts[i], radii[i], fradii[i], light, x[vsel])
+    return out
+
+
+# ---- dispatch ------------------------------------------------------------------------------
+
+def density(spec: Spec, prim, light, x, *, falloff: bool = False) -> np.ndarray:
+    """Density (N,) in [0, 1] of one primitive under one ModelLight (the Model contract)."""
+    x = geo.as_points(x)
+    if len(x) == 0:
+        return np.zeros(0)
+    pts = np.asarray(prim.points, dtype=np.float64).reshape(-1, 3)
+    radii = np.asarray(prim.radii, dtype=np.float64).reshape(-1)
+    fradii = np.asarray(prim.falloff_radii if falloff else prim.radii,
+                        dtype=np.float64).reshape(-1)
+    if prim.type == "sphere":
+        f = sphere_density(spec, pts[0], radii[0], fradii[0], light, x)
+    elif prim.type == "segment":
+        f = segment_density(spec, pts[0], pts[1], radii[0], radii[1], fradii[0], fradii[1],
+                            light, x)
+    elif prim.type == "triangle":
+        f = triangle_density(spec, pts, radii, fradii, light, x)
+    else:
+        raise ValueError(f"primitive {prim.name!r}: unknown type {prim.type!r}")
+    return np.clip(np.nan_to_num(f, nan=0.0), 0.0, 1.0)
+
+
+def make_density_fn(spec: Spec):
+    """A Model.density_fn for ``spec`` (``samples`` is ignored: these models are analytic)."""
+
+    def density_fn(prim, light, x, *, samples: int = 0, falloff: bool = False):
+        return density(spec, prim, light, x, falloff=falloff)
+
+    density_fn.__doc__ = f"Density of the {spec.name!r} model (see models/common.py)."
+    return density_fn

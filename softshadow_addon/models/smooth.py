@@ -1,0 +1,18 @@
+"""``smooth``: exact common-tangent borders with a physically shaped profile.
+
+Between the exact borders d1* and d2* (as in ``exact_tangent``) the density follows the
+straight-edge coverage curve F(w) = (acos w - w sqrt(1 - w^2)) / pi,
+w = 2 (d - d1*)/(d2* - d1*) - 1: the occluded fraction of the light disk cut by a straight
+edge. It is C1 at both borders (zero slope), so the penumbra has no Mach band at its edges.
+"""
+
+from __future__ import annotations
+
+from . import Model
+from . import common as c
+
+SPEC = c.Spec(name="smooth", sphere_borders=c.exact_sphere_borders,
+              sun_borders=c.exact_sun_borders, profile=c.coverage_profile)
+
+MODEL = Model("smooth", c.make_density_fn(SPEC),
+              description="exact borders, straight-edge coverage profile")
