@@ -9,9 +9,15 @@ Fixtures:
 - ``scene``: a fresh empty file (``read_homefile(use_empty=True)``) with a camera-less scene;
   returns ``bpy.context.scene``.
 - ``tmp_path`` as usual for outputs.
+
+The process ends with ``os._exit`` once pytest is done (reports and --junitxml written): the bpy
+4.2 module segfaults in its own teardown at interpreter exit once a PointerProperty with a
+``poll`` callback has been registered (bpy 4.2.23; 4.5 and 5.0 do not), which would turn a
+passing run into exit code 139.
 """
 
 import os
+import shutil
 import sys
 import tempfile
 from pathlib import Path
@@ -21,7 +27,8 @@ import pytest
 REPO = Path(__file__).resolve().parents[2]
 _USER = Path(tempfile.mkdtemp(prefix="softshadow-test-user-"))
 for var, sub in (("BLENDER_USER_CONFIG", "config"), ("BLENDER_USER_SCRIPTS", "scripts"),
-                 ("BLENDER_USER_EXTENSIONS", "extensions"), ("BLENDER_USER_DATAFILES", "datafiles")):
+                 ("BLENDER_USER_EXTENSIONS", "extensions"),
+                 ("BLENDER_USER_DATAFILES", "datafiles")):
     (_USER / sub).mkdir(parents=True, exist_ok=True)
     os.environ[var] = str(_USER / sub)
 
@@ -49,3 +56,19 @@ def addon():
 def scene(addon):
     bpy.ops.wm.read_homefile(use_empty=True)
     return bpy.context.scene
+
+
+def pytest_sessionfinish(session, exitstatus):
+    session.config._softshadow_exitstatus = int(exitstatus)
+
+
+@pytest.hookimpl(trylast=True)
+def pytest_unconfigure(config):
+    """Leave without bpy's teardown (see the module docstring), removing the user folders."""
+    status = getattr(config, "_softshadow_exitstatus", None)
+    if status is None:  # pytest stopped before the session ran: let it exit normally
+        return
+    shutil.rmtree(_USER, ignore_errors=True)
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os._exit(status)
