@@ -1,0 +1,359 @@
+"""Read, validate and write scene descriptions (format ``softshadow-scene``, version 1).
+
+The format is documented in docs/scene_format.md. Every error is a :class:`SceneError` whose
+message is one line ``<json path>: <what is wrong>, got <value>``, e.g.
+``primitives[3].radius: must be > 0, got -1``. Nothing else escapes :func:`parse_scene`.
+
+Conventions: world units; a sun's ``direction`` is the way its light travels, a spot's or an
+area light's ``direction`` the way it emits (all normalised here); angles in radians
+(``angle`` = a sun's full angular diameter, ``spot_size`` = a spot's full cone angle).
+Extra keys anywhere are allowed and ignored.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+
+from .types import (
+    BLEND_MODES,
+    COMBINES,
+    LIGHT_TYPES,
+    PRIMITIVE_TYPES,
+    Group,
+    Light,
+    Primitive,
+    Scene,
+)
+
+FORMAT = "softshadow-scene"
+VERSION = 1
+AREA_SHAPES = ("SQUARE", "RECTANGLE", "DISK", "ELLIPSE")
+
+
+class SceneError(ValueError):
+    """An invalid scene: ``path`` is the JSON path (or the file name), ``str()`` is one line."""
+
+    def __init__(self, path: str, message: str):
+        self.path = path or "scene"
+        self.message = message
+        super().__init__(f"{self.path}: {message}")
+
+
+def _show(value) -> str:
+    """A short JSON-like rendering of an offending value for messages."""
+    try:
+        text = json.dumps(value, allow_nan=True)
+    except (TypeError, ValueError):
+        text = repr(value)
+    return text if len(text) <= 60 else text[:57] + "..."
+
+
+def _fail(path: str, what: str, value) -> SceneError:
+    return SceneError(path, f"{what}, got {_show(value)}")
+
+
+def _join(path: str, key) -> str:
+    if isinstance(key, int):
+        return f"{path}[{key}]"
+    return f"{path}.{key}" if path else str(key)
+
+
+# ---- value readers: (value, path) -> converted value, or raise SceneError ----------------------
+
+def _number(value, path: str) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise _fail(path, "must be a number", value)
+    out = float(value)
+    if not math.isfinite(out):
+        raise _fail(path, "must be finite", value)
+    return out
+
+
+def _positive(value, path: str) -> float:
+    if isinstance(value, float) and math.isnan(value):
+        raise _fail(path, "must be > 0", value)
+    out = _number(value, path)
+    if out <= 0.0:
+        raise _fail(path, "must be > 0", value)
+    return out
+
+
+def _non_negative(value, path: str) -> float:
+    if isinstance(value, float) and math.isnan(value):
+        raise _fail(path, "must be >= 0", value)
+    out = _number(value, path)
+    if out < 0.0:
+        raise _fail(path, "must be >= 0", value)
+    return out
+
+
+def _angle(value, path: str) -> float:
+    out = _non_negative(value, path)
+    if out > math.pi:
+        raise _fail(path, "must be <= pi (radians)", value)
+    return out
+
+
+def _cone_angle(value, path: str) -> float:
+    out = _positive(value, path)
+    if out > math.pi:
+        raise _fail(path, "must be <= pi (radians)", value)
+    return out
+
+
+def _list(value, path: str, length: int | None = None) -> list:
+    if not isinstance(value, list):
+        raise _fail(path, "must be a list", value)
+    if length is not None and len(value) != length:
+        raise _fail(path, f"must have {length} items, has {len(value)}", value)
+    return value
+
+
+def _vec3(value, path: str) -> np.ndarray:
+    items = _list(value, path, 3)
+    return np.array([_number(v, _join(path, i)) for i, v in enumerate(items)], dtype=np.float64)
+
+
+def _direction(value, path: str) -> np.ndarray:
+    vec = _vec3(value, path)
+    norm = float(np.sqrt(np.sum(vec * vec)))
+    if not (norm > 0.0 and math.isfinite(norm)):
+        raise _fail(path, "must be a non-zero vector", value)
+    return vec / norm
+
+
+def _string(value, path: str) -> str:
+    if not isinstance(value, str):
+        raise _fail(path, "must be a string", value)
+    return value
+
+
+def _choice(choices):
+    def read(value, path: str) -> str:
+        if not isinstance(value, str) or value not in choices:
+            raise _fail(path, f"must be one of {', '.join(choices)}", value)
+        return value
+
+    return read
+
+
+def _shape(value, path: str) -> str:
+    if isinstance(value, str) and value.upper() in AREA_SHAPES:
+        return value.upper()
+    raise _fail(path, f"must be one of {', '.join(AREA_SHAPES)}", value)
+
+
+def _object(value, path: str) -> dict:
+    if not isinstance(value, dict):
+        raise _fail(path, "must be an object", value)
+    return value
+
+
+def _field(obj: dict, key: str, path: str, reader, default=...):
+    """Read ``obj[key]`` with ``reader``; a missing key is an error unless a default is given."""
+    if key not in obj:
+        if default is ...:
+            raise SceneError(_join(path, key), "missing")
+        return default
+    return reader(obj[key], _join(path, key))
+
+
+# ---- lights -------------------------------------------------------------------------------------
+
+# type -> ((key, reader, default or ... if required), ...)
+_LIGHT_FIELDS = {
+    "sphere": (("position", _vec3, ...), ("radius", _non_negative, 0.0)),
+    "sun": (("direction", _direction, ...), ("angle", _angle, 0.0)),
+    "spot": (("position", _vec3, ...), ("radius", _non_negative, 0.0),
+             ("direction", _direction, ...), ("spot_size", _cone_angle, ...)),
+    "area": (("position", _vec3, ...), ("direction", _direction, ...),
+             ("shape", _shape, "SQUARE"), ("size", _non_negative, ...),
+             ("size_y", _non_negative, None)),
+}
+
+
+def _light(obj, path: str, index: int) -> Light:
+    obj = _object(obj, path)
+    kind = _field(obj, "type", path, _choice(LIGHT_TYPES))
+    name = _field(obj, "name", path, _string, f"Light.{index:03d}")
+    values = {key: _field(obj, key, path, reader, default)
+              for key, reader, default in _LIGHT_FIELDS[kind]}
+    if kind == "area" and values["size_y"] is None:
+        values["size_y"] = values["size"]
+    energy = _field(obj, "energy", path, _non_negative, 1.0)
+    return Light(name=name, type=kind, energy=energy, **values)
+
+
+# ---- primitives ---------------------------------------------------------------------------------
+
+def _radii_list(value, path: str, count: int) -> np.ndarray:
+    items = _list(value, path, count)
+    return np.array([_positive(v, _join(path, i)) for i, v in enumerate(items)], dtype=np.float64)
+
+
+def _sphere_geometry(obj: dict, path: str):
+    return (_field(obj, "center", path, _vec3)[None, :],
+            np.array([_field(obj, "radius", path, _positive)]))
+
+
+def _segment_geometry(obj: dict, path: str):
+    points = np.stack([_field(obj, "p", path, _vec3), _field(obj, "q", path, _vec3)])
+    radii = np.array([_field(obj, "radius_p", path, _positive),
+                      _field(obj, "radius_q", path, _positive)])
+    return points, radii
+
+
+def _triangle_geometry(obj: dict, path: str):
+    vpath = _join(path, "vertices")
+    verts = _list(_field(obj, "vertices", path, lambda v, p: v), vpath, 3)
+    points = np.stack([_vec3(v, _join(vpath, i)) for i, v in enumerate(verts)])
+    radii = _field(obj, "radii", path, lambda v, p: _radii_list(v, p, 3))
+    return points, radii
+
+
+_PRIMITIVE_GEOMETRY = {
+    "sphere": _sphere_geometry,
+    "segment": _segment_geometry,
+    "triangle": _triangle_geometry,
+}
+
+
+def _falloff(obj: dict, path: str, radii: np.ndarray) -> np.ndarray:
+    """``falloff_radius``: a number (every vertex) or one number per vertex; >= the radius."""
+    if "falloff_radius" not in obj:
+        return 2.0 * radii
+    fpath = _join(path, "falloff_radius")
+    value = obj["falloff_radius"]
+    if isinstance(value, list):
+        out = _radii_list(value, fpath, len(radii))
+        paths = [_join(fpath, i) for i in range(len(radii))]
+    else:
+        out = np.full(len(radii), _positive(value, fpath))
+        paths = [fpath] * len(radii)
+    for got, radius, where in zip(out, radii, paths, strict=True):
+        if got < radius:
+            raise _fail(where, f"must be >= the radius {radius:g}", float(got))
+    return out
+
+
+def _primitive(obj, path: str, groups: dict) -> Primitive:
+    obj = _object(obj, path)
+    kind = _field(obj, "type", path, _choice(PRIMITIVE_TYPES))
+    points, radii = _PRIMITIVE_GEOMETRY[kind](obj, path)
+    group = _field(obj, "group", path, _string, None)
+    if group is not None and group not in groups:
+        known = ", ".join(sorted(groups)) or "none defined"
+        raise _fail(_join(path, "group"), f"unknown group (groups: {known})", group)
+    return Primitive(type=kind, points=points, radii=radii,
+                     falloff_radii=_falloff(obj, path, radii), group=group,
+                     name=_field(obj, "name", path, _string, ""))
+
+
+# ---- the scene ----------------------------------------------------------------------------------
+
+def _groups(value, path: str) -> dict[str, Group]:
+    value = _object(value, path)
+    out = {}
+    for name, spec in value.items():
+        gpath = _join(path, name)
+        spec = _object(spec, gpath)
+        blend = _field(spec, "blend", gpath, _choice(BLEND_MODES), "sum")
+        out[name] = Group(name=name, blend=blend)
+    return out
+
+
+def parse_scene(obj) -> Scene:
+    """Validate a decoded scene description (dicts and lists) and return a :class:`Scene`.
+
+    Raises :class:`SceneError` (and only that) naming the JSON path and value of the first
+    problem found.
+    """
+    obj = _object(obj, "")
+    fmt = _field(obj, "format", "", lambda v, p: v)
+    if fmt != FORMAT:
+        raise _fail("format", f'must be "{FORMAT}"', fmt)
+    version = _field(obj, "version", "", lambda v, p: v)
+    if isinstance(version, bool) or version != VERSION:
+        raise _fail("version", f"must be {VERSION} (the only version this engine reads)", version)
+    groups = _field(obj, "groups", "", _groups, {})
+    lights = _list(_field(obj, "lights", "", lambda v, p: v), "lights")
+    prims = _list(_field(obj, "primitives", "", lambda v, p: v), "primitives")
+    combine = _field(obj, "combine", "", _choice(COMBINES), "max")
+    return Scene(
+        lights=tuple(_light(item, f"lights[{i}]", i) for i, item in enumerate(lights)),
+        primitives=tuple(_primitive(item, f"primitives[{i}]", groups)
+                         for i, item in enumerate(prims)),
+        groups=groups,
+        combine=combine,
+        version=VERSION,
+    )
+
+
+def _reject_constant(token: str):
+    raise ValueError(f"{token} is not valid JSON")
+
+
+def load_scene(path) -> Scene:
+    """Read and validate a scene file. Errors name the file (and line and column for bad JSON)."""
+    name = str(path)
+    try:
+        text = Path(path).read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as exc:
+        raise SceneError(name, f"cannot read: {getattr(exc, 'strerror', None) or exc}") from None
+    try:
+        obj = json.loads(text, parse_constant=_reject_constant)
+    except json.JSONDecodeError as exc:
+        raise SceneError(name, f"invalid JSON at line {exc.lineno} column {exc.colno}: "
+                               f"{exc.msg}") from None
+    except (ValueError, RecursionError) as exc:
+        raise SceneError(name, f"invalid JSON: {exc}") from None
+    return parse_scene(obj)
+
+
+# ---- writing ------------------------------------------------------------------------------------
+
+def _floats(arr) -> list:
+    return [float(v) for v in np.asarray(arr, dtype=np.float64).ravel()]
+
+
+def _light_dict(light: Light) -> dict:
+    out = {"name": light.name, "type": light.type}
+    for key, _reader, _default in _LIGHT_FIELDS[light.type]:
+        value = getattr(light, key)
+        out[key] = _floats(value) if isinstance(value, np.ndarray) else value
+    out["energy"] = float(light.energy)
+    return out
+
+
+def _primitive_dict(prim: Primitive) -> dict:
+    pts, radii = prim.points, prim.radii
+    table = {
+        "sphere": lambda: {"center": _floats(pts[0]), "radius": float(radii[0])},
+        "segment": lambda: {"p": _floats(pts[0]), "q": _floats(pts[1]),
+                            "radius_p": float(radii[0]), "radius_q": float(radii[1])},
+        "triangle": lambda: {"vertices": [_floats(v) for v in pts], "radii": _floats(radii)},
+    }
+    out = {"type": prim.type, **table[prim.type]()}
+    out["falloff_radius"] = (float(prim.falloff_radii[0]) if prim.type == "sphere"
+                             else _floats(prim.falloff_radii))
+    if prim.group is not None:
+        out["group"] = prim.group
+    if prim.name:
+        out["name"] = prim.name
+    return out
+
+
+def scene_to_dict(scene: Scene) -> dict:
+    """The JSON-ready description of ``scene``; ``parse_scene(scene_to_dict(s))`` equals ``s``."""
+    return {
+        "format": FORMAT,
+        "version": VERSION,
+        "combine": scene.combine,
+        "lights": [_light_dict(light) for light in scene.lights],
+        "primitives": [_primitive_dict(prim) for prim in scene.primitives],
+        "groups": {name: {"blend": group.blend} for name, group in scene.groups.items()},
+    }
