@@ -286,16 +286,18 @@ _FALLOFF_KEYS = {  # radius key -> falloff key, per primitive type
 }
 
 
-def primitive_entries(obj, depsgraph=None):
+def primitive_entries(obj, depsgraph=None, kind=None):
     """The scene-format primitive entries of one object (kind != NONE), world coordinates.
 
     Each entry has its type's keys, the falloff radii, ``"group"`` (absent for the scene's
-    union) and ``"object"``. Raises ExportError naming the object and field for bad input.
+    union) and ``"object"``. ``kind`` overrides ``obj.softshadow.kind`` (to check an object
+    before converting it). Raises ExportError naming the object and field for bad input.
     """
     ss = obj.softshadow
-    build = _PRIMITIVE_BUILDERS.get(ss.kind)
+    kind = ss.kind if kind is None else kind
+    build = _PRIMITIVE_BUILDERS.get(kind)
     if build is None:
-        raise ExportError(f"Object '{obj.name}': kind {ss.kind} is not a primitive")
+        raise ExportError(f"Object '{obj.name}': kind {kind} is not a primitive")
     entries = build(obj, _evaluated(obj, depsgraph))
     group = ss.group.strip()
     for e in entries:
@@ -451,11 +453,18 @@ def scene_description(scene, depsgraph=None, *, require_lights=True):
     return desc
 
 
+RENDERED_TYPES = ("MESH", "CURVE", "META")  # primitive objects that render surfaces themselves
+
+
 def shadow_casters_to_hide(scene):
     """Objects whose engine (Cycles/EEVEE) shadows the bake turns off: generated geometry of
-    primitives and every ``shadow_of`` mesh of an enabled primitive. No duplicates, sorted."""
+    primitives, primitive objects that render a surface themselves (bevelled curves, metaballs,
+    meshes of kind TRIANGLES) and every ``shadow_of`` mesh of an enabled primitive. No
+    duplicates, sorted by name."""
     out = {o.name: o for o in scene.objects if is_generated(o)}
     for o in primitive_objects(scene):
+        if o.type in RENDERED_TYPES:
+            out[o.name] = o
         target = o.softshadow.shadow_of
         if target is not None and target.name in scene.objects:
             out[target.name] = target

@@ -107,6 +107,9 @@ class SOFTSHADOW_PG_object(bpy.types.PropertyGroup):
     source_key: StringProperty(
         name="Source Key", default="", options={"HIDDEN"},
         description="For generated geometry: the primitive or group it was made for")
+    signature: StringProperty(
+        name="Signature", default="", options={"HIDDEN"},
+        description="For generated geometry: a digest of the primitives it was built from")
 
 
 class SOFTSHADOW_PG_light(bpy.types.PropertyGroup):
