@@ -263,8 +263,7 @@ def _metaball(obj, ev):
             out.append({"type": "segment",
                         "p": _finite_vec(m @ (centre - axis), obj, "location"),
                         "q": _finite_vec(m @ (centre + axis), obj, "location"),
-                        "radius_p": r, "radius_q": r,
-                        "falloff_radius_p": fr, "falloff_radius_q": fr})
+                        "radius_p": r, "radius_q": r, "falloff_radius": [fr, fr]})
     if not out:
         raise ExportError(f"Metaball '{obj.name}': has no visible elements")
     for e in out:
@@ -279,17 +278,21 @@ _PRIMITIVE_BUILDERS = {
     "METABALL": _metaball,
 }
 
-_FALLOFF_KEYS = {  # radius key -> falloff key, per primitive type
-    "sphere": (("radius", "falloff_radius"),),
-    "segment": (("radius_p", "falloff_radius_p"), ("radius_q", "falloff_radius_q")),
-    "triangle": (("radii", "falloff_radii"),),
-}
+def _radii_of(entry):
+    """The radii of an entry, one per point (sphere 1, segment 2, triangle 3)."""
+    t = entry["type"]
+    if t == "sphere":
+        return [entry["radius"]]
+    if t == "segment":
+        return [entry["radius_p"], entry["radius_q"]]
+    return list(entry["radii"])
 
 
 def primitive_entries(obj, depsgraph=None, kind=None):
     """The scene-format primitive entries of one object (kind != NONE), world coordinates.
 
-    Each entry has its type's keys, the falloff radii, ``"group"`` (absent for the scene's
+    Each entry has its type's keys, ``"falloff_radius"`` (a number for a sphere, one per point
+    otherwise), ``"group"`` (absent for the scene's
     union) and ``"object"``. ``kind`` overrides ``obj.softshadow.kind`` (to check an object
     before converting it). Raises ExportError naming the object and field for bad input.
     """
@@ -301,21 +304,21 @@ def primitive_entries(obj, depsgraph=None, kind=None):
     entries = build(obj, _evaluated(obj, depsgraph))
     group = ss.group.strip()
     for e in entries:
-        for rkey, fkey in _FALLOFF_KEYS[e["type"]]:
-            if fkey not in e:
-                r = e[rkey]
-                e[fkey] = ([x * ss.falloff_scale for x in r] if isinstance(r, list)
-                           else r * ss.falloff_scale)
-            falloff = e[fkey] if isinstance(e[fkey], list) else [e[fkey]]
-            radii = e[rkey] if isinstance(e[rkey], list) else [e[rkey]]
-            for f, r in zip(falloff, radii, strict=True):
-                if not math.isfinite(f) or f < r:
-                    raise ExportError(f"Object '{obj.name}': falloff radius {f:g} must be at "
-                                      f"least the radius {r:g} (falloff scale "
-                                      f"{ss.falloff_scale:g} must be >= 1)")
+        radii = _radii_of(e)
+        if "falloff_radius" not in e:
+            falloff = [r * ss.falloff_scale for r in radii]
+            e["falloff_radius"] = falloff[0] if e["type"] == "sphere" else falloff
+        falloff = e["falloff_radius"]
+        falloff = falloff if isinstance(falloff, list) else [falloff]
+        for f, r in zip(falloff, radii, strict=True):
+            if not math.isfinite(f) or f < r:
+                raise ExportError(f"Object '{obj.name}': falloff radius {f:g} must be at "
+                                  f"least the radius {r:g} (falloff scale "
+                                  f"{ss.falloff_scale:g} must be >= 1)")
         if "group" not in e and group:
             e["group"] = group
         e["object"] = obj.name
+        e["name"] = obj.name
     return entries
 
 
