@@ -1,0 +1,470 @@
+"""Make the sample .blend files of softshadow (run with a bpy Python; save them from bpy 4.2).
+
+    .venvs/blender-4.2/bin/python sample_blends/make_samples.py [--out DIR] [NAME ...]
+
+writes ``DIR/<NAME>.blend`` (default: this folder, every sample). Files saved by 4.2 open in
+4.2, 4.5 and 5.0, so the committed files are made with 4.2.
+
+Every sample has a camera, a floor (a plain mesh: a receiver, not a primitive), a dim world and
+tiny render settings (64x48 px, Cycles CPU 4 samples, no denoising, no adaptive sampling, EEVEE
+4 samples), so that tests and a first bake run in seconds. The engine's shadows come from the
+primitives; the meshes that show those primitives in the render are linked with
+``Object.softshadow.shadow_of`` (the capsule-shadow proxy workflow), so the bake turns their own
+shadows off; primitives that render themselves (curves, the metaball, the canopy mesh) have
+``visible_shadow`` off in the file.
+
+Samples (primitives; soft-shadowed lights):
+
+- ``spheres`` (the default): three spheres (empties) over the floor; one sphere light.
+- ``stick_figure``: capsules (a bevelled poly curve) and a sphere head; a sun and a point light.
+- ``canopy``: triangles of a low-poly mesh and of a curve (three-point splines); a spot light.
+- ``blends``: a metaball (one blend group), a pair of spheres blended in group "pair" next to the
+  same pair as a plain union; one sphere light.
+- ``crowd``: 100 capsule bodies and 100 sphere heads (200 primitives); a sun.
+- ``hard_cases``: a light inside a sphere, a light almost touching one, a light on a segment's
+  line, a 1e-3 sphere, a sphere of radius 400 far away; three point lights and a sun.
+
+Used from the tests too (with the add-on already registered): :func:`build` fills the current
+file with one sample, :data:`SAMPLES` lists them. Only running this file as a script loads the
+add-on itself (like ``tests/blender/conftest.py``: isolated user folders, the checkout linked as
+package ``softshadow``), so that the ``softshadow`` properties exist when the files are saved.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import os
+import sys
+import tempfile
+from pathlib import Path
+
+HERE = Path(__file__).resolve().parent
+REPO = HERE.parent
+
+RESOLUTION = (64, 48)   # pixels
+RENDER_SAMPLES = 4      # Cycles and EEVEE samples of the sample files
+
+
+# ----------------------------------------------------------------------------- building blocks
+
+def _bpy():
+    import bpy
+
+    return bpy
+
+
+def _link(obj):
+    _bpy().context.scene.collection.objects.link(obj)
+    return obj
+
+
+def _look_at(obj, target):
+    """Point ``obj``'s -Z axis at ``target`` with +Y up (cameras, spots, suns)."""
+    from mathutils import Vector
+
+    direction = Vector(target) - obj.location
+    obj.rotation_euler = direction.to_track_quat("-Z", "Y").to_euler()
+
+
+def _material(name, color):
+    bpy = _bpy()
+    mat = bpy.data.materials.get(name) or bpy.data.materials.new(name)
+    mat.diffuse_color = (*color, 1.0)
+    mat.use_nodes = True
+    bsdf = next(n for n in mat.node_tree.nodes if n.type == "BSDF_PRINCIPLED")
+    bsdf.inputs["Base Color"].default_value = (*color, 1.0)
+    bsdf.inputs["Roughness"].default_value = 0.8
+    return mat
+
+
+def _mesh_object(name, build, material):
+    """A mesh object whose mesh ``build(bm)`` fills with bmesh; smooth shaded."""
+    import bmesh
+
+    bpy = _bpy()
+    mesh = bpy.data.meshes.new(name)
+    bm = bmesh.new()
+    build(bm)
+    bm.to_mesh(mesh)
+    bm.free()
+    for poly in mesh.polygons:
+        poly.use_smooth = True
+    mesh.materials.append(material)
+    return _link(bpy.data.objects.new(name, mesh))
+
+
+def _uv_sphere(bm, center, radius, segments=16, rings=8):
+    import bmesh
+    from mathutils import Matrix
+
+    bmesh.ops.create_uvsphere(bm, u_segments=segments, v_segments=rings, radius=radius,
+                              matrix=Matrix.Translation(center))
+
+
+def _floor(size=10.0):
+    import bmesh
+
+    def build(bm):
+        bmesh.ops.create_grid(bm, x_segments=1, y_segments=1, size=size / 2)
+
+    obj = _mesh_object("Floor", build, _material("Floor", (0.8, 0.8, 0.8)))
+    for poly in obj.data.polygons:
+        poly.use_smooth = False
+    return obj
+
+
+def _camera(location, target, lens=35.0):
+    bpy = _bpy()
+    cam = _link(bpy.data.objects.new("Camera", bpy.data.cameras.new("Camera")))
+    cam.data.lens = lens
+    cam.location = location
+    _look_at(cam, target)
+    bpy.context.scene.camera = cam
+    return cam
+
+
+def _light(name, kind, location, *, energy, radius=0.0, angle=0.0, target=(0, 0, 0),
+           spot_size=None, strength=1.0):
+    """A light with soft shadows enabled; radius = shadow_soft_size (point/spot), angle = a sun's
+    full angular diameter (radians)."""
+    bpy = _bpy()
+    data = bpy.data.lights.new(name, kind)
+    data.energy = energy
+    if kind in ("POINT", "SPOT"):
+        data.shadow_soft_size = radius
+        data.use_soft_falloff = False  # Cycles: a true sphere light, as the engine models it
+    if kind == "SPOT" and spot_size is not None:
+        data.spot_size = spot_size
+    if kind == "SUN":
+        data.angle = angle
+    data.softshadow.enabled = True
+    data.softshadow.strength = strength
+    obj = _link(bpy.data.objects.new(name, data))
+    obj.location = location
+    if kind in ("SPOT", "SUN"):
+        _look_at(obj, target)
+    return obj
+
+
+def _sphere_primitive(name, center, radius, *, shadow_of=None, group="", display_size=None,
+                      scale=1.0):
+    """An empty of display type Sphere: radius = display size x scale."""
+    bpy = _bpy()
+    empty = _link(bpy.data.objects.new(name, None))
+    empty.empty_display_type = "SPHERE"
+    empty.empty_display_size = radius / scale if display_size is None else display_size
+    empty.scale = (scale, scale, scale)
+    empty.location = center
+    empty.softshadow.kind = "SPHERE"
+    empty.softshadow.group = group
+    if shadow_of is not None:
+        empty.softshadow.shadow_of = shadow_of
+    return empty
+
+
+def _visible_sphere(name, center, radius, material, *, group=""):
+    """A UV-sphere mesh that shows a sphere primitive, and the primitive (its shadow_of)."""
+    mesh = _mesh_object(name, lambda bm: _uv_sphere(bm, center, radius), material)
+    return mesh, _sphere_primitive(f"{name}.prim", center, radius, shadow_of=mesh, group=group)
+
+
+def _poly_curve(name, splines, *, bevel, material, kind="SEGMENTS", cyclic=False):
+    """A bevelled poly curve, one spline per point list (point radius 1): radius = bevel."""
+    bpy = _bpy()
+    curve = bpy.data.curves.new(name, "CURVE")
+    curve.dimensions = "3D"
+    curve.bevel_depth = bevel
+    curve.bevel_resolution = 2
+    curve.use_fill_caps = True
+    for points in splines:
+        spline = curve.splines.new("POLY")
+        spline.points.add(len(points) - 1)
+        for point, co in zip(spline.points, points, strict=True):
+            point.co = (*co, 1.0)
+            point.radius = 1.0
+        spline.use_cyclic_u = cyclic
+    curve.materials.append(material)
+    obj = _link(bpy.data.objects.new(name, curve))
+    obj.softshadow.kind = kind
+    obj.visible_shadow = False  # it renders, but its soft shadow is the engine's
+    return obj
+
+
+def _world(color=(0.05, 0.05, 0.06)):
+    bpy = _bpy()
+    world = bpy.data.worlds.new("World")
+    world.color = color
+    bpy.context.scene.world = world
+    return world
+
+
+def _tiny_render(scene):
+    """64x48, Cycles CPU 4 samples without denoising or adaptive sampling; EEVEE 4 samples."""
+    scene.render.engine = "CYCLES"
+    scene.render.resolution_x, scene.render.resolution_y = RESOLUTION
+    scene.render.resolution_percentage = 100
+    scene.cycles.device = "CPU"
+    scene.cycles.samples = RENDER_SAMPLES
+    scene.cycles.preview_samples = RENDER_SAMPLES
+    scene.cycles.use_denoising = False
+    scene.cycles.use_adaptive_sampling = False
+    scene.cycles.max_bounces = 2
+    scene.eevee.taa_render_samples = RENDER_SAMPLES
+    scene.frame_start = scene.frame_end = scene.frame_current = 1
+    settings = scene.softshadow
+    settings.engine = "CYCLES"
+    settings.render_samples = RENDER_SAMPLES
+    settings.samples = 16
+    settings.model = "physical"
+    settings.aa = 1
+
+
+def _start(name):
+    """A fresh empty file whose scene is named after the sample, with world and tiny settings."""
+    bpy = _bpy()
+    bpy.ops.wm.read_homefile(use_empty=True)
+    scene = bpy.context.scene
+    scene.name = name
+    _world()
+    _tiny_render(scene)
+    _floor()
+    return scene
+
+
+# ------------------------------------------------------------------------------------ samples
+
+def make_spheres():
+    """Three spheres at different heights over the floor under one sphere light (radius 0.5)."""
+    _start("spheres")
+    blue = _material("Blue", (0.2, 0.35, 0.8))
+    for name, center, radius in (("Ball", (0.0, 0.0, 0.9), 0.5),
+                                 ("Ball.Small", (1.2, 0.6, 0.5), 0.3),
+                                 ("Ball.High", (-1.1, 0.9, 1.6), 0.35)):
+        _visible_sphere(name, center, radius, blue)
+    _light("Lamp", "POINT", (1.5, -1.0, 4.0), energy=600.0, radius=0.5)
+    _camera((0.0, -6.5, 3.6), (0.0, 0.3, 0.5))
+
+
+def make_stick_figure():
+    """A capsule stick figure (one bevelled poly curve: spine, arms, legs) with a sphere head,
+    under a sun (angle 0.1 rad) and a point light (radius 0.3)."""
+    _start("stick_figure")
+    skin = _material("Skin", (0.8, 0.55, 0.4))
+    limbs = [
+        [(0.0, 0.0, 0.95), (0.0, 0.0, 1.55)],                        # spine
+        [(-0.45, 0.0, 1.0), (-0.3, 0.0, 1.3), (0.0, 0.0, 1.5)],       # left arm
+        [(0.0, 0.0, 1.5), (0.32, 0.05, 1.25), (0.5, 0.15, 1.0)],      # right arm
+        [(-0.12, 0.0, 0.07), (-0.1, 0.05, 0.5), (0.0, 0.0, 0.95)],    # left leg
+        [(0.0, 0.0, 0.95), (0.13, -0.05, 0.5), (0.2, 0.0, 0.07)],     # right leg
+    ]
+    figure = _poly_curve("Figure", limbs, bevel=0.06, material=skin)
+    figure.softshadow.falloff_scale = 2.0
+    _visible_sphere("Head", (0.0, 0.0, 1.75), 0.16, skin)
+    _light("Sun", "SUN", (2.0, -2.0, 5.0), energy=3.0, angle=0.1, target=(0.0, 0.0, 0.0))
+    _light("Lamp", "POINT", (-1.8, -1.2, 2.4), energy=250.0, radius=0.3)
+    _camera((0.0, -4.5, 2.2), (0.0, 0.3, 0.8))
+
+
+def make_canopy():
+    """Implicit triangles: a low-poly canopy mesh (kind TRIANGLES, mesh radius 0.03) on four
+    poles, and three leaves (three-point cyclic poly splines), under a spot light."""
+    _start("canopy")
+    green = _material("Leaf", (0.2, 0.6, 0.25))
+    wood = _material("Wood", (0.45, 0.3, 0.15))
+
+    def canopy(bm):
+        verts = [bm.verts.new(co) for co in ((-1.0, -0.8, 1.5), (1.0, -0.8, 1.5),
+                                            (1.0, 0.8, 1.5), (-1.0, 0.8, 1.5),
+                                            (0.0, 0.0, 1.9))]
+        for a, b in ((0, 1), (1, 2), (2, 3), (3, 0)):
+            bm.faces.new((verts[a], verts[b], verts[4]))
+
+    roof = _mesh_object("Canopy", canopy, green)
+    roof.softshadow.kind = "TRIANGLES"
+    roof.softshadow.mesh_radius = 0.03
+    roof.visible_shadow = False  # its soft shadow is the engine's (the bake hides it anyway)
+
+    def poles(bm):
+        import bmesh
+        from mathutils import Matrix
+
+        for x, y in ((-0.95, -0.75), (0.95, -0.75), (0.95, 0.75), (-0.95, 0.75)):
+            bmesh.ops.create_cone(bm, cap_ends=True, segments=8, radius1=0.03, radius2=0.03,
+                                  depth=1.5, matrix=Matrix.Translation((x, y, 0.75)))
+
+    _mesh_object("Poles", poles, wood)
+    leaves = [[(1.3, 0.2, 0.9), (1.9, 0.4, 1.0), (1.5, 0.9, 1.1)],
+              [(-1.8, 0.3, 0.8), (-1.3, 0.1, 1.0), (-1.5, 0.8, 0.9)],
+              [(0.2, 1.3, 1.1), (0.8, 1.6, 1.2), (0.1, 1.9, 1.0)]]
+    _poly_curve("Leaves", leaves, bevel=0.02, material=green, kind="TRIANGLES", cyclic=True)
+    _light("Spot", "SPOT", (0.8, -1.5, 4.5), energy=1500.0, radius=0.4,
+           spot_size=math.radians(70.0), target=(0.0, 0.2, 0.0))
+    _camera((0.0, -6.0, 3.2), (0.0, 0.3, 0.7))
+
+
+def make_blends():
+    """Soft-object blends where the section-5 remedy shows: a metaball of three balls and a
+    capsule (one blend group), a pair of touching spheres blended in group "pair" (sum), and the
+    same pair as a plain union for contrast, under one sphere light (radius 0.6)."""
+    scene = _start("blends")
+    red = _material("Red", (0.8, 0.2, 0.2))
+    bpy = _bpy()
+    meta = bpy.data.metaballs.new("Blob")
+    meta.resolution = 0.08
+    meta.render_resolution = 0.05
+    meta.threshold = 0.6
+    for co, radius in (((-0.25, 0.0, 0.0), 0.6), ((0.25, 0.1, 0.05), 0.55),
+                       ((0.0, -0.25, 0.2), 0.5)):
+        element = meta.elements.new(type="BALL")
+        element.co = co
+        element.radius = radius
+    capsule = meta.elements.new(type="CAPSULE")
+    capsule.co = (0.0, 0.3, -0.15)
+    capsule.radius = 0.45
+    capsule.size_x = 0.4
+    meta.materials.append(red)
+    blob = _link(bpy.data.objects.new("Blob", meta))
+    blob.location = (-1.5, 0.3, 1.0)
+    blob.softshadow.kind = "METABALL"
+    blob.visible_shadow = False  # its soft shadow is the engine's
+
+    blue = _material("Blue", (0.2, 0.35, 0.8))
+    for suffix, x, group in (("Blended", 0.6, "pair"), ("Union", 2.0, "")):
+        for k, dy in enumerate((-0.22, 0.22)):
+            _visible_sphere(f"Pair.{suffix}.{k}", (x, 0.2 + dy, 0.9), 0.28, blue, group=group)
+    item = scene.softshadow.groups.add()
+    item.name = "pair"
+    item.blend = "sum"
+    _light("Lamp", "POINT", (0.5, -1.0, 4.0), energy=700.0, radius=0.6)
+    _camera((0.2, -6.0, 3.4), (0.2, 0.3, 0.6))
+
+
+def make_crowd(rows=10, cols=10):
+    """A crowd of rows x cols people: a capsule body (one two-point spline each, one curve) and
+    a sphere head each (empties showing through one mesh): 2 x rows x cols primitives, under a
+    sun (angle 0.05 rad)."""
+    _start("crowd")
+    cloth = _material("Cloth", (0.6, 0.5, 0.3))
+    spacing = 0.55
+    people = []
+    for i in range(rows):
+        for j in range(cols):
+            x = (j - (cols - 1) / 2) * spacing + 0.1 * math.sin(3.1 * i + 1.7 * j)
+            y = (i - (rows - 1) / 2) * spacing + 0.1 * math.cos(2.3 * i - 1.1 * j)
+            height = 0.9 + 0.15 * math.sin(1.3 * i * j + i)
+            people.append((x, y, height))
+    _poly_curve("Bodies", [[(x, y, 0.12), (x, y, h)] for x, y, h in people], bevel=0.1,
+                material=cloth)
+    head_radius = 0.1
+
+    def heads_mesh(bm):
+        for x, y, h in people:
+            _uv_sphere(bm, (x, y, h + 0.2), head_radius, segments=10, rings=5)
+
+    heads = _mesh_object("Heads", heads_mesh, cloth)
+    for n, (x, y, h) in enumerate(people):
+        _sphere_primitive(f"Head.{n:03d}", (x, y, h + 0.2), head_radius, shadow_of=heads)
+    _light("Sun", "SUN", (3.0, -3.0, 6.0), energy=4.0, angle=0.05, target=(0.0, 0.0, 0.0))
+    _camera((0.0, -7.5, 5.5), (0.0, 0.0, 0.4))
+
+
+def make_hard_cases():
+    """Where formulas break: a point light inside a sphere primitive ("Inside", radius 0.15 in a
+    sphere of radius 0.3), a light almost touching a sphere ("Close", its surface 0.01 from the
+    sphere's), a light exactly on a segment's line ("OnLine"), a tiny sphere (radius 1e-3, made
+    by scale 1e-4), and a huge sphere (radius 400, far away) under a sun."""
+    _start("hard_cases")
+    grey = _material("Grey", (0.6, 0.6, 0.6))
+    _sphere_primitive("Shell", (-1.5, 0.5, 1.2), 0.3)                   # holds light "Inside"
+    _light("Inside", "POINT", (-1.5, 0.5, 1.2), energy=150.0, radius=0.15)
+    _visible_sphere("Near", (1.2, 0.8, 1.0), 0.35, grey)
+    _light("Close", "POINT", (1.2, 0.8, 1.0 + 0.35 + 0.01 + 0.1), energy=150.0, radius=0.1)
+    _poly_curve("Rod", [[(0.0, -0.5, 0.4), (0.0, 0.5, 1.2)]], bevel=0.05, material=grey)
+    p, q = (0.0, -0.5, 0.4), (0.0, 0.5, 1.2)
+    t = 2.5  # beyond q on the line through p and q
+    _light("OnLine", "POINT", tuple(a + t * (b - a) for a, b in zip(p, q, strict=True)),
+           energy=150.0, radius=0.1)
+    _sphere_primitive("Tiny", (0.6, -0.6, 0.05), 1e-3, display_size=10.0, scale=1e-4)
+    _sphere_primitive("Huge", (-900.0, 600.0, 300.0), 400.0)
+    _light("Sun", "SUN", (0.0, 0.0, 10.0), energy=2.0, angle=0.2, target=(0.3, -0.2, 0.0))
+    _camera((0.0, -6.0, 3.5), (0.0, 0.3, 0.6))
+
+
+SAMPLES = {
+    "spheres": make_spheres,
+    "stick_figure": make_stick_figure,
+    "canopy": make_canopy,
+    "blends": make_blends,
+    "crowd": make_crowd,
+    "hard_cases": make_hard_cases,
+}
+DEFAULT_SAMPLE = "spheres"
+
+
+def build(name):
+    """Replace the current file by sample ``name`` (the add-on must be registered); the scene."""
+    SAMPLES[name]()
+    return _bpy().context.scene
+
+
+def save(path):
+    """Save the current file compressed, without a backup (.blend1) and with relative paths."""
+    bpy = _bpy()
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    bpy.ops.wm.save_as_mainfile(filepath=str(path), compress=True, copy=False,
+                                relative_remap=True)
+    backup = path.with_name(path.name + "1")
+    if backup.exists():
+        backup.unlink()
+    return path
+
+
+# --------------------------------------------------------------------------------------- script
+
+def load_addon():
+    """Import and register the add-on from this checkout as package ``softshadow``, with
+    Blender's user folders in a temporary place (as the test harness does). Returns it."""
+    user = Path(tempfile.mkdtemp(prefix="softshadow-samples-user-"))
+    for var, sub in (("BLENDER_USER_CONFIG", "config"), ("BLENDER_USER_SCRIPTS", "scripts"),
+                     ("BLENDER_USER_EXTENSIONS", "extensions"),
+                     ("BLENDER_USER_DATAFILES", "datafiles")):
+        (user / sub).mkdir(parents=True, exist_ok=True)
+        os.environ[var] = str(user / sub)
+    import bpy  # noqa: F401  (after the environment above)
+
+    links = user / "pkg"
+    links.mkdir()
+    (links / "softshadow").symlink_to(REPO, target_is_directory=True)
+    sys.path.insert(0, str(links))
+    import softshadow
+
+    softshadow.register()
+    return softshadow
+
+
+def main(argv=None):
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("names", nargs="*", metavar="NAME",
+                        help=f"samples to make (default: all of {', '.join(SAMPLES)})")
+    parser.add_argument("--out", default=str(HERE), help="folder to write (default: here)")
+    args = parser.parse_args(argv)
+    unknown = [name for name in args.names if name not in SAMPLES]
+    if unknown:
+        parser.error(f"unknown sample(s) {', '.join(unknown)}; known: {', '.join(SAMPLES)}")
+    load_addon()
+    import bpy
+
+    if bpy.app.version[:2] != (4, 2):
+        print(f"note: saving from Blender {bpy.app.version_string}; commit files saved by 4.2 "
+              "so that 4.2 opens them", file=sys.stderr)
+    for name in args.names or SAMPLES:
+        build(name)
+        path = save(Path(args.out) / f"{name}.blend")
+        print(f"wrote {path} ({path.stat().st_size // 1024} KiB)")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
