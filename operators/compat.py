@@ -1,0 +1,159 @@
+"""Every difference between Blender 4.2, 4.5 and 5.0 that the extension depends on, in one place.
+
+Each module that needs a version shim appends its functions in a section headed with the module's
+name. Nothing outside this file compares ``bpy.app.version``.
+"""
+
+import bpy
+
+VERSION = bpy.app.version[:2]
+
+
+# =========================================================================== render/compositor/bake
+
+def eevee_engine_id() -> str:
+    """``scene.render.engine`` of EEVEE: BLENDER_EEVEE_NEXT in 4.2/4.5, BLENDER_EEVEE in 5.0."""
+    return "BLENDER_EEVEE" if VERSION >= (5, 0) else "BLENDER_EEVEE_NEXT"
+
+
+def render_engine_id(engine: str) -> str:
+    """``scene.render.engine`` for the bake's engine name 'CYCLES' or 'EEVEE'."""
+    return {"CYCLES": "CYCLES", "EEVEE": eevee_engine_id()}[engine]
+
+
+def eevee_data_pass_offset_px() -> float:
+    """Where EEVEE's data passes (Depth, Position) sample inside a pixel, relative to its centre,
+    in pixels along +x and +y: 4.2 samples the pixel's lower left corner (-0.5), later versions
+    the centre (0). Measured: rebuilt positions match the Position pass to float16 precision."""
+    return -0.5 if VERSION < (4, 5) else 0.0
+
+
+def compositor_snapshot(scene) -> dict:
+    """What ``compositor_tree`` may change on ``scene``: restore with ``compositor_restore``."""
+    if VERSION >= (5, 0):
+        return {"group": scene.compositing_node_group}
+    return {"use_nodes": scene.use_nodes, "had_tree": scene.node_tree is not None}
+
+
+def compositor_tree(scene):
+    """The scene's compositor node tree, made (and switched on) when it has none.
+
+    4.x: ``scene.use_nodes = True`` and the embedded ``scene.node_tree`` (a new tree gets
+    Blender's default Render Layers + Composite nodes, which the caller may remove).
+    5.0: ``scene.compositing_node_group``, a new CompositorNodeTree when unset.
+    """
+    if VERSION >= (5, 0):
+        tree = scene.compositing_node_group
+        if tree is None:
+            tree = bpy.data.node_groups.new("Soft Shadows Bake", "CompositorNodeTree")
+            scene.compositing_node_group = tree
+        return tree
+    if not scene.use_nodes:
+        scene.use_nodes = True
+    return scene.node_tree
+
+
+def compositor_restore(scene, snap: dict, made_nodes=()) -> None:
+    """Undo ``compositor_tree``: 5.0 puts the old group back (removing the one it made);
+    4.x restores ``use_nodes`` and, for a tree it made, removes Blender's default nodes
+    (``made_nodes``: names of nodes to remove)."""
+    if VERSION >= (5, 0):
+        made = scene.compositing_node_group
+        scene.compositing_node_group = snap["group"]
+        if made is not None and made is not snap["group"] and made.users == 0:
+            bpy.data.node_groups.remove(made)
+        return
+    tree = scene.node_tree
+    if tree is not None:
+        for name in made_nodes:
+            node = tree.nodes.get(name)
+            if node is not None:
+                tree.nodes.remove(node)
+    scene.use_nodes = snap["use_nodes"]
+
+
+def set_image_format(fmt, file_format: str, color_depth: str, color_mode: str) -> None:
+    """Set an ImageFormatSettings (render or File Output ``format``); 5.0 needs
+    ``media_type = 'IMAGE'`` first. ``color_depth`` '32' (EXR float) or '8' (PNG)."""
+    if VERSION >= (5, 0):
+        fmt.media_type = "IMAGE"
+    fmt.file_format = file_format
+    fmt.color_mode = color_mode
+    fmt.color_depth = color_depth
+    if file_format == "OPEN_EXR":
+        fmt.exr_codec = "ZIP"
+
+
+def new_file_output(tree, directory: str, slots, *, file_format="OPEN_EXR", color_depth="32",
+                    color_mode="RGBA"):
+    """A File Output node writing one single-layer file per slot into ``directory``.
+
+    ``slots``: sequence of (name, kind) with kind 'RGBA' | 'VECTOR' | 'FLOAT'. Returns
+    (node, {name: input socket}). Find the files written with ``written_file``.
+    4.x: ``base_path`` + ``file_slots`` (``<name>####.ext``); 5.0: ``directory`` + ``file_name``
+    + ``file_output_items`` (``<name>.ext`` for a still).
+    """
+    node = tree.nodes.new("CompositorNodeOutputFile")
+    set_image_format(node.format, file_format, color_depth, color_mode)
+    sockets = {}
+    if VERSION >= (5, 0):
+        node.directory = directory
+        node.file_name = ""
+        node.file_output_items.clear()
+        for name, kind in slots:
+            node.file_output_items.new(kind, name)
+    else:
+        node.base_path = directory
+        node.file_slots.clear()
+        for name, _kind in slots:
+            node.file_slots.new(name)
+    for name, _kind in slots:
+        sockets[name] = node.inputs[name]
+    return node, sockets
+
+
+def new_math_node(tree, operation: str):
+    """A float Math node (``operation`` as in Blender, e.g. 'MULTIPLY'); returns
+    (node, input_a, input_b, output). 5.0 (and 4.5) ShaderNodeMath, 4.2 CompositorNodeMath."""
+    if VERSION >= (4, 5):
+        node = tree.nodes.new("ShaderNodeMath")
+    else:
+        node = tree.nodes.new("CompositorNodeMath")
+    node.operation = operation
+    node.use_clamp = False
+    return node, node.inputs[0], node.inputs[1], node.outputs[0]
+
+
+def new_mix_color_node(tree, blend_type: str):
+    """A colour Mix node (``blend_type`` 'MULTIPLY' | 'SUBTRACT' | ...), factor 1, no clamp;
+    returns (node, factor, input_a, input_b, output). 4.5/5.0 ShaderNodeMix (RGBA, sockets
+    picked by identifier), 4.2 CompositorNodeMixRGB."""
+    if VERSION >= (4, 5):
+        node = tree.nodes.new("ShaderNodeMix")
+        node.data_type = "RGBA"
+        node.blend_type = blend_type
+        node.clamp_result = False
+        node.clamp_factor = True
+
+        def pick(sockets, ident):
+            return next(s for s in sockets if s.identifier == ident)
+
+        fac = pick(node.inputs, "Factor_Float")
+        a = pick(node.inputs, "A_Color")
+        b = pick(node.inputs, "B_Color")
+        out = pick(node.outputs, "Result_Color")
+    else:
+        node = tree.nodes.new("CompositorNodeMixRGB")
+        node.blend_type = blend_type
+        node.use_clamp = False
+        node.use_alpha = False
+        fac, a, b = node.inputs[0], node.inputs[1], node.inputs[2]
+        out = node.outputs[0]
+    fac.default_value = 1.0
+    return node, fac, a, b, out
+
+
+def group_output_kind(tree) -> str:
+    """The node that shows the final composite: 'CompositorNodeComposite' (4.x) or
+    'NodeGroupOutput' (5.0)."""
+    return "NodeGroupOutput" if VERSION >= (5, 0) else "CompositorNodeComposite"

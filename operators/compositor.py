@@ -1,0 +1,111 @@
+"""The "Soft Shadows" compositor node group and the composite it makes.
+
+The group (a CompositorNodeTree named GROUP_NAME, rebuilt for the bake's lights) has inputs
+
+- ``Image``: the full render (Combined), scene-linear colour;
+- per soft-shadowed light L: ``L Light`` (L's own direct contribution, colour), ``L Density``
+  (the shadow density f_sd as grey colour: 0 lit, 1 umbra) and ``L Strength`` (0..1);
+
+and one output ``Image`` = Image - sum over L of Strength x Light x Density, which is each
+light's contribution x (1 - strength x f_sd) plus everything else (the other lights, the world,
+emission). Alpha is the input Image's. The mix nodes never clamp: the composite stays linear.
+
+``composite(...)`` adds the group to the scene's compositor next to the user's nodes (which are
+kept, muted for the run), fed by Image nodes, and writes the result as a 32-bit EXR and a PNG
+(the PNG goes through the scene's view transform). Everything added is removed afterwards.
+"""
+
+from __future__ import annotations
+
+import bpy
+
+from . import compat, render
+
+GROUP_NAME = "Soft Shadows"
+
+
+def socket_names(light_name: str) -> tuple[str, str, str]:
+    """The group's (contribution, density, strength) input names for one light."""
+    return f"{light_name} Light", f"{light_name} Density", f"{light_name} Strength"
+
+
+def build_group(light_names, name: str = GROUP_NAME):
+    """The node group for ``light_names`` (in order), made or rebuilt in place; returns it."""
+    group = bpy.data.node_groups.get(name)
+    if group is None or group.bl_idname != "CompositorNodeTree":
+        group = bpy.data.node_groups.new(name, "CompositorNodeTree")
+    group.nodes.clear()
+    group.interface.clear()
+    iface = group.interface
+    iface.new_socket(name="Image", in_out="INPUT", socket_type="NodeSocketColor")
+    for light in light_names:
+        light_in, density_in, strength_in = socket_names(light)
+        iface.new_socket(name=light_in, in_out="INPUT", socket_type="NodeSocketColor")
+        iface.new_socket(name=density_in, in_out="INPUT", socket_type="NodeSocketColor")
+        sock = iface.new_socket(name=strength_in, in_out="INPUT", socket_type="NodeSocketFloat")
+        sock.min_value, sock.max_value, sock.default_value = 0.0, 1.0, 1.0
+    iface.new_socket(name="Image", in_out="OUTPUT", socket_type="NodeSocketColor")
+
+    nodes, links = group.nodes, group.links
+    g_in = nodes.new("NodeGroupInput")
+    g_out = nodes.new("NodeGroupOutput")
+    g_in.location, g_out.location = (-600, 0), (200 + 400 * len(light_names), 0)
+    running = g_in.outputs["Image"]
+    for i, light in enumerate(light_names):
+        light_in, density_in, strength_in = socket_names(light)
+        shade, _fac, a, b, out = compat.new_mix_color_node(group, "MULTIPLY")
+        shade.label = f"{light}: light x density"
+        shade.location = (-200 + 400 * i, -200)
+        links.new(g_in.outputs[light_in], a)
+        links.new(g_in.outputs[density_in], b)
+        sub, fac, a2, b2, out2 = compat.new_mix_color_node(group, "SUBTRACT")
+        sub.label = f"{light}: minus strength x shade"
+        sub.location = (0 + 400 * i, 0)
+        links.new(running, a2)
+        links.new(out, b2)
+        links.new(g_in.outputs[strength_in], fac)
+        running = out2
+    links.new(running, g_out.inputs["Image"])
+    return group
+
+
+def composite(scene, directory, combined, lights, *, exr_name="composite",
+              png_name="composite"):
+    """Write the soft-shadow composite of one frame into ``directory``.
+
+    ``combined``: (H, W, 4) float array (the full render, scene linear); ``lights``: sequence of
+    dicts with ``name``, ``contribution`` ((H, W, 4) array), ``density`` ((H, W) f_sd in [0, 1])
+    and ``strength`` (0..1). Returns (exr path, png path): a 32-bit RGBA EXR and an 8-bit RGBA
+    PNG through the scene's view transform.
+    """
+    names = [light["name"] for light in lights]
+    group = build_group(names)
+    arrays = {"combined": combined}
+    for i, light in enumerate(lights):
+        arrays[f"light{i}"] = light["contribution"]
+        arrays[f"density{i}"] = light["density"]
+    png_dir = str(directory) + "/png"
+    with render.temporary_images(arrays) as images, render.isolated_compositor(scene) as tree:
+        node = tree.nodes.new("CompositorNodeGroup")
+        node.node_tree = group
+        node.label = GROUP_NAME
+
+        def feed(key, socket_name):
+            img = tree.nodes.new("CompositorNodeImage")
+            img.image = images[key]
+            tree.links.new(img.outputs["Image"], node.inputs[socket_name])
+
+        feed("combined", "Image")
+        for i, light in enumerate(lights):
+            light_in, density_in, strength_in = socket_names(light["name"])
+            feed(f"light{i}", light_in)
+            feed(f"density{i}", density_in)
+            node.inputs[strength_in].default_value = float(light["strength"])
+        _exr, exr_inputs = compat.new_file_output(tree, str(directory), [(exr_name, "RGBA")])
+        _png, png_inputs = compat.new_file_output(tree, png_dir, [(png_name, "RGBA")],
+                                                  file_format="PNG", color_depth="8")
+        tree.links.new(node.outputs["Image"], exr_inputs[exr_name])
+        tree.links.new(node.outputs["Image"], png_inputs[png_name])
+        render.run_compositor(scene)
+    return (render.written_file(directory, exr_name),
+            render.written_file(png_dir, png_name, "png"))

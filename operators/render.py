@@ -1,0 +1,263 @@
+"""Render passes through compositor File Output nodes, and read and write single-layer EXRs.
+
+Conventions:
+- Images are numpy arrays (H, W, C) float32 with **row 0 at the bottom** (Blender's pixel order);
+  C = 4 (RGBA) as read. Position passes are world coordinates; Depth is the distance from the
+  camera plane along the view axis (world units; background: 1e10 in Cycles, ~clip_end in EEVEE).
+- Nothing here changes the scene for longer than one call: every node added is removed, every
+  node muted is unmuted, ``render.use_compositing`` is put back.
+
+Why File Output nodes: in background mode the Render Result's pixels are empty, so every pass is
+written by the compositor as a single-layer 32-bit EXR and loaded back with ``images.load``
+(``is_data`` on, ``pixels.foreach_get``). Compositing with no unmuted Render Layers node does not
+render the scene, which makes the compositor a fast image writer too.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+from contextlib import contextmanager
+from pathlib import Path
+
+import bpy
+import numpy as np
+
+from . import compat
+
+# (file name, File Output kind, Render Layers socket)
+POSITION = ("position", "VECTOR", "Position")
+DEPTH = ("depth", "FLOAT", "Depth")
+IMAGE = ("image", "RGBA", "Image")
+ALPHA = ("alpha", "FLOAT", "Alpha")
+
+
+def light_pass(file_name: str, lightgroup: str):
+    """The slot of a Cycles light group's pass ``Combined_<lightgroup>``."""
+    return (file_name, "RGBA", f"Combined_{lightgroup}")
+
+
+def read_exr(path) -> np.ndarray:
+    """Pixels of an image file as (H, W, 4) float32, row 0 at the bottom, no colour transform.
+
+    The image datablock is removed again. Raises OSError naming the file when it has no pixels.
+    """
+    path = str(path)
+    image = bpy.data.images.load(path, check_existing=False)
+    try:
+        image.colorspace_settings.is_data = True
+        w, h = image.size
+        if w == 0 or h == 0:
+            raise OSError(f"{path}: no pixels could be read")
+        buf = np.empty(w * h * image.channels, dtype=np.float32)
+        image.pixels.foreach_get(buf)
+        arr = buf.reshape(h, w, image.channels)
+    finally:
+        bpy.data.images.remove(image)
+    if arr.shape[2] < 4:  # grey or RGB files: pad to RGBA
+        pad = np.ones((h, w, 4), dtype=np.float32)
+        pad[..., : arr.shape[2]] = arr
+        if arr.shape[2] == 1:
+            pad[..., 1:3] = arr
+        arr = pad
+    return arr
+
+
+def written_file(directory, name: str, ext: str = "exr") -> Path:
+    """The file a File Output slot ``name`` wrote in ``directory`` (``name.ext`` or
+    ``name####.ext``); raises FileNotFoundError naming the slot and folder."""
+    pattern = re.compile(re.escape(name) + r"\d*\." + re.escape(ext) + "$")
+    found = sorted(p for p in Path(directory).iterdir() if pattern.fullmatch(p.name))
+    if not found:
+        raise FileNotFoundError(f"render pass '{name}' was not written to {directory}")
+    return found[-1]
+
+
+@contextmanager
+def isolated_compositor(scene):
+    """The scene's compositor tree with every existing node muted, for the duration.
+
+    Yields the tree. At exit: the nodes added inside are removed, mute flags restored, a tree
+    made for the purpose taken away again, ``render.use_compositing`` put back. The user's nodes
+    and links are never removed.
+    """
+    snap = compat.compositor_snapshot(scene)
+    had_tree = snap.get("had_tree", True) and not (
+        compat.VERSION >= (5, 0) and snap["group"] is None)
+    use_compositing = scene.render.use_compositing
+    tree = compat.compositor_tree(scene)
+    original = {n.name for n in tree.nodes} if had_tree else set()
+    mutes = {n.name: n.mute for n in tree.nodes if n.name in original}
+    made_defaults = [n.name for n in tree.nodes if n.name not in original]
+    for node in tree.nodes:
+        if node.name in original and node.bl_idname not in ("NodeFrame", "NodeReroute"):
+            node.mute = True
+    scene.render.use_compositing = True
+    try:
+        yield tree
+    finally:
+        for node in list(tree.nodes):
+            if node.name not in original and node.name not in made_defaults:
+                tree.nodes.remove(node)
+        for name, mute in mutes.items():
+            node = tree.nodes.get(name)
+            if node is not None:
+                node.mute = mute
+        scene.render.use_compositing = use_compositing
+        compat.compositor_restore(scene, snap, made_nodes=made_defaults)
+
+
+def run_compositor(scene, view_layer=None) -> None:
+    """Render (or, with no unmuted Render Layers node, only composite) the current frame."""
+    kwargs = {"write_still": False, "scene": scene.name}
+    if view_layer is not None:
+        kwargs["layer"] = view_layer.name
+    result = bpy.ops.render.render(**kwargs)
+    if "CANCELLED" in result:
+        raise RuntimeError(f"Scene '{scene.name}': render was cancelled by Blender")
+
+
+def render_passes(scene, directory, slots, *, view_layer=None) -> dict[str, Path]:
+    """Render the current frame and write each pass in ``slots`` as a single-layer 32-bit EXR.
+
+    ``slots``: (file name, kind, Render Layers socket) triples (see POSITION, DEPTH, IMAGE,
+    ``light_pass``); the passes must already be enabled on the view layer (``enable_passes``).
+    ``directory`` should be empty (files are found by name). Returns {file name: path}.
+    """
+    view_layer = view_layer or scene.view_layers[0]
+    directory = str(directory)
+    os.makedirs(directory, exist_ok=True)
+    with isolated_compositor(scene) as tree:
+        rl = tree.nodes.new("CompositorNodeRLayers")
+        rl.scene = scene
+        rl.layer = view_layer.name
+        node, inputs = compat.new_file_output(tree, directory, [(n, k) for n, k, _ in slots])
+        for name, _kind, socket in slots:
+            out = rl.outputs.get(socket)
+            if out is None:
+                raise RuntimeError(f"View layer '{view_layer.name}': render pass '{socket}' is "
+                                   "not available (is it enabled for this engine?)")
+            tree.links.new(out, inputs[name])
+        run_compositor(scene, view_layer)
+    return {name: written_file(directory, name) for name, _k, _s in slots}
+
+
+def enable_passes(view_layer, *, position=False, depth=False) -> None:
+    """Switch on the Position and/or Depth pass of ``view_layer`` (never switches any off)."""
+    if position:
+        view_layer.use_pass_position = True
+    if depth:
+        view_layer.use_pass_z = True
+
+
+def image_from_array(name: str, arr: np.ndarray):
+    """A float, non-colour image datablock holding ``arr`` ((H, W), (H, W, 3) or (H, W, 4),
+    row 0 at the bottom). Grey arrays go to R, G and B with alpha 1. The caller removes it."""
+    arr = np.asarray(arr, dtype=np.float32)
+    h, w = arr.shape[:2]
+    rgba = np.ones((h, w, 4), dtype=np.float32)
+    if arr.ndim == 2:
+        rgba[..., 0] = rgba[..., 1] = rgba[..., 2] = arr
+    else:
+        rgba[..., : min(arr.shape[2], 4)] = arr[..., :4]
+    image = bpy.data.images.new(name, w, h, alpha=True, float_buffer=True)
+    image.colorspace_settings.is_data = True
+    image.pixels.foreach_set(rgba.ravel())
+    image.update()
+    return image
+
+
+@contextmanager
+def temporary_images(arrays: dict):
+    """Image datablocks for {name: array} (see ``image_from_array``), removed at exit."""
+    images = {}
+    try:
+        for name, arr in arrays.items():
+            images[name] = image_from_array(f".softshadow_{name}", arr)
+        yield images
+    finally:
+        for image in images.values():
+            bpy.data.images.remove(image)
+
+
+@contextmanager
+def loaded_images(paths: dict, *, data: bool):
+    """Image datablocks loaded from {name: path} (``data``: non-colour), removed at exit."""
+    images = {}
+    try:
+        for name, path in paths.items():
+            image = bpy.data.images.load(str(path), check_existing=False)
+            image.colorspace_settings.is_data = data
+            images[name] = image
+        yield images
+    finally:
+        for image in images.values():
+            bpy.data.images.remove(image)
+
+
+def write_exrs(scene, directory, arrays: dict) -> dict[str, Path]:
+    """Write each {file name: array} as a single-layer 32-bit RGBA EXR in ``directory`` through
+    the compositor (no render). Returns {file name: path}."""
+    directory = str(directory)
+    os.makedirs(directory, exist_ok=True)
+    with temporary_images(arrays) as images, isolated_compositor(scene) as tree:
+        node, inputs = compat.new_file_output(tree, directory, [(n, "RGBA") for n in arrays])
+        for name, image in images.items():
+            img_node = tree.nodes.new("CompositorNodeImage")
+            img_node.image = image
+            tree.links.new(img_node.outputs["Image"], inputs[name])
+        run_compositor(scene)
+    return {name: written_file(directory, name) for name in arrays}
+
+
+def camera_frame(scene, camera_obj):
+    """(xmin, xmax, ymin, ymax, z) of the camera's view frame in camera space (z < 0 for a
+    perspective camera at the frame's distance), with the scene's aspect and shift."""
+    corners = [tuple(v) for v in camera_obj.data.view_frame(scene=scene)]
+    xs = [c[0] for c in corners]
+    ys = [c[1] for c in corners]
+    return min(xs), max(xs), min(ys), max(ys), corners[0][2]
+
+
+def positions_from_depth(scene, camera_obj, depth: np.ndarray, offset_px: float = 0.0):
+    """World positions (H, W, 3) float64 rebuilt from a planar Depth pass (H, W) and the camera.
+
+    Pixel (row r from the bottom, column c) is sampled at ((c + 0.5 + offset_px) / W,
+    (r + 0.5 + offset_px) / H) of the view frame. Background pixels get meaningless positions:
+    mask them with ``foreground_mask``.
+    """
+    depth = np.asarray(depth, dtype=np.float64)
+    h, w = depth.shape
+    xmin, xmax, ymin, ymax, z = camera_frame(scene, camera_obj)
+    u = (np.arange(w) + 0.5 + offset_px) / w
+    v = (np.arange(h) + 0.5 + offset_px) / h
+    x = xmin + u[None, :] * (xmax - xmin)
+    y = ymin + v[:, None] * (ymax - ymin)
+    x, y = np.broadcast_to(x, (h, w)), np.broadcast_to(y, (h, w))
+    if camera_obj.data.type == "ORTHO":
+        local = np.stack([x, y, -depth], axis=-1)
+    else:
+        scale = depth / -z
+        local = np.stack([x * scale, y * scale, z * scale], axis=-1)
+    m = np.array(camera_obj.matrix_world, dtype=np.float64)
+    return local @ m[:3, :3].T + m[:3, 3]
+
+
+def foreground_mask(depth: np.ndarray, camera_obj, positions=None) -> np.ndarray:
+    """True where a pixel shows geometry: finite Depth in (0, clip_end) and, when given, finite
+    positions. Background (Cycles Depth 1e10, EEVEE ~clip_end) and NaN/inf are False."""
+    depth = np.asarray(depth, dtype=np.float64)
+    clip_end = float(camera_obj.data.clip_end)
+    with np.errstate(invalid="ignore"):
+        mask = np.isfinite(depth) & (depth > 0.0) & (depth < clip_end * (1.0 - 1e-4))
+    if positions is not None:
+        mask &= np.all(np.isfinite(positions), axis=-1)
+    return mask
+
+
+def box_filter(arr: np.ndarray, k: int) -> np.ndarray:
+    """Average k x k blocks of an (H*k, W*k, ...) array into (H, W, ...)."""
+    if k == 1:
+        return arr
+    h, w = arr.shape[0] // k, arr.shape[1] // k
+    return arr.reshape(h, k, w, k, *arr.shape[2:]).mean(axis=(1, 3))
