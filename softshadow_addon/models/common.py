@@ -164,17 +164,17 @@ def segment_nu(light, p, q, x) -> np.ndarray:
         nn = geo.dot(n, n)
         h = v - geo.safe_divide(geo.dot(v, n), nn)[:, None] * n   # x-bar - p
     else:
+        # A = (x-s).(p-s), B = (p-s).(p-s), C = E = (q-p).(p-s), D = (x-s).(q-p), F = (q-p).(q-p);
+        # lambda = (AF - CD) / (BF - CE), mu = (AE - BD) / (CE - BF). The three combinations are
+        # evaluated through the Binet-Cauchy identity (a x b).(c x d) = (a.c)(b.d) - (a.d)(b.c):
+        # BF - CE = |w x J|^2, AF - CD = (w x J).(xs x J), AE - BD = -(w x J).(w x xs), the
+        # same numbers without the cancellation of the plain products near a collinear light.
         w = p - light.center                       # p - s
         xs = v + w                                 # x - s
-        a = geo.dot(xs, w)
-        b = geo.dot(w, w)
-        cc = geo.dot(j, w)
-        dd = geo.dot(xs, j)
-        e = cc
-        ff = geo.dot(j, j)
-        det = b * ff - cc * e
-        lam = geo.safe_divide(a * ff - cc * dd, det)
-        mu = geo.safe_divide(a * e - b * dd, cc * e - b * ff)
+        wxj = np.cross(w, j)
+        det = geo.dot(wxj, wxj)                    # BF - CE
+        lam = geo.safe_divide(geo.dot(np.cross(xs, j), wxj), det)
+        mu = geo.safe_divide(geo.dot(np.cross(w, xs), wxj), det)
         g = lam[:, None] * w + mu[:, None] * j      # x-bar - s
         h = g - w                                  # x-bar - p
     jxg = np.cross(j, g)
