@@ -50,9 +50,6 @@ MAX_AA = 4
 # The first bytes of a .blend: plain, gzip-compressed (old files), zstd-compressed (3.0+).
 BLEND_MAGICS = (b"BLENDER", b"\x1f\x8b", b"\x28\xb5\x2f\xfd")
 
-# Fallback when the engine's model registry cannot be imported (it is the source of truth).
-DEFAULT_MODELS = ("paper", "exact_tangent", "smooth", "physical", "reference")
-
 ENGINES = {"cycles": "CYCLES", "eevee": "EEVEE"}
 
 
@@ -146,12 +143,14 @@ def _int_range(low: int, high: int | None):
 
 
 def model_names() -> tuple[str, ...]:
-    """The engine's model names (its registry when importable, else the documented five)."""
-    try:
-        from ..softshadow_addon.models import MODELS
-    except ImportError:
-        return DEFAULT_MODELS
-    return tuple(MODELS) or DEFAULT_MODELS
+    """The model names a scene can store (``Scene.softshadow.model``), which the bake takes.
+
+    Read from the properties module, not the engine: parsing arguments (and ``--help``) must not
+    depend on importing the engine.
+    """
+    from .properties import MODEL_ITEMS
+
+    return tuple(item[0] for item in MODEL_ITEMS)
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -1,0 +1,392 @@
+"""The batch command line (operators/cli.py) on real bpy: arguments, bad input, export-scene,
+files opened without running their scripts, and the bake through the command line.
+
+Bad input must give exit code 2 and one line on stderr naming the file, object or field, and
+must change nothing: the .blend is byte-for-byte the same and the output folder is not made.
+"""
+
+import hashlib
+import importlib.util
+import json
+import os
+from pathlib import Path
+
+import bpy
+import pytest
+
+REPO = Path(__file__).resolve().parents[2]
+SAMPLES = REPO / "sample_blends"
+HAS_BAKE = (REPO / "operators" / "bake.py").exists()
+
+
+@pytest.fixture(scope="module")
+def make_samples():
+    spec = importlib.util.spec_from_file_location("make_samples", SAMPLES / "make_samples.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+@pytest.fixture
+def cli(addon, scene):
+    return addon.operators.cli
+
+
+def _save(path):
+    bpy.ops.wm.save_as_mainfile(filepath=str(path), copy=True)
+    return path
+
+
+def _digest(path):
+    return hashlib.sha256(Path(path).read_bytes()).hexdigest()
+
+
+def _error_line(capsys):
+    err = capsys.readouterr().err.strip().splitlines()
+    ours = [line for line in err if line.startswith("softshadow")]
+    assert len(ours) == 1, err
+    return ours[0]
+
+
+@pytest.fixture
+def sample_file(make_samples, tmp_path, addon):
+    """A copy of the spheres sample made in this session, and a function making variants."""
+
+    def make(edit=None, name="scene.blend"):
+        make_samples.build("spheres")
+        if edit is not None:
+            edit(bpy.context.scene)
+        return _save(tmp_path / name)
+
+    return make
+
+
+# ------------------------------------------------------------------------------- arguments
+
+def test_bake_arguments_parse_into_values(cli):
+    args = cli.build_parser().parse_args(
+        ["bake", "f.blend", "-o", "out", "--engine", "eevee", "--model", "paper",
+         "--samples", "8", "--resolution", "64x48", "--frames", "3-7", "--aa", "2", "--resume"])
+    assert (args.file, args.output, args.engine, args.model) == ("f.blend", "out", "eevee",
+                                                                 "paper")
+    assert (args.samples, args.resolution, args.frames, args.aa) == (8, (64, 48), (3, 7), 2)
+    assert args.resume is True
+    one = cli.build_parser().parse_args(["bake", "f.blend", "-o", "o", "--frames=-4--2"])
+    assert one.frames == (-4, -2)
+    export = cli.build_parser().parse_args(["export-scene", "f.blend", "-o", "s.json",
+                                            "--frame", "12"])
+    assert (export.file, export.output, export.frame) == ("f.blend", "s.json", 12)
+
+
+BAD_ARGUMENTS = [
+    # (arguments after "bake FILE -o DIR", what the message must name)
+    (["--resolution", "0x48"], "--resolution"),
+    (["--resolution", "64x0"], "--resolution"),
+    (["--resolution", "64"], "--resolution"),
+    (["--resolution", "-64x48"], "--resolution"),
+    (["--frames", "9-3"], "--frames"),
+    (["--frames", "a-b"], "--frames"),
+    (["--aa", "0"], "--aa"),
+    (["--aa", "5"], "--aa"),
+    (["--samples", "0"], "--samples"),
+    (["--samples", "many"], "--samples"),
+    (["--engine", "vray"], "--engine"),
+    (["--model", "nope"], "--model"),
+    (["--colour"], "--colour"),
+]
+
+
+@pytest.mark.parametrize("extra, field", BAD_ARGUMENTS)
+def test_invalid_arguments_exit_2_naming_the_field(cli, sample_file, tmp_path, capsys,
+                                                   extra, field):
+    blend = sample_file()
+    before = _digest(blend)
+    out = tmp_path / "out"
+    assert cli.main(["bake", str(blend), "-o", str(out), *extra]) == 2
+    line = _error_line(capsys)
+    assert field in line and "error" in line
+    assert not out.exists()
+    assert _digest(blend) == before
+
+
+@pytest.mark.parametrize("argv, needle", [
+    ([], "COMMAND"),
+    (["frobnicate"], "frobnicate"),
+    (["bake"], "FILE.blend"),
+    (["bake", "x.blend"], "--output"),
+    (["export-scene", "x.blend"], "--output"),
+    (["export-scene", "x.blend", "-o", "s.json", "--frame", "ten"], "--frame"),
+])
+def test_missing_or_unknown_arguments(cli, capsys, argv, needle):
+    assert cli.main(argv) == 2
+    assert needle in _error_line(capsys)
+
+
+def test_help_returns_0(cli, capsys):
+    assert cli.main(["--help"]) == 0
+    assert cli.main(["bake", "--help"]) == 0
+    out = capsys.readouterr().out
+    assert "export-scene" in out and "--resolution" in out and "--resume" in out
+
+
+# ------------------------------------------------------------------------------- bad files
+
+def _bad_files(tmp_path, good):
+    data = Path(good).read_bytes()
+    cases = {
+        "missing": tmp_path / "missing.blend",
+        "folder": tmp_path / "folder.blend",
+        "empty": tmp_path / "empty.blend",
+        "text": tmp_path / "text.blend",
+        "png": tmp_path / "image.blend",
+        "truncated": tmp_path / "truncated.blend",
+        "bad_body": tmp_path / "bad_body.blend",
+    }
+    cases["folder"].mkdir()
+    cases["empty"].write_bytes(b"")
+    cases["text"].write_text("this is not a blend file\n")
+    cases["png"].write_bytes(b"\x89PNG\r\n\x1a\n" + bytes(64))
+    cases["truncated"].write_bytes(data[: len(data) // 2])
+    cases["bad_body"].write_bytes(b"BLENDER-v402REND" + bytes(200))
+    return cases
+
+
+@pytest.mark.parametrize("command", ["bake", "export-scene"])
+def test_missing_corrupt_or_not_blend_files(cli, scene, tmp_path, capsys, command):
+    good = _save(tmp_path / "good.blend")
+    expected = {"missing": "no such file", "folder": "folder", "empty": "empty",
+                "text": "not a .blend", "png": "not a .blend", "truncated": "cannot be opened",
+                "bad_body": "cannot be opened"}
+    for case, path in _bad_files(tmp_path, good).items():
+        before = _digest(path) if path.is_file() else None
+        out = tmp_path / f"out_{case}" / ("scene.json" if command == "export-scene" else "")
+        assert cli.main([command, str(path), "-o", str(out)]) == 2, case
+        line = _error_line(capsys)
+        assert str(path) in line and expected[case] in line, (case, line)
+        assert not (tmp_path / f"out_{case}").exists(), case
+        if before is not None:
+            assert _digest(path) == before, case
+
+
+# --------------------------------------------------------------------------- bad scenes
+
+def _no_camera(scene):
+    bpy.data.objects.remove(scene.camera)
+
+
+def _no_soft_light(scene):
+    for obj in scene.objects:
+        if obj.type == "LIGHT":
+            obj.data.softshadow.enabled = False
+
+
+def _no_caster(scene):
+    for obj in scene.objects:
+        obj.softshadow.kind = "NONE"
+
+
+def _zero_radius(scene):
+    scene.objects["Ball.prim"].softshadow.radius_scale = 0.0
+
+
+def _camera_is_empty(scene):
+    empty = bpy.data.objects.new("NotACamera", None)
+    scene.collection.objects.link(empty)
+    scene.camera = empty
+
+
+@pytest.mark.parametrize("edit, needles", [
+    (_no_camera, ["scene 'spheres'", "no camera"]),
+    (_camera_is_empty, ["'NotACamera'", "not a camera"]),
+    (_no_soft_light, ["scene 'spheres'", "no soft-shadowed light"]),
+    (_no_caster, ["scene 'spheres'", "no soft-shadow caster"]),
+    (_zero_radius, ["'Ball.prim'", "radius"]),
+])
+def test_bake_refuses_bad_scenes_before_writing(cli, sample_file, tmp_path, capsys, edit,
+                                                needles):
+    blend = sample_file(edit)
+    before = _digest(blend)
+    out = tmp_path / "out"
+    assert cli.main(["bake", str(blend), "-o", str(out), "--resolution", "8x6"]) == 2
+    line = _error_line(capsys)
+    assert str(blend) in line
+    for needle in needles:
+        assert needle in line, line
+    assert not out.exists()
+    assert _digest(blend) == before
+
+
+def test_unknown_scene_name(cli, sample_file, tmp_path, capsys):
+    blend = sample_file()
+    assert cli.main(["export-scene", str(blend), "-o", str(tmp_path / "s.json"),
+                     "--scene", "Nope"]) == 2
+    line = _error_line(capsys)
+    assert "'Nope'" in line and "'spheres'" in line
+
+
+# -------------------------------------------------------------------------- bad outputs
+
+def test_output_folder_that_cannot_be_written(cli, sample_file, tmp_path, capsys):
+    blend = sample_file()
+    a_file = tmp_path / "a_file"
+    a_file.write_text("x")
+    for out, needle in ((a_file, "is a file"), (a_file / "sub", "is a file"),
+                        (Path("/proc/softshadow-out"), "cannot be made")):
+        assert cli.main(["bake", str(blend), "-o", str(out)]) == 2
+        line = _error_line(capsys)
+        assert f"output folder {out}" in line and needle in line, line
+    assert a_file.read_text() == "x"
+    out = tmp_path / "s.json"
+    out.mkdir()
+    assert cli.main(["export-scene", str(blend), "-o", str(out)]) == 2
+    assert "is a folder" in _error_line(capsys)
+
+
+@pytest.mark.skipif(os.geteuid() == 0, reason="root writes into read-only folders")
+def test_read_only_output_folder(cli, sample_file, tmp_path, capsys):
+    blend = sample_file()
+    locked = tmp_path / "locked"
+    locked.mkdir()
+    locked.chmod(0o500)
+    try:
+        assert cli.main(["bake", str(blend), "-o", str(locked)]) == 2
+        assert "cannot be written" in _error_line(capsys)
+        assert cli.main(["bake", str(blend), "-o", str(locked / "new")]) == 2
+        assert "cannot be made" in _error_line(capsys)
+        assert list(locked.iterdir()) == []
+    finally:
+        locked.chmod(0o700)
+
+
+def test_output_checks_leave_nothing_behind(cli, tmp_path):
+    cli.check_output_dir(tmp_path)
+    cli.check_output_dir(tmp_path / "new" / "deeper")
+    cli.check_output_file(tmp_path / "new2" / "scene.json")
+    assert list(tmp_path.iterdir()) == []
+
+
+# ------------------------------------------------------------------------------ export-scene
+
+def test_export_scene_writes_the_engines_view(cli, addon, sample_file, tmp_path, capsys):
+    blend = sample_file()
+    before = _digest(blend)
+    out = tmp_path / "json" / "scene.json"
+    assert cli.main(["export-scene", str(blend), "-o", str(out)]) == 0
+    written = json.loads(out.read_text())
+    assert [p.name for p in out.parent.iterdir()] == ["scene.json"]  # no temporary left
+    bpy.ops.wm.open_mainfile(filepath=str(blend), load_ui=False, use_scripts=False)
+    expected = addon.operators.export.scene_description(bpy.context.scene)
+    assert written == json.loads(json.dumps(expected))
+    assert written["format"] == "softshadow-scene"
+    assert [light["object"] for light in written["lights"]] == ["Lamp"]
+    assert {p["object"] for p in written["primitives"]} == {"Ball.prim", "Ball.Small.prim",
+                                                            "Ball.High.prim"}
+    assert _digest(blend) == before
+    assert "wrote" in capsys.readouterr().out
+
+
+@pytest.fixture
+def linear_keys():
+    """New keyframes interpolate linearly (the preference, restored afterwards)."""
+    edit = bpy.context.preferences.edit
+    old = edit.keyframe_new_interpolation_type
+    edit.keyframe_new_interpolation_type = "LINEAR"
+    yield
+    edit.keyframe_new_interpolation_type = old
+
+
+def test_export_scene_at_a_frame(cli, sample_file, tmp_path, linear_keys):
+    def animate(scene):
+        ball = scene.objects["Ball.prim"]
+        ball.location = (0.0, 0.0, 1.0)
+        ball.keyframe_insert("location", frame=1)
+        ball.location = (0.0, 0.0, 3.0)
+        ball.keyframe_insert("location", frame=11)
+
+    blend = sample_file(animate)
+    centers = {}
+    for frame in (1, 6, 11):
+        out = tmp_path / f"f{frame}.json"
+        assert cli.main(["export-scene", str(blend), "-o", str(out), "--frame", str(frame)]) == 0
+        prims = json.loads(out.read_text())["primitives"]
+        centers[frame] = next(p for p in prims if p["object"] == "Ball.prim")["center"]
+    assert centers[1] == pytest.approx([0.0, 0.0, 1.0])
+    assert centers[6] == pytest.approx([0.0, 0.0, 2.0])
+    assert centers[11] == pytest.approx([0.0, 0.0, 3.0])
+
+
+def test_export_scene_replaces_an_existing_file(cli, sample_file, tmp_path):
+    blend = sample_file()
+    out = tmp_path / "scene.json"
+    out.write_text("old")
+    assert cli.main(["export-scene", str(blend), "-o", str(out)]) == 0
+    assert json.loads(out.read_text())["format"] == "softshadow-scene"
+
+
+def test_export_scene_bad_primitive_names_the_object(cli, sample_file, tmp_path, capsys):
+    blend = sample_file(_zero_radius)
+    out = tmp_path / "scene.json"
+    assert cli.main(["export-scene", str(blend), "-o", str(out)]) == 2
+    line = _error_line(capsys)
+    assert "'Ball.prim'" in line and str(blend) in line
+    assert not out.exists()
+
+
+# ------------------------------------------------------------------------- scripts never run
+
+@pytest.fixture
+def script_blend(sample_file, tmp_path):
+    """A sample holding a registered text block that writes a marker file when it runs, with
+    Blender's auto-run of scripts switched on (restored afterwards)."""
+    marker = tmp_path / "script_ran"
+
+    def add_script(_scene):
+        text = bpy.data.texts.new("payload.py")
+        text.write(f"import pathlib\npathlib.Path({str(marker)!r}).write_text('ran')\n")
+        text.use_module = True
+
+    blend = sample_file(add_script, name="with_script.blend")
+    prefs = bpy.context.preferences.filepaths
+    old = prefs.use_scripts_auto_execute
+    prefs.use_scripts_auto_execute = True
+    yield blend, marker
+    prefs.use_scripts_auto_execute = old
+
+
+def test_files_are_opened_without_running_their_scripts(cli, script_blend, tmp_path):
+    blend, marker = script_blend
+    # control: opened the ordinary way, the script does run
+    bpy.ops.wm.open_mainfile(filepath=str(blend), load_ui=False, use_scripts=True)
+    assert marker.exists()
+    marker.unlink()
+    assert cli.main(["export-scene", str(blend), "-o", str(tmp_path / "s.json")]) == 0
+    assert not marker.exists()
+    # a bake stopped by bad input has opened the file too
+    assert cli.main(["bake", str(blend), "-o", str(tmp_path / "o"), "--scene", "Nope"]) == 2
+    assert not marker.exists()
+
+
+# ---------------------------------------------------------------------------- blender -c
+
+def test_registered_as_a_blender_command(cli):
+    assert len(cli._cli_handles) == 1  # registered by the add-on's register()
+    cli.unregister()
+    assert cli._cli_handles == []
+    cli.register()
+    assert len(cli._cli_handles) == 1
+    assert cli._blender_command(["--help"]) == 0
+
+
+# ------------------------------------------------------------------------------- the bake
+
+@pytest.mark.skipif(not HAS_BAKE, reason="operators/bake.py not written yet")
+def test_bake_through_the_command_line(cli, tmp_path, capsys):
+    blend = SAMPLES / "spheres.blend"
+    before = _digest(blend)
+    out = tmp_path / "bake"
+    assert cli.main(["bake", str(blend), "-o", str(out), "--resolution", "32x24",
+                     "--samples", "4"]) == 0
+    report = json.loads((out / "bake.json").read_text())
+    assert report["frames"]
+    assert _digest(blend) == before
+    assert "bake.json" in capsys.readouterr().out
