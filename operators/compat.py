@@ -157,3 +157,11 @@ def group_output_kind(tree) -> str:
     """The node that shows the final composite: 'CompositorNodeComposite' (4.x) or
     'NodeGroupOutput' (5.0)."""
     return "NodeGroupOutput" if VERSION >= (5, 0) else "CompositorNodeComposite"
+
+
+# =========================================================================== properties
+
+def blend_relative_path_options() -> set:
+    """``options`` for a file/folder StringProperty that holds '//'-relative paths: 4.5 and 5.0
+    need 'PATH_SUPPORTS_BLEND_RELATIVE' (else they warn on '//'), 4.2 does not know it."""
+    return {"PATH_SUPPORTS_BLEND_RELATIVE"} if VERSION >= (4, 5) else set()

@@ -301,6 +301,10 @@ def primitive_entries(obj, depsgraph=None, kind=None):
     build = _PRIMITIVE_BUILDERS.get(kind)
     if build is None:
         raise ExportError(f"Object '{obj.name}': kind {kind} is not a primitive")
+    target = ss.shadow_of
+    if target is not None and target.type != "MESH":
+        raise ExportError(f"Object '{obj.name}': shadow_of '{target.name}' is a "
+                          f"{target.type.lower()}, not a mesh")
     entries = build(obj, _evaluated(obj, depsgraph))
     group = ss.group.strip()
     for e in entries:

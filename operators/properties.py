@@ -24,6 +24,8 @@ from bpy.props import (
     StringProperty,
 )
 
+from .compat import blend_relative_path_options
+
 KIND_ITEMS = (
     ("NONE", "None", "Not a shadow primitive"),
     ("SPHERE", "Sphere", "An empty of display type Sphere: centre and radius "
@@ -129,7 +131,9 @@ class SOFTSHADOW_PG_scene(bpy.types.PropertyGroup):
     samples: IntProperty(name="Light Samples", default=64, min=1, soft_max=1024,
                          description="Light samples of the reference model")
     output_dir: StringProperty(name="Output Folder", default="//softshadow/", subtype="DIR_PATH",
-                               description="Where the bake writes its passes and composites")
+                               options=blend_relative_path_options(),
+                               description="Where the bake writes its passes and composites "
+                                           "('//' = the .blend's folder)")
     aa: IntProperty(name="Anti-Aliasing", default=1, min=1, max=4,
                     description="Position-pass supersampling per axis (1 = none)")
     engine: EnumProperty(name="Engine", items=ENGINE_ITEMS, default="CYCLES",
