@@ -1,0 +1,219 @@
+"""The project's layout rules, checked on the source (no bpy needed).
+
+- The engine (softshadow_addon/) imports only numpy, the standard library and itself, and
+  importing every engine module never imports bpy.
+- The extension's root __init__.py imports no bpy when imported.
+- The add-on's modules (operators/) import only Blender's modules, numpy and the standard
+  library (anything else only inside ``try: ... except ImportError``), and reach their own
+  package by relative imports (Blender imports it as ``bl_ext.<repo>.softshadow``).
+- Version differences live only in operators/compat.py.
+- Every operators/ module with ``classes`` is in the registry's MODULE_NAMES.
+- The launcher is an executable Python 3 script using the standard library only.
+"""
+
+import ast
+import os
+import subprocess
+import sys
+import tomllib
+from pathlib import Path
+
+import pytest
+
+REPO = Path(__file__).resolve().parents[2]
+ENGINE = REPO / "softshadow_addon"
+OPERATORS = REPO / "operators"
+STDLIB = set(sys.stdlib_module_names)
+# Modules that ship with Blender itself (the add-on may use them at runtime).
+BLENDER_MODULES = {"bpy", "mathutils", "bmesh", "bpy_extras", "gpu", "gpu_extras", "addon_utils",
+                   "bl_math", "blf", "idprop", "imbuf", "aud", "bl_ui", "bpy_types", "bl_operators"}
+GUARDS = {"ImportError", "ModuleNotFoundError", "Exception"}
+
+
+def _sources(root: Path):
+    return sorted(p for p in root.rglob("*.py") if "__pycache__" not in p.parts)
+
+
+def _imports(path: Path, *, skip_guarded: bool):
+    """(top-level module, level, line) for each import; ``level`` > 0 for relative imports.
+
+    With ``skip_guarded``, imports inside ``try`` blocks that catch ImportError are left out
+    (optional dependencies)."""
+    tree = ast.parse(path.read_text(), filename=str(path))
+    found = []
+
+    def guarded(node: ast.Try) -> bool:
+        for handler in node.handlers:
+            if handler.type is None:
+                return True
+            names = handler.type.elts if isinstance(handler.type, ast.Tuple) else [handler.type]
+            if any(isinstance(n, ast.Name) and n.id in GUARDS for n in names):
+                return True
+        return False
+
+    def visit(node, in_guard: bool):
+        if isinstance(node, ast.Import):
+            for alias in node.names:
+                found.append((alias.name.split(".")[0], 0, node.lineno, in_guard))
+        elif isinstance(node, ast.ImportFrom):
+            found.append(((node.module or "").split(".")[0], node.level, node.lineno, in_guard))
+        if isinstance(node, ast.Try) and guarded(node):
+            for child in node.body:
+                visit(child, True)
+            for child in node.handlers + node.orelse + node.finalbody:
+                visit(child, in_guard)
+            return
+        for child in ast.iter_child_nodes(node):
+            visit(child, in_guard)
+
+    visit(tree, False)
+    return [(mod, level, line) for mod, level, line, g in found if not (skip_guarded and g)]
+
+
+def _rel(path: Path) -> str:
+    return path.relative_to(REPO).as_posix()
+
+
+def test_engine_imports_only_numpy_and_the_standard_library():
+    bad = []
+    for path in _sources(ENGINE):
+        for mod, level, line in _imports(path, skip_guarded=False):
+            if level == 0 and mod not in STDLIB and mod not in {"numpy", "softshadow_addon"}:
+                bad.append(f"{_rel(path)}:{line}: imports {mod}")
+    assert not bad, "the engine is numpy only:\n" + "\n".join(bad)
+
+
+def _poisoned_env(tmp_path: Path) -> dict:
+    """An environment where ``import bpy`` (or mathutils) fails loudly."""
+    poison = tmp_path / "poison"
+    poison.mkdir()
+    for name in ("bpy", "mathutils", "bmesh"):
+        (poison / f"{name}.py").write_text(f"raise ImportError('{name} imported')\n")
+    env = dict(os.environ)
+    env["PYTHONPATH"] = os.pathsep.join([str(poison), str(REPO)])
+    return env
+
+
+def test_importing_every_engine_module_never_imports_bpy(tmp_path):
+    script = (
+        "import importlib, pkgutil, sys\n"
+        "import softshadow_addon as pkg\n"
+        "names = [m.name for m in pkgutil.walk_packages(pkg.__path__, 'softshadow_addon.')]\n"
+        "for name in names:\n"
+        "    if not name.endswith('__main__'):\n"
+        "        importlib.import_module(name)\n"
+        "bad = [m for m in ('bpy', 'mathutils', 'bmesh') if m in sys.modules]\n"
+        "assert not bad, bad\n"
+        "print(len(names))\n"
+    )
+    proc = subprocess.run([sys.executable, "-c", script], env=_poisoned_env(tmp_path),
+                          capture_output=True, text=True, cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    assert int(proc.stdout.split()[-1]) >= 1
+
+
+def test_extension_root_imports_no_bpy(tmp_path):
+    links = tmp_path / "pkg"
+    links.mkdir()
+    (links / "softshadow").symlink_to(REPO, target_is_directory=True)
+    env = _poisoned_env(tmp_path)
+    env["PYTHONPATH"] = os.pathsep.join([env["PYTHONPATH"], str(links)])
+    script = ("import sys, softshadow\n"
+              "assert callable(softshadow.register) and callable(softshadow.unregister)\n"
+              "assert 'bpy' not in sys.modules\n")
+    proc = subprocess.run([sys.executable, "-c", script], env=env, capture_output=True,
+                          text=True, cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr
+
+
+def test_addon_modules_import_only_what_blender_ships():
+    allowed = STDLIB | BLENDER_MODULES | {"numpy"}
+    bad = []
+    for path in _sources(OPERATORS) + [REPO / "__init__.py"]:
+        for mod, level, line in _imports(path, skip_guarded=True):
+            if level == 0 and mod not in allowed:
+                bad.append(f"{_rel(path)}:{line}: imports {mod}")
+    assert not bad, ("the add-on runs on what Blender ships (bpy, mathutils, numpy, the "
+                     "standard library); guard optional imports with try/except ImportError:\n"
+                     + "\n".join(bad))
+
+
+def test_addon_modules_reach_their_package_relatively():
+    own = {"softshadow", "softshadow_addon", "operators", "bl_ext"}
+    bad = []
+    for path in _sources(OPERATORS) + [REPO / "__init__.py"]:
+        for mod, level, line in _imports(path, skip_guarded=False):
+            if level == 0 and mod in own:
+                bad.append(f"{_rel(path)}:{line}: absolute import of {mod}")
+    assert not bad, ("use relative imports (from ..softshadow_addon import ...): Blender "
+                     "imports the package as bl_ext.<repo>.softshadow\n" + "\n".join(bad))
+
+
+VERSION_MARKERS = ("bpy.app.version", "BLENDER_EEVEE_NEXT")
+
+
+def test_version_differences_live_only_in_compat():
+    bad = []
+    for path in _sources(OPERATORS):
+        if path.name == "compat.py":
+            continue
+        for number, text in enumerate(path.read_text().splitlines(), 1):
+            code = text.split("#", 1)[0]
+            for marker in VERSION_MARKERS:
+                if marker in code:
+                    bad.append(f"{_rel(path)}:{number}: {marker}")
+    assert not bad, ("version differences go in operators/compat.py:\n" + "\n".join(bad))
+
+
+def _defines_classes(path: Path) -> bool:
+    tree = ast.parse(path.read_text())
+    for node in tree.body:
+        targets = node.targets if isinstance(node, ast.Assign) else (
+            [node.target] if isinstance(node, ast.AnnAssign) else [])
+        if any(isinstance(t, ast.Name) and t.id == "classes" for t in targets):
+            return True
+    return False
+
+
+def _module_names() -> tuple:
+    tree = ast.parse((OPERATORS / "__init__.py").read_text())
+    for node in tree.body:
+        if isinstance(node, ast.Assign) and any(
+                isinstance(t, ast.Name) and t.id == "MODULE_NAMES" for t in node.targets):
+            return ast.literal_eval(node.value)
+    raise AssertionError("operators/__init__.py has no MODULE_NAMES")
+
+
+def test_every_module_with_classes_is_registered():
+    names = _module_names()
+    missing = [p.stem for p in sorted(OPERATORS.glob("*.py"))
+               if p.stem != "__init__" and _defines_classes(p) and p.stem not in names]
+    assert not missing, f"operators modules with `classes` not in MODULE_NAMES: {missing}"
+
+
+def test_launcher_is_an_executable_standard_library_script():
+    launcher = REPO / "softshadow"
+    assert os.access(launcher, os.X_OK), "./softshadow is not executable"
+    assert launcher.read_text().splitlines()[0] == "#!/usr/bin/env python3"
+    bad = [f"softshadow:{line}: imports {mod}"
+           for mod, level, line in _imports(launcher, skip_guarded=True)
+           if level == 0 and mod not in STDLIB]
+    assert not bad, "\n".join(bad)
+
+
+def test_ci_script_calls_the_readme_test_command():
+    ci = (REPO / ".ci" / "run").read_text()
+    assert os.access(REPO / ".ci" / "run", os.X_OK)
+    assert "./softshadow test" in ci
+    readme = REPO / "README.md"
+    if not readme.exists():
+        pytest.skip("README.md not written yet")
+    assert "./softshadow test" in readme.read_text()
+
+
+def test_manifest_names_the_extension():
+    manifest = tomllib.loads((REPO / "blender_manifest.toml").read_text())
+    assert manifest["id"] == "softshadow"
+    assert manifest["blender_version_min"] == "4.2.0"
+    assert "files" in manifest["permissions"]
+    assert (REPO / "__init__.py").is_file()
