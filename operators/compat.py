@@ -165,3 +165,11 @@ def blend_relative_path_options() -> set:
     """``options`` for a file/folder StringProperty that holds '//'-relative paths: 4.5 and 5.0
     need 'PATH_SUPPORTS_BLEND_RELATIVE' (else they warn on '//'), 4.2 does not know it."""
     return {"PATH_SUPPORTS_BLEND_RELATIVE"} if VERSION >= (4, 5) else set()
+
+
+# =========================================================================== compare
+
+def object_index_socket() -> str:
+    """The Render Layers output of the Object Index pass: 'IndexOB' in 4.x, 'Object Index' in
+    5.0 (checked on 4.2.23, 4.5.15 and 5.0.1)."""
+    return "Object Index" if VERSION >= (5, 0) else "IndexOB"
