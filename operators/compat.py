@@ -159,6 +159,25 @@ def group_output_kind(tree) -> str:
     return "NodeGroupOutput" if VERSION >= (5, 0) else "CompositorNodeComposite"
 
 
+def remove_lightgroup(scene, view_layer, name: str) -> None:
+    """Remove the light group ``name`` from ``view_layer`` (4.5+: ``lightgroups.remove``; 4.2 has
+    no remove: the view-layer operator on the active light group)."""
+    lg = view_layer.lightgroups.get(name)
+    if lg is None:
+        return
+    if hasattr(view_layer.lightgroups, "remove"):
+        view_layer.lightgroups.remove(lg)
+        return
+    view_layer.active_lightgroup_index = view_layer.lightgroups.find(name)
+    with bpy.context.temp_override(scene=scene, view_layer=view_layer):
+        bpy.ops.scene.view_layer_remove_lightgroup()
+
+
+def eevee_samples_attr() -> str:
+    """The ``scene.eevee`` attribute holding EEVEE's render samples (same on 4.2 to 5.0)."""
+    return "taa_render_samples"
+
+
 # =========================================================================== properties
 
 def blend_relative_path_options() -> set:
