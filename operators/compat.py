@@ -9,6 +9,67 @@ import bpy
 VERSION = bpy.app.version[:2]
 
 
+# =========================================================================== shared (launcher)
+# Facts every module may need. Versions: 4.2 LTS, 4.5 LTS and 5.0, checked on the bpy wheels
+# 4.2.23, 4.5.15 and 5.0.1.
+
+SUPPORTED_VERSIONS = ((4, 2), (4, 5), (5, 0))
+
+# Render Layers outputs that 5.0 renamed: 4.x name -> 5.0 name. Passes not listed (Image,
+# Alpha, Depth, Mist, Position, Normal, Vector, UV, Shadow, Shadow Catcher, Combined_<group>,
+# Crypto*, Denoising *) keep their names on all three versions.
+RENDER_LAYER_RENAMES_5_0 = {
+    "IndexOB": "Object Index",
+    "IndexMA": "Material Index",
+    "DiffDir": "Diffuse Direct",
+    "DiffInd": "Diffuse Indirect",
+    "DiffCol": "Diffuse Color",
+    "GlossDir": "Glossy Direct",
+    "GlossInd": "Glossy Indirect",
+    "GlossCol": "Glossy Color",
+    "TransDir": "Transmission Direct",
+    "TransInd": "Transmission Indirect",
+    "TransCol": "Transmission Color",
+    "VolumeDir": "Volume Direct",
+    "VolumeInd": "Volume Indirect",
+    "Emit": "Emission",
+    "Env": "Environment",
+    "AO": "Ambient Occlusion",
+    "GreasePencil": "Grease Pencil",
+}
+_RENDER_LAYER_NAMES_4X = {new: old for old, new in RENDER_LAYER_RENAMES_5_0.items()}
+
+
+def version_label() -> str:
+    """The running Blender's 'X.Y' (e.g. '4.2'), as the launcher's ``--blender`` spells it."""
+    return "%d.%d" % VERSION
+
+
+def render_layer_socket_name(name: str) -> str:
+    """The Render Layers output name of a pass on the running version.
+
+    ``name`` may be spelled the 4.x way ('DiffDir') or the 5.0 way ('Diffuse Direct'); names
+    that never changed ('Position', 'Depth', 'Combined_key') come back as given."""
+    if VERSION >= (5, 0):
+        return RENDER_LAYER_RENAMES_5_0.get(name, name)
+    return _RENDER_LAYER_NAMES_4X.get(name, name)
+
+
+def render_layer_output(node, name: str):
+    """The output socket of Render Layers ``node`` for pass ``name`` (either spelling).
+
+    Outputs are found by name, never by position. Raises KeyError naming the pass, the node
+    and the outputs it has when the pass is missing (often: the pass is not enabled on the view
+    layer, or the engine does not produce it)."""
+    wanted = render_layer_socket_name(name)
+    for socket in node.outputs:
+        if socket.name == wanted and socket.enabled:
+            return socket
+    have = ", ".join(s.name for s in node.outputs if s.enabled)
+    raise KeyError(f"Render Layers node {node.name!r} has no enabled output {wanted!r} "
+                   f"(asked for {name!r}); enabled outputs: {have}")
+
+
 # =========================================================================== render/compositor/bake
 
 def eevee_engine_id() -> str:
