@@ -1,0 +1,232 @@
+"""The ``physical`` model: the occluded fraction of the light's solid angle (docs/method.md).
+
+0 = lit, 1 = umbra; world units, radians. What the light is, seen from a receiver x:
+
+- sphere light (centre s, radius r_s): the cap of angular radius a = asin(r_s / |s - x|) about
+  s - x (a = pi/2 for x inside the light);
+- sun (unit travel direction d, half-angle theta): the cap of radius theta about -d.
+
+Occluders:
+
+- **sphere**: exact cap-cap intersection (``caps.cap_fraction``), antumbra included.
+- **segment / triangle**: a deterministic *smooth quadrature* over the light cap. The cap is cut
+  into ``QUAD_POINTS`` equal-solid-angle cells (a sunflower pattern, oriented along the
+  primitive's projected first edge so that it turns continuously with the scene); each cell of
+  angular radius h contributes the fraction of a disk of radius h covered by the primitive, with
+  the primitive seen locally as a strip: F((theta - b) / h) - F((theta + b) / h), F the
+  straight-edge coverage, theta the angle from the cell's direction to the centre of the ball of
+  the hull closest to that ray (closed form, ``hull.capsule_min``) and b that ball's angular
+  radius. A triangle takes the largest of its three edges' strips and of its face (a ray through
+  the triangle of centres: F(-(b + theta_edge) / h)). The result is continuous in x and tends to
+  the hard step as the light shrinks.
+- x inside the occluder: 1.
+- Depth: the cap-cap picture assumes the occluder lies between x and the light. For a sphere
+  light each ball (the sphere, or the ball a quadrature cell sees) is weighted by
+  g = max(g1, g2), g1 = clip(((L_s + r_s) - (L_p - r)) / (2 (r_s + r)), 0, 1) (1 when the ball
+  is wholly nearer than the light, 0 when wholly beyond it, linear in between: continuous) and
+  g2 = clip((r - |s - p|) / r_s, 0, 1) (1 when the light is inside the ball). Suns: g = 1 (an
+  occluder in front of x along -d is always between x and the sun; one behind x is not seen by
+  the cap picture at all, exactly).
+
+``falloff=True`` (blend groups, paper section 5): the primitive is read as a solid core of its
+radii with a halo out to its falloff radii whose opacity falls linearly from 1 to 0; the halo's
+shadow is the average of the densities over the radii r + u (R - r), u uniform in [0, 1], taken
+with the trapezoid rule on ``FALLOFF_NODES`` nodes. So the umbra is the core's, and the
+penumbra ends where the falloff sphere's penumbra ends, as in the paper.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .. import geometry as geo
+from . import Model
+from .caps import cap_fraction, edge_fraction, one_minus_cos
+from .hull import capsule_min, point_phi, triangle_line_candidates
+
+#: cells of the smooth quadrature for segments and triangles
+QUAD_POINTS = 32
+#: trapezoid nodes over [radius, falloff radius] for falloff=True
+FALLOFF_NODES = 3
+#: points per chunk (bounds memory: chunk x QUAD_POINTS x 3 floats per array)
+CHUNK = 16384
+_GOLDEN = np.pi * (3.0 - np.sqrt(5.0))
+
+
+def _norm(v):
+    return np.sqrt(np.sum(v * v, axis=-1))
+
+
+def _angle(u, v):
+    """Angle (radians, [0, pi]) between u and v (..., 3): atan2(|u x v|, u.v), never acos."""
+    return np.arctan2(_norm(np.cross(u, v)), np.sum(u * v, axis=-1))
+
+
+def light_cap(light, x):
+    """The light seen from x (N, 3): (axis (N, 3) unit towards the light, a (N,) angular radius,
+    1 - cos a (N,), sx (N, 3) light centre relative to x (None for a sun), rs)."""
+    n = len(x)
+    if light.kind == "sun":
+        axis = np.broadcast_to(-np.asarray(light.direction, dtype=np.float64), (n, 3))
+        a = np.full(n, float(light.theta))
+        return axis, a, 2.0 * np.sin(0.5 * a) ** 2, None, 0.0
+    sx = np.asarray(light.center, dtype=np.float64) - x
+    ls = _norm(sx)
+    rs = float(light.radius)
+    axis = geo.safe_normalize(sx, fallback=(0.0, 0.0, 1.0))
+    k = np.where(ls > rs, rs / np.where(ls > 0, ls, 1.0), 1.0)
+    a = np.arcsin(np.clip(k, 0.0, 1.0))
+    return axis, a, one_minus_cos(k), sx, rs
+
+
+def depth_weight(sx, rs, ball_c, ball_r):
+    """g = max(g1, g2) (...) in [0, 1] of the module docstring: how much a ball (centre ball_c
+    (..., 3) relative to x, radius ball_r) counts as lying between x and a sphere light whose
+    centre is sx (..., 3) relative to x with radius rs. sx None (a sun): 1."""
+    if sx is None:
+        return np.ones(np.shape(ball_r))
+    ls = _norm(sx)
+    lp = _norm(ball_c)
+    g1 = np.clip(((ls + rs) - (lp - ball_r)) / np.maximum(2.0 * (rs + ball_r), 1e-300), 0.0, 1.0)
+    dsp = _norm(sx - ball_c)
+    g2 = np.clip((ball_r - dsp) / np.maximum(rs, 1e-12 * ball_r + 1e-300), 0.0, 1.0)
+    return np.maximum(g1, g2)
+
+
+def sphere_density(center, r, light, x):
+    """Exact occluded solid-angle fraction (N,) of a ball (centre (3,), radius r > 0) at x."""
+    v = np.asarray(center, dtype=np.float64) - x
+    lp = _norm(v)
+    axis, a, omc_a, sx, rs = light_cap(light, x)
+    k = np.clip(r / np.where(lp > 0, lp, 1.0), 0.0, 1.0)
+    b = np.arcsin(k)
+    f = cap_fraction(a, b, _angle(axis, v), omc_a, one_minus_cos(k))
+    if sx is not None:
+        f = f * depth_weight(sx, rs, v, r)
+    return np.where(lp <= r, 1.0, f)
+
+
+def _frame(axis, hint):
+    """Orthonormal (e1, e2) (N, 3) perpendicular to axis (N, 3); e1 along the part of hint (3,)
+    perpendicular to the axis where that is not tiny, else a fixed fallback."""
+    h = np.broadcast_to(np.asarray(hint, dtype=np.float64), axis.shape)
+    e1 = h - np.sum(h * axis, axis=-1)[:, None] * axis
+    n1 = _norm(e1)
+    small = n1 <= 1e-6 * np.maximum(_norm(h), 1e-300)
+    helper = np.where((np.abs(axis[:, 0]) < 0.9)[:, None], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0])
+    fb = np.cross(helper, axis)
+    fb = fb / _norm(fb)[:, None]
+    e1 = np.where(small[:, None], fb, e1 / np.where(small, 1.0, n1)[:, None])
+    e2 = np.cross(axis, e1)
+    return e1, e2
+
+
+def quadrature_directions(axis, a, hint, m=QUAD_POINTS):
+    """(N, m, 3) unit directions of m equal-solid-angle cells of the cap (axis, a), and the cells'
+    angular radius h (N,). Sunflower pattern: cell j at 1 - cos rho_j = (j + 1/2)/m (1 - cos a),
+    azimuth j * golden angle from e1."""
+    j = np.arange(m, dtype=np.float64)
+    t = np.sqrt((j + 0.5) / m)                      # relative radius in the equal-area disk
+    sin_half = np.sin(0.5 * a)
+    rho = 2.0 * np.arcsin(np.clip(t[None, :] * sin_half[:, None], 0.0, 1.0))
+    phi = j * _GOLDEN
+    e1, e2 = _frame(axis, hint)
+    sr = np.sin(rho)
+    dirs = (np.cos(rho)[..., None] * axis[:, None, :]
+            + (sr * np.cos(phi))[..., None] * e1[:, None, :]
+            + (sr * np.sin(phi))[..., None] * e2[:, None, :])
+    h = 2.0 * np.arcsin(np.clip(sin_half / np.sqrt(m), 0.0, 1.0))
+    return dirs, h
+
+
+def _strip(theta, b, h):
+    """Fraction of a cell disk of angular radius h covered by a strip of half-width b whose
+    axis passes theta from the cell centre; the hard step where h = 0."""
+    hs = np.maximum(h, 1e-300)
+    soft = edge_fraction((theta - b) / hs) - edge_fraction((theta + b) / hs)
+    return np.where(h > 0, soft, (theta < b).astype(np.float64))
+
+
+def _edge(delta, h):
+    """Fraction of a cell disk of angular radius h beyond an edge at signed angular offset
+    delta (negative: the cell centre is inside); the hard step where h = 0."""
+    hs = np.maximum(h, 1e-300)
+    return np.where(h > 0, edge_fraction(delta / hs), (delta < 0).astype(np.float64))
+
+
+def _ball_view(w, cb, rb, sx, rs):
+    """For rays w (N, m, 3) and balls (centre cb relative to x, radius rb): (theta, b, g)."""
+    d = _norm(cb)
+    theta = _angle(w, cb)
+    b = np.arcsin(np.clip(rb / np.where(d > 0, d, 1.0), 0.0, 1.0))
+    g = depth_weight(None if sx is None else sx[:, None, :], rs, cb, rb)
+    return theta, b, g
+
+
+def hull_density(kind, c, r, light, x):
+    """Smooth-quadrature density (N,) of a segment (c (2, 3)) or triangle (c (3, 3)) with radii
+    r at x (N, 3) (module docstring)."""
+    out = np.empty(len(x))
+    for lo in range(0, len(x), CHUNK):
+        xs = x[lo:lo + CHUNK]
+        cr = np.asarray(c, dtype=np.float64)[:, None, :] - xs[None, :, :]        # (k, n, 3)
+        axis, a, _omc, sx, rs = light_cap(light, xs)
+        dirs, h = quadrature_directions(axis, a, c[1] - c[0])
+        hh = h[:, None]
+        crm = cr[:, :, None, :]                                                  # (k, n, 1, 3)
+        if kind == "segment":
+            t, _phi = capsule_min(crm[0], crm[1], r[0], r[1], dirs)
+            cb = crm[0] + t[..., None] * (crm[1] - crm[0])
+            rb = r[0] + t * (r[1] - r[0])
+            theta, b, g = _ball_view(dirs, cb, rb, sx, rs)
+            cov = _strip(theta, b, hh) * g
+        else:
+            cands = triangle_line_candidates([crm[0], crm[1], crm[2]], r, dirs)
+            cov = np.zeros(dirs.shape[:2])
+            theta_edge = np.full(dirs.shape[:2], np.inf)
+            for cb, rb, _phi in cands[:3]:
+                theta, b, g = _ball_view(dirs, cb, rb, sx, rs)
+                cov = np.maximum(cov, _strip(theta, b, hh) * g)
+                theta_edge = np.minimum(theta_edge, theta)
+            cf, rf, phif = cands[3]
+            inside = np.isfinite(phif)
+            theta, b, g = _ball_view(dirs, cf, rf, sx, rs)
+            front = np.sum(dirs * cf, axis=-1) > 0
+            face = _edge(-(b + np.where(inside, theta_edge, 0.0)), hh) * g
+            cov = np.maximum(cov, np.where(inside & front, face, 0.0))
+        f = cov.mean(axis=1)
+        inside_x = point_phi(kind, cr, r) <= 0
+        out[lo:lo + CHUNK] = np.where(inside_x, 1.0, f)
+    return out
+
+
+def _density_at_radii(prim, r, light, x):
+    pts = np.asarray(prim.points, dtype=np.float64).reshape(-1, 3)
+    if prim.type == "sphere":
+        return sphere_density(pts[0], float(r[0]), light, x)
+    if prim.type in ("segment", "triangle"):
+        return hull_density(prim.type, pts, np.asarray(r, dtype=np.float64), light, x)
+    raise ValueError(f"primitive {prim.name!r}: unknown type {prim.type!r}")
+
+
+def density(prim, light, x, *, samples: int = 0, falloff: bool = False) -> np.ndarray:
+    """Model.density_fn of ``physical`` (``samples`` is unused: the quadrature is fixed)."""
+    x = geo.as_points(x)
+    if len(x) == 0:
+        return np.zeros(0)
+    radii = np.asarray(prim.radii, dtype=np.float64).reshape(-1)
+    if not falloff:
+        f = _density_at_radii(prim, radii, light, x)
+    else:
+        fr = np.asarray(prim.falloff_radii, dtype=np.float64).reshape(-1)
+        nodes = np.linspace(0.0, 1.0, FALLOFF_NODES)
+        weights = np.full(FALLOFF_NODES, 1.0 / (FALLOFF_NODES - 1))
+        weights[[0, -1]] *= 0.5
+        f = sum(wt * _density_at_radii(prim, radii + u * (fr - radii), light, x)
+                for u, wt in zip(nodes, weights, strict=True))
+    return np.clip(np.nan_to_num(f, nan=0.0), 0.0, 1.0)
+
+
+MODEL = Model("physical", density,
+              description="occluded solid-angle fraction: exact for spheres, smooth quadrature "
+                          "for segments and triangles")
