@@ -47,6 +47,10 @@ class Spec:
     sphere_borders: Callable
     sun_borders: Callable
     profile: Callable
+    #: triangle, two negative barycentrics: False = the vertex's sphere (the paper); True = the
+    #: max of the vertex's two edge segments (the nearest-feature repair: the same as the vertex
+    #: where its angle is acute, and right where it is obtuse)
+    vertex_edges: bool = False
 
 
 # ---- profiles ---------------------------------------------------------------------------------
@@ -275,7 +279,8 @@ def triangle_density(spec: Spec, pts, radii, fradii, light, x) -> np.ndarray:
     """Density (N,) of the implicit triangle (paper 3.3).
 
     All barycentrics >= 0 and x behind the plane -> 1 (not behind -> 0); one negative ->
-    the segment of the opposite edge; two negative -> the sphere of the remaining vertex.
+    the segment of the opposite edge; two negative -> the sphere of the remaining vertex
+    (``spec.vertex_edges``: the max of that vertex's two edge segments instead).
     A collinear or zero-area triangle is the union (max) of its three edge segments.
     """
     x = geo.as_points(x)
@@ -302,7 +307,16 @@ def triangle_density(spec: Spec, pts, radii, fradii, light, x) -> np.ndarray:
             out[sel] = segment_density(spec, pts[a], pts[b], radii[a], radii[b], fradii[a],
                                        fradii[b], light, x[sel])
         vsel = (count >= 2) & (np.argmax(bary, axis=1) == i)
-        if vsel.any():
+        if not vsel.any():
+            continue
+        if spec.vertex_edges:
+            xv = x[vsel]
+            out[vsel] = np.maximum(
+                segment_density(spec, pts[i], pts[a], radii[i], radii[a], fradii[i], fradii[a],
+                                light, xv),
+                segment_density(spec, pts[i], pts[b], radii[i], radii[b], fradii[i], fradii[b],
+                                light, xv))
+        else:
             out[vsel] = sphere_density(spec, pts[i], radii[i], fradii[i], light, x[vsel])
     return out
 
