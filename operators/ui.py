@@ -1,0 +1,358 @@
+"""User interface: a "Soft Shadows" tab in the 3D viewport's sidebar (N panel), a panel in the
+Render properties and one in a light's Object Data properties.
+
+- The sidebar: primitives (a UIList of the scene's objects whose ``softshadow.kind`` is not
+  NONE), the make-primitive operators, the active object's or light's settings, blend groups
+  (a UIList of ``Scene.softshadow.groups``), geometry, model and the bake/compare buttons.
+- Render properties: the scene settings (model, samples, output folder, anti-aliasing, engine)
+  and the bake/compare buttons.
+
+Drawing only reads properties: no export, no evaluation, no data changes in ``draw()``. The bake
+and compare buttons (the bake engineer's operators ``softshadow.bake`` and
+``softshadow.compare``) are drawn only when those operators are registered.
+"""
+
+import bpy
+
+from .export import is_generated
+
+CATEGORY = "Soft Shadows"
+KIND_ICONS = {
+    "NONE": "BLANK1",
+    "SPHERE": "MESH_UVSPHERE",
+    "SEGMENTS": "MESH_CAPSULE",
+    "TRIANGLES": "MESH_CONE",
+    "METABALL": "META_BALL",
+}
+ACTIONS = (  # (operator class name, idname, label, icon): drawn when registered
+    ("SOFTSHADOW_OT_bake", "softshadow.bake", "Bake Soft Shadows", "RENDER_STILL"),
+    ("SOFTSHADOW_OT_compare", "softshadow.compare", "Compare with Cycles", "IMAGE_REFERENCE"),
+)
+CONVERTERS = (
+    ("softshadow.empties_to_spheres", "EMPTY_DATA"),
+    ("softshadow.curves_to_segments", "CURVE_DATA"),
+    ("softshadow.curves_to_triangles", "MESH_CONE"),
+    ("softshadow.metaballs_to_primitives", "META_DATA"),
+)
+
+
+def is_listed_primitive(obj):
+    """True for the objects the primitives list shows: kind != NONE, not generated."""
+    return obj.softshadow.kind != "NONE" and not is_generated(obj)
+
+
+def primitive_filter_flags(objects, flag):
+    """UIList filter flags: ``flag`` for each listed primitive, 0 for the others."""
+    return [flag if is_listed_primitive(o) else 0 for o in objects]
+
+
+def available_actions():
+    """The (idname, label, icon) of the bake/compare operators that are registered now."""
+    return [(idname, label, icon) for cls, idname, label, icon in ACTIONS
+            if hasattr(bpy.types, cls)]
+
+
+# --------------------------------------------------------------------------- lists
+
+
+class SOFTSHADOW_UL_primitives(bpy.types.UIList):
+    """The scene's shadow primitives (objects whose primitive kind is not None)."""
+
+    bl_idname = "SOFTSHADOW_UL_primitives"
+
+    def draw_item(self, _context, layout, _data, item, _icon, _active_data, _active_prop,
+                  _index=0, _flt_flag=0):
+        ss = item.softshadow
+        row = layout.row(align=True)
+        row.prop(ss, "enabled", text="")
+        row.label(text=item.name, icon=KIND_ICONS.get(ss.kind, "BLANK1"))
+        if ss.group or ss.kind == "METABALL":
+            row.label(text=ss.group or item.name, icon="MOD_SMOOTH")
+        if ss.shadow_of is not None:
+            row.label(text="", icon="GHOST_ENABLED")
+
+    def filter_items(self, _context, data, propname):
+        objects = getattr(data, propname)
+        flags = primitive_filter_flags(objects, self.bitflag_filter_item)
+        return flags, []
+
+
+class SOFTSHADOW_UL_groups(bpy.types.UIList):
+    """Blend-group settings of the scene."""
+
+    bl_idname = "SOFTSHADOW_UL_groups"
+
+    def draw_item(self, _context, layout, _data, item, _icon, _active_data, _active_prop,
+                  _index=0, _flt_flag=0):
+        row = layout.row(align=True)
+        row.prop(item, "name", text="", emboss=False, icon="MOD_SMOOTH")
+        row.prop(item, "blend", text="")
+
+
+# --------------------------------------------------------------------------- group operators
+
+
+def used_groups(scene):
+    """Names of the blend groups the scene's primitives use, sorted."""
+    names = set()
+    for o in scene.objects:
+        if is_listed_primitive(o):
+            if o.softshadow.kind == "METABALL":
+                names.add(o.name)
+            elif o.softshadow.group.strip():
+                names.add(o.softshadow.group.strip())
+    return sorted(names)
+
+
+def sync_groups(scene):
+    """Add a settings entry (blend 'sum') for every used group that has none. Returns the
+    names added."""
+    have = {g.name for g in scene.softshadow.groups}
+    added = [n for n in used_groups(scene) if n not in have]
+    for n in added:
+        scene.softshadow.groups.add().name = n
+    return added
+
+
+class SOFTSHADOW_OT_groups_sync(bpy.types.Operator):
+    """Add blend settings for every blend group that the primitives use"""
+
+    bl_idname = "softshadow.groups_sync"
+    bl_label = "Add Used Groups"
+    bl_options = {"REGISTER", "UNDO"}
+
+    @classmethod
+    def poll(cls, context):
+        return context.scene is not None
+
+    def execute(self, context):
+        added = sync_groups(context.scene)
+        self.report({"INFO"}, f"Added {len(added)} group(s)" + (
+            f": {', '.join(added)}" if added else ""))
+        return {"FINISHED"}
+
+
+class SOFTSHADOW_OT_group_remove(bpy.types.Operator):
+    """Remove the active blend group's settings (its primitives then blend by 'sum')"""
+
+    bl_idname = "softshadow.group_remove"
+    bl_label = "Remove Group Settings"
+    bl_options = {"REGISTER", "UNDO"}
+
+    @classmethod
+    def poll(cls, context):
+        sc = context.scene.softshadow if context.scene else None
+        return sc is not None and 0 <= sc.groups_index < len(sc.groups)
+
+    def execute(self, context):
+        sc = context.scene.softshadow
+        sc.groups.remove(sc.groups_index)
+        sc.groups_index = min(sc.groups_index, len(sc.groups) - 1)
+        return {"FINISHED"}
+
+
+# --------------------------------------------------------------------------- drawing
+
+
+def draw_scene_settings(layout, scene):
+    sc = scene.softshadow
+    col = layout.column()
+    col.use_property_split = True
+    col.use_property_decorate = False
+    col.prop(sc, "model")
+    sub = col.column()
+    sub.active = sc.model == "reference"
+    sub.prop(sc, "samples")
+    col.prop(sc, "combine")
+    col.prop(sc, "engine")
+    col.prop(sc, "render_samples")
+    col.prop(sc, "aa")
+    col.prop(sc, "output_dir")
+
+
+def draw_actions(layout):
+    actions = available_actions()
+    if not actions:
+        layout.label(text="Bake not available", icon="INFO")
+        return
+    row = layout.row(align=True)
+    row.scale_y = 1.3
+    for idname, label, icon in actions:
+        row.operator(idname, text=label, icon=icon)
+
+
+def draw_object_settings(layout, obj):
+    ss = obj.softshadow
+    col = layout.column()
+    col.use_property_split = True
+    col.use_property_decorate = False
+    col.prop(ss, "kind")
+    if ss.kind == "NONE":
+        return
+    col.prop(ss, "enabled")
+    col.prop(ss, "radius_scale")
+    col.prop(ss, "falloff_scale")
+    if obj.type == "MESH" and ss.kind == "TRIANGLES":
+        col.prop(ss, "mesh_radius")
+    if ss.kind == "METABALL":
+        col.label(text=f"Blend group: {obj.name}", icon="MOD_SMOOTH")
+    else:
+        col.prop(ss, "group")
+    col.prop(ss, "shadow_of")
+
+
+def draw_light_settings(layout, light):
+    ls = light.softshadow
+    col = layout.column()
+    col.use_property_split = True
+    col.use_property_decorate = False
+    col.prop(ls, "enabled")
+    sub = col.column()
+    sub.active = ls.enabled
+    sub.prop(ls, "strength")
+
+
+class SOFTSHADOW_PT_view3d(bpy.types.Panel):
+    """Soft Shadows in the 3D viewport's sidebar"""
+
+    bl_idname = "SOFTSHADOW_PT_view3d"
+    bl_label = "Soft Shadows"
+    bl_space_type = "VIEW_3D"
+    bl_region_type = "UI"
+    bl_category = CATEGORY
+
+    def draw(self, context):
+        layout = self.layout
+        scene = context.scene
+        layout.label(text="Primitives")
+        layout.template_list("SOFTSHADOW_UL_primitives", "", scene, "objects",
+                             scene.softshadow, "primitives_index", rows=4)
+        col = layout.column(align=True)
+        for idname, icon in CONVERTERS:
+            col.operator(idname, icon=icon)
+        row = layout.row(align=True)
+        row.operator("softshadow.add_primitive", text="Add", icon="ADD")
+        row.operator("softshadow.make_proxies", text="Proxies", icon="GHOST_ENABLED")
+        row.operator("softshadow.clear", text="Clear", icon="X")
+        draw_actions(layout)
+
+
+class SOFTSHADOW_PT_view3d_active(bpy.types.Panel):
+    """The active object's primitive settings, or the active light's"""
+
+    bl_label = "Active Object"
+    bl_space_type = "VIEW_3D"
+    bl_region_type = "UI"
+    bl_category = CATEGORY
+    bl_parent_id = "SOFTSHADOW_PT_view3d"
+
+    @classmethod
+    def poll(cls, context):
+        return context.active_object is not None
+
+    def draw(self, context):
+        obj = context.active_object
+        self.layout.label(text=obj.name, icon="OBJECT_DATA")
+        if obj.type == "LIGHT":
+            draw_light_settings(self.layout, obj.data)
+        else:
+            draw_object_settings(self.layout, obj)
+
+
+class SOFTSHADOW_PT_view3d_groups(bpy.types.Panel):
+    """Blend-group settings (how each group's densities combine)"""
+
+    bl_label = "Blend Groups"
+    bl_space_type = "VIEW_3D"
+    bl_region_type = "UI"
+    bl_category = CATEGORY
+    bl_parent_id = "SOFTSHADOW_PT_view3d"
+    bl_options = {"DEFAULT_CLOSED"}
+
+    def draw(self, context):
+        sc = context.scene.softshadow
+        row = self.layout.row()
+        row.template_list("SOFTSHADOW_UL_groups", "", sc, "groups", sc, "groups_index", rows=3)
+        col = row.column(align=True)
+        col.operator("softshadow.groups_sync", text="", icon="ADD")
+        col.operator("softshadow.group_remove", text="", icon="REMOVE")
+
+
+class SOFTSHADOW_PT_view3d_geometry(bpy.types.Panel):
+    """Generated geometry for Cycles comparison renders"""
+
+    bl_label = "Geometry"
+    bl_space_type = "VIEW_3D"
+    bl_region_type = "UI"
+    bl_category = CATEGORY
+    bl_parent_id = "SOFTSHADOW_PT_view3d"
+    bl_options = {"DEFAULT_CLOSED"}
+
+    def draw(self, context):
+        layout = self.layout
+        layout.prop(context.scene.softshadow, "auto_geometry")
+        row = layout.row(align=True)
+        row.operator("softshadow.generate_geometry", icon="MESH_DATA")
+        row.operator("softshadow.remove_geometry", icon="TRASH")
+
+
+class SOFTSHADOW_PT_view3d_settings(bpy.types.Panel):
+    """Model, samples, engine and output of the bake"""
+
+    bl_label = "Settings"
+    bl_space_type = "VIEW_3D"
+    bl_region_type = "UI"
+    bl_category = CATEGORY
+    bl_parent_id = "SOFTSHADOW_PT_view3d"
+    bl_options = {"DEFAULT_CLOSED"}
+
+    def draw(self, context):
+        draw_scene_settings(self.layout, context.scene)
+
+
+class SOFTSHADOW_PT_render(bpy.types.Panel):
+    """Soft Shadows in the Render properties"""
+
+    bl_idname = "SOFTSHADOW_PT_render"
+    bl_label = "Soft Shadows"
+    bl_space_type = "PROPERTIES"
+    bl_region_type = "WINDOW"
+    bl_context = "render"
+    bl_options = {"DEFAULT_CLOSED"}
+
+    def draw(self, context):
+        draw_scene_settings(self.layout, context.scene)
+        draw_actions(self.layout)
+
+
+class SOFTSHADOW_PT_light(bpy.types.Panel):
+    """Soft Shadows in a light's Object Data properties"""
+
+    bl_idname = "SOFTSHADOW_PT_light"
+    bl_label = "Soft Shadows"
+    bl_space_type = "PROPERTIES"
+    bl_region_type = "WINDOW"
+    bl_context = "data"
+    bl_options = {"DEFAULT_CLOSED"}
+
+    @classmethod
+    def poll(cls, context):
+        return context.light is not None
+
+    def draw(self, context):
+        draw_light_settings(self.layout, context.light)
+
+
+classes = (
+    SOFTSHADOW_UL_primitives,
+    SOFTSHADOW_UL_groups,
+    SOFTSHADOW_OT_groups_sync,
+    SOFTSHADOW_OT_group_remove,
+    SOFTSHADOW_PT_view3d,
+    SOFTSHADOW_PT_view3d_active,
+    SOFTSHADOW_PT_view3d_groups,
+    SOFTSHADOW_PT_view3d_geometry,
+    SOFTSHADOW_PT_view3d_settings,
+    SOFTSHADOW_PT_render,
+    SOFTSHADOW_PT_light,
+)

@@ -1,0 +1,90 @@
+"""UI: panels where the issue puts them, the primitives list's filter, group operators, and the
+bake/compare buttons only when those operators exist. (The bpy module has no window to draw
+in, so draw() itself is not run here.)"""
+
+import bpy
+import pytest
+
+
+@pytest.fixture
+def ui(addon):
+    return addon.operators.ui
+
+
+def test_panels_are_in_the_sidebar_tab_and_render_properties(ui):
+    side = bpy.types.SOFTSHADOW_PT_view3d
+    assert (side.bl_space_type, side.bl_region_type, side.bl_category) == (
+        "VIEW_3D", "UI", "Soft Shadows")
+    for cls in ui.classes:
+        if issubclass(cls, bpy.types.Panel) and cls.bl_space_type == "VIEW_3D":
+            assert cls.bl_category == "Soft Shadows"
+    render = bpy.types.SOFTSHADOW_PT_render
+    assert (render.bl_space_type, render.bl_region_type, render.bl_context) == (
+        "PROPERTIES", "WINDOW", "render")
+    assert bpy.types.SOFTSHADOW_PT_light.bl_context == "data"
+    assert hasattr(bpy.types, "SOFTSHADOW_UL_primitives")
+    assert hasattr(bpy.types, "SOFTSHADOW_UL_groups")
+
+
+def test_primitive_list_shows_primitives_only(ui, scene):
+    objs = []
+    for name, kind, gen in (("A", "SPHERE", False), ("B", "NONE", False),
+                            ("C", "SEGMENTS", False), ("Gen", "SPHERE", True)):
+        o = bpy.data.objects.new(name, None)
+        scene.collection.objects.link(o)
+        o.softshadow.kind = kind
+        o.softshadow.generated = gen
+        objs.append(o)
+    flags = ui.primitive_filter_flags(objs, 8)
+    assert flags == [8, 0, 8, 0]
+
+
+def test_bake_buttons_only_when_the_operators_exist(ui):
+    names = {"softshadow.bake": "SOFTSHADOW_OT_bake", "softshadow.compare":
+             "SOFTSHADOW_OT_compare"}
+    shown = {idname for idname, _, _ in ui.available_actions()}
+    assert shown == {i for i, cls in names.items() if hasattr(bpy.types, cls)}
+    if hasattr(bpy.types, "SOFTSHADOW_OT_compare"):
+        return
+
+    class SOFTSHADOW_OT_compare(bpy.types.Operator):
+        """Stand-in registered only for this test (a real operator)"""
+
+        bl_idname = "softshadow.compare"
+        bl_label = "Compare"
+
+        def execute(self, context):
+            return {"FINISHED"}
+
+    bpy.utils.register_class(SOFTSHADOW_OT_compare)
+    try:
+        assert "softshadow.compare" in {i for i, _, _ in ui.available_actions()}
+    finally:
+        bpy.utils.unregister_class(SOFTSHADOW_OT_compare)
+    assert "softshadow.compare" not in {i for i, _, _ in ui.available_actions()}
+
+
+def test_group_settings_sync_and_remove(ui, scene):
+    for name, group in (("A", "blob"), ("B", "blob"), ("C", "")):
+        o = bpy.data.objects.new(name, None)
+        scene.collection.objects.link(o)
+        o.softshadow.kind = "SPHERE"
+        o.softshadow.group = group
+    mb = bpy.data.objects.new("Goo", bpy.data.metaballs.new("Goo"))
+    scene.collection.objects.link(mb)
+    mb.softshadow.kind = "METABALL"
+    assert ui.used_groups(scene) == ["Goo", "blob"]
+    assert bpy.ops.softshadow.groups_sync() == {"FINISHED"}
+    assert [g.name for g in scene.softshadow.groups] == ["Goo", "blob"]
+    assert bpy.ops.softshadow.groups_sync() == {"FINISHED"}  # nothing twice
+    assert len(scene.softshadow.groups) == 2
+    scene.softshadow.groups_index = 0
+    assert bpy.ops.softshadow.group_remove() == {"FINISHED"}
+    assert [g.name for g in scene.softshadow.groups] == ["blob"]
+
+
+def test_ui_operators_undoable_with_tooltips(ui):
+    for cls in ui.classes:
+        assert cls.__doc__
+        if issubclass(cls, bpy.types.Operator):
+            assert {"REGISTER", "UNDO"} <= set(cls.bl_options)
