@@ -13,6 +13,7 @@
 
 import ast
 import os
+import re
 import subprocess
 import sys
 import tomllib
@@ -149,7 +150,9 @@ def test_addon_modules_reach_their_package_relatively():
                      "imports the package as bl_ext.<repo>.softshadow\n" + "\n".join(bad))
 
 
-VERSION_MARKERS = ("bpy.app.version", "BLENDER_EEVEE_NEXT")
+# Comparing versions (bpy.app.version; reporting bpy.app.version_string is fine) or naming a
+# version-specific engine id.
+VERSION_MARKERS = (re.compile(r"bpy\.app\.version\b"), re.compile(r"\bBLENDER_EEVEE_NEXT\b"))
 
 
 def test_version_differences_live_only_in_compat():
@@ -160,8 +163,8 @@ def test_version_differences_live_only_in_compat():
         for number, text in enumerate(path.read_text().splitlines(), 1):
             code = text.split("#", 1)[0]
             for marker in VERSION_MARKERS:
-                if marker in code:
-                    bad.append(f"{_rel(path)}:{number}: {marker}")
+                if marker.search(code):
+                    bad.append(f"{_rel(path)}:{number}: {text.strip()}")
     assert not bad, ("version differences go in operators/compat.py:\n" + "\n".join(bad))
 
 
