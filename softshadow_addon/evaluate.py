@@ -2,8 +2,9 @@
 
 Result convention: float64 in [0, 1], one row per light in file order, 0 = lit, 1 = umbra.
 Rows of ``points`` with a non-finite coordinate get 0 (their count is in
-``Evaluation.non_finite``); points outside a spot light's cone get 0 for that light; a light
-of energy 0 shadows nothing (its row is 0). These rules hold with and without planning.
+``Evaluation.non_finite``); points a light cannot reach at all (outside a spot's cone, behind
+an area light: ``lights.lit_mask``) get 0 for that light; a light of energy 0 shadows nothing
+(its row is 0). These rules hold with and without planning.
 
 Composition (see compose.py): primitives without a group form the scene's union; each blend
 group is folded with its blend rule (``sum`` and ``smooth`` evaluate their primitives with
@@ -47,16 +48,6 @@ def resolve_model(model):
     if model not in MODELS:
         raise ValueError(f"model: must be one of {', '.join(sorted(MODELS))}, got {model!r}")
     return MODELS[model]
-
-
-def _light_mapper(model):
-    """The light mapping the model sees (a model may bring its own; else lights.model_light)."""
-    own = getattr(model, "model_light", None)
-    if own is not None:
-        return own
-    from .lights import model_light
-
-    return model_light
 
 
 def _model_radius(model_light) -> float:
@@ -202,7 +193,8 @@ def _planned_light(scene, light, model, ml, x, receivers, image, samples, chunk,
     """One light's densities at all points (N,), planned. ``receivers``: the points it lights;
     ``image``: (H, W) when the points are an image's pixels in row-major order."""
     bound = planner.light_bound(light, extra_radius=_model_radius(ml))
-    balls = planner.primitive_balls(scene.primitives)
+    balls = planner.primitive_balls(scene.primitives,
+                                    [_falloff(scene, p.group) for p in scene.primitives])
     tiling = planner.make_tiling(x, receivers, image)
     chunks = planner.chunk_ranges(tiling, chunk)
     chunk_keep = planner.cull_chunks(tiling, chunks, balls[0], balls[1], bound)
@@ -236,23 +228,29 @@ def evaluate_detailed(scene: Scene, points, *, model=DEFAULT_MODEL, samples: int
     x, lead, image = _as_points(points)
     model_obj = resolve_model(model)
     name = model if isinstance(model, str) else getattr(model_obj, "name", type(model_obj).__name__)
-    finite = np.isfinite(x).all(axis=1)
-    non_finite = int((~finite).sum())
-    x = np.where(finite[:, None], x, 0.0)
+    finite = np.isfinite(x[:, 0]) & np.isfinite(x[:, 1]) & np.isfinite(x[:, 2])
+    non_finite = len(x) - int(np.count_nonzero(finite))
+    if non_finite:
+        x = np.where(finite[:, None], x, 0.0)
     stats = planner.new_stats(scene, name, plan, len(x), non_finite)
     stats["evaluations_naive"] = len(scene.lights) * int(finite.sum()) * len(scene.primitives)
-    mapper = _light_mapper(model_obj)
+    from .lights import lit_mask, model_light
+
     rows = np.zeros((len(scene.lights), len(x)))
     for i, light in enumerate(scene.lights):
-        rows[i] = _light_row(scene, light, model_obj, mapper, x, finite, image, samples, chunk,
+        ml = model_light(light)
+        receivers = finite & lit_mask(ml, x)
+        rows[i] = _light_row(scene, light, model_obj, ml, x, receivers, image, samples, chunk,
                              plan, stats)
     rows = np.clip(np.nan_to_num(rows, nan=0.0), 0.0, 1.0)
     return Evaluation(rows.reshape((len(scene.lights),) + lead), non_finite, stats)
 
 
-def _light_row(scene, light: Light, model, mapper, x, finite, image, samples, chunk, plan, stats):
-    """One light's row (N,): the rules of the module docstring, planned or naive."""
-    receivers = finite & planner.spot_mask(light, x)
+def _light_row(scene, light: Light, model, ml, x, receivers, image, samples, chunk, plan, stats):
+    """One light's row (N,): the rules of the module docstring, planned or naive.
+
+    ``ml`` is the mapped light (lights.model_light); ``receivers`` (N,) the finite points it
+    reaches at all (lights.lit_mask: inside a spot's cone, in front of an area light)."""
     report = {"light": light.name, "skipped": None, "hard": planner.is_hard(light),
               "evaluations": 0, "early_exits": 0}
     stats["per_light"].append(report)
@@ -262,7 +260,6 @@ def _light_row(scene, light: Light, model, mapper, x, finite, image, samples, ch
     if report["skipped"] is None and plan:
         report["skipped"] = planner.skip_reason(light, scene, int(receivers.sum()))
     if report["skipped"] is None:
-        ml = mapper(light)
         if plan:
             out = _planned_light(scene, light, model, ml, x, receivers, image, samples, chunk,
                                  report)

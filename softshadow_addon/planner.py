@@ -14,9 +14,9 @@ whole tile of points with bounding ball (t, rho) can be skipped when
 ``dist(c, H(t)) > R + rho``. H(t) is a round cone (apex t, radius 0; end ball (s, r)) or, for
 a sun, an infinite cone; :func:`hull_distance` gives the exact distance to it, vectorised.
 
-Points are put in a spatially coherent order (Morton order of the pixel grid for (H, W, 3)
-input, of the quantised positions for (N, 3) input), cut into tiles of consecutive points, and
-tiles into chunks; culling runs chunk against primitive, then tile against the surviving
+Points are cut into tiles (16 x 16 pixel blocks for (H, W, 3) input, runs of 256 points in the
+Morton order of their quantised positions for (N, 3) input), tiles in Morton order are grouped
+into chunks; culling runs chunk against primitive, then tile against the surviving
 primitives, then point against the surviving primitives.
 """
 
@@ -28,7 +28,8 @@ import numpy as np
 
 from .types import Light, Scene
 
-TILE_POINTS = 256  # points per tile (a 16 x 16 block of an image)
+TILE_POINTS = 256  # points per tile of a point list
+IMAGE_BLOCK = 16  # an image's tiles are IMAGE_BLOCK x IMAGE_BLOCK pixels
 MARGIN_REL = 1e-7  # relative slack of every culling test (covers rounding)
 
 
@@ -74,14 +75,19 @@ def light_bound(light: Light, extra_radius: float = 0.0) -> LightBound:
     return bound
 
 
-def primitive_balls(prims) -> tuple[np.ndarray, np.ndarray]:
-    """Bounding balls (centres (P, 3), radii (P,)) of primitives including their falloff radii."""
+def primitive_balls(prims, falloff) -> tuple[np.ndarray, np.ndarray]:
+    """Bounding balls (centres (P, 3), radii (P,)) of primitives.
+
+    ``falloff`` (P,) bool: the primitive is evaluated with its falloff radii (blend groups), so
+    its ball holds the balls of those radii too.
+    """
     if not prims:
         return np.zeros((0, 3)), np.zeros(0)
     centers = np.array([p.points.mean(axis=0) for p in prims])
     radii = np.array([
-        float(np.max(np.linalg.norm(p.points - c, axis=1) + np.maximum(p.radii, p.falloff_radii)))
-        for p, c in zip(prims, centers, strict=True)])
+        float(np.max(np.linalg.norm(p.points - c, axis=1)
+                     + (np.maximum(p.radii, p.falloff_radii) if f else p.radii)))
+        for p, c, f in zip(prims, centers, falloff, strict=True)])
     return centers, radii
 
 
@@ -89,33 +95,54 @@ def _norm(v: np.ndarray) -> np.ndarray:
     return np.sqrt(np.einsum("...i,...i->...", v, v))
 
 
+def _components(c: np.ndarray, t: np.ndarray):
+    """The three broadcast components of ``c - t`` (both (..., 3))."""
+    return [c[..., i] - t[..., i] for i in range(3)]
+
+
+def _length(v) -> np.ndarray:
+    return np.sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2])
+
+
+def _cross_length(q, u) -> np.ndarray:
+    """|q x u| for component lists q, u (never by |q|^2 - (q.u)^2: that cancels)."""
+    x = q[1] * u[2] - q[2] * u[1]
+    y = q[2] * u[0] - q[0] * u[2]
+    z = q[0] * u[1] - q[1] * u[0]
+    return np.sqrt(x * x + y * y + z * z)
+
+
 def hull_distance(c: np.ndarray, t: np.ndarray, bound: LightBound) -> np.ndarray:
     """Distance from points ``c`` to the convex hull of point ``t`` and the light (broadcast).
 
     ``c`` and ``t`` are (..., 3) and broadcast against each other; negative values mean inside.
+    In the plane of the axis (a: along it from t, b: away from it) the hull's side is the line
+    from t at the half-angle phi of the light seen from t (sin phi = r / |s - t|; a sun: its
+    half-angle); points whose projection on that line falls before t are nearest to t, after
+    the tangent point nearest to the light's ball.
     """
-    q = c - t
-    qn = _norm(q)
+    q = _components(c, t)
+    qn = _length(q)
     if bound.kind == "sun":
         w = bound.to_light
-        a = q @ w
-        b = _norm(np.cross(q, w))
+        a = q[0] * w[0] + q[1] * w[1] + q[2] * w[2]
+        b = _cross_length(q, w)
         sin_p, cos_p = np.sin(bound.half_angle), np.cos(bound.half_angle)
         k = a * cos_p + b * sin_p
         return np.where(k <= 0.0, qn, b * cos_p - a * sin_p)
     s, r = bound.position, bound.radius
-    v = s - t
-    length = _norm(v)
-    to_ball = _norm(c - s) - r
-    with np.errstate(divide="ignore", invalid="ignore"):
-        u = v / length[..., None]
-        a = np.einsum("...i,...i->...", q, u)
-        b = _norm(np.cross(q, u))
-        sin_p = np.minimum(r / length, 1.0)
+    v = _components(s, t)
+    length = _length(v)
+    to_ball = _length(_components(c, s)) - r
+    inside_light = ~(length > r)  # t in the light ball (or length 0): the hull is the ball
+    safe = np.where(inside_light, 1.0, length)
+    u = [vi / safe for vi in v]
+    a = q[0] * u[0] + q[1] * u[1] + q[2] * u[2]
+    b = _cross_length(q, u)
+    sin_p = np.minimum(r / safe, 1.0)
     cos_p = np.sqrt(np.maximum(1.0 - sin_p * sin_p, 0.0))
     k = a * cos_p + b * sin_p
     side = np.where(k <= 0.0, qn, np.where(k >= length * cos_p, to_ball, b * cos_p - a * sin_p))
-    inside_light = ~(length > r)  # t in the light ball (or length 0 / NaN): the hull is the ball
     return np.where(inside_light, to_ball, side)
 
 
@@ -131,36 +158,59 @@ def may_shadow(centers, radii, t, rho, bound: LightBound) -> np.ndarray:
 
 # ---- point order and tiles ----------------------------------------------------------------------
 
+_SPREAD = {  # stride -> ((shift, mask), ...): the classic bit-interleaving steps
+    2: ((16, 0x0000FFFF0000FFFF), (8, 0x00FF00FF00FF00FF), (4, 0x0F0F0F0F0F0F0F0F),
+        (2, 0x3333333333333333), (1, 0x5555555555555555)),
+    3: ((32, 0x001F00000000FFFF), (16, 0x001F0000FF0000FF), (8, 0x100F00F00F00F00F),
+        (4, 0x10C30C30C30C30C3), (2, 0x1249249249249249)),
+}
+_SPREAD_BITS = {2: 0xFFFFFFFF, 3: 0x1FFFFF}  # how many low bits each stride keeps (32, 21)
+
+
 def _spread_bits(v: np.ndarray, stride: int) -> np.ndarray:
-    """Spread the low bits of ``v`` (uint64) so that ``stride - 1`` zero bits separate them."""
-    v = v.astype(np.uint64)
-    out = np.zeros_like(v)
-    for bit in range(64 // stride):
-        out |= ((v >> np.uint64(bit)) & np.uint64(1)) << np.uint64(bit * stride)
+    """Spread the low bits of ``v`` so that ``stride - 1`` zero bits separate them (uint64)."""
+    out = v.astype(np.uint64) & np.uint64(_SPREAD_BITS[stride])
+    for shift, mask in _SPREAD[stride]:
+        out = (out | (out << np.uint64(shift))) & np.uint64(mask)
     return out
 
 
-def morton_order(points: np.ndarray, finite: np.ndarray, image_shape=None) -> np.ndarray:
-    """Indices of the finite rows of ``points`` (N, 3) in a spatially coherent (Morton) order.
-
-    With ``image_shape`` (H, W) the rows are pixels in row-major order and are ordered by the
-    Morton code of their (row, column); otherwise by the code of their positions quantised to
-    a 1024^3 grid over their bounding box.
-    """
+def morton_order(points: np.ndarray, finite: np.ndarray) -> np.ndarray:
+    """Indices of the finite rows of ``points`` (N, 3) in a spatially coherent (Morton) order:
+    by the Morton code of their positions quantised to a 1024^3 grid over their bounding box."""
     idx = np.flatnonzero(finite)
     if idx.size == 0:
         return idx
-    if image_shape is not None:
-        rows, cols = np.divmod(idx, image_shape[1])
-        code = _spread_bits(rows, 2) | (_spread_bits(cols, 2) << np.uint64(1))
-    else:
-        pts = points[idx]
-        lo, hi = pts.min(axis=0), pts.max(axis=0)
-        span = np.where(hi > lo, hi - lo, 1.0)
-        cells = np.clip(((pts - lo) / span * 1023.0).astype(np.int64), 0, 1023)
-        code = (_spread_bits(cells[:, 0], 3) | (_spread_bits(cells[:, 1], 3) << np.uint64(1))
-                | (_spread_bits(cells[:, 2], 3) << np.uint64(2)))
+    pts = points[idx]
+    lo, hi = pts.min(axis=0), pts.max(axis=0)
+    span = np.where(hi > lo, hi - lo, 1.0)
+    cells = np.clip(((pts - lo) / span * 1023.0).astype(np.int64), 0, 1023)
+    code = (_spread_bits(cells[:, 0], 3) | (_spread_bits(cells[:, 1], 3) << np.uint64(1))
+            | (_spread_bits(cells[:, 2], 3) << np.uint64(2)))
     return idx[np.argsort(code, kind="stable")]
+
+
+def image_order(finite: np.ndarray, shape: tuple[int, int], block: int = IMAGE_BLOCK):
+    """Pixels (row-major indices) of an (H, W) image cut into ``block`` x ``block`` tiles.
+
+    Returns (order, starts): the finite pixels tile by tile, tiles in the Morton order of their
+    (block row, block column), pixels row-major inside a tile; tile i is
+    ``order[starts[i]:starts[i + 1]]`` (empty tiles left out).
+    """
+    height, width = shape
+    hb, wb = -(-height // block), -(-width // block)
+    brow, bcol = np.divmod(np.arange(hb * wb), wb)
+    by_code = np.argsort(_spread_bits(brow, 2) | (_spread_bits(bcol, 2) << np.uint64(1)))
+    grid = np.full((hb * block, wb * block), -1, dtype=np.int64)
+    grid[:height, :width] = np.arange(height * width).reshape(height, width)
+    tiles = grid.reshape(hb, block, wb, block).transpose(0, 2, 1, 3).reshape(hb * wb, -1)
+    tiles = tiles[by_code]
+    keep = tiles >= 0
+    keep[keep] = finite[tiles[keep]]
+    order = tiles[keep]
+    counts = keep.sum(axis=1)
+    starts = np.concatenate([[0], np.cumsum(counts[counts > 0])]).astype(np.int64)
+    return order, starts
 
 
 @dataclass(frozen=True)
@@ -192,9 +242,17 @@ def tile_bounds(sorted_points: np.ndarray, starts: np.ndarray):
 
 def make_tiling(points: np.ndarray, finite: np.ndarray, image_shape=None,
                 tile_points: int = TILE_POINTS) -> Tiling:
-    """Order the finite points and cut them into tiles of ``tile_points`` points."""
-    order = morton_order(points, finite, image_shape)
-    starts = np.append(np.arange(0, order.size, tile_points), order.size).astype(np.int64)
+    """Order the finite points and cut them into tiles.
+
+    ``image_shape`` (H, W): the points are an image's pixels, row-major; tiles are 16 x 16
+    blocks (:func:`image_order`). Otherwise tiles are runs of ``tile_points`` points in Morton
+    order (:func:`morton_order`). Only rows with ``finite`` True are tiled.
+    """
+    if image_shape is not None:
+        order, starts = image_order(finite, image_shape)
+    else:
+        order = morton_order(points, finite)
+        starts = np.append(np.arange(0, order.size, tile_points), order.size).astype(np.int64)
     if order.size == 0:
         starts = np.zeros(1, dtype=np.int64)
     centers, radii = tile_bounds(points[order], starts)
@@ -224,18 +282,6 @@ def skip_reason(light: Light, scene: Scene, receivers: int) -> str | None:
     return next((reason for cond, reason in table if cond), None)
 
 
-def spot_mask(light: Light, points: np.ndarray) -> np.ndarray:
-    """Boolean (N,): points inside a spot light's cone (all True for other light types)."""
-    if light.type != "spot":
-        return np.ones(len(points), dtype=bool)
-    v = points - light.position
-    along = v @ light.direction
-    across = _norm(np.cross(v, light.direction))
-    half = 0.5 * light.spot_size
-    # angle(v, direction) <= half, written without acos; the apex itself counts as inside
-    return (np.arctan2(across, along) <= half + 1e-12) | (across + np.abs(along) == 0.0)
-
-
 def cull_chunks(tiling: Tiling, chunks, centers, radii, bound: LightBound) -> np.ndarray:
     """Boolean (C, P): may primitive j shadow any point of chunk i?"""
     if not chunks or len(centers) == 0:
@@ -249,8 +295,8 @@ def cull_chunks(tiling: Tiling, chunks, centers, radii, bound: LightBound) -> np
 def point_keep(points: np.ndarray, center: np.ndarray, radius: float,
                bound: LightBound) -> np.ndarray:
     """Boolean (n,): may the ball (center, radius) shadow each point?"""
-    dist = hull_distance(center[None, :], points, bound)
-    slack = MARGIN_REL * (radius + _norm(center) + _norm(points) + bound.radius) + 1e-12
+    dist = hull_distance(center, points, bound)
+    slack = MARGIN_REL * (radius + _norm(center) + _length(points.T) + bound.radius) + 1e-12
     return dist <= radius + slack
 
 

@@ -123,7 +123,8 @@ def _direction(value, path: str) -> np.ndarray:
     norm = float(np.sqrt(np.sum(vec * vec)))
     if not (norm > 0.0 and math.isfinite(norm)):
         raise _fail(path, "must be a non-zero vector", value)
-    return vec / norm
+    # a vector that is already unit (to rounding) is kept bit for bit, so files round-trip
+    return vec if abs(norm - 1.0) <= 1e-15 else vec / norm
 
 
 def _string(value, path: str) -> str:

@@ -1,0 +1,186 @@
+"""The benchmark: ``python -m softshadow_addon bench [--naive] [--quick]``.
+
+Fixed synthetic workloads (deterministic, no randomness): the positions a 1920 x 1080 pinhole
+camera sees of the floor z = 0 (camera at (0, -10, 8) looking at the origin, 40 degrees vertical
+field of view, every pixel hits the floor), one sphere light at (0, -4, 20) of radius 1, and
+1, 10, 100 or 1000 primitives of one type (sphere, segment, triangle) on a grid above the
+visible floor. Each primitive shadows about 1 % of the view (100 / count % for 1000 primitives,
+so that the total shadow area stays that of 100); the output reports the measured mean
+shadowed fraction per primitive.
+
+Columns: seconds of ``evaluate`` (planning included), evaluations done and pixels x primitives,
+nanoseconds per evaluation done, peak memory traced by tracemalloc (numpy's buffers included);
+with ``--naive`` the same workload without planning and the ratio naive / planned. Naive runs of
+more than 2e7 evaluations are run on every k-th pixel and their time is scaled by k (marked
+``est``). Then the targets of docs/performance.md: 100 visible spheres with ``physical`` (or the
+default model), the same plus 1000 primitives whose shadows fall outside the view, and the peak
+resident memory of a 3840 x 2160 evaluation with 1000 primitives in a fresh process.
+"""
+
+from __future__ import annotations
+
+import json
+import resource
+import subprocess
+import sys
+import time
+import tracemalloc
+
+import numpy as np
+
+from .evaluate import DEFAULT_MODEL, evaluate_detailed
+from .scene import parse_scene
+
+LIGHT = {"name": "Key", "type": "sphere", "position": [0.0, -4.0, 20.0], "radius": 1.0}
+CAMERA = np.array([0.0, -10.0, 8.0])
+FOV_Y = np.radians(40.0)
+NAIVE_LIMIT = 2e7  # naive evaluations above this are estimated from a pixel subset
+REFERENCE_SAMPLES = 4
+
+
+def floor_points(width: int = 1920, height: int = 1080) -> np.ndarray:
+    """(height, width, 3) world positions of the floor z = 0 seen by the benchmark camera."""
+    fwd = -CAMERA / np.linalg.norm(CAMERA)
+    right = np.cross(fwd, [0.0, 0.0, 1.0])
+    right /= np.linalg.norm(right)
+    up = np.cross(right, fwd)
+    half_h = np.tan(FOV_Y / 2)
+    half_w = half_h * width / height
+    u = (np.arange(width) + 0.5) / width * 2 - 1
+    v = 1 - (np.arange(height) + 0.5) / height * 2
+    rays = (fwd[None, None, :] + u[None, :, None] * half_w * right
+            + v[:, None, None] * half_h * up)
+    t = -CAMERA[2] / rays[..., 2]
+    return CAMERA + t[..., None] * rays
+
+
+def _grid(count: int, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    """``count`` (x, y) positions on a regular grid inside the rectangle lo..hi."""
+    side = int(np.ceil(np.sqrt(count)))
+    xs = lo[0] + (np.arange(side) + 0.5) / side * (hi[0] - lo[0])
+    ys = lo[1] + (np.arange(side) + 0.5) / side * (hi[1] - lo[1])
+    gx, gy = np.meshgrid(xs, ys)
+    return np.stack([gx.ravel(), gy.ravel()], axis=1)[:count]
+
+
+def _primitive(kind: str, x: float, y: float, z: float, r: float) -> dict:
+    table = {
+        "sphere": lambda: {"type": "sphere", "center": [x, y, z], "radius": r},
+        "segment": lambda: {"type": "segment", "p": [x - r, y, z], "q": [x + r, y, z],
+                            "radius_p": 0.6 * r, "radius_q": 0.6 * r},
+        "triangle": lambda: {"type": "triangle",
+                             "vertices": [[x - r, y - 0.6 * r, z], [x + r, y - 0.6 * r, z],
+                                          [x, y + 1.1 * r, z]],
+                             "radii": [0.3 * r, 0.3 * r, 0.3 * r]},
+    }
+    return table[kind]()
+
+
+def visible_scene(kind: str, count: int, hidden: int = 0) -> dict:
+    """The workload scene: ``count`` primitives over the view, ``hidden`` behind the camera."""
+    radius = 0.55 * np.sqrt(min(1.0, 100.0 / count))
+    spots = _grid(count, np.array([-5.0, -2.0]), np.array([5.0, 6.0]))
+    prims = [_primitive(kind, float(px), float(py), 2.0, float(radius)) for px, py in spots]
+    for px, py in _grid(hidden, np.array([-20.0, -40.0]), np.array([20.0, -16.0])):
+        prims.append(_primitive(kind, float(px), float(py), 2.0, 0.3))
+    return {"format": "softshadow-scene", "version": 1, "lights": [LIGHT], "primitives": prims}
+
+
+def _run(scene, points, model, plan):
+    samples = REFERENCE_SAMPLES if model == "reference" else 64
+    tracemalloc.start()
+    start = time.perf_counter()
+    result = evaluate_detailed(scene, points, model=model, samples=samples, plan=plan)
+    seconds = time.perf_counter() - start
+    peak = tracemalloc.get_traced_memory()[1]
+    tracemalloc.stop()
+    return result, seconds, peak
+
+
+def _naive(scene, points, model):
+    """Naive seconds (scaled when run on every k-th pixel) and k."""
+    flat = points.reshape(-1, 3)
+    k = max(1, int(np.ceil(len(flat) * len(scene.primitives) / NAIVE_LIMIT)))
+    _result, seconds, _peak = _run(scene, flat[::k], model, plan=False)
+    return seconds * k, k
+
+
+def _row(label, result, seconds, peak, naive=None) -> str:
+    st = result.stats
+    done, full = st["evaluations"], st["evaluations_naive"]
+    ns = 1e9 * seconds / done if done else 0.0
+    text = (f"{label:<28} {seconds:8.3f} s  evals {done:>11,} / {full:>13,}  "
+            f"{ns:8.1f} ns/eval  peak {peak / 2**20:7.1f} MiB")
+    if naive is not None:
+        naive_s, k = naive
+        mark = f" est 1/{k}" if k > 1 else ""
+        text += f"  naive {naive_s:8.2f} s{mark}  ratio {naive_s / seconds:6.1f}x"
+    return text
+
+
+def _coverage(result) -> float:
+    prims = max(1, result.stats["primitives"])
+    return float((result.densities > 0).mean()) / prims
+
+
+def _models():
+    from .models import MODELS
+
+    return sorted(MODELS)
+
+
+def bake_peak_rss(width: int, height: int, count: int, model: str) -> tuple[float, float]:
+    """(seconds, peak resident MiB) of one evaluation in a fresh Python process."""
+    code = (
+        "import json, resource, sys, time\n"
+        "from softshadow_addon.bench import floor_points, visible_scene\n"
+        "from softshadow_addon import parse_scene, evaluate\n"
+        f"s = parse_scene(visible_scene('sphere', {count}))\n"
+        f"p = floor_points({width}, {height}).astype('float32')\n"
+        "t = time.perf_counter()\n"
+        f"evaluate(s, p, model={model!r})\n"
+        "t = time.perf_counter() - t\n"
+        "print(json.dumps([t, resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024]))\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    seconds, mib = json.loads(out.stdout.strip().splitlines()[-1])
+    return seconds, mib
+
+
+def main(naive: bool = False, quick: bool = False) -> int:
+    """Print the benchmark; returns 0."""
+    width, height = (480, 270) if quick else (1920, 1080)
+    counts = (1, 10, 100) if quick else (1, 10, 100, 1000)
+    models = _models()
+    points = floor_points(width, height)
+    print(f"softshadow bench: {width}x{height} floor positions, one sphere light "
+          f"(radius 1), models {', '.join(models)} (reference with {REFERENCE_SAMPLES} samples)")
+    for model in models:
+        for kind in ("sphere", "segment", "triangle"):
+            for count in counts:
+                if model == "reference" and count > 100:
+                    continue
+                scene = parse_scene(visible_scene(kind, count))
+                result, seconds, peak = _run(scene, points, model, plan=True)
+                row = _row(f"{model} {kind} x{count}", result, seconds, peak,
+                           _naive(scene, points, model) if naive else None)
+                print(f"{row}  shadow/prim {100 * _coverage(result):.2f} %", flush=True)
+    target_model = "physical" if "physical" in models else DEFAULT_MODEL
+    if target_model not in models:
+        target_model = models[0]
+    print(f"targets ({target_model}, {width}x{height}):")
+    base = parse_scene(visible_scene("sphere", 100))
+    crowd = parse_scene(visible_scene("sphere", 100, hidden=1000))
+    r1, t1, p1 = _run(base, points, target_model, plan=True)
+    r2, t2, p2 = _run(crowd, points, target_model, plan=True)
+    print(_row("100 visible spheres", r1, t1, p1))
+    print(_row("+1000 outside the view", r2, t2, p2)
+          + f"  added {100 * (t2 - t1) / t1:+.1f} %  max diff "
+            f"{np.abs(r1.densities - r2.densities).max():.1e}")
+    if not quick:
+        seconds, mib = bake_peak_rss(3840, 2160, 1000, target_model)
+        print(f"3840x2160, 1000 spheres: {seconds:.2f} s, peak resident {mib:.0f} MiB "
+              f"(fresh process, float32 positions in)")
+    print(f"this process peak resident: "
+          f"{resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024:.0f} MiB")
+    return 0
