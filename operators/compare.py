@@ -273,7 +273,8 @@ def _row(method, setting, seconds, truth: Truth, density, image, **extra) -> dic
     m = report.density_metrics(truth.density, density, truth.valid)
     row = {"method": method, "setting": setting, "seconds": float(seconds),
            "bake_seconds": None, **m,
-           "image_rmse": report.image_rmse(truth.image, image)}
+           "image_rmse": report.image_rmse(truth.image, image),
+           "image_rmse_receivers": report.image_rmse(truth.image, image, truth.receiver)}
     row.update(extra)
     return row
 
@@ -334,7 +335,6 @@ def bake_contenders(scene, setup, work_dir, truth: Truth, models, aas, *, bake_s
     from . import bake
 
     rows, pictures = [], {}
-    scene.softshadow.render_samples = int(bake_spp)
     samples = int(model_samples or scene.softshadow.samples)
     frame = scene.frame_current
     scene.cycles.seed = CONTENDER_SEED + 100
@@ -344,7 +344,7 @@ def bake_contenders(scene, setup, work_dir, truth: Truth, models, aas, *, bake_s
             t0 = time.perf_counter()
             bake.bake_scene(scene, str(out), progress=None, engine="CYCLES", model=model,
                             samples=samples, resolution=setup.resolution, frames=(frame, frame),
-                            aa=int(k))
+                            aa=int(k), render_samples=int(bake_spp))
             total = time.perf_counter() - t0
             meta = json.loads((out / "bake.json").read_text())
             entry = _bake_frame_entry(meta)

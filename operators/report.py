@@ -309,11 +309,30 @@ def draw_text(img: np.ndarray, text: str, x: int, y: int, colour=(0, 0, 0), scal
     return img
 
 
+def wrap(text: str, width_px: int, scale: int = 1) -> list[str]:
+    """``text`` broken at spaces and underscores into lines of at most ``width_px`` pixels."""
+    per_line = max(1, (width_px - 4) // (6 * scale))
+    words = text.replace("_", "_ ").split()
+    lines, cur = [], ""
+    for w in words:
+        join = cur + ("" if cur.endswith("_") or not cur else " ") + w
+        if cur and len(join) > per_line:
+            lines.append(cur)
+            cur = w
+        else:
+            cur = join
+    lines.append(cur)
+    return [ln[i:i + per_line] for ln in lines for i in range(0, max(len(ln), 1), per_line)]
+
+
 def label(img, text: str, scale: int = 1) -> np.ndarray:
-    """``img`` (uint8 (H, W, 3)) with a white strip above it holding ``text`` in black."""
+    """``img`` (uint8 (H, W, 3)) with a white strip above it holding ``text`` in black, wrapped
+    onto several lines when it is wider than the image."""
     img = np.asarray(img, np.uint8)
-    strip = np.full((9 * scale + 4, img.shape[1], 3), 255, np.uint8)
-    draw_text(strip, text, 2, 2, scale=scale)
+    lines = wrap(text, img.shape[1], scale)
+    strip = np.full((9 * scale * len(lines) + 4, img.shape[1], 3), 255, np.uint8)
+    for i, line in enumerate(lines):
+        draw_text(strip, line, 2, 2 + 9 * scale * i, scale=scale)
     return np.concatenate([strip, img], axis=0)
 
 
@@ -455,7 +474,8 @@ def _raster_plot(rows, path, *, key, noise, title, size=(640, 440)):
 _COLUMNS = (("method", "method", "{}"), ("setting", "setting", "{}"),
             ("seconds", "seconds", "{:.3f}"), ("bake_seconds", "bake s", "{:.3f}"),
             ("shadow_rmse", "shadow RMSE", "{:.4f}"), ("max_error", "max error", "{:.3f}"),
-            ("penumbra_rmse", "penumbra RMSE", "{:.4f}"), ("image_rmse", "image RMSE", "{:.4f}"))
+            ("penumbra_rmse", "penumbra RMSE", "{:.4f}"), ("image_rmse", "image RMSE", "{:.4f}"),
+            ("image_rmse_receivers", "image RMSE receivers", "{:.4f}"))
 
 
 def markdown_table(rows) -> str:
@@ -515,9 +535,10 @@ def write_report(out_dir, meta: dict, rows, images: dict) -> Path:
         f"{noise.get('penumbra_rms', 0):.4f} in penumbrae. Blender {meta.get('blender')}, "
         f"{meta.get('cpus')} CPU threads. Every row is a measurement of this run.")
     lines += ["", "Errors are in shadow density (0 lit .. 1 umbra) on receiver pixels; image RMSE "
-              "is relative to the mean pixel value. Bake seconds: `seconds` is the total (its "
-              "shadowless render, density evaluation and composite), `bake s` the density "
-              "evaluation alone.", "", markdown_table(rows), ""]
+              "is relative to the mean pixel value, over the whole frame and over the receiver "
+              "pixels only (without the casters' own surfaces). Bake seconds: `seconds` is "
+              "the total (its shadowless render, density evaluation and composite), "
+              "`bake s` the density evaluation alone.", "", markdown_table(rows), ""]
     ratios = equal_error_ratios(rows)
     if ratios:
         lines += ["## Equal shadow error: Cycles time against bake time", "",

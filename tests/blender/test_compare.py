@@ -164,3 +164,134 @@ def test_report_and_json_are_written(tmp_path):
     assert "| cycles | spp=4 | 1.000 | - | 0.1000 |" in text and "side_by_side.png" in text
     out = report.write_json(tmp_path / "c.json", {"a": np.float64(1.5), "b": float("nan")})
     assert json.loads(out.read_text()) == {"a": 1.5, "b": None}
+
+
+# ------------------------------------------------------------- real Cycles, hand-made scene
+
+W, H = 48, 36              # pixels; the ortho camera shows x in [-4, 4], y in [-3, 3]
+
+
+def _hand_made_scene(scene):
+    """Floor at z = 0, a sphere primitive r = 0.5 at (0, 0, 1), a sphere light r = 0.3 at
+    (4, 0, 4), an orthographic camera looking straight down. The umbra lies around
+    (-1.33, 0, 0); the sphere itself covers the image centre."""
+    import bpy
+
+    mesh = bpy.data.meshes.new("Floor")
+    mesh.from_pydata([(-6, -6, 0), (6, -6, 0), (6, 6, 0), (-6, 6, 0)], [], [(0, 1, 2, 3)])
+    scene.collection.objects.link(bpy.data.objects.new("Floor", mesh))
+    cam = bpy.data.objects.new("Camera", bpy.data.cameras.new("Camera"))
+    cam.data.type = "ORTHO"
+    cam.data.ortho_scale = 8.0
+    cam.location = (0.0, 0.0, 10.0)
+    scene.collection.objects.link(cam)
+    scene.camera = cam
+    ball = bpy.data.objects.new("Ball", None)
+    ball.empty_display_type = "SPHERE"
+    ball.empty_display_size = 0.5
+    ball.location = (0.0, 0.0, 1.0)
+    ball.softshadow.kind = "SPHERE"
+    scene.collection.objects.link(ball)
+    data = bpy.data.lights.new("Lamp", "POINT")
+    data.energy = 2000.0
+    data.shadow_soft_size = 0.3
+    data.softshadow.enabled = True
+    lamp = bpy.data.objects.new("Lamp", data)
+    lamp.location = (4.0, 0.0, 4.0)
+    scene.collection.objects.link(lamp)
+    scene.render.resolution_x, scene.render.resolution_y = W, H
+    scene.render.resolution_percentage = 100
+    scene.softshadow.render_samples = 2
+    scene.softshadow.samples = 8
+    return scene
+
+
+def _pixel(x, y):
+    """(row from the top, column) of the pixel showing floor point (x, y)."""
+    return int((3.0 - y) / 6.0 * H), int((x + 4.0) / 8.0 * W)
+
+
+def test_ground_truth_on_a_hand_made_scene(addon, scene, tmp_path):
+    compare = addon.operators.compare
+    _hand_made_scene(scene)
+    setup = compare.prepare_scene(scene)
+    assert setup.resolution == (W, H) and setup.lights == ["Lamp"]
+    assert len(setup.casters) == 1 and scene.objects[setup.casters[0]].softshadow.generated
+    assert scene.objects["Lamp"].data.use_soft_falloff is False
+    truth = compare.ground_truth(scene, setup, tmp_path, reference_spp=8, log=lambda _t: None)
+    d, valid = truth.density[0], truth.valid[0]
+    assert d.shape == (H, W) and np.isfinite(d).all()
+    assert not valid[_pixel(0.0, 0.0)]            # the sphere's own pixel is not a receiver
+    assert d[_pixel(-1.4, 0.0)] == 1.0            # umbra: no light at all
+    # fully lit pixels are exact: shadowed and shadowless renders share their seed
+    lit = valid.copy()
+    lit[:, : W // 2 + 6] = False
+    assert lit.sum() > 100 and np.abs(d[lit]).max() < 1e-6
+    pen = report.penumbra_mask(d, valid)
+    assert pen.sum() > 5                          # a soft edge between the two
+    assert truth.noise["penumbra_rms"] > 0.0 and truth.noise["rms"] < 0.2
+    assert truth.spp == 8
+
+
+ROW_KEYS = ("method", "setting", "seconds", "shadow_rmse", "max_error", "penumbra_rmse",
+            "image_rmse")
+
+
+def test_compare_scene_writes_measured_rows_and_pictures(addon, scene, tmp_path):
+    import bpy
+
+    compare = addon.operators.compare
+    _hand_made_scene(scene)
+    blend = tmp_path / "hand.blend"
+    bpy.ops.wm.save_as_mainfile(filepath=str(blend), copy=True)
+    out = tmp_path / "cmp"
+    lines = []
+    compare.compare_scene(blend, out, spp=(1, 4), models=("paper", "physical"),
+                          reference_spp=8, aa=(1, 2), bake_spp=2, log=lines.append)
+    assert any("reference noise" in ln for ln in lines)       # printed
+    saved = json.loads((out / "compare.json").read_text())
+    rows = saved["rows"]
+    assert [r["setting"] for r in rows] == ["spp=1", "spp=4", "paper aa=1", "paper aa=2",
+                                            "physical aa=1", "physical aa=2"]
+    assert saved["resolution"] == [W, H] and saved["reference_spp"] == 8
+    assert saved["reference_noise"]["penumbra_rms"] > 0.0
+    for r in rows:
+        assert all(r[k] is not None for k in ROW_KEYS), r
+        assert r["seconds"] > 0.0 and 0.0 <= r["shadow_rmse"] <= r["max_error"] <= 1.0
+        assert r["pixels"] == saved["receiver_pixels"]
+        png = report.read_png(out / r["heatmap"])
+        assert png.shape[1] >= 2 * W                           # light + colour bar
+    for r in rows[2:]:
+        assert 0.0 < r["bake_seconds"] < r["seconds"]          # evaluation is part of the total
+        assert set(r["timings_s"]) == {"render", "bake", "composite"}
+    # a 1-spp Cycles render is noisy: its error is measured, not zero
+    assert rows[0]["shadow_rmse"] > 0.0 and rows[0]["image_rmse"] > 0.0
+    # the bake's umbra is exact, so the physical model's error is finite and small on this scene
+    assert rows[4]["shadow_rmse"] < 0.2
+    for name in ("side_by_side.png", "accuracy_vs_time.png", "report.md"):
+        assert (out / name).stat().st_size > 0
+    text = (out / "report.md").read_text()
+    assert all(f"| {r['method']} | {r['setting']} |" in text for r in rows)
+    assert report.read_png(out / "side_by_side.png").shape[1] > 4 * W
+    assert not list(out.glob(".compare-work-*"))               # the work folder is gone
+
+
+def test_compare_refuses_bad_options_with_a_message(addon, scene, tmp_path):
+    compare = addon.operators.compare
+    with pytest.raises(compare.CompareError, match="--models: unknown model"):
+        compare.compare_scene(tmp_path / "x.blend", tmp_path, models=("nope",))
+    with pytest.raises(compare.CompareError, match="--reference-spp"):
+        compare.compare_scene(tmp_path / "x.blend", tmp_path, reference_spp=1)
+    assert not list(tmp_path.iterdir())                       # nothing written
+
+
+def test_cli_has_compare_and_demo(addon):
+    from softshadow.operators import cli
+
+    parser = cli.build_parser()
+    args = parser.parse_args(["compare", "f.blend", "-o", "d", "--spp", "1,4", "--models",
+                              "paper", "--aa", "1", "--resolution", "32x24",
+                              "--reference-spp", "8"])
+    assert args.spp == (1, 4) and args.models == ("paper",) and args.resolution == (32, 24)
+    assert parser.parse_args(["demo"]).output == "out/demo"
+    assert cli.main(["compare", "missing.blend", "-o", "d"]) == 2
