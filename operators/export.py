@@ -33,6 +33,7 @@ from mathutils.geometry import interpolate_bezier
 FORMAT = "softshadow-scene"
 VERSION = 1
 MAX_MESH_TRIANGLES = 2000  # a "low-poly" mesh: more faces than this is refused with a message
+MAX_PRIMITIVES = 20000  # a scene description with more primitives is refused with a message
 
 
 class ExportError(ValueError):
@@ -99,10 +100,18 @@ def curve_polylines(obj, matrix=None):
     """Per spline: a list of (world point, radius factor) with Bezier spans sampled at the
     curve's ``resolution_u`` and cyclic splines closed (first point repeated at the end).
 
-    The radius factor is the point's ``radius`` (not yet times bevel depth and scale).
-    Raises ExportError for a spline with fewer than two points.
+    The radius factor is the point's ``radius`` (not yet times bevel depth and scale). NURBS
+    splines are taken as their control polygon. Raises ExportError for a spline with fewer than
+    two points, or for more than MAX_PRIMITIVES segments (checked before sampling).
     """
     m = obj.matrix_world if matrix is None else matrix
+    res_u = max(1, int(obj.data.resolution_u))
+    estimate = sum((len(s.bezier_points) * res_u if s.type == "BEZIER" else len(s.points))
+                   for s in obj.data.splines)
+    if estimate > MAX_PRIMITIVES:
+        raise ExportError(f"Curve '{obj.name}': about {estimate} segments is more than the "
+                          f"limit of {MAX_PRIMITIVES} primitives (lower the curve's resolution "
+                          "or use fewer points)")
     out = []
     for i, spline in enumerate(obj.data.splines):
         if spline.type == "BEZIER":
@@ -119,7 +128,7 @@ def curve_polylines(obj, matrix=None):
         if spline.use_cyclic_u:
             pairs.append((knots[-1], knots[0]))
         line = [(knots[0][0], knots[0][3])]
-        res = max(1, int(obj.data.resolution_u)) if spline.type == "BEZIER" else 1
+        res = res_u if spline.type == "BEZIER" else 1
         for a, b in pairs:
             if spline.type == "BEZIER" and res > 1:
                 pts_ab = interpolate_bezier(a[0], a[2], b[1], b[0], res + 1)
@@ -374,6 +383,10 @@ def light_entry(obj, depsgraph=None):
     if build is None:
         raise ExportError(f"Light '{obj.name}': light type {obj.data.type} is not supported "
                           f"(supported: {', '.join(_LIGHT_BUILDERS)})")
+    cycles = getattr(obj.data, "cycles", None)
+    if obj.data.type == "AREA" and getattr(cycles, "is_portal", False):
+        raise ExportError(f"Light '{obj.name}': a light portal emits no light, so it cannot "
+                          "cast soft shadows (turn off Portal or 'Casts Primitive Soft Shadows')")
     e = build(obj, _evaluated(obj, depsgraph).matrix_world)
     e.update(name=obj.name, object=obj.name, energy=float(obj.data.energy),
              strength=float(obj.data.softshadow.strength))
@@ -388,19 +401,25 @@ def is_generated(obj):
     return bool(obj.softshadow.generated)
 
 
-def primitive_objects(scene):
-    """Objects of ``scene`` that export as primitives: kind != NONE, enabled, rendered, not
+def _renders(obj, view_layer):
+    return not obj.hide_render and (view_layer is None or obj.name in view_layer.objects)
+
+
+def primitive_objects(scene, view_layer=None):
+    """Objects of ``scene`` that export as primitives: kind != NONE, enabled, rendered (not
+    hidden from render; in ``view_layer``'s non-excluded collections when given), not
     generated; sorted by name so that the description is stable."""
     return sorted((o for o in scene.objects
                    if o.softshadow.kind != "NONE" and o.softshadow.enabled
-                   and not o.hide_render and not is_generated(o)), key=lambda o: o.name)
+                   and _renders(o, view_layer) and not is_generated(o)), key=lambda o: o.name)
 
 
-def light_objects(scene):
-    """Light objects of ``scene`` whose data casts primitive soft shadows, sorted by name."""
+def light_objects(scene, view_layer=None):
+    """Light objects of ``scene`` whose data casts primitive soft shadows and that render (as
+    for :func:`primitive_objects`), sorted by name."""
     return sorted((o for o in scene.objects
-                   if o.type == "LIGHT" and o.data.softshadow.enabled and not o.hide_render),
-                  key=lambda o: o.name)
+                   if o.type == "LIGHT" and o.data.softshadow.enabled
+                   and _renders(o, view_layer)), key=lambda o: o.name)
 
 
 def _depsgraph_for(scene, depsgraph):
@@ -435,17 +454,23 @@ def scene_description(scene, depsgraph=None, *, require_lights=True):
     """The engine's scene description of ``scene`` as a plain dict (JSON-ready).
 
     ``depsgraph`` gives evaluated positions (default: the context's evaluated depsgraph when
-    ``scene`` is the context scene). Raises ExportError (naming object and field) for bad input,
-    and, with ``require_lights``, when no light casts primitive soft shadows.
+    ``scene`` is the context scene); only objects of its view layer are exported. Raises
+    ExportError (naming object and field) for bad input, for more than MAX_PRIMITIVES
+    primitives, and, with ``require_lights``, when no light casts primitive soft shadows.
     """
     depsgraph = _depsgraph_for(scene, depsgraph)
-    lights = [light_entry(o, depsgraph) for o in light_objects(scene)]
+    view_layer = getattr(depsgraph, "view_layer", None)
+    lights = [light_entry(o, depsgraph) for o in light_objects(scene, view_layer)]
     if require_lights and not lights:
         raise ExportError(f"Scene '{scene.name}': no light casts primitive soft shadows; enable "
                           "'Casts Primitive Soft Shadows' on a light (Light properties)")
     prims = []
-    for obj in primitive_objects(scene):
+    for obj in primitive_objects(scene, view_layer):
         prims.extend(primitive_entries(obj, depsgraph))
+        if len(prims) > MAX_PRIMITIVES:
+            raise ExportError(f"Object '{obj.name}': the scene has more than the limit of "
+                              f"{MAX_PRIMITIVES} primitives with it (lower the curve "
+                              "resolution or use fewer points)")
     settings = {g.name: g.blend for g in scene.softshadow.groups}
     names = sorted({p["group"] for p in prims if p.get("group")})
     desc = {

@@ -188,7 +188,7 @@ def make_proxies(mesh_obj, spheres=0, collection=None, depsgraph=None):
     collection = collection or mesh_obj.users_collection[0]
     made = [new_poly_curve(f"{mesh_obj.name} Capsule Proxy", [p, q], r, collection)]
     made += [new_sphere(f"{mesh_obj.name} Sphere Proxy", c, rr, collection) for c, rr in balls]
-    inv = mesh_obj.matrix_world.inverted()
+    inv = ev.matrix_world.inverted()
     for o in made:
         o.softshadow.shadow_of = mesh_obj
         o.parent = mesh_obj

@@ -200,6 +200,18 @@ def test_disabled_hidden_and_generated_are_left_out(export, scene):
     assert gen in export.shadow_casters_to_hide(scene)
 
 
+def test_objects_outside_the_view_layer_are_left_out(export, scene):
+    light(scene, "Key", "POINT")
+    sphere_empty(scene, "In")
+    coll = bpy.data.collections.new("Off")
+    scene.collection.children.link(coll)
+    out = sphere_empty(scene, "Out")
+    scene.collection.objects.unlink(out)
+    coll.objects.link(out)
+    bpy.context.view_layer.layer_collection.children["Off"].exclude = True
+    assert [p["object"] for p in describe(export, scene)["primitives"]] == ["In"]
+
+
 def test_evaluated_positions_follow_parents(export, scene):
     light(scene, "Key", "POINT")
     parent = link(scene, "Parent")
@@ -233,6 +245,9 @@ def test_shadow_casters_to_hide(export, scene):
     ("four_point_triangle", r"Curve 'Rope': spline 0 has 4 point\(s\); a triangle needs"),
     ("plane_element", r"Metaball 'Blob': element 0 is PLANE"),
     ("falloff_below_radius", r"'Ball': falloff radius .* must be at least the radius"),
+    ("nan_location", r"'Ball': location is not finite"),
+    ("portal", r"Light 'Portal': a light portal emits no light"),
+    ("too_many", r"Curve 'Rope': about 25600 segments is more than the limit of 20000"),
 ])
 def test_bad_input_names_object_and_field(export, scene, case, match):
     if case != "no_light":
@@ -259,6 +274,15 @@ def test_bad_input_names_object_and_field(export, scene, case, match):
         link(scene, "Blob", mb).softshadow.kind = "METABALL"
     elif case == "falloff_below_radius":
         ball.softshadow.falloff_scale = 0.5
+    elif case == "nan_location":
+        ball.location = (float("nan"), 0, 0)
+    elif case == "portal":
+        light(scene, "Portal", "AREA").data.cycles.is_portal = True
+    elif case == "too_many":
+        data = bpy.data.curves.new("Rope", "CURVE")
+        data.resolution_u = 64
+        data.splines.new("BEZIER").bezier_points.add(399)
+        link(scene, "Rope", data).softshadow.kind = "SEGMENTS"
     before = len(bpy.data.objects), [o.softshadow.kind for o in bpy.data.objects]
     with pytest.raises(export.ExportError, match=match):
         describe(export, scene)
