@@ -172,6 +172,8 @@ def build_parser() -> argparse.ArgumentParser:
     bake.add_argument("--model", choices=model_names(), help="penumbra model of the engine")
     bake.add_argument("--samples", type=_int_range(1, None), metavar="N",
                       help="light samples of the reference model")
+    bake.add_argument("--render-samples", type=_int_range(1, None), metavar="N",
+                      help="samples of the pass renders (Cycles or EEVEE)")
     bake.add_argument("--resolution", type=resolution_arg, metavar="WxH",
                       help="output resolution in pixels (default: the scene's)")
     bake.add_argument("--frames", type=frames_arg, metavar="A-B",
@@ -297,7 +299,9 @@ def open_blend(path: Path, scene_name: str | None = None):
     if scene is None:
         names = ", ".join(repr(s.name) for s in bpy.data.scenes)
         raise CliError(f"{path}: has no scene {scene_name!r} (it has {names})")
-    bpy.context.window.scene = scene
+    window = bpy.context.window or next(iter(bpy.context.window_manager.windows), None)
+    if window is not None:  # make it the context scene (its depsgraph is the evaluated one)
+        window.scene = scene
     return scene
 
 
@@ -332,12 +336,10 @@ def check_bake_scene(scene, path: Path) -> None:
 
 def describe_scene(scene, path: Path) -> dict:
     """The engine's scene description of ``scene`` at its current frame; CliError on bad data."""
-    import bpy
-
     from . import export
 
-    try:
-        return export.scene_description(scene, bpy.context.evaluated_depsgraph_get())
+    try:  # no depsgraph given: the export takes the context's evaluated one for this scene
+        return export.scene_description(scene)
     except export.ExportError as exc:
         raise CliError(f"{path}: {exc}") from None
 
@@ -354,46 +356,58 @@ def run_bake(args) -> int:
 
     from . import bake
 
-    options = bake_options(args, scene)
-    out_dir.mkdir(parents=True, exist_ok=True)
-    try:
+    options = bake_options(args)
+    try:  # the bake makes the output folder once its own checks pass
         bake.bake_scene(scene, str(out_dir), progress=_print_progress, **options)
     except getattr(bake, "BakeInputError", ()) as exc:
+        _print_resume_hint(out_dir)  # bad data at a later frame: earlier frames are kept
         raise CliError(f"{path}: {exc}", prog=f"{PROG} bake") from None
     except getattr(bake, "BakeCancelled", ()) as exc:
         print(f"{PROG}: bake cancelled: {exc}", file=sys.stderr)
         return 1
     except Exception as exc:  # a render or engine failure mid-bake: finished frames are kept
-        print(f"{PROG}: error: bake of {path} failed: {type(exc).__name__}: {exc}",
-              file=sys.stderr)
-        print(f"{PROG}: finished frames are listed in {out_dir / 'bake.json'}; "
-              "run again with --resume to continue", file=sys.stderr)
+        _print_resume_hint(out_dir)
+        print(f"{PROG} bake: error: bake of {path} failed: {type(exc).__name__}: {exc}",
+              file=sys.stderr, flush=True)
         return 1
+    except KeyboardInterrupt:
+        _print_resume_hint(out_dir)
+        raise
     print(f"{PROG}: baked {path.name} -> {out_dir / 'bake.json'}", flush=True)
     return 0
 
 
-def bake_options(args, scene) -> dict:
-    """The keyword arguments of ``bake_scene`` from the arguments, defaults from the scene.
+def _done_frames(out_dir: Path) -> list[int]:
+    """Frames ``out_dir/bake.json`` lists as done (none when it is missing or unreadable)."""
+    try:
+        report = json.loads((out_dir / "bake.json").read_text(encoding="utf-8"))
+        return [int(e["frame"]) for e in report.get("frames", []) if e.get("status") == "done"]
+    except (OSError, ValueError, TypeError, KeyError, AttributeError):
+        return []
 
-    engine: 'CYCLES' | 'EEVEE'; resolution: (W, H) pixels after the scene's percentage;
-    frames: (first, last) inclusive.
+
+def _print_resume_hint(out_dir: Path) -> None:
+    done = _done_frames(out_dir)
+    if done:
+        print(f"{PROG}: {len(done)} finished frame(s) kept in {out_dir / 'bake.json'}; run "
+              "again with --resume to bake only the others", file=sys.stderr, flush=True)
+
+
+def bake_options(args) -> dict:
+    """The keyword arguments of ``bake.bake_scene`` from the parsed arguments.
+
+    An option not given is None, so the bake takes it from the scene (``Scene.softshadow`` and
+    the render settings): engine 'CYCLES' | 'EEVEE'; resolution (W, H) pixels; frames
+    (first, last) inclusive.
     """
-    settings = scene.softshadow
-    render = scene.render
-    if args.resolution is not None:
-        resolution = args.resolution
-    else:
-        resolution = (render.resolution_x * render.resolution_percentage // 100,
-                      render.resolution_y * render.resolution_percentage // 100)
-    frames = args.frames if args.frames is not None else (scene.frame_current,) * 2
     return {
-        "engine": ENGINES[args.engine] if args.engine else settings.engine,
-        "model": args.model or settings.model,
-        "samples": args.samples if args.samples is not None else settings.samples,
-        "resolution": resolution,
-        "frames": frames,
-        "aa": args.aa if args.aa is not None else settings.aa,
+        "engine": ENGINES[args.engine] if args.engine else None,
+        "model": args.model,
+        "samples": args.samples,
+        "render_samples": args.render_samples,
+        "resolution": args.resolution,
+        "frames": args.frames,
+        "aa": args.aa,
         "resume": bool(args.resume),
     }
 

@@ -379,14 +379,109 @@ def test_registered_as_a_blender_command(cli):
 
 # ------------------------------------------------------------------------------- the bake
 
+TINY = ["--resolution", "32x24", "--samples", "4", "--render-samples", "2", "--engine", "cycles"]
+
+
+def _report(out):
+    return json.loads((out / "bake.json").read_text())
+
+
+def _frame_files(out, entry):
+    rels = [entry["composite"]["exr"], entry["composite"]["png"], entry["position"]]
+    rels += [light["shadow_density"] for light in entry["lights"].values()]
+    return [out / rel for rel in rels]
+
+
 @pytest.mark.skipif(not HAS_BAKE, reason="operators/bake.py not written yet")
 def test_bake_through_the_command_line(cli, tmp_path, capsys):
     blend = SAMPLES / "spheres.blend"
     before = _digest(blend)
     out = tmp_path / "bake"
-    assert cli.main(["bake", str(blend), "-o", str(out), "--resolution", "32x24",
-                     "--samples", "4"]) == 0
-    report = json.loads((out / "bake.json").read_text())
-    assert report["frames"]
-    assert _digest(blend) == before
-    assert "bake.json" in capsys.readouterr().out
+    assert cli.main(["bake", str(blend), "-o", str(out), *TINY, "--frames", "1-2"]) == 0
+    report = _report(out)
+    assert [e["frame"] for e in report["frames"]] == [1, 2]
+    assert all(e["status"] == "done" for e in report["frames"])
+    assert report["settings"]["resolution"] == [32, 24]
+    assert _digest(blend) == before  # the .blend is never saved
+    lines = capsys.readouterr().out.splitlines()
+    progress = [line for line in lines if line.startswith("softshadow: [")]
+    assert len(progress) >= 2 * 3 and any("frame 2" in line for line in progress)
+    assert "bake.json" in lines[-1]
+
+
+@pytest.fixture
+def constant_keys():
+    """New keyframes hold their value until the next key (the preference, restored after)."""
+    edit = bpy.context.preferences.edit
+    old = edit.keyframe_new_interpolation_type
+    edit.keyframe_new_interpolation_type = "CONSTANT"
+    yield
+    edit.keyframe_new_interpolation_type = old
+
+
+@pytest.mark.skipif(not HAS_BAKE, reason="operators/bake.py not written yet")
+def test_failure_mid_range_keeps_finished_frames_and_resume_skips_them(
+        cli, sample_file, tmp_path, capsys, constant_keys):
+    def bad_at_frame_2(scene):  # radius 0 from frame 2 on: frame 1 bakes, frame 2 fails
+        ball = scene.objects["Ball.prim"]
+        ball.keyframe_insert("softshadow.radius_scale", frame=1)
+        ball.softshadow.radius_scale = 0.0
+        ball.keyframe_insert("softshadow.radius_scale", frame=2)
+        scene.frame_set(1)
+
+    bad = sample_file(bad_at_frame_2, name="bad.blend")
+    out = tmp_path / "bake"
+    assert cli.main(["bake", str(bad), "-o", str(out), *TINY, "--frames", "1-3"]) == 2
+    err = capsys.readouterr().err
+    assert "'Ball.prim'" in err and "--resume" in err
+    report = _report(out)
+    status = {e["frame"]: e["status"] for e in report["frames"]}
+    assert status == {1: "done", 2: "failed"}
+    first = next(e for e in report["frames"] if e["frame"] == 1)
+    kept = {p: p.stat().st_mtime_ns for p in _frame_files(out, first)}
+    assert all(p.is_file() for p in kept)
+
+    good = sample_file(name="good.blend")  # the same scene without the bad keys
+    assert cli.main(["bake", str(good), "-o", str(out), *TINY, "--frames", "1-3",
+                     "--resume"]) == 0
+    printed = capsys.readouterr().out
+    assert "frame 1: done before, skipped" in printed
+    report = _report(out)
+    assert [(e["frame"], e["status"]) for e in report["frames"]] == [
+        (1, "done"), (2, "done"), (3, "done")]
+    assert {p: p.stat().st_mtime_ns for p in kept} == kept  # frame 1 was not baked again
+    assert [p.name for p in out.iterdir() if p.name.startswith(".")] == []
+
+
+@pytest.mark.skipif(not HAS_BAKE, reason="operators/bake.py not written yet")
+def test_resume_with_other_settings_bakes_again(cli, tmp_path, capsys):
+    blend = SAMPLES / "spheres.blend"
+    out = tmp_path / "bake"
+    assert cli.main(["bake", str(blend), "-o", str(out), *TINY]) == 0
+    capsys.readouterr()
+    assert cli.main(["bake", str(blend), "-o", str(out), *TINY, "--resume", "--aa", "2"]) == 0
+    assert "skipped" not in capsys.readouterr().out
+    assert _report(out)["settings"]["aa"] == 2
+
+
+@pytest.mark.skipif(not HAS_BAKE, reason="operators/bake.py not written yet")
+def test_interrupt_mid_range_exits_130_and_keeps_finished_frames(cli, tmp_path, capsys,
+                                                                 monkeypatch):
+    real = cli._print_progress
+
+    def interrupt_at_frame_2(fraction, text):
+        real(fraction, text)
+        if text.startswith("frame 2: evaluate"):
+            raise KeyboardInterrupt
+
+    monkeypatch.setattr(cli, "_print_progress", interrupt_at_frame_2)
+    out = tmp_path / "bake"
+    argv = ["bake", str(SAMPLES / "spheres.blend"), "-o", str(out), *TINY, "--frames", "1-3"]
+    assert cli.main(argv) == 130
+    assert "--resume" in capsys.readouterr().err
+    report = _report(out)
+    assert [e["frame"] for e in report["frames"] if e["status"] == "done"] == [1]
+    assert [p.name for p in out.iterdir() if p.name.startswith(".")] == []
+    final_names = {p.name for p in out.iterdir()}
+    assert not any(name.endswith("_0002.exr") or name.endswith("_0002.png")
+                   for name in final_names)

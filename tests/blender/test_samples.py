@@ -6,6 +6,7 @@ with Cycles and with EEVEE at a tiny resolution.
 import importlib.util
 import json
 import math
+import os
 from pathlib import Path
 
 import bpy
@@ -16,6 +17,11 @@ REPO = Path(__file__).resolve().parents[2]
 SAMPLES = REPO / "sample_blends"
 NAMES = ("spheres", "stick_figure", "canopy", "blends", "crowd", "hard_cases")
 HAS_BAKE = (REPO / "operators" / "bake.py").exists()
+# EEVEE renders headless through software GL: seconds per render. By default the EEVEE bake runs
+# for two samples (one light; a sun and a point light); SOFTSHADOW_EEVEE_ALL=1 bakes all six
+# (about two minutes more per Blender version). Cycles bakes every sample always.
+EEVEE_SAMPLES = NAMES if os.environ.get("SOFTSHADOW_EEVEE_ALL") == "1" else (
+    "spheres", "stick_figure")
 
 
 @pytest.fixture(scope="module")
@@ -143,30 +149,38 @@ def test_hard_cases_are_hard(addon):
 @pytest.mark.parametrize("engine", ["cycles", "eevee"])
 @pytest.mark.parametrize("name", NAMES)
 def test_sample_bakes_through_the_command_line(addon, tmp_path, name, engine):
+    if engine == "eevee" and name not in EEVEE_SAMPLES:
+        pytest.skip("EEVEE bake of this sample only with SOFTSHADOW_EEVEE_ALL=1")
+    lights = sorted(light["object"] for light in _describe(addon, _open(name))["lights"])
     out = tmp_path / "bake"
     argv = ["bake", str(SAMPLES / f"{name}.blend"), "-o", str(out), "--engine", engine,
-            "--resolution", "32x24", "--samples", "4"]
+            "--resolution", "32x24", "--samples", "4", "--render-samples", "2"]
     assert addon.operators.cli.main(argv) == 0
     report = json.loads((out / "bake.json").read_text())
-    _check_bake_json(report, out, n_lights=len(_describe(addon, _open(name))["lights"]))
+    check_bake_json(report, out, lights=lights, frames=[1])
+    assert report["settings"]["engine"] == engine.upper()
+    assert report["settings"]["resolution"] == [32, 24]
 
 
-def _check_bake_json(report, out, *, n_lights):
-    assert isinstance(report.get("version"), int)
-    frames = report["frames"]
-    assert len(frames) == 1
-    frame = frames[0] if isinstance(frames, list) else next(iter(frames.values()))
-    paths = [frame["composite"]["exr"], frame["composite"]["png"], frame["position"]]
-    densities = frame["shadow_density"]
-    assert len(densities) == n_lights
-    paths += list(densities.values()) if isinstance(densities, dict) else [
-        d if isinstance(d, str) else d["path"] for d in densities]
-    for rel in paths:
-        assert not Path(rel).is_absolute()
-        assert (out / rel).is_file(), rel
+def check_bake_json(report, out, *, lights, frames):
+    """bake.json as docs/bake.md has it: versioned; per frame the paths (relative to DIR, files
+    present) of the composite EXR and PNG, the position pass and each light's shadow density;
+    timings and stats; nothing temporary left in DIR."""
+    assert report["format"] == "softshadow-bake" and isinstance(report["version"], int)
+    assert [entry["frame"] for entry in report["frames"]] == frames
+    for entry in report["frames"]:
+        assert entry["status"] == "done"
+        assert sorted(entry["lights"]) == lights
+        paths = [entry["composite"]["exr"], entry["composite"]["png"], entry["position"]]
+        paths += [light["shadow_density"] for light in entry["lights"].values()]
+        for rel in paths:
+            assert not Path(rel).is_absolute() and ".." not in Path(rel).parts, rel
+            assert (out / rel).is_file(), rel
+        assert set(entry["timings_s"]) >= {"render", "bake", "composite"}
     for key in ("render", "bake", "composite"):
         assert report["timings_s"][key] >= 0.0
-    for key in ("pixels", "evaluations", "primitives", "lights"):
-        assert key in report["stats"]
-    leftovers = [p.name for p in out.rglob("*") if "tmp" in p.name.lower()]
-    assert leftovers == []
+    stats = report["stats"]
+    for key in ("pixels", "evaluations", "primitives", "lights", "skipped"):
+        assert key in stats, key
+    assert stats["lights"] == len(lights)
+    assert [p.name for p in out.iterdir() if p.name.startswith(".")] == []
