@@ -385,15 +385,17 @@ def write_pictures(out_dir: Path, setup: Setup, truth: Truth, rows, pictures) ->
     bakes = [r for r in rows if r["method"] == "bake"]
     best_aa = max((r["aa"] for r in bakes), default=1)
     shown = picks + [r for r in bakes if r["aa"] == best_aa]
-    tiles_img = [report.label(report.to_srgb8(truth.image, exposure),
-                              f"TRUTH {truth.spp} SPP")]
+    names = [f"TRUTH {truth.spp} SPP"] + [_short(r) for r in shown]
+    n = max(len(report.wrap(t, truth.image.shape[1])) for t in names)
+    tiles_img = [report.label(report.to_srgb8(truth.image, exposure), names[0], min_lines=n)]
     tiles_img += [report.label(report.to_srgb8(pictures[r["setting"]][1], exposure),
-                               _short(r)) for r in shown]
+                               _short(r), min_lines=n) for r in shown]
     blocks = [report.label(report.grid(tiles_img, cols=4), "FINAL IMAGE", scale=2)]
     for i, name in enumerate(setup.lights):
-        tiles = [report.label(report.density_image(truth.density[i], truth.valid[i]), "TRUTH")]
+        tiles = [report.label(report.density_image(truth.density[i], truth.valid[i]), names[0],
+                              min_lines=n)]
         tiles += [report.label(report.density_image(pictures[r["setting"]][0][i], truth.valid[i]),
-                               _short(r)) for r in shown]
+                               _short(r), min_lines=n) for r in shown]
         blocks.append(report.label(report.grid(tiles, cols=4),
                                    f"SHADOW DENSITY: {name}", scale=2))
     width = max(b.shape[1] for b in blocks)

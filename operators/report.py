@@ -325,12 +325,14 @@ def wrap(text: str, width_px: int, scale: int = 1) -> list[str]:
     return [ln[i:i + per_line] for ln in lines for i in range(0, max(len(ln), 1), per_line)]
 
 
-def label(img, text: str, scale: int = 1) -> np.ndarray:
+def label(img, text: str, scale: int = 1, min_lines: int = 1) -> np.ndarray:
     """``img`` (uint8 (H, W, 3)) with a white strip above it holding ``text`` in black, wrapped
-    onto several lines when it is wider than the image."""
+    onto several lines when it is wider than the image (at least ``min_lines`` lines high, so
+    that tiles of one row line up)."""
     img = np.asarray(img, np.uint8)
     lines = wrap(text, img.shape[1], scale)
-    strip = np.full((9 * scale * len(lines) + 4, img.shape[1], 3), 255, np.uint8)
+    n = max(len(lines), min_lines)
+    strip = np.full((9 * scale * n + 4, img.shape[1], 3), 255, np.uint8)
     for i, line in enumerate(lines):
         draw_text(strip, line, 2, 2 + 9 * scale * i, scale=scale)
     return np.concatenate([strip, img], axis=0)
