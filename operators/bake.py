@@ -363,14 +363,18 @@ def _view_layer(scene):
     return scene.view_layers[0]
 
 
-def _positions(scene, options, files, k):
-    """World positions (H, W, 3) float64 and the foreground mask of one render."""
+def _positions(scene, options, files):
+    """World positions (H, W, 3) float64 and the foreground mask of one positions render.
+
+    Cycles: its Position pass (float32, pixel centres). EEVEE: its Position pass is float16, so
+    positions are rebuilt from its float32 Depth and the camera, at the sub-pixel offset where
+    EEVEE sampled (``render.sample_offset``, fitted to the float16 pass)."""
     depth = render.read_exr(files["depth"])[..., 0]
-    if options["engine"] == "CYCLES":
-        pos = render.read_exr(files["position"])[..., :3].astype(np.float64)
-    else:  # EEVEE's Position pass is float16: rebuild from its float32 Depth and the camera
-        pos = render.positions_from_depth(scene, scene.camera, depth,
-                                          compat.eevee_data_pass_offset_px())
+    pos = render.read_exr(files["position"])[..., :3].astype(np.float64)
+    if options["engine"] == "EEVEE":
+        mask = render.foreground_mask(depth, scene.camera)
+        offset = render.sample_offset(scene, scene.camera, pos, mask)
+        pos = render.positions_from_depth(scene, scene.camera, depth, offset)
     mask = render.foreground_mask(depth, scene.camera, pos)
     pos = np.where(mask[..., None], pos, 0.0)
     return pos, mask
@@ -386,7 +390,7 @@ def _render_step(scene, options, desc, lights, work, view_layer):
     r.engine = compat.render_engine_id(options["engine"])
     r.resolution_x, r.resolution_y, r.resolution_percentage = w, h, 100
     r.use_border = False
-    render.enable_passes(view_layer, position=not eevee, depth=True)
+    render.enable_passes(view_layer, position=True, depth=True)
     for obj in _casters_to_hide(scene):
         obj.visible_shadow = False
     _set_samples(scene, options, options["render_samples"])
@@ -414,11 +418,14 @@ def _render_step(scene, options, desc, lights, work, view_layer):
             other.hide_render = False
         scene.world = world
     pos_files, k = main, 1
-    if aa > 1:  # positions only, at k x resolution; Position and Depth come from sample 0
+    if aa > 1 or (eevee and options["render_samples"] > 1):
+        # positions only, at k x resolution, one sample: Cycles' Position and Depth come from
+        # sample 0 anyway; EEVEE's from its (jittered) TAA sample, centred with one sample
         r.resolution_x, r.resolution_y = w * aa, h * aa
         _set_samples(scene, options, 1)
-        pos_slots = [render.DEPTH] + ([] if eevee else [render.POSITION])
-        pos_files = render.render_passes(scene, work / "aa", pos_slots, view_layer=view_layer)
+        render.enable_passes(view_layer, position=True, depth=True)
+        pos_files = render.render_passes(scene, work / "positions",
+                                         [render.DEPTH, render.POSITION], view_layer=view_layer)
         r.resolution_x, r.resolution_y = w, h
         _set_samples(scene, options, options["render_samples"])
         k = aa
@@ -454,7 +461,7 @@ def _bake_frame(scene, options, frame, out_dir, work, light_files, view_layer):
     yield "evaluate"
 
     t0 = time.perf_counter()
-    pos, mask = _positions(scene, options, pos_files, k)
+    pos, mask = _positions(scene, options, pos_files)
     points = pos[mask]
     dens_pts, report = _evaluate(desc, points, options["model"], options["samples"])
     w, h = options["resolution"]

@@ -82,13 +82,6 @@ def render_engine_id(engine: str) -> str:
     return {"CYCLES": "CYCLES", "EEVEE": eevee_engine_id()}[engine]
 
 
-def eevee_data_pass_offset_px() -> float:
-    """Where EEVEE's data passes (Depth, Position) sample inside a pixel, relative to its centre,
-    in pixels along +x and +y: 4.2 samples the pixel's lower left corner (-0.5), later versions
-    the centre (0). Measured: rebuilt positions match the Position pass to float16 precision."""
-    return -0.5 if VERSION < (4, 5) else 0.0
-
-
 def compositor_snapshot(scene) -> dict:
     """What ``compositor_tree`` may change on ``scene``: restore with ``compositor_restore``."""
     if VERSION >= (5, 0):

@@ -219,18 +219,19 @@ def camera_frame(scene, camera_obj):
     return min(xs), max(xs), min(ys), max(ys), corners[0][2]
 
 
-def positions_from_depth(scene, camera_obj, depth: np.ndarray, offset_px: float = 0.0):
+def positions_from_depth(scene, camera_obj, depth: np.ndarray, offset_px=(0.0, 0.0)):
     """World positions (H, W, 3) float64 rebuilt from a planar Depth pass (H, W) and the camera.
 
-    Pixel (row r from the bottom, column c) is sampled at ((c + 0.5 + offset_px) / W,
-    (r + 0.5 + offset_px) / H) of the view frame. Background pixels get meaningless positions:
-    mask them with ``foreground_mask``.
+    Pixel (row r from the bottom, column c) is taken at ((c + 0.5 + dx) / W, (r + 0.5 + dy) / H)
+    of the view frame, (dx, dy) = ``offset_px`` (see ``sample_offset``). Background pixels get
+    meaningless positions: mask them with ``foreground_mask``.
     """
     depth = np.asarray(depth, dtype=np.float64)
     h, w = depth.shape
+    dx, dy = offset_px
     xmin, xmax, ymin, ymax, z = camera_frame(scene, camera_obj)
-    u = (np.arange(w) + 0.5 + offset_px) / w
-    v = (np.arange(h) + 0.5 + offset_px) / h
+    u = (np.arange(w) + 0.5 + dx) / w
+    v = (np.arange(h) + 0.5 + dy) / h
     x = xmin + u[None, :] * (xmax - xmin)
     y = ymin + v[:, None] * (ymax - ymin)
     x, y = np.broadcast_to(x, (h, w)), np.broadcast_to(y, (h, w))
@@ -241,6 +242,32 @@ def positions_from_depth(scene, camera_obj, depth: np.ndarray, offset_px: float 
         local = np.stack([x * scale, y * scale, z * scale], axis=-1)
     m = np.array(camera_obj.matrix_world, dtype=np.float64)
     return local @ m[:3, :3].T + m[:3, 3]
+
+
+def sample_offset(scene, camera_obj, positions: np.ndarray, mask: np.ndarray):
+    """Where in their pixels a render's data passes were sampled, (dx, dy) in pixels from the
+    pixel centre (+x right, +y up): the median over ``mask`` of the Position pass projected back
+    onto the view frame. Cycles gives (0, 0); EEVEE gives the jitter of its TAA sample (0 with
+    one sample). Robust to EEVEE's float16 positions (the median of many pixels)."""
+    if not mask.any():
+        return 0.0, 0.0
+    h, w = mask.shape
+    inv = np.linalg.inv(np.array(camera_obj.matrix_world, dtype=np.float64))
+    local = np.asarray(positions, dtype=np.float64)[mask] @ inv[:3, :3].T + inv[:3, 3]
+    xmin, xmax, ymin, ymax, z = camera_frame(scene, camera_obj)
+    if camera_obj.data.type == "ORTHO":
+        fx, fy = local[:, 0], local[:, 1]
+    else:
+        with np.errstate(divide="ignore", invalid="ignore"):
+            s = z / local[:, 2]
+        fx, fy = local[:, 0] * s, local[:, 1] * s
+    rows, cols = np.nonzero(mask)
+    du = (fx - xmin) / (xmax - xmin) * w - (cols + 0.5)
+    dv = (fy - ymin) / (ymax - ymin) * h - (rows + 0.5)
+    ok = np.isfinite(du) & np.isfinite(dv)
+    if not ok.any():
+        return 0.0, 0.0
+    return float(np.median(du[ok])), float(np.median(dv[ok]))
 
 
 def foreground_mask(depth: np.ndarray, camera_obj, positions=None) -> np.ndarray:
