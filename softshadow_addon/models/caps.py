@@ -54,25 +54,32 @@ def cap_fraction(a, b, c, omc_a=None, omc_b=None) -> np.ndarray:
     without cancellation by the caller (else 2 sin^2(z/2)). See the module docstring.
     """
     a, b, c = np.broadcast_arrays(*(np.asarray(v, dtype=np.float64) for v in (a, b, c)))
-    omc_a = 2.0 * np.sin(0.5 * a) ** 2 if omc_a is None else np.broadcast_to(omc_a, a.shape)
-    omc_b = 2.0 * np.sin(0.5 * b) ** 2 if omc_b is None else np.broadcast_to(omc_b, a.shape)
+    shape = a.shape
+    a, b, c = a.ravel(), b.ravel(), c.ravel()
+    omc_a = 2.0 * np.sin(0.5 * a) ** 2 if omc_a is None else np.broadcast_to(omc_a, shape).ravel()
+    omc_b = 2.0 * np.sin(0.5 * b) ** 2 if omc_b is None else np.broadcast_to(omc_b, shape).ravel()
     tol = BRANCH_TOL * (a + b)
     disjoint = c >= a + b - tol
     contained = c <= np.abs(a - b) + tol
-    tiny = a < SMALL_LIGHT * b
+    tiny = (a < SMALL_LIGHT * b) & ~disjoint
     partial = ~(disjoint | contained | tiny)
+    out = np.zeros(a.shape)
 
-    ratio = np.where(b >= a, 1.0, omc_b / np.where(omc_a > 0, omc_a, 1.0))
-    out = np.where(contained, np.where(b >= a, 1.0, ratio), 0.0)
+    sel = np.nonzero(contained & ~tiny)[0]
+    if len(sel):
+        bs, oa = b[sel] >= a[sel], omc_a[sel]
+        out[sel] = np.where(bs, 1.0, omc_b[sel] / np.where(oa > 0, oa, 1.0))
 
-    # straight-edge limit for a tiny light (a point light a = 0 is the step c < b)
-    u = (c - b) / np.maximum(a, 1e-300)
-    edge = np.where(a > 0, edge_fraction(u), (c < b).astype(np.float64))
-    out = np.where(tiny & ~disjoint, edge, out)
-    out = np.where(tiny & disjoint & (a == 0), 0.0, out)
+    sel = np.nonzero(tiny)[0]
+    if len(sel):
+        # straight-edge limit for a tiny light (a point light a = 0 is the step c < b)
+        at = a[sel]
+        u = (c[sel] - b[sel]) / np.where(at > 0, at, 1.0)
+        out[sel] = np.where(at > 0, edge_fraction(u), (c[sel] < b[sel]).astype(np.float64))
 
-    if np.any(partial):
-        ap, bp, cp = a[partial], b[partial], c[partial]
+    sel = np.nonzero(partial)[0]
+    if len(sel):
+        ap, bp, cp = a[sel], b[sel], c[sel]
         s = 0.5 * (ap + bp + cp)
         ssa = np.sin(s - ap)
         ssb = np.sin(s - bp)
@@ -84,8 +91,8 @@ def cap_fraction(a, b, c, omc_a=None, omc_b=None) -> np.ndarray:
         prod = (np.tan(0.5 * s) * np.tan(0.5 * (s - ap)) * np.tan(0.5 * (s - bp))
                 * np.tan(0.5 * (s - cp)))
         e = 4.0 * np.arctan(np.sqrt(np.maximum(prod, 0.0)))
-        oa = omc_a[partial]
-        omega = 2.0 * (alpha * oa + beta * omc_b[partial] - e)
-        out = out.copy()
-        out[partial] = omega / (2.0 * np.pi * np.where(oa > 0, oa, 1.0))
-    return np.clip(np.nan_to_num(out, nan=0.0, posinf=1.0, neginf=0.0), 0.0, 1.0)
+        oa = omc_a[sel]
+        omega = 2.0 * (alpha * oa + beta * omc_b[sel] - e)
+        out[sel] = omega / (2.0 * np.pi * np.where(oa > 0, oa, 1.0))
+    out = np.clip(np.nan_to_num(out, nan=0.0, posinf=1.0, neginf=0.0), 0.0, 1.0)
+    return out.reshape(shape)

@@ -24,7 +24,16 @@ _TINY = 1e-300
 
 
 def _dot(a, b):
-    return np.sum(a * b, axis=-1)
+    """Dot product over the last axis, written out (much faster than a reduction over 3)."""
+    return a[..., 0] * b[..., 0] + a[..., 1] * b[..., 1] + a[..., 2] * b[..., 2]
+
+
+def cross(a, b):
+    """Cross product over the last axis, written out (faster than np.cross on small axes)."""
+    a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
+    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
+    return np.stack(np.broadcast_arrays(a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0),
+                    axis=-1)
 
 
 def _proj(v, w):
@@ -84,14 +93,14 @@ def triangle_barycentric_line(c, w):
     parameter, ok (...) bool: not parallel). Moeller-Trumbore; q = (1 - b1 - b2, b1, b2)."""
     e1 = c[1] - c[0]
     e2 = c[2] - c[0]
-    pv = np.cross(w, e2)
+    pv = cross(w, e2)
     det = _dot(e1, pv)
     scale = np.sqrt(_dot(e1, e1) * _dot(e2, e2))
     ok = np.abs(det) > 1e-12 * np.maximum(scale, _TINY)
     inv = np.where(ok, 1.0, 0.0) / np.where(ok, det, 1.0)
     tv = -c[0]
     b1 = _dot(tv, pv) * inv
-    qv = np.cross(tv, e1)
+    qv = cross(tv, e1)
     b2 = _dot(w, qv) * inv
     s = _dot(e2, qv) * inv
     q = np.stack([1.0 - b1 - b2, b1, b2], axis=-1)

@@ -42,24 +42,26 @@ import numpy as np
 from .. import geometry as geo
 from . import Model
 from .caps import cap_fraction, edge_fraction, one_minus_cos
-from .hull import capsule_min, point_phi, triangle_line_candidates
+from .hull import _dot, capsule_min, cross, point_phi, triangle_line_candidates
 
 #: cells of the smooth quadrature for segments and triangles
 QUAD_POINTS = 32
 #: trapezoid nodes over [radius, falloff radius] for falloff=True
 FALLOFF_NODES = 3
-#: points per chunk (bounds memory: chunk x QUAD_POINTS x 3 floats per array)
+#: points per chunk: keeps the working arrays in cache (measured: 4x faster than one pass over
+#: 2e6 points); hulls work on CHUNK x QUAD_POINTS arrays, so use smaller chunks there
 CHUNK = 16384
+HULL_CHUNK = 1024
 _GOLDEN = np.pi * (3.0 - np.sqrt(5.0))
 
 
 def _norm(v):
-    return np.sqrt(np.sum(v * v, axis=-1))
+    return np.sqrt(_dot(v, v))
 
 
 def _angle(u, v):
     """Angle (radians, [0, pi]) between u and v (..., 3): atan2(|u x v|, u.v), never acos."""
-    return np.arctan2(_norm(np.cross(u, v)), np.sum(u * v, axis=-1))
+    return np.arctan2(_norm(cross(u, v)), _dot(u, v))
 
 
 def light_cap(light, x):
@@ -94,15 +96,34 @@ def depth_weight(sx, rs, ball_c, ball_r):
 
 
 def sphere_density(center, r, light, x):
-    """Exact occluded solid-angle fraction (N,) of a ball (centre (3,), radius r > 0) at x."""
-    v = np.asarray(center, dtype=np.float64) - x
-    lp = _norm(v)
-    axis, a, omc_a, sx, rs = light_cap(light, x)
-    k = np.clip(r / np.where(lp > 0, lp, 1.0), 0.0, 1.0)
-    b = np.arcsin(k)
-    f = cap_fraction(a, b, _angle(axis, v), omc_a, one_minus_cos(k))
-    if sx is not None:
-        f = f * depth_weight(sx, rs, v, r)
+    """Exact occluded solid-angle fraction (N,) of a ball (centre (3,), radius r > 0) at x.
+
+    Written on coordinate columns (no (N, 3) reductions): this is the default model's hot path.
+    """
+    cx, cy, cz = (float(v) for v in np.asarray(center, dtype=np.float64).reshape(3))
+    vx, vy, vz = cx - x[:, 0], cy - x[:, 1], cz - x[:, 2]      # occluder centre - x
+    lp = np.sqrt(vx * vx + vy * vy + vz * vz)
+    if light.kind == "sun":
+        ax, ay, az = (-float(v) for v in np.asarray(light.direction).reshape(3))
+        a = float(light.theta)
+        omc_a = 2.0 * np.sin(0.5 * a) ** 2
+    else:
+        sxc, syc, szc = (float(v) for v in np.asarray(light.center).reshape(3))
+        ax, ay, az = sxc - x[:, 0], syc - x[:, 1], szc - x[:, 2]   # light centre - x
+        ls = np.sqrt(ax * ax + ay * ay + az * az)
+        rs = float(light.radius)
+        ka = np.where(ls > rs, rs / np.where(ls > 0, ls, 1.0), 1.0)
+        a = np.arcsin(ka)
+        omc_a = one_minus_cos(ka)
+    crx, cry, crz = vy * az - vz * ay, vz * ax - vx * az, vx * ay - vy * ax
+    c = np.arctan2(np.sqrt(crx * crx + cry * cry + crz * crz), vx * ax + vy * ay + vz * az)
+    kb = np.minimum(r / np.where(lp > 0, lp, 1.0), 1.0)
+    f = cap_fraction(a, np.arcsin(kb), c, omc_a, one_minus_cos(kb))
+    if light.kind != "sun":
+        g1 = np.clip(((ls + rs) - (lp - r)) / max(2.0 * (rs + r), 1e-300), 0.0, 1.0)
+        dsp = float(np.linalg.norm(np.asarray(light.center) - np.asarray(center)))
+        g2 = min(max((r - dsp) / max(rs, 1e-12 * r + 1e-300), 0.0), 1.0)
+        f = f * np.maximum(g1, g2)
     return np.where(lp <= r, 1.0, f)
 
 
@@ -167,8 +188,8 @@ def hull_density(kind, c, r, light, x):
     """Smooth-quadrature density (N,) of a segment (c (2, 3)) or triangle (c (3, 3)) with radii
     r at x (N, 3) (module docstring)."""
     out = np.empty(len(x))
-    for lo in range(0, len(x), CHUNK):
-        xs = x[lo:lo + CHUNK]
+    for lo in range(0, len(x), HULL_CHUNK):
+        xs = x[lo:lo + HULL_CHUNK]
         cr = np.asarray(c, dtype=np.float64)[:, None, :] - xs[None, :, :]        # (k, n, 3)
         axis, a, _omc, sx, rs = light_cap(light, xs)
         dirs, h = quadrature_directions(axis, a, c[1] - c[0])
@@ -191,19 +212,20 @@ def hull_density(kind, c, r, light, x):
             cf, rf, phif = cands[3]
             inside = np.isfinite(phif)
             theta, b, g = _ball_view(dirs, cf, rf, sx, rs)
-            front = np.sum(dirs * cf, axis=-1) > 0
+            front = _dot(dirs, cf) > 0
             face = _edge(-(b + np.where(inside, theta_edge, 0.0)), hh) * g
             cov = np.maximum(cov, np.where(inside & front, face, 0.0))
         f = cov.mean(axis=1)
         inside_x = point_phi(kind, cr, r) <= 0
-        out[lo:lo + CHUNK] = np.where(inside_x, 1.0, f)
+        out[lo:lo + HULL_CHUNK] = np.where(inside_x, 1.0, f)
     return out
 
 
 def _density_at_radii(prim, r, light, x):
     pts = np.asarray(prim.points, dtype=np.float64).reshape(-1, 3)
     if prim.type == "sphere":
-        return sphere_density(pts[0], float(r[0]), light, x)
+        return np.concatenate([sphere_density(pts[0], float(r[0]), light, x[lo:lo + CHUNK])
+                               for lo in range(0, len(x), CHUNK)])
     if prim.type in ("segment", "triangle"):
         return hull_density(prim.type, pts, np.asarray(r, dtype=np.float64), light, x)
     raise ValueError(f"primitive {prim.name!r}: unknown type {prim.type!r}")
