@@ -176,3 +176,24 @@ def test_ci_script_is_valid_bash():
     ci = REPO / ".ci" / "run"
     assert os.access(ci, os.X_OK)
     assert subprocess.run(["bash", "-n", str(ci)]).returncode == 0
+
+
+def test_missing_bpy_libraries_map_to_debian_packages(launcher, fake_repo, monkeypatch):
+    site = fake_repo / ".venvs" / "fake" / "lib" / "python3.11" / "site-packages" / "bpy"
+    site.mkdir(parents=True)
+    (site / "__init__.so").write_bytes(b"")
+    ldd = ("\tlibX11.so.6 => /lib/x86_64-linux-gnu/libX11.so.6 (0x1)\n"
+           "\tlibXi.so.6 => not found\n"
+           "\tlibxkbcommon.so.0 => not found\n"
+           "\tlibweird.so.9 => not found\n")
+
+    class FakeRun:
+        def __init__(self, cmd, **kwargs):
+            assert cmd[0] == "ldd"
+            self.stdout, self.returncode = ldd, 0
+
+    monkeypatch.setattr(launcher.subprocess, "run", FakeRun)
+    monkeypatch.setattr(launcher.shutil, "which", lambda name: "/usr/bin/" + name)
+    monkeypatch.setattr(launcher.sys, "platform", "linux")
+    assert launcher.missing_bpy_libraries("fake") == (["libxi6", "libxkbcommon0"],
+                                                      ["libweird.so.9"])
