@@ -148,11 +148,13 @@ def _naive_light(scene, model, ml, x, samples, chunk, stats) -> np.ndarray:
     return out
 
 
-def _planned_chunk(scene, model, ml, xs, tiling, tiles, keep, balls, bound, samples, report):
+def _planned_chunk(scene, model, ml, xs, tiling, tiles, keep, balls, bound, samples, report,
+                   used_any):
     """Densities at the sorted points ``xs`` of tile range ``tiles`` for the kept primitives.
 
     ``keep`` (P,) marks the primitives that may shadow the chunk; they are culled per tile and
-    per point, evaluated in file order, and points stop once their result is 1.
+    per point, evaluated in file order, and points stop once their result is 1. ``used_any``
+    (P,) gets True for every primitive that may shadow some tile of the chunk.
     """
     a, b = tiles
     counts = np.diff(tiling.starts[a:b + 1])
@@ -160,6 +162,7 @@ def _planned_chunk(scene, model, ml, xs, tiling, tiles, keep, balls, bound, samp
     cand = np.flatnonzero(keep)
     tile_keep = planner.may_shadow(centers[cand], radii[cand], tiling.centers[a:b],
                                    tiling.radii[a:b], bound)
+    used_any[cand[tile_keep.any(axis=0)]] = True
     if getattr(model, "joint", False):
         used = cand[tile_keep.any(axis=0)]
         pts = np.repeat(tile_keep.any(axis=1), counts)
@@ -198,18 +201,18 @@ def _planned_light(scene, light, model, ml, x, receivers, image, samples, chunk,
     tiling = planner.make_tiling(x, receivers, image)
     chunks = planner.chunk_ranges(tiling, chunk)
     chunk_keep = planner.cull_chunks(tiling, chunks, balls[0], balls[1], bound)
-    report["primitives_culled"] = int((~chunk_keep.any(axis=0)).sum()) if chunks else len(balls[1])
     report["tiles"] = tiling.count
+    used_any = np.zeros(len(scene.primitives), dtype=bool)
     out = np.zeros(len(x))
-    if not chunk_keep.any():
-        report["skipped"] = "no caster"
-        return out
     for (a, b), keep in zip(chunks, chunk_keep, strict=True):
         if not keep.any():
             continue
         sel = tiling.order[tiling.starts[a]:tiling.starts[b]]
         out[sel] = _planned_chunk(scene, model, ml, x[sel], tiling, (a, b), keep, balls, bound,
-                                  samples, report)
+                                  samples, report, used_any)
+    report["primitives_culled"] = int((~used_any).sum())
+    if not used_any.any():
+        report["skipped"] = "no caster"
     return out
 
 

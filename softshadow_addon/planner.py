@@ -1,18 +1,25 @@
 """Planning: decide, before evaluating, what each light and primitive must compute.
 
-Everything here is conservative: a primitive is dropped for a set of points only when it
-provably cannot shadow any of them, so planning never changes a result (the tests compare
-``plan=True`` with ``plan=False``).
+Everything here is conservative: a primitive is dropped for a set of points only when no model
+can give it a density there, so planning never changes a result (the tests compare
+``plan=True`` with ``plan=False`` on random scenes, for every model).
 
-The test. Let B(c, R) be a ball that holds a primitive including its falloff radii (section 5
-of the paper), and let the light be held by a ball (s, r) (or, for a sun, be the cone of
-directions of half-angle theta around the way to the sun). A point x can be shadowed only if
-some segment (for a sun: ray) from x to the light meets B, i.e. only if the distance from c to
-the convex hull H(x) of x and the light is <= R. For every x in a ball (t, rho) a segment from x
-that meets B(c, R) becomes, moved by t - x, a segment from t that meets B(c, R + rho); so a
-whole tile of points with bounding ball (t, rho) can be skipped when
-``dist(c, H(t)) > R + rho``. H(t) is a round cone (apex t, radius 0; end ball (s, r)) or, for
-a sun, an infinite cone; :func:`hull_distance` gives the exact distance to it, vectorised.
+The test. Let B(c, R) be a ball that holds a primitive (with its falloff radii where it is
+evaluated with them, paper section 5), and let the light lie in the ball (s, r) (a sun: arrive
+from directions within theta of the way to the sun). Seen from a receiver x, the light is a cap
+of angular radius asin(r / |s - x|) about s - x and B a cap of radius asin(R / |c - x|) about
+c - x. Every model (the exact occluded fraction, the paper's cones, the quadrature of
+``physical``, the rays of ``reference``) gives 0 unless
+
+- the two caps overlap, the light's cap first widened by LIGHT_WIDEN (``physical`` smooths
+  the cap's edge by one quadrature cell, at most 0.18 of its radius), and
+- B's nearest point is nearer than the light's farthest: |c - x| - R < |s - x| + r (suns:
+  always).
+
+For a tile of points in the ball (t, rho), every ray from a point x of the tile, moved by
+t - x, is a ray from t that meets the balls grown by rho; so the tile is skipped when the test
+fails at t for B(c, R + rho) and the light ball (s, r + rho) (:func:`may_shadow`). With r = 0
+(a point light, a sun of angle 0) the test is the exact shadow cone of B: the hard-shadow path.
 
 Points are cut into tiles (16 x 16 pixel blocks for (H, W, 3) input, runs of 256 points in the
 Morton order of their quantised positions for (N, 3) input), tiles in Morton order are grouped
@@ -31,6 +38,7 @@ from .types import Light, Scene
 TILE_POINTS = 256  # points per tile of a point list
 IMAGE_BLOCK = 16  # an image's tiles are IMAGE_BLOCK x IMAGE_BLOCK pixels
 MARGIN_REL = 1e-7  # relative slack of every culling test (covers rounding)
+LIGHT_WIDEN = 1.25  # lights are widened by this factor in angle (asin(k sin a) >= k a)
 
 
 # ---- light and primitive bounds -----------------------------------------------------------------
@@ -112,48 +120,48 @@ def _cross_length(q, u) -> np.ndarray:
     return np.sqrt(x * x + y * y + z * z)
 
 
-def hull_distance(c: np.ndarray, t: np.ndarray, bound: LightBound) -> np.ndarray:
-    """Distance from points ``c`` to the convex hull of point ``t`` and the light (broadcast).
+def _tiny(scale):
+    """Angular slack (radians) for the rounding of coordinates of size ``scale``."""
+    return 1e-15 * scale + 1e-12
 
-    ``c`` and ``t`` are (..., 3) and broadcast against each other; negative values mean inside.
-    In the plane of the axis (a: along it from t, b: away from it) the hull's side is the line
-    from t at the half-angle phi of the light seen from t (sin phi = r / |s - t|; a sun: its
-    half-angle); points whose projection on that line falls before t are nearest to t, after
-    the tangent point nearest to the light's ball.
+
+def _reach(size, dist):
+    """asin(size / dist), pi/2 where dist <= size (the ball holds the viewer)."""
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ratio = np.where(dist > size, size / dist, 1.0)
+    return np.arcsin(np.clip(ratio, 0.0, 1.0))
+
+
+def support(c: np.ndarray, radius, t: np.ndarray, rho, bound: LightBound) -> np.ndarray:
+    """May the ball (c, radius) shadow some point of the ball (t, rho)? (see the module doc)
+
+    ``c`` and ``t`` are (..., 3); ``radius`` and ``rho`` broadcast with their leading shapes.
     """
     q = _components(c, t)
-    qn = _length(q)
+    lc = _length(q)
+    big = radius + rho
+    inside = lc <= big
     if bound.kind == "sun":
         w = bound.to_light
-        a = q[0] * w[0] + q[1] * w[1] + q[2] * w[2]
-        b = _cross_length(q, w)
-        sin_p, cos_p = np.sin(bound.half_angle), np.cos(bound.half_angle)
-        k = a * cos_p + b * sin_p
-        return np.where(k <= 0.0, qn, b * cos_p - a * sin_p)
-    s, r = bound.position, bound.radius
-    v = _components(s, t)
-    length = _length(v)
-    to_ball = _length(_components(c, s)) - r
-    inside_light = ~(length > r)  # t in the light ball (or length 0): the hull is the ball
-    safe = np.where(inside_light, 1.0, length)
-    u = [vi / safe for vi in v]
-    a = q[0] * u[0] + q[1] * u[1] + q[2] * u[2]
-    b = _cross_length(q, u)
-    sin_p = np.minimum(r / safe, 1.0)
-    cos_p = np.sqrt(np.maximum(1.0 - sin_p * sin_p, 0.0))
-    k = a * cos_p + b * sin_p
-    side = np.where(k <= 0.0, qn, np.where(k >= length * cos_p, to_ball, b * cos_p - a * sin_p))
-    return np.where(inside_light, to_ball, side)
+        along = q[0] * w[0] + q[1] * w[1] + q[2] * w[2]
+        angle = np.arctan2(_cross_length(q, w), along)
+        reach = _reach(big, lc) + min(LIGHT_WIDEN * bound.half_angle, 0.5 * np.pi)
+        return inside | (angle <= reach * (1.0 + MARGIN_REL) + _tiny(lc + big))
+    v = _components(bound.position, t)
+    ls = _length(v)
+    light_r = LIGHT_WIDEN * bound.radius + rho
+    along = q[0] * v[0] + q[1] * v[1] + q[2] * v[2]
+    angle = np.arctan2(_cross_length(q, v), along)
+    reach = _reach(big, lc) + _reach(light_r, ls)
+    scale = lc + ls + big + light_r
+    near = lc - big <= ls + light_r + MARGIN_REL * scale
+    overlap = angle <= reach * (1.0 + MARGIN_REL) + _tiny(scale)
+    return inside | (ls <= light_r) | (overlap & near)
 
 
 def may_shadow(centers, radii, t, rho, bound: LightBound) -> np.ndarray:
     """Boolean (T, P): may the ball (centers[j], radii[j]) shadow a point of ball (t[i], rho[i])?"""
-    c = centers[None, :, :]
-    tt = t[:, None, :]
-    dist = hull_distance(c, tt, bound)
-    scale = radii[None, :] + rho[:, None]
-    slack = MARGIN_REL * (scale + _norm(c) + _norm(tt) + bound.radius) + 1e-12
-    return dist <= scale + slack
+    return support(centers[None, :, :], radii[None, :], t[:, None, :], rho[:, None], bound)
 
 
 # ---- point order and tiles ----------------------------------------------------------------------
@@ -295,9 +303,7 @@ def cull_chunks(tiling: Tiling, chunks, centers, radii, bound: LightBound) -> np
 def point_keep(points: np.ndarray, center: np.ndarray, radius: float,
                bound: LightBound) -> np.ndarray:
     """Boolean (n,): may the ball (center, radius) shadow each point?"""
-    dist = hull_distance(center, points, bound)
-    slack = MARGIN_REL * (radius + _norm(center) + _length(points.T) + bound.radius) + 1e-12
-    return dist <= radius + slack
+    return support(center, radius, points, 0.0, bound)
 
 
 def new_stats(scene: Scene, model_name: str, planned: bool, n_points: int, non_finite: int) -> dict:

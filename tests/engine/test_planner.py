@@ -1,0 +1,186 @@
+"""Planner: conservative culling (plan == naive), and its decisions on small hand-made cases."""
+
+import numpy as np
+import pytest
+
+from softshadow_addon import evaluate_detailed, parse_scene
+from softshadow_addon.models import MODELS
+from softshadow_addon.planner import (
+    LightBound,
+    image_order,
+    may_shadow,
+    morton_order,
+    point_keep,
+)
+from tests.engine.scenes_random import floor_image, random_scene, scattered_points
+
+ANALYTIC = sorted(name for name, m in MODELS.items() if not m.joint)
+JOINT = sorted(name for name, m in MODELS.items() if m.joint)
+
+
+def _samples(model):
+    return 4 if MODELS[model].joint else 16
+
+
+@pytest.mark.parametrize("model", ANALYTIC + JOINT)
+@pytest.mark.parametrize("seed", range(12))
+def test_plan_equals_naive_on_random_scenes(model, seed):
+    scene = parse_scene(random_scene(seed))
+    for points in (floor_image(seed=seed), scattered_points(seed=seed)):
+        a = evaluate_detailed(scene, points, model=model, samples=_samples(model), chunk=300)
+        b = evaluate_detailed(scene, points, model=model, samples=_samples(model), plan=False,
+                              chunk=300)
+        np.testing.assert_allclose(a.densities, b.densities, rtol=0, atol=1e-6)
+        assert a.stats["evaluations"] <= b.stats["evaluations"]
+        assert np.isfinite(a.densities).all()
+
+
+def _scene(lights, prims, **extra):
+    return parse_scene({"format": "softshadow-scene", "version": 1, "lights": lights,
+                        "primitives": prims, **extra})
+
+
+KEY = {"name": "Key", "type": "sphere", "position": [0, 0, 10], "radius": 0.5}
+BALL = {"type": "sphere", "center": [0, 0, 3], "radius": 1.0}
+FAR = {"type": "sphere", "center": [60, 0, 3], "radius": 1.0}  # its shadow misses the floor
+MODEL = ANALYTIC[0]
+
+
+def _per_light(result, name):
+    return next(r for r in result.stats["per_light"] if r["light"] == name)
+
+
+def test_out_of_view_primitive_is_culled():
+    res = evaluate_detailed(_scene([KEY], [BALL, FAR]), floor_image(), model=MODEL)
+    rep = _per_light(res, "Key")
+    assert rep["primitives_culled"] == 1
+    assert 0 < res.stats["evaluations"] < res.stats["evaluations_naive"] / 2
+    assert res.densities.max() > 0.99
+
+
+def test_light_with_no_caster_is_skipped():
+    res = evaluate_detailed(_scene([KEY], []), floor_image(), model=MODEL)
+    assert res.stats["lights_skipped"] == [{"light": "Key", "reason": "no caster"}]
+    res = evaluate_detailed(_scene([KEY], [FAR]), floor_image(), model=MODEL)
+    assert res.stats["lights_skipped"] == [{"light": "Key", "reason": "no caster"}]
+    assert res.stats["evaluations"] == 0 and not res.densities.any()
+
+
+def test_zero_energy_light_is_skipped_and_dark():
+    res = evaluate_detailed(_scene([{**KEY, "energy": 0}], [BALL]), floor_image(), model=MODEL)
+    assert res.stats["lights_skipped"] == [{"light": "Key", "reason": "zero energy"}]
+    assert res.stats["evaluations"] == 0 and not res.densities.any()
+
+
+def test_spot_facing_away_has_no_receiver():
+    spot = {"name": "Up", "type": "spot", "position": [0, 0, 10], "radius": 0.2,
+            "direction": [0, 0, 1], "spot_size": 0.5}
+    res = evaluate_detailed(_scene([spot, KEY], [BALL]), floor_image(), model=MODEL)
+    assert res.stats["lights_skipped"] == [{"light": "Up", "reason": "no receiver"}]
+    assert not res.densities[0].any() and res.densities[1].any()
+
+
+def test_hard_lights_take_the_hard_path():
+    lights = [{"name": "Point", "type": "sphere", "position": [0, 0, 10], "radius": 0.0},
+              {"name": "HardSun", "type": "sun", "direction": [0, 0, -1], "angle": 0.0}, KEY]
+    res = evaluate_detailed(_scene(lights, [BALL]), floor_image(), model=MODEL)
+    assert res.stats["hard_lights"] == ["Point", "HardSun"]
+    soft, hard = _per_light(res, "Key"), _per_light(res, "Point")
+    assert hard["hard"] and not soft["hard"]
+    assert hard["evaluations"] < soft["evaluations"]  # the point light's cone is the tightest
+
+
+def test_early_exit_once_a_point_is_umbra():
+    inner = {"type": "sphere", "center": [0, 0, 2], "radius": 0.5}
+    res = evaluate_detailed(_scene([KEY], [BALL, inner]), floor_image(), model=MODEL)
+    rep = _per_light(res, "Key")
+    assert rep["early_exits"] > 0
+    naive = evaluate_detailed(_scene([KEY], [BALL, inner]), floor_image(), model=MODEL,
+                              plan=False)
+    np.testing.assert_allclose(res.densities, naive.densities, atol=1e-6)
+
+
+def test_stats_counts():
+    res = evaluate_detailed(_scene([KEY], [BALL, FAR]), floor_image(nan_rows=2), model=MODEL)
+    st = res.stats
+    assert st["points"] == 24 * 32 and st["non_finite_points"] == res.non_finite == 2
+    assert st["evaluations_naive"] == (24 * 32 - 2) * 2
+    assert st["planned"] and st["model"] == MODEL
+
+
+# ---- the geometric test itself ------------------------------------------------------------------
+
+def _segment_hits_ball(x, y, c, radius):
+    """(n,) do the segments x[i] -> y[i] meet the ball (c, radius)?"""
+    d = y - x
+    u = np.clip(np.einsum("ij,ij->i", c - x, d) / np.maximum(np.einsum("ij,ij->i", d, d), 1e-300),
+                0, 1)
+    return np.linalg.norm(x + u[:, None] * d - c, axis=1) <= radius
+
+
+@pytest.mark.parametrize("seed", range(40))
+def test_support_never_drops_a_shadowing_ray(seed):
+    """Sample tiles, points in them and segments to the light: every hit must be kept."""
+    rng = np.random.default_rng(seed)
+    if seed % 4 == 0:
+        w = rng.normal(size=3)
+        w /= np.linalg.norm(w)
+        bound = LightBound("sun", np.zeros(3), 0.0, w, float(rng.uniform(0, 0.5)), seed % 8 == 0)
+    else:
+        bound = LightBound("ball", rng.normal(size=3) * 3, float(rng.choice([0, 1]) *
+                           rng.uniform(0, 2)), np.zeros(3), 0.0, False)
+    tiles = rng.normal(size=(30, 3)) * 4
+    rho = rng.uniform(0, 1.5, 30) * (seed % 2)
+    centers = rng.normal(size=(6, 3)) * 3
+    radii = rng.uniform(0.1, 1.5, 6)
+    keep = may_shadow(centers, radii, tiles, rho, bound)
+    n = 4000
+    for i in range(len(tiles)):
+        off = rng.normal(size=(n, 3))
+        off *= rho[i] * rng.uniform(0, 1, (n, 1)) ** (1 / 3) / np.linalg.norm(off, axis=1,
+                                                                              keepdims=True)
+        x = tiles[i] + off
+        if bound.kind == "sun":
+            dirs = rng.normal(size=(n, 3))
+            dirs /= np.linalg.norm(dirs, axis=1, keepdims=True)
+            ok = dirs @ bound.to_light >= np.cos(bound.half_angle)
+            dirs[~ok] = bound.to_light
+            y = x + 100.0 * dirs
+        else:
+            y = rng.normal(size=(n, 3))
+            y *= bound.radius * rng.uniform(0, 1, (n, 1)) ** (1 / 3) / np.linalg.norm(
+                y, axis=1, keepdims=True)
+            y += bound.position
+        for j in range(len(centers)):
+            if _segment_hits_ball(x, y, centers[j], radii[j]).any():
+                assert keep[i, j], (i, j)
+            # the same for single points
+            hits = _segment_hits_ball(x, y, centers[j], radii[j])
+            if hits.any():
+                assert point_keep(x[hits], centers[j], radii[j], bound).all()
+    assert not keep.all()  # the test does cull
+
+
+def test_hard_light_cone_is_tight():
+    """r = 0: a point just outside the exact shadow cone of the ball is dropped."""
+    bound = LightBound("ball", np.array([0.0, 0.0, 10.0]), 0.0, np.zeros(3), 0.0, True)
+    center, radius = np.array([0.0, 0.0, 5.0]), 1.0
+    edge = 10.0 * np.tan(np.arcsin(radius / 5.0))  # shadow radius on z = 0
+    pts = np.array([[edge * 0.999, 0, 0], [edge * 1.001, 0, 0]])
+    assert point_keep(pts, center, radius, bound).tolist() == [True, False]
+
+
+def test_image_order_covers_every_finite_pixel_once():
+    finite = np.ones(37 * 45, dtype=bool)
+    finite[[5, 100, 101, 900]] = False
+    order, starts = image_order(finite, (37, 45))
+    assert sorted(order.tolist()) == np.flatnonzero(finite).tolist()
+    assert starts[0] == 0 and starts[-1] == len(order) and np.all(np.diff(starts) > 0)
+    assert np.max(np.diff(starts)) <= 256
+
+
+def test_morton_order_is_a_permutation_of_finite_rows():
+    pts = scattered_points(500)
+    finite = np.isfinite(pts).all(axis=1)
+    order = morton_order(pts, finite)
+    assert sorted(order.tolist()) == np.flatnonzero(finite).tolist()
