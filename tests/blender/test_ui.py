@@ -88,3 +88,35 @@ def test_ui_operators_undoable_with_tooltips(ui):
         assert cls.__doc__
         if issubclass(cls, bpy.types.Operator):
             assert {"REGISTER", "UNDO"} <= set(cls.bl_options)
+
+
+def _drawn_names(ui):
+    """(property names, operator idnames) that ui.py's draw code passes to layout calls."""
+    import ast
+    import inspect
+
+    props, ops = set(), set()
+    for node in ast.walk(ast.parse(inspect.getsource(ui))):
+        if isinstance(node, ast.Call) and isinstance(node.func, ast.Attribute):
+            strs = [a.value for a in node.args
+                    if isinstance(a, ast.Constant) and isinstance(a.value, str)]
+            if node.func.attr == "prop" and strs:
+                props.add(strs[0])
+            elif node.func.attr == "operator" and strs:
+                ops.add(strs[0])
+    return props, ops
+
+
+def test_everything_drawn_exists(addon, ui):
+    """Every property and operator the panels draw is registered (a typo there would only
+    print an error at draw time)."""
+    props, ops = _drawn_names(ui)
+    known = set()
+    for pg in addon.operators.properties.classes:
+        known |= {p.identifier for p in pg.bl_rna.properties}
+    assert props and props <= known, props - known
+    ops |= {idname for idname, _ in ui.CONVERTERS}
+    assert len(ops) >= 8
+    for idname in ops:
+        module, name = idname.split(".")
+        assert hasattr(bpy.types, f"{module.upper()}_OT_{name}"), idname
