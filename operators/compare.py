@@ -579,7 +579,7 @@ def _run_compare(args) -> int:
 
 
 #: The demo: the default sample, small enough for about 3 minutes on 2 cores.
-DEMO = {"resolution": (128, 96), "spp": (1, 4, 16, 64), "reference_spp": 256,
+DEMO = {"resolution": (160, 120), "spp": (1, 4, 16, 64, 256), "reference_spp": 512,
         "models": DEFAULT_MODELS, "aa": (1, 2), "bake_spp": 16}
 
 

@@ -295,3 +295,19 @@ def test_cli_has_compare_and_demo(addon):
     assert args.spp == (1, 4) and args.models == ("paper",) and args.resolution == (32, 24)
     assert parser.parse_args(["demo"]).output == "out/demo"
     assert cli.main(["compare", "missing.blend", "-o", "d"]) == 2
+
+
+def test_demo_compares_the_default_sample_and_says_where_the_pictures_are(
+        addon, scene, tmp_path, monkeypatch, capsys):
+    from softshadow.operators import cli
+
+    compare = addon.operators.compare
+    assert compare.DEMO_SAMPLE.name == "spheres.blend" and compare.DEMO_SAMPLE.exists()
+    monkeypatch.setattr(compare, "DEMO", {"resolution": (32, 24), "spp": (1,),
+                                          "reference_spp": 4, "models": ("paper",),
+                                          "aa": (1,), "bake_spp": 1})
+    assert cli.main(["demo", "-o", str(tmp_path / "demo")]) == 0
+    out = capsys.readouterr().out
+    assert str(tmp_path / "demo" / "side_by_side.png") in out
+    rows = json.loads((tmp_path / "demo" / "compare.json").read_text())["rows"]
+    assert [r["setting"] for r in rows] == ["spp=1", "paper aa=1"]
