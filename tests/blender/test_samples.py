@@ -17,11 +17,11 @@ REPO = Path(__file__).resolve().parents[2]
 SAMPLES = REPO / "sample_blends"
 NAMES = ("spheres", "stick_figure", "canopy", "blends", "crowd", "hard_cases")
 HAS_BAKE = (REPO / "operators" / "bake.py").exists()
-# EEVEE renders headless through software GL: seconds per render. By default the EEVEE bake runs
-# for two samples (one light; a sun and a point light); SOFTSHADOW_EEVEE_ALL=1 bakes all six
-# (about two minutes more per Blender version). Cycles bakes every sample always.
-EEVEE_SAMPLES = NAMES if os.environ.get("SOFTSHADOW_EEVEE_ALL") == "1" else (
-    "spheres", "stick_figure")
+# EEVEE renders headless through software GL: about 9 s per 32x24 render here (2 cores, loaded),
+# and a bake renders once plus once per light. By default the EEVEE bake runs for the default
+# sample only; SOFTSHADOW_EEVEE_ALL=1 bakes all six (about three minutes more per Blender
+# version). Cycles bakes every sample always.
+EEVEE_SAMPLES = NAMES if os.environ.get("SOFTSHADOW_EEVEE_ALL") == "1" else ("spheres",)
 
 
 @pytest.fixture(scope="module")
