@@ -219,10 +219,14 @@ def _triangles(obj, ev):
     if obj.type == "MESH":
         return _mesh_triangles(obj, ev)
     raise ExportError(f"Object '{obj.name}': kind TRIANGLES needs a curve or a mesh, "
-                      f"not a {obj.type.lower()}")
+                      f"and this is {_a(obj.type.lower())}")
 
 
 # --------------------------------------------------------------------------- others
+
+
+def _a(word):
+    return ("an " if word[:1].lower() in "aeiou" else "a ") + word
 
 
 def _sphere(obj, ev):
@@ -230,7 +234,7 @@ def _sphere(obj, ev):
         what = obj.type.lower() if obj.type != "EMPTY" else (
             f"empty of display type {obj.empty_display_type}")
         raise ExportError(f"Object '{obj.name}': kind SPHERE needs an empty of display type "
-                          f"Sphere, not an {what}")
+                          f"Sphere, and this is {_a(what)}")
     scale = world_scale(obj, ev.matrix_world)
     ss = obj.softshadow
     size = float(obj.empty_display_size)
@@ -258,6 +262,10 @@ def _metaball(obj, ev):
             raise ExportError(f"Metaball '{obj.name}': element {i} is negative; negative "
                               "elements have no primitive")
         r, fr = metaball_radii(el.radius, el.stiffness, mb.threshold)
+        if r <= 0.0:
+            raise ExportError(f"Metaball '{obj.name}': element {i} has stiffness "
+                              f"{el.stiffness:g} <= threshold {mb.threshold:g}, so it has no "
+                              "surface of its own (raise its stiffness)")
         f = scale * ss.radius_scale
         r = _check_radius(r * f, obj, f"element {i} radius (radius {el.radius:g}, stiffness "
                           f"{el.stiffness:g}, threshold {mb.threshold:g}, scale {scale:g}, "
@@ -312,8 +320,8 @@ def primitive_entries(obj, depsgraph=None, kind=None):
         raise ExportError(f"Object '{obj.name}': kind {kind} is not a primitive")
     target = ss.shadow_of
     if target is not None and target.type != "MESH":
-        raise ExportError(f"Object '{obj.name}': shadow_of '{target.name}' is a "
-                          f"{target.type.lower()}, not a mesh")
+        raise ExportError(f"Object '{obj.name}': shadow_of '{target.name}' is "
+                          f"{_a(target.type.lower())}, not a mesh")
     entries = build(obj, _evaluated(obj, depsgraph))
     group = ss.group.strip()
     for e in entries:

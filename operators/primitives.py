@@ -168,8 +168,8 @@ def make_proxies(mesh_obj, spheres=0, collection=None, depsgraph=None):
     Raises ExportError for a non-mesh, a zero-scale mesh or fewer than two distinct vertices.
     Returns the new objects."""
     if mesh_obj.type != "MESH":
-        raise ExportError(f"Object '{mesh_obj.name}': proxies are fitted to meshes, not to a "
-                          f"{mesh_obj.type.lower()}")
+        raise ExportError(f"Object '{mesh_obj.name}': proxies are fitted to meshes, and this "
+                          f"is a {mesh_obj.type.lower()} object")
     world_scale(mesh_obj)
     ev = mesh_obj.evaluated_get(depsgraph) if depsgraph is not None else mesh_obj
     mesh = ev.to_mesh()

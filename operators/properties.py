@@ -67,6 +67,21 @@ def _poll_mesh(_self, obj):
     return obj.type == "MESH"
 
 
+def _select_listed_primitive(self, context):
+    """Selecting a row of the primitives list selects and activates that object."""
+    scene = self.id_data
+    if not 0 <= self.primitives_index < len(scene.objects):
+        return
+    obj = scene.objects[self.primitives_index]
+    view_layer = context.view_layer
+    if view_layer is None or obj.name not in view_layer.objects:
+        return
+    for other in context.selected_objects:
+        other.select_set(False)
+    obj.select_set(True)
+    view_layer.objects.active = obj
+
+
 class SOFTSHADOW_PG_group(bpy.types.PropertyGroup):
     """Settings of one blend group (``name`` as in ``Object.softshadow.group``)."""
 
@@ -145,7 +160,8 @@ class SOFTSHADOW_PG_scene(bpy.types.PropertyGroup):
     groups: CollectionProperty(type=SOFTSHADOW_PG_group, name="Groups",
                                description="Blend settings per blend group (default: sum)")
     groups_index: IntProperty(name="Active Group", default=0, options={"HIDDEN"})
-    primitives_index: IntProperty(name="Active Primitive", default=0, options={"HIDDEN"})
+    primitives_index: IntProperty(name="Active Primitive", default=0, options={"HIDDEN"},
+                                  update=_select_listed_primitive)
     auto_geometry: BoolProperty(
         name="Update Geometry", default=True,
         description="Rebuild generated geometry when primitives change")

@@ -120,3 +120,15 @@ def test_everything_drawn_exists(addon, ui):
     for idname in ops:
         module, name = idname.split(".")
         assert hasattr(bpy.types, f"{module.upper()}_OT_{name}"), idname
+
+
+def test_clicking_a_listed_primitive_selects_it(scene):
+    a = bpy.data.objects.new("A", None)
+    b = bpy.data.objects.new("B", None)
+    for o in (a, b):
+        scene.collection.objects.link(o)
+        o.softshadow.kind = "SPHERE"
+    a.select_set(True)
+    scene.softshadow.primitives_index = list(scene.objects).index(b)
+    assert b.select_get() and not a.select_get()
+    assert bpy.context.view_layer.objects.active == b
