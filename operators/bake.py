@@ -394,7 +394,7 @@ def _render_step(scene, options, desc, lights, work, view_layer):
     for obj in _casters_to_hide(scene):
         obj.visible_shadow = False
     _set_samples(scene, options, options["render_samples"])
-    slots = [render.DEPTH, render.IMAGE] + ([] if eevee else [render.POSITION])
+    slots = [render.DEPTH, render.IMAGE, render.POSITION]
     if not eevee:
         for i, obj in enumerate(lights):
             name = f"{LIGHTGROUP_PREFIX}{i}"

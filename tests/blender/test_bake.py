@@ -1,0 +1,290 @@
+"""The bake pipeline end to end on tiny scenes built here (real bpy; Cycles CPU 32x24, 4 samples;
+one EEVEE bake). Densities are checked against the engine's evaluate at the written Position pass,
+the composite against each light's contribution, and the scene's settings before and after."""
+
+import importlib.util
+import json
+import os
+from pathlib import Path
+
+import bpy
+import numpy as np
+import pytest
+
+_spec = importlib.util.spec_from_file_location(
+    "scene_builders", Path(__file__).with_name("scene_builders.py"))
+sb = importlib.util.module_from_spec(_spec)
+_spec.loader.exec_module(sb)
+
+MODEL = "physical"
+
+
+@pytest.fixture
+def mods(addon):
+    from softshadow.operators import bake, compat, compositor, export, render
+
+    return bake, render, export, compositor, compat
+
+
+def _user_setup(scene, compat):
+    """Settings a user might have that the bake must give back untouched."""
+    tree = compat.compositor_tree(scene)
+    rl = tree.nodes.new("CompositorNodeRLayers")
+    rl.name = "UserRL"
+    blur = tree.nodes.new("CompositorNodeBlur")
+    blur.name = "UserBlur"
+    blur.mute = True
+    tree.links.new(rl.outputs["Image"], blur.inputs["Image"])
+    vl = scene.view_layers[0]
+    vl.lightgroups.add(name="user_group")
+    lamp = next(o for o in scene.objects if o.type == "LIGHT")
+    lamp.lightgroup = "user_group"
+    scene.render.resolution_percentage = 50
+    scene.render.resolution_x, scene.render.resolution_y = 2 * sb.WIDTH, 2 * sb.HEIGHT
+    scene.frame_current = 3
+
+
+def _diff(a, b, path=""):
+    if isinstance(a, dict) and isinstance(b, dict):
+        return [d for k in sorted(set(a) | set(b), key=str)
+                for d in _diff(a.get(k), b.get(k), f"{path}/{k}")]
+    return [] if a == b else [f"{path}: {a!r} -> {b!r}"]
+
+
+def _reference(scene, frame, out_dir, entry, export, render, samples):
+    """The engine's densities at the frame's written Position pass: {light: (H, W)}."""
+    from softshadow.softshadow_addon import evaluate, parse_scene
+
+    current = scene.frame_current
+    scene.frame_set(frame)
+    desc = export.scene_description(scene)
+    scene.frame_set(current)
+    pos = render.read_exr(out_dir / entry["position"]).astype(np.float64)
+    mask = pos[..., 3] > 0
+    dens = evaluate(parse_scene(desc), pos[..., :3][mask], model=MODEL, samples=samples)
+    out = {}
+    for i, light in enumerate(desc["lights"]):
+        full = np.zeros(mask.shape)
+        full[mask] = dens[i]
+        out[light["object"]] = full
+    return out
+
+
+def test_bake_two_lights_densities_and_composite(mods, scene, tmp_path):
+    bake, render, export, _, compat = mods
+    scene = sb.two_light_scene()
+    _user_setup(scene, compat)
+    before = bake.state_signature(scene)
+    lines = []
+    manifest = bake.bake_scene(scene, tmp_path, engine="CYCLES", model=MODEL,
+                               resolution=(sb.WIDTH, sb.HEIGHT), frames=(1, 1), aa=1,
+                               progress=lambda f, t: lines.append((f, t)))
+    assert _diff(before, bake.state_signature(scene)) == []
+    assert lines[-1][0] == 1.0 and all(0.0 <= f <= 1.0 for f, _ in lines)
+
+    on_disk = json.loads((tmp_path / "bake.json").read_text())
+    assert on_disk == manifest
+    assert manifest["format"] == "softshadow-bake" and manifest["version"] == 1
+    assert set(manifest["timings_s"]) == {"render", "bake", "composite"}
+    assert {"pixels", "evaluations", "primitives", "lights", "skipped"} <= set(manifest["stats"])
+    assert manifest["stats"]["pixels"] == sb.WIDTH * sb.HEIGHT
+    assert manifest["stats"]["primitives"] == 2 and manifest["stats"]["lights"] == 2
+    (entry,) = manifest["frames"]
+    assert entry["frame"] == 1 and entry["status"] == "done"
+    assert set(entry["lights"]) == {"LampA", "LampB"}
+    for rel in [entry["composite"]["exr"], entry["composite"]["png"], entry["position"]] + [
+            v["shadow_density"] for v in entry["lights"].values()]:
+        assert not os.path.isabs(rel) and (tmp_path / rel).is_file()
+    assert not [p for p in os.listdir(tmp_path) if p.startswith(".softshadow-tmp")]
+
+    # each shadow-density image is the engine's evaluate at the frame's Position pass
+    ref = _reference(scene, 1, tmp_path, entry, export, render, scene.softshadow.samples)
+    dens = {}
+    for name, light in entry["lights"].items():
+        img = render.read_exr(tmp_path / light["shadow_density"])
+        assert img.shape == (sb.HEIGHT, sb.WIDTH, 4)
+        dens[name] = img[..., 0].astype(np.float64)
+        assert np.abs(dens[name] - ref[name]).max() < 1e-6
+        assert dens[name].max() > 0.5                     # each light casts a real shadow
+
+    # composite = combined - sum of strength x contribution x f_sd, per light
+    combined = render.read_exr(tmp_path / entry["combined"]).astype(np.float64)[..., :3]
+    comp = render.read_exr(tmp_path / entry["composite"]["exr"]).astype(np.float64)[..., :3]
+    shade = np.zeros_like(combined)
+    for name, light in entry["lights"].items():
+        contrib = render.read_exr(tmp_path / light["contribution"]).astype(np.float64)[..., :3]
+        shade += light["strength"] * contrib * dens[name][..., None]
+    assert entry["lights"]["LampB"]["strength"] == pytest.approx(0.6)
+    assert np.abs(comp - (combined - shade)).max() < 1e-4
+    unshadowed = np.all([d == 0 for d in dens.values()], axis=0)
+    assert unshadowed.any() and np.array_equal(comp[unshadowed], combined[unshadowed])
+    darker = shade.sum(axis=-1) > 1e-3
+    assert darker.any() and np.all(comp.sum(axis=-1)[darker] < combined.sum(axis=-1)[darker])
+
+
+def test_frame_range_failure_keeps_done_frames_and_resume_skips_them(mods, scene, tmp_path,
+                                                                     monkeypatch):
+    bake, render, export, compositor, compat = mods
+    scene = sb.one_light_scene(16, 12)
+    ball = scene.objects["Ball"]
+    for frame, x in ((1, -1.0), (3, 1.0)):
+        ball.location.x = x
+        ball.keyframe_insert("location", frame=frame)
+    _user_setup(scene, compat)
+    before = bake.state_signature(scene)
+    real = compositor.composite
+    calls = []
+
+    def failing(*args, **kwargs):
+        calls.append(1)
+        if len(calls) == 2:
+            raise RuntimeError("injected fault")
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(compositor, "composite", failing)
+    opts = {"engine": "CYCLES", "model": MODEL, "resolution": (16, 12), "frames": (1, 3), "aa": 1}
+    with pytest.raises(RuntimeError, match="injected fault"):
+        bake.bake_scene(scene, tmp_path, **opts)
+    assert _diff(before, bake.state_signature(scene)) == []
+    manifest = json.loads((tmp_path / "bake.json").read_text())
+    status = {e["frame"]: e["status"] for e in manifest["frames"]}
+    assert status == {1: "done", 2: "failed"}
+    assert "injected fault" in manifest["frames"][1]["error"]
+    assert sorted(p for p in os.listdir(tmp_path) if "_0002" in p) == []  # nothing half-written
+    assert not [p for p in os.listdir(tmp_path) if p.startswith(".softshadow-tmp")]
+    first = tmp_path / manifest["frames"][0]["composite"]["exr"]
+    stamp = first.stat().st_mtime_ns
+
+    monkeypatch.setattr(compositor, "composite", real)
+    lines = []
+    manifest = bake.bake_scene(scene, tmp_path, resume=True, progress=lambda f, t: lines.append(t),
+                               **opts)
+    assert [e["status"] for e in manifest["frames"]] == ["done"] * 3
+    assert first.stat().st_mtime_ns == stamp                       # frame 1 was not redone
+    assert any("frame 1: done before, skipped" in t for t in lines)
+    assert _diff(before, bake.state_signature(scene)) == []
+    # frames differ (the ball moves) and each matches the engine at its own frame
+    d1, d3 = (render.read_exr(tmp_path / manifest["frames"][i]["lights"]["Lamp"]
+                              ["shadow_density"])[..., 0] for i in (0, 2))
+    assert np.abs(d1 - d3).max() > 0.5
+    for entry in manifest["frames"]:
+        ref = _reference(scene, entry["frame"], tmp_path, entry, export, render,
+                         scene.softshadow.samples)
+        got = render.read_exr(tmp_path / entry["lights"]["Lamp"]["shadow_density"])[..., 0]
+        assert np.abs(got - ref["Lamp"]).max() < 1e-6
+
+
+@pytest.mark.parametrize("after_steps", [1, 2, 3])
+def test_cancel_restores_settings(mods, scene, tmp_path, after_steps):
+    bake, _, _, _, compat = mods
+    scene = sb.one_light_scene(16, 12)
+    _user_setup(scene, compat)
+    before = bake.state_signature(scene)
+    steps = []
+    with pytest.raises(bake.BakeCancelled):
+        bake.bake_scene(scene, tmp_path, engine="CYCLES", model=MODEL, resolution=(16, 12),
+                        frames=(1, 2), progress=lambda f, t: steps.append(t),
+                        cancel=lambda: len(steps) >= after_steps)
+    assert _diff(before, bake.state_signature(scene)) == []
+    assert not [p for p in os.listdir(tmp_path) if p.startswith(".softshadow-tmp")]
+    assert not [p for p in os.listdir(tmp_path) if p.endswith(".exr")]  # frame 1 unfinished
+
+
+def test_closing_the_step_generator_mid_frame_cancels_cleanly(mods, scene, tmp_path):
+    bake, _, _, _, compat = mods
+    scene = sb.one_light_scene(16, 12)
+    _user_setup(scene, compat)
+    before = bake.state_signature(scene)
+    steps = bake.bake_steps(scene, tmp_path, engine="CYCLES", model=MODEL, resolution=(16, 12))
+    texts = [next(steps)[1] for _ in range(3)]            # start, render, evaluate
+    assert texts[-1].endswith("evaluate")
+    assert _diff(before, bake.state_signature(scene)) != []   # mid-bake: settings changed
+    steps.close()
+    assert _diff(before, bake.state_signature(scene)) == []
+
+
+@pytest.mark.parametrize("case, match", [
+    ({"resolution": (0, 12)}, "resolution"),
+    ({"aa": 0}, "aa"),
+    ({"frames": (5, 2)}, "frames"),
+    ({"engine": "LUXCORE"}, "engine"),
+    ({"model": "nope"}, "model"),
+    ({"samples": 0}, "samples"),
+])
+def test_bad_options_are_refused_and_change_nothing(mods, scene, tmp_path, case, match):
+    bake, _, _, _, _ = mods
+    scene = sb.one_light_scene(16, 12)
+    before = bake.state_signature(scene)
+    with pytest.raises(bake.BakeInputError, match=match):
+        bake.bake_scene(scene, tmp_path / "out", **case)
+    assert _diff(before, bake.state_signature(scene)) == []
+    assert not (tmp_path / "out").exists()
+
+
+def test_too_large_a_bake_is_refused_with_the_limit(mods, scene, tmp_path):
+    bake, _, _, _, _ = mods
+    scene = sb.one_light_scene(16, 12)
+    with pytest.raises(bake.BakeInputError, match=str(bake.MAX_POINTS)):
+        bake.bake_scene(scene, tmp_path, resolution=(20000, 20000), aa=8)
+
+
+def test_no_camera_no_light_and_unwritable_folder_are_refused(mods, scene, tmp_path):
+    bake, _, _, _, _ = mods
+    scene = sb.one_light_scene(16, 12)
+    before = bake.state_signature(scene)
+    blocker = tmp_path / "a_file"
+    blocker.write_text("x")
+    with pytest.raises(bake.BakeInputError, match="a_file"):
+        bake.bake_scene(scene, blocker / "out")
+    scene.objects["Lamp"].data.softshadow.enabled = False
+    with pytest.raises(bake.BakeInputError, match="no light"):
+        bake.bake_scene(scene, tmp_path / "nolight")
+    assert _diff(before, bake.state_signature(scene)) == []
+    scene.camera = None
+    with pytest.raises(bake.BakeInputError, match="camera"):
+        bake.bake_scene(scene, tmp_path / "nocam")
+    assert not (tmp_path / "nocam").exists()
+
+
+def test_anti_aliasing_box_filters_a_finer_position_pass(mods, scene, tmp_path):
+    bake, render, export, _, _ = mods
+    scene = sb.one_light_scene(16, 12)
+    manifest = bake.bake_scene(scene, tmp_path, engine="CYCLES", model=MODEL,
+                               resolution=(16, 12), aa=2)
+    (entry,) = manifest["frames"]
+    pos = render.read_exr(tmp_path / entry["position"])
+    assert pos.shape[:2] == (24, 32)                       # k x resolution
+    ref = _reference(scene, entry["frame"], tmp_path, entry, export, render,
+                     scene.softshadow.samples)["Lamp"]
+    got = render.read_exr(tmp_path / entry["lights"]["Lamp"]["shadow_density"])[..., 0]
+    assert got.shape == (12, 16)
+    assert np.abs(got - render.box_filter(ref, 2)).max() < 1e-6
+    assert 0 < ((got > 0.01) & (got < 0.99)).sum()         # fractional edge pixels exist
+
+
+def test_operator_bakes_synchronously_in_background(mods, scene, tmp_path, capsys):
+    bake, _, _, _, _ = mods
+    scene = sb.one_light_scene(16, 12)
+    scene.softshadow.output_dir = str(tmp_path / "op")
+    assert bpy.ops.softshadow.bake() == {"FINISHED"}
+    out = capsys.readouterr().out
+    assert "softshadow: [100%] bake finished" in out
+    manifest = json.loads((tmp_path / "op" / "bake.json").read_text())
+    comp = manifest["frames"][0]["composite"]["exr"]
+    assert any(Path(bpy.path.abspath(im.filepath)).name == comp for im in bpy.data.images)
+
+
+def test_eevee_gives_the_same_densities_as_cycles(mods, scene, tmp_path):
+    bake, render, _, _, _ = mods
+    scene = sb.one_light_scene(16, 12)
+    dens = {}
+    for engine in ("CYCLES", "EEVEE"):
+        out = tmp_path / engine
+        manifest = bake.bake_scene(scene, out, engine=engine, model=MODEL, resolution=(16, 12),
+                                   render_samples=1)
+        entry = manifest["frames"][0]
+        assert manifest["settings"]["engine"] == engine and entry["status"] == "done"
+        dens[engine] = render.read_exr(out / entry["lights"]["Lamp"]["shadow_density"])[..., 0]
+        assert (out / entry["composite"]["png"]).is_file()
+    assert dens["CYCLES"].max() > 0.5
+    assert np.abs(dens["CYCLES"] - dens["EEVEE"]).max() < 0.02
