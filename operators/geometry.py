@@ -254,7 +254,10 @@ def _is_primitive_update(update):
 
 @persistent
 def on_depsgraph_update(scene, depsgraph):
-    """Follow edits: rebuild changed geometry in scenes that already have it."""
+    """Follow edits: rebuild changed geometry in scenes that already have it (viewport
+    depsgraphs only: a render's depsgraph never changes data)."""
+    if getattr(depsgraph, "mode", "VIEWPORT") != "VIEWPORT":
+        return
     if not scene.softshadow.auto_geometry or geometry_collection(scene) is None:
         return
     if not any(_is_primitive_update(u) for u in depsgraph.updates):
