@@ -248,6 +248,7 @@ def test_shadow_casters_to_hide(export, scene):
     ("nan_location", r"'Ball': location is not finite"),
     ("portal", r"Light 'Portal': a light portal emits no light"),
     ("too_many", r"Curve 'Rope': about 25600 segments is more than the limit of 20000"),
+    ("dense_mesh", r"Mesh 'Dense': 5120 triangles is more than the limit of 2000"),
 ])
 def test_bad_input_names_object_and_field(export, scene, case, match):
     if case != "no_light":
@@ -278,6 +279,10 @@ def test_bad_input_names_object_and_field(export, scene, case, match):
         ball.location = (float("nan"), 0, 0)
     elif case == "portal":
         light(scene, "Portal", "AREA").data.cycles.is_portal = True
+    elif case == "dense_mesh":
+        bpy.ops.mesh.primitive_ico_sphere_add(subdivisions=5)
+        bpy.context.active_object.name = "Dense"
+        bpy.context.active_object.softshadow.kind = "TRIANGLES"
     elif case == "too_many":
         data = bpy.data.curves.new("Rope", "CURVE")
         data.resolution_u = 64
