@@ -302,3 +302,17 @@ def test_engine_reads_the_description(export, scene):
     from softshadow.softshadow_addon import scene as engine_scene
     parsed = engine_scene.parse_scene(json.loads(json.dumps(d)))
     assert len(parsed.primitives) == 2 and parsed.lights[0].name == "Key"
+
+
+def test_animated_positions_at_the_current_frame(export, scene):
+    light(scene, "Key", "POINT")
+    ball = sphere_empty(scene, "Ball", loc=(0, 0, 0))
+    ball.keyframe_insert("location", frame=1)
+    ball.location = (4, 0, 0)
+    ball.keyframe_insert("location", frame=11)
+    scene.frame_set(6)
+    (p,) = export.scene_description(scene)["primitives"]
+    assert close(p["center"], (2, 0, 0), tol=1e-4)  # symmetric ease: the midpoint
+    scene.frame_set(11)
+    (p,) = export.scene_description(scene)["primitives"]
+    assert close(p["center"], (4, 0, 0))
