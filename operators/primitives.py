@@ -199,6 +199,11 @@ def make_proxies(mesh_obj, spheres=0, collection=None, depsgraph=None):
 # --------------------------------------------------------------------------- operators
 
 
+def _selected(context):
+    """The selected objects, or () where the context has none (e.g. some editors)."""
+    return getattr(context, "selected_objects", None) or ()
+
+
 def _report_error(op, exc):
     op.report({"ERROR"}, str(exc))
     return {"CANCELLED"}
@@ -211,14 +216,14 @@ class _Convert:
     @classmethod
     def poll(cls, context):
         types = KIND_OF[cls.kind]
-        return any(o.type in types for o in (context.selected_objects or ()))
+        return any(o.type in types for o in _selected(context))
 
     def _use_meshes(self):
         return False
 
     def execute(self, context):
         try:
-            done = convert(context.selected_objects, self.kind,
+            done = convert(_selected(context), self.kind,
                            context.evaluated_depsgraph_get(), self._use_meshes())
         except ExportError as exc:
             return _report_error(self, exc)
@@ -259,7 +264,7 @@ class SOFTSHADOW_OT_curves_to_triangles(_Convert, bpy.types.Operator):
 
     @classmethod
     def poll(cls, context):
-        return any(o.type in ("CURVE", "MESH") for o in (context.selected_objects or ()))
+        return any(o.type in ("CURVE", "MESH") for o in _selected(context))
 
     def _use_meshes(self):
         return self.use_meshes
@@ -297,7 +302,7 @@ class SOFTSHADOW_OT_add_primitive(bpy.types.Operator):
                                 self.size, context.collection)
         except ExportError as exc:
             return _report_error(self, exc)
-        for o in context.selected_objects:
+        for o in _selected(context):
             o.select_set(False)
         obj.select_set(True)
         context.view_layer.objects.active = obj
@@ -339,10 +344,10 @@ class SOFTSHADOW_OT_clear(bpy.types.Operator):
 
     @classmethod
     def poll(cls, context):
-        return any(o.softshadow.kind != "NONE" for o in (context.selected_objects or ()))
+        return any(o.softshadow.kind != "NONE" for o in _selected(context))
 
     def execute(self, context):
-        done = clear(context.selected_objects)
+        done = clear(_selected(context))
         self.report({"INFO"}, f"Cleared {len(done)} object(s)")
         return {"FINISHED"}
 
