@@ -236,6 +236,32 @@ def check_output_dir(out_dir) -> Path:
     return path
 
 
+def _pid_alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except OSError:  # exists but belongs to someone else
+        return True
+    return True
+
+
+def remove_stale_work(out_dir: Path) -> list[str]:
+    """Remove ``.softshadow-tmp-<pid>`` work folders (and ``.softshadow-tmp-bake.json.<pid>``
+    files) of bakes whose process is gone (killed); returns their names. Work of a running bake
+    is left alone."""
+    removed = []
+    for entry in out_dir.iterdir():
+        m = re.fullmatch(re.escape(TMP_PREFIX) + r"(?:bake\.json\.)?(\d+)", entry.name)
+        if m and (int(m.group(1)) == os.getpid() or not _pid_alive(int(m.group(1)))):
+            if entry.is_dir():
+                shutil.rmtree(entry, ignore_errors=True)
+            else:
+                entry.unlink(missing_ok=True)
+            removed.append(entry.name)
+    return removed
+
+
 def check_scene(scene) -> None:
     """BakeInputError for a scene that cannot be baked (no camera)."""
     if scene.camera is None:
@@ -547,6 +573,7 @@ def bake_steps(scene, out_dir, *, engine=None, model=None, samples=None, resolut
     total = len(todo) * STEPS_PER_FRAME
     manifest_path = out_dir / "bake.json"
     work_root = out_dir / f"{TMP_PREFIX}{os.getpid()}"
+    remove_stale_work(out_dir)
     yield 0.0, f"bake {len(todo)} frame(s) of '{scene.name}' with {options['engine']} into " \
                f"{out_dir}"
     names_cache = {}
@@ -581,10 +608,13 @@ def bake_steps(scene, out_dir, *, engine=None, model=None, samples=None, resolut
                     if not isinstance(exc, GeneratorExit):
                         entries[frame] = {"frame": frame, "status": "failed",
                                           "error": f"{type(exc).__name__}: {exc}"}
+                    try:  # keep the finished frames listed; never mask the error itself
+                        _write_json_atomic(manifest_path, _manifest(scene, options,
+                                                                    entries.values()))
+                    except OSError:
+                        pass
                     raise
-                finally:
-                    _write_json_atomic(manifest_path, _manifest(scene, options,
-                                                                entries.values()))
+                _write_json_atomic(manifest_path, _manifest(scene, options, entries.values()))
     finally:
         shutil.rmtree(work_root, ignore_errors=True)
     manifest = _manifest(scene, options, entries.values())

@@ -288,3 +288,82 @@ def test_eevee_gives_the_same_densities_as_cycles(mods, scene, tmp_path):
         assert (out / entry["composite"]["png"]).is_file()
     assert dens["CYCLES"].max() > 0.5
     assert np.abs(dens["CYCLES"] - dens["EEVEE"]).max() < 0.02
+
+
+def test_full_disk_mid_range_keeps_finished_frames(mods, scene, tmp_path, monkeypatch):
+    import errno
+
+    bake, render, _, _, compat = mods
+    scene = sb.one_light_scene(16, 12)
+    _user_setup(scene, compat)
+    before = bake.state_signature(scene)
+    real = render.write_exrs
+    calls = []
+
+    def full_disk(*args, **kwargs):
+        calls.append(1)
+        if len(calls) == 2:
+            raise OSError(errno.ENOSPC, "No space left on device")
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(render, "write_exrs", full_disk)
+    with pytest.raises(OSError, match="No space left"):
+        bake.bake_scene(scene, tmp_path, engine="CYCLES", model=MODEL, resolution=(16, 12),
+                        frames=(1, 3))
+    assert _diff(before, bake.state_signature(scene)) == []
+    manifest = bake.read_manifest(tmp_path)
+    assert [(e["frame"], e["status"]) for e in manifest["frames"]] == [(1, "done"),
+                                                                       (2, "failed")]
+    assert "No space left" in manifest["frames"][1]["error"]
+    assert not [p for p in os.listdir(tmp_path) if "_0002" in p or "_0003" in p]
+
+
+_KILLED_BAKE = """
+import importlib.util, sys
+sys.path.insert(0, {links!r})
+import bpy
+import softshadow
+softshadow.register()
+spec = importlib.util.spec_from_file_location("scene_builders", {builders!r})
+sb = importlib.util.module_from_spec(spec); spec.loader.exec_module(sb)
+bpy.ops.wm.read_homefile(use_empty=True)
+scene = sb.one_light_scene(16, 12)
+from softshadow.operators import bake
+bake.bake_scene(scene, {out!r}, engine="CYCLES", model="physical", resolution=(16, 12),
+                frames=(1, 3), progress=lambda f, t: print("STEP", t, flush=True))
+"""
+
+
+def test_killed_bake_leaves_nothing_half_written_and_resumes(mods, tmp_path):
+    import signal
+    import subprocess
+    import sys
+
+    import softshadow
+
+    bake = mods[0]
+    out = tmp_path / "out"
+    code = _KILLED_BAKE.format(links=str(Path(softshadow.__path__[0]).parent),
+                               builders=str(Path(__file__).with_name("scene_builders.py")),
+                               out=str(out))
+    proc = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE,
+                            stderr=subprocess.DEVNULL, text=True)
+    try:
+        for line in proc.stdout:
+            if line.startswith("STEP frame 2: composite"):   # frame 2 half done: kill it
+                proc.send_signal(signal.SIGKILL)
+                break
+    finally:
+        proc.wait()
+    assert proc.returncode == -signal.SIGKILL
+    manifest = bake.read_manifest(out)
+    assert [(e["frame"], e["status"]) for e in manifest["frames"]] == [(1, "done")]
+    finals = [p for p in os.listdir(out) if not p.startswith(".")]
+    assert not [p for p in finals if "_0002" in p or "_0003" in p]
+    assert [p for p in os.listdir(out) if p.startswith(".softshadow-tmp-")]  # the dead work
+    bpy.ops.wm.read_homefile(use_empty=True)
+    scene = sb.one_light_scene(16, 12)
+    manifest = bake.bake_scene(scene, out, engine="CYCLES", model=MODEL, resolution=(16, 12),
+                               frames=(1, 3), resume=True)
+    assert [e["status"] for e in manifest["frames"]] == ["done"] * 3
+    assert not [p for p in os.listdir(out) if p.startswith(".softshadow-tmp-")]
