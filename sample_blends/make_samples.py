@@ -44,6 +44,11 @@ REPO = HERE.parent
 
 RESOLUTION = (64, 48)   # pixels
 RENDER_SAMPLES = 4      # Cycles and EEVEE samples of the sample files
+# A primitive standing in for visible geometry is inscribed in it: radius = PROXY_INSET x the
+# geometry's. Pixels of a surface that lies inside its own primitive are umbra (x inside an
+# occluder), so a proxy as large as its mesh (whose flat faces are chords, inside the sphere)
+# would black out the mesh's lit side.
+PROXY_INSET = 0.9
 
 
 # ----------------------------------------------------------------------------- building blocks
@@ -165,18 +170,21 @@ def _sphere_primitive(name, center, radius, *, shadow_of=None, group="", display
 
 
 def _visible_sphere(name, center, radius, material, *, group=""):
-    """A UV-sphere mesh that shows a sphere primitive, and the primitive (its shadow_of)."""
-    mesh = _mesh_object(name, lambda bm: _uv_sphere(bm, center, radius), material)
-    return mesh, _sphere_primitive(f"{name}.prim", center, radius, shadow_of=mesh, group=group)
+    """A UV-sphere mesh of ``radius`` and its inscribed sphere primitive (PROXY_INSET x radius)
+    whose shadow_of is the mesh."""
+    mesh = _mesh_object(name, lambda bm: _uv_sphere(bm, center, radius, 24, 12), material)
+    return mesh, _sphere_primitive(f"{name}.prim", center, PROXY_INSET * radius, shadow_of=mesh,
+                                   group=group)
 
 
 def _poly_curve(name, splines, *, bevel, material, kind="SEGMENTS", cyclic=False):
-    """A bevelled poly curve, one spline per point list (point radius 1): radius = bevel."""
+    """A bevelled poly curve, one spline per point list (point radius 1): it renders as tubes
+    of radius ``bevel``; its primitives are inscribed (radius_scale = PROXY_INSET)."""
     bpy = _bpy()
     curve = bpy.data.curves.new(name, "CURVE")
     curve.dimensions = "3D"
     curve.bevel_depth = bevel
-    curve.bevel_resolution = 2
+    curve.bevel_resolution = 4
     curve.use_fill_caps = True
     for points in splines:
         spline = curve.splines.new("POLY")
@@ -188,6 +196,7 @@ def _poly_curve(name, splines, *, bevel, material, kind="SEGMENTS", cyclic=False
     curve.materials.append(material)
     obj = _link(bpy.data.objects.new(name, curve))
     obj.softshadow.kind = kind
+    obj.softshadow.radius_scale = PROXY_INSET
     obj.visible_shadow = False  # it renders, but its soft shadow is the engine's
     return obj
 
@@ -268,8 +277,9 @@ def make_stick_figure():
 
 
 def make_canopy():
-    """Implicit triangles: a low-poly canopy mesh (kind TRIANGLES, mesh radius 0.03) on four
-    poles, and three leaves (three-point cyclic poly splines), under a spot light."""
+    """Implicit triangles: a low-poly canopy mesh (kind TRIANGLES, mesh radius 0.03, hidden
+    from the camera; a copy 0.05 higher shows it) on four poles, and three leaves (three-point
+    cyclic poly splines), under a spot light."""
     _start("canopy")
     green = _material("Leaf", (0.2, 0.6, 0.25))
     wood = _material("Wood", (0.45, 0.3, 0.15))
@@ -281,10 +291,17 @@ def make_canopy():
         for a, b in ((0, 1), (1, 2), (2, 3), (3, 0)):
             bm.faces.new((verts[a], verts[b], verts[4]))
 
-    roof = _mesh_object("Canopy", canopy, green)
-    roof.softshadow.kind = "TRIANGLES"
-    roof.softshadow.mesh_radius = 0.03
-    roof.visible_shadow = False  # its soft shadow is the engine's (the bake hides it anyway)
+    # The primitive mesh is not seen by the camera: a surface inside its own rounded triangles
+    # would be umbra. What the camera sees is "Roof", the same faces 0.05 higher, whose own
+    # shadow the bake turns off (shadow_of).
+    primitive = _mesh_object("Canopy", canopy, green)
+    primitive.softshadow.kind = "TRIANGLES"
+    primitive.softshadow.mesh_radius = 0.03
+    primitive.visible_shadow = False
+    primitive.visible_camera = False
+    roof = _mesh_object("Roof", canopy, green)
+    roof.location.z = 0.05
+    primitive.softshadow.shadow_of = roof
 
     def poles(bm):
         import bmesh
@@ -328,6 +345,7 @@ def make_blends():
     blob = _link(bpy.data.objects.new("Blob", meta))
     blob.location = (-1.5, 0.3, 1.0)
     blob.softshadow.kind = "METABALL"
+    blob.softshadow.radius_scale = PROXY_INSET
     blob.visible_shadow = False  # its soft shadow is the engine's
 
     blue = _material("Blue", (0.2, 0.35, 0.8))
@@ -365,7 +383,8 @@ def make_crowd(rows=10, cols=10):
 
     heads = _mesh_object("Heads", heads_mesh, cloth)
     for n, (x, y, h) in enumerate(people):
-        _sphere_primitive(f"Head.{n:03d}", (x, y, h + 0.2), head_radius, shadow_of=heads)
+        _sphere_primitive(f"Head.{n:03d}", (x, y, h + 0.2), PROXY_INSET * head_radius,
+                          shadow_of=heads)
     _light("Sun", "SUN", (3.0, -3.0, 6.0), energy=4.0, angle=0.05, target=(0.0, 0.0, 0.0))
     _camera((0.0, -7.5, 5.5), (0.0, 0.0, 0.4))
 
@@ -379,7 +398,7 @@ def make_hard_cases():
     grey = _material("Grey", (0.6, 0.6, 0.6))
     _sphere_primitive("Shell", (-1.5, 0.5, 1.2), 0.3)                   # holds light "Inside"
     _light("Inside", "POINT", (-1.5, 0.5, 1.2), energy=150.0, radius=0.15)
-    _visible_sphere("Near", (1.2, 0.8, 1.0), 0.35, grey)
+    _sphere_primitive("Near", (1.2, 0.8, 1.0), 0.35)
     _light("Close", "POINT", (1.2, 0.8, 1.0 + 0.35 + 0.01 + 0.1), energy=150.0, radius=0.1)
     _poly_curve("Rod", [[(0.0, -0.5, 0.4), (0.0, 0.5, 1.2)]], bevel=0.05, material=grey)
     p, q = (0.0, -0.5, 0.4), (0.0, 0.5, 1.2)

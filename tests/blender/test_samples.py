@@ -111,12 +111,40 @@ def test_each_sample_holds_its_kind_of_primitive(addon):
     assert types["canopy"][:2] == ({"triangle"}, ["spot"])
     canopy = _by_object(types["canopy"][2], "primitives")
     assert len(canopy["Canopy"]) == 4 and len(canopy["Leaves"]) == 3  # mesh and curve triangles
+    assert "Roof" not in canopy  # what the camera sees of the canopy is not a primitive
     blends = types["blends"][2]
     assert set(blends["groups"]) == {"Blob", "pair"}
     assert {p["type"] for p in blends["primitives"] if p.get("group") == "Blob"} == {
         "sphere", "segment"}
     assert sum(1 for p in blends["primitives"] if not p.get("group")) == 2  # the union pair
     assert len(types["crowd"][2]["primitives"]) >= 100
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_no_visible_surface_lies_inside_its_own_primitive(addon, name):
+    """A pixel inside an occluder is umbra: a proxy as large as its mesh would black out the
+    mesh's lit side. Every face centre and vertex of a shadow_of mesh lies outside the sphere
+    primitives standing in for it; curves and metaballs render inscribed primitives."""
+    scene = _open(name)
+    for obj in scene.objects:
+        if obj.softshadow.kind in ("SEGMENTS", "METABALL") or (
+                obj.softshadow.kind == "TRIANGLES" and obj.type == "CURVE"):
+            assert obj.softshadow.radius_scale < 1.0, obj.name
+        if obj.softshadow.kind == "TRIANGLES" and obj.type == "MESH":
+            assert not obj.visible_camera, obj.name
+    spheres = [o for o in scene.objects
+               if o.softshadow.kind == "SPHERE" and o.softshadow.shadow_of is not None]
+    meshes = {o.softshadow.shadow_of.name for o in spheres}
+    for mesh_name in meshes:
+        mesh_obj = scene.objects[mesh_name]
+        m = np.array(mesh_obj.matrix_world)
+        pts = [np.array(p.center) for p in mesh_obj.data.polygons]
+        pts += [np.array(v.co) for v in mesh_obj.data.vertices]
+        world = np.array(pts) @ m[:3, :3].T + m[:3, 3]
+        for prim in (o for o in spheres if o.softshadow.shadow_of.name == mesh_name):
+            entry = addon.operators.export.primitive_entries(prim)[0]
+            dist = np.linalg.norm(world - np.array(entry["center"]), axis=1)
+            assert dist.min() > entry["radius"], (prim.name, dist.min(), entry["radius"])
 
 
 def test_hard_cases_are_hard(addon):
@@ -129,7 +157,7 @@ def test_hard_cases_are_hard(addon):
     inside = np.array(lights["Inside"]["position"])
     assert np.linalg.norm(inside - shell["center"]) + lights["Inside"]["radius"] < shell["radius"]
 
-    near = prims["Near.prim"][0]
+    near = prims["Near"][0]
     gap = (np.linalg.norm(np.array(lights["Close"]["position"]) - near["center"])
            - near["radius"] - lights["Close"]["radius"])
     assert 0.0 < gap <= 0.02
