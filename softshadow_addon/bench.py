@@ -3,18 +3,20 @@
 Fixed synthetic workloads (deterministic, no randomness): the positions a 1920 x 1080 pinhole
 camera sees of the floor z = 0 (camera at (0, -10, 8) looking at the origin, 40 degrees vertical
 field of view, every pixel hits the floor), one sphere light at (0, -4, 20) of radius 1, and
-1, 10, 100 or 1000 primitives of one type (sphere, segment, triangle) on a grid above the
-visible floor. Each primitive shadows about 1 % of the view (100 / count % for 1000 primitives,
-so that the total shadow area stays that of 100); the output reports the measured mean
-shadowed fraction per primitive.
+1, 10, 100 or 1000 primitives of one type (sphere, segment, triangle) on a grid 2 units above
+the visible floor. Each primitive shadows about 1 % of the view (about 0.1 % for 1000
+primitives, so that the total shadow area stays that of 100); the output reports the measured
+mean fraction of the view one primitive shadows (``shadow/prim``, f > 0, at 480 x 270).
 
-Columns: seconds of ``evaluate`` (planning included), evaluations done and pixels x primitives,
-nanoseconds per evaluation done, peak memory traced by tracemalloc (numpy's buffers included);
-with ``--naive`` the same workload without planning and the ratio naive / planned. Naive runs of
-more than 2e7 evaluations are run on every k-th pixel and their time is scaled by k (marked
-``est``). Then the targets of docs/performance.md: 100 visible spheres with ``physical`` (or the
-default model), the same plus 1000 primitives whose shadows fall outside the view, and the peak
-resident memory of a 3840 x 2160 evaluation with 1000 primitives in a fresh process.
+Columns: wall and CPU seconds of ``evaluate`` (planning included; CPU time shows how much of the
+wall time was the engine's when other work shares the machine), evaluations done and pixels x
+primitives, nanoseconds per evaluation done, peak memory traced by tracemalloc (numpy's buffers
+included); with ``--naive`` the same workload without planning and the ratio naive / planned.
+Naive runs of more than 2e6 evaluations are run on every k-th pixel and their time is scaled by
+k (marked ``est``). Then the targets of docs/performance.md: 100 visible spheres with
+``physical`` (or the default model), the same plus 1000 primitives whose shadows fall outside
+the view, and the peak resident memory of a 3840 x 2160 evaluation with 1000 primitives in a
+fresh process.
 """
 
 from __future__ import annotations
@@ -34,7 +36,7 @@ from .scene import parse_scene
 LIGHT = {"name": "Key", "type": "sphere", "position": [0.0, -4.0, 20.0], "radius": 1.0}
 CAMERA = np.array([0.0, -10.0, 8.0])
 FOV_Y = np.radians(40.0)
-NAIVE_LIMIT = 2e7  # naive evaluations above this are estimated from a pixel subset
+NAIVE_LIMIT = 2e6  # naive evaluations above this are estimated from a pixel subset
 REFERENCE_SAMPLES = 4
 
 
@@ -78,22 +80,25 @@ def _primitive(kind: str, x: float, y: float, z: float, r: float) -> dict:
 
 def visible_scene(kind: str, count: int, hidden: int = 0) -> dict:
     """The workload scene: ``count`` primitives over the view, ``hidden`` behind the camera."""
-    radius = 0.55 * np.sqrt(min(1.0, 100.0 / count))
-    spots = _grid(count, np.array([-5.0, -2.0]), np.array([5.0, 6.0]))
+    radius = 0.9 * np.sqrt(min(1.0, 100.0 / count))
+    spots = _grid(count, np.array([-7.0, -3.0]), np.array([7.0, 10.0]))
     prims = [_primitive(kind, float(px), float(py), 2.0, float(radius)) for px, py in spots]
     for px, py in _grid(hidden, np.array([-20.0, -40.0]), np.array([20.0, -16.0])):
         prims.append(_primitive(kind, float(px), float(py), 2.0, 0.3))
     return {"format": "softshadow-scene", "version": 1, "lights": [LIGHT], "primitives": prims}
 
 
-def _run(scene, points, model, plan):
+def _run(scene, points, model, plan, trace=True):
+    """(result, (wall s, cpu s), traced peak bytes) of one evaluate call."""
     samples = REFERENCE_SAMPLES if model == "reference" else 64
-    tracemalloc.start()
-    start = time.perf_counter()
+    if trace:
+        tracemalloc.start()
+    start, cpu = time.perf_counter(), time.process_time()
     result = evaluate_detailed(scene, points, model=model, samples=samples, plan=plan)
-    seconds = time.perf_counter() - start
-    peak = tracemalloc.get_traced_memory()[1]
-    tracemalloc.stop()
+    seconds = (time.perf_counter() - start, time.process_time() - cpu)
+    peak = tracemalloc.get_traced_memory()[1] if trace else 0
+    if trace:
+        tracemalloc.stop()
     return result, seconds, peak
 
 
@@ -101,26 +106,43 @@ def _naive(scene, points, model):
     """Naive seconds (scaled when run on every k-th pixel) and k."""
     flat = points.reshape(-1, 3)
     k = max(1, int(np.ceil(len(flat) * len(scene.primitives) / NAIVE_LIMIT)))
-    _result, seconds, _peak = _run(scene, flat[::k], model, plan=False)
-    return seconds * k, k
+    _result, seconds, _peak = _run(scene, flat[::k], model, plan=False, trace=False)
+    return seconds[0] * k, k
+
+
+def _best_of(repeats, scene, points, model):
+    """The run with the least wall time of ``repeats`` (untraced: peak reported as 0)."""
+    runs = [_run(scene, points, model, plan=True, trace=False) for _ in range(repeats)]
+    return min(runs, key=lambda run: run[1][0])
 
 
 def _row(label, result, seconds, peak, naive=None) -> str:
     st = result.stats
     done, full = st["evaluations"], st["evaluations_naive"]
-    ns = 1e9 * seconds / done if done else 0.0
-    text = (f"{label:<28} {seconds:8.3f} s  evals {done:>11,} / {full:>13,}  "
-            f"{ns:8.1f} ns/eval  peak {peak / 2**20:7.1f} MiB")
+    wall, cpu = seconds
+    ns = 1e9 * wall / done if done else 0.0
+    text = (f"{label:<26} {wall:7.3f} s (cpu {cpu:7.3f})  evals {done:>11,} / {full:>13,}  "
+            f"{ns:7.0f} ns/eval  peak {peak / 2**20:6.1f} MiB")
     if naive is not None:
         naive_s, k = naive
         mark = f" est 1/{k}" if k > 1 else ""
-        text += f"  naive {naive_s:8.2f} s{mark}  ratio {naive_s / seconds:6.1f}x"
+        text += f"  naive {naive_s:8.2f} s{mark}  ratio {naive_s / wall:6.1f}x"
     return text
 
 
-def _coverage(result) -> float:
-    prims = max(1, result.stats["primitives"])
-    return float((result.densities > 0).mean()) / prims
+def footprint(kind: str, count: int, model: str) -> float:
+    """Mean fraction of the view (480 x 270) shadowed (f > 0) by one primitive of the workload,
+    over up to 10 of its primitives evaluated alone."""
+    points = floor_points(480, 270)
+    prims = visible_scene(kind, count)["primitives"]
+    picks = prims[:: max(1, len(prims) // 10)][:10]
+    fractions = []
+    for prim in picks:
+        scene = parse_scene({**visible_scene(kind, 1), "primitives": [prim]})
+        samples = REFERENCE_SAMPLES if model == "reference" else 64
+        result = evaluate_detailed(scene, points, model=model, samples=samples)
+        fractions.append(float((result.densities > 0).mean()))
+    return float(np.mean(fractions))
 
 
 def _models():
@@ -164,18 +186,20 @@ def main(naive: bool = False, quick: bool = False) -> int:
                 result, seconds, peak = _run(scene, points, model, plan=True)
                 row = _row(f"{model} {kind} x{count}", result, seconds, peak,
                            _naive(scene, points, model) if naive else None)
-                print(f"{row}  shadow/prim {100 * _coverage(result):.2f} %", flush=True)
+                print(f"{row}  shadow/prim {100 * footprint(kind, count, model):.2f} %",
+                      flush=True)
     target_model = "physical" if "physical" in models else DEFAULT_MODEL
     if target_model not in models:
         target_model = models[0]
-    print(f"targets ({target_model}, {width}x{height}):")
+    print(f"targets ({target_model}, {width}x{height}, best of 3, untraced):")
     base = parse_scene(visible_scene("sphere", 100))
     crowd = parse_scene(visible_scene("sphere", 100, hidden=1000))
-    r1, t1, p1 = _run(base, points, target_model, plan=True)
-    r2, t2, p2 = _run(crowd, points, target_model, plan=True)
+    r1, t1, p1 = _best_of(3, base, points, target_model)
+    r2, t2, p2 = _best_of(3, crowd, points, target_model)
     print(_row("100 visible spheres", r1, t1, p1))
     print(_row("+1000 outside the view", r2, t2, p2)
-          + f"  added {100 * (t2 - t1) / t1:+.1f} %  max diff "
+          + f"  added {100 * (t2[0] - t1[0]) / t1[0]:+.1f} % (cpu "
+            f"{100 * (t2[1] - t1[1]) / t1[1]:+.1f} %)  max diff "
             f"{np.abs(r1.densities - r2.densities).max():.1e}")
     if not quick:
         seconds, mib = bake_peak_rss(3840, 2160, 1000, target_model)

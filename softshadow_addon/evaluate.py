@@ -148,6 +148,12 @@ def _naive_light(scene, model, ml, x, samples, chunk, stats) -> np.ndarray:
     return out
 
 
+def _tile_indices(first: np.ndarray, lengths: np.ndarray) -> np.ndarray:
+    """Concatenated ``arange(first[i], first[i] + lengths[i])`` for every i (vectorised)."""
+    ends = np.cumsum(lengths)
+    return np.arange(ends[-1]) + np.repeat(first - (ends - lengths), lengths)
+
+
 def _planned_chunk(scene, model, ml, xs, tiling, tiles, keep, balls, bound, samples, report,
                    used_any):
     """Densities at the sorted points ``xs`` of tile range ``tiles`` for the kept primitives.
@@ -174,11 +180,13 @@ def _planned_chunk(scene, model, ml, xs, tiling, tiles, keep, balls, bound, samp
             report["evaluations"] += int(pts.sum()) * int(used.size)
         return out
     acc = _Accumulator(scene, len(xs))
+    first = tiling.starts[a:b] - tiling.starts[a]
     for col, j in enumerate(cand):
-        if not tile_keep[:, col].any():
+        kept = np.flatnonzero(tile_keep[:, col])
+        if kept.size == 0:
             continue
-        mask = np.repeat(tile_keep[:, col], counts) & ~acc.done
-        idx = np.flatnonzero(mask)
+        idx = _tile_indices(first[kept], counts[kept])
+        idx = idx[~acc.done[idx]]
         if idx.size == 0:
             continue
         idx = idx[planner.point_keep(xs[idx], centers[j], radii[j], bound)]
