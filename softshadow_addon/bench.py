@@ -12,8 +12,9 @@ Columns: wall and CPU seconds of ``evaluate`` (planning included; CPU time shows
 wall time was the engine's when other work shares the machine), evaluations done and pixels x
 primitives, nanoseconds per evaluation done, peak memory traced by tracemalloc (numpy's buffers
 included); with ``--naive`` the same workload without planning and the ratio naive / planned.
-Naive runs of more than 2e6 evaluations are run on every k-th pixel and their time is scaled by
-k (marked ``est``). Then the targets of docs/performance.md: 100 visible spheres with
+Naive runs of more than 4e6 evaluations use every k-th primitive on all pixels and
+their time is scaled by the primitive count ratio (marked ``est 1/k``; naive cost is linear in
+the primitives). Then the targets of docs/performance.md: 100 visible spheres with
 ``physical`` (or the default model), the same plus 1000 primitives whose shadows fall outside
 the view, and the peak resident memory of a 3840 x 2160 evaluation with 1000 primitives in a
 fresh process.
@@ -32,11 +33,12 @@ import numpy as np
 
 from .evaluate import DEFAULT_MODEL, evaluate_detailed
 from .scene import parse_scene
+from .types import Scene
 
 LIGHT = {"name": "Key", "type": "sphere", "position": [0.0, -4.0, 20.0], "radius": 1.0}
 CAMERA = np.array([0.0, -10.0, 8.0])
 FOV_Y = np.radians(40.0)
-NAIVE_LIMIT = 2e6  # naive evaluations above this are estimated from a pixel subset
+NAIVE_LIMIT = 4e6  # naive runs above this many evaluations are estimated (see _naive)
 REFERENCE_SAMPLES = 4
 
 
@@ -103,11 +105,15 @@ def _run(scene, points, model, plan, trace=True):
 
 
 def _naive(scene, points, model):
-    """Naive seconds (scaled when run on every k-th pixel) and k."""
+    """Naive wall seconds and the scale k: runs of more than NAIVE_LIMIT evaluations use every
+    k-th primitive on all pixels (naive cost is linear in the primitives) and are scaled by k."""
     flat = points.reshape(-1, 3)
-    k = max(1, int(np.ceil(len(flat) * len(scene.primitives) / NAIVE_LIMIT)))
-    _result, seconds, _peak = _run(scene, flat[::k], model, plan=False, trace=False)
-    return seconds[0] * k, k
+    prims = scene.primitives
+    k = max(1, min(len(prims), int(np.ceil(len(flat) * len(prims) / NAIVE_LIMIT))))
+    part = Scene(lights=scene.lights, primitives=prims[::k], groups=scene.groups,
+                 combine=scene.combine)
+    _result, seconds, _peak = _run(part, flat, model, plan=False, trace=False)
+    return seconds[0] * len(prims) / len(part.primitives), k
 
 
 def _best_of(repeats, scene, points, model):
