@@ -80,7 +80,8 @@ def _compositor_signature(scene):
 
 
 RENDER_KEYS = ("engine", "resolution_x", "resolution_y", "resolution_percentage",
-               "use_compositing", "use_border", "use_crop_to_border", "filepath")
+               "use_compositing", "use_sequencer", "use_border", "use_crop_to_border",
+               "filepath")
 CYCLES_KEYS = ("samples", "use_denoising", "use_adaptive_sampling")
 
 

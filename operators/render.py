@@ -78,13 +78,15 @@ def isolated_compositor(scene):
     """The scene's compositor tree with every existing node muted, for the duration.
 
     Yields the tree. At exit: the nodes added inside are removed, mute flags restored, a tree
-    made for the purpose taken away again, ``render.use_compositing`` put back. The user's nodes
+    made for the purpose taken away again, ``render.use_compositing`` (on inside) and
+    ``render.use_sequencer`` (off inside) put back. The user's nodes
     and links are never removed.
     """
     snap = compat.compositor_snapshot(scene)
     had_tree = snap.get("had_tree", True) and not (
         compat.VERSION >= (5, 0) and snap["group"] is None)
     use_compositing = scene.render.use_compositing
+    use_sequencer = scene.render.use_sequencer
     tree = compat.compositor_tree(scene)
     original = {n.name for n in tree.nodes} if had_tree else set()
     mutes = {n.name: n.mute for n in tree.nodes if n.name in original}
@@ -93,6 +95,7 @@ def isolated_compositor(scene):
         if node.name in original and node.bl_idname not in ("NodeFrame", "NodeReroute"):
             node.mute = True
     scene.render.use_compositing = True
+    scene.render.use_sequencer = False  # with strips, render() would show the sequencer
     try:
         yield tree
     finally:
@@ -104,6 +107,7 @@ def isolated_compositor(scene):
             if node is not None:
                 node.mute = mute
         scene.render.use_compositing = use_compositing
+        scene.render.use_sequencer = use_sequencer
         compat.compositor_restore(scene, snap, made_nodes=made_defaults)
 
 
