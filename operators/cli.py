@@ -271,6 +271,8 @@ def check_output_file(path: str | os.PathLike) -> Path:
     path = Path(path).expanduser().absolute()
     if path.is_dir():
         raise CliError(f"output file {path}: is a folder")
+    if path.exists() and not path.is_file():  # a device or a pipe: never rename over it
+        raise CliError(f"output file {path}: is not a regular file")
     try:
         check_output_dir(path.parent)
     except CliError as exc:
@@ -421,7 +423,12 @@ def run_export_scene(args) -> int:
         scene.frame_set(args.frame)
     description = describe_scene(scene, path)
     text = json.dumps(description, indent=2, allow_nan=False, default=_json_default) + "\n"
-    write_text_atomic(out_path, text)
+    try:
+        write_text_atomic(out_path, text)
+    except OSError as exc:  # a full disk, a quota: nothing is left under the final name
+        print(f"{PROG} export-scene: error: {out_path}: cannot be written: "
+              f"{exc.strerror or exc}", file=sys.stderr, flush=True)
+        return 1
     print(f"{PROG}: wrote {out_path} ({len(description.get('lights', []))} lights, "
           f"{len(description.get('primitives', []))} primitives)", flush=True)
     return 0

@@ -240,6 +240,32 @@ def test_output_folder_that_cannot_be_written(cli, sample_file, tmp_path, capsys
     out.mkdir()
     assert cli.main(["export-scene", str(blend), "-o", str(out)]) == 2
     assert "is a folder" in _error_line(capsys)
+    # an existing folder that even root cannot write into
+    assert cli.main(["bake", str(blend), "-o", "/proc/self"]) == 2
+    assert "output folder /proc/self: cannot be written" in _error_line(capsys)
+    # a device is never replaced by the output
+    assert cli.main(["export-scene", str(blend), "-o", "/dev/null"]) == 2
+    assert "/dev/null: is not a regular file" in _error_line(capsys)
+    assert Path("/dev/null").is_char_device()
+
+
+def test_full_disk_during_export_leaves_no_file(cli, tmp_path, capsys):
+    """A real write failure (the file size limit stands in for a full disk: EFBIG)."""
+    import resource
+    import signal
+
+    out = tmp_path / "scene.json"
+    old_limit = resource.getrlimit(resource.RLIMIT_FSIZE)
+    old_handler = signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
+    resource.setrlimit(resource.RLIMIT_FSIZE, (16 * 1024, old_limit[1]))
+    try:
+        code = cli.main(["export-scene", str(SAMPLES / "crowd.blend"), "-o", str(out)])
+    finally:
+        resource.setrlimit(resource.RLIMIT_FSIZE, old_limit)
+        signal.signal(signal.SIGXFSZ, old_handler)
+    assert code == 1
+    assert f"{out}: cannot be written" in _error_line(capsys)
+    assert list(tmp_path.iterdir()) == []
 
 
 @pytest.mark.skipif(os.geteuid() == 0, reason="root writes into read-only folders")
@@ -451,6 +477,17 @@ def test_failure_mid_range_keeps_finished_frames_and_resume_skips_them(
         (1, "done"), (2, "done"), (3, "done")]
     assert {p: p.stat().st_mtime_ns for p in kept} == kept  # frame 1 was not baked again
     assert [p.name for p in out.iterdir() if p.name.startswith(".")] == []
+
+
+@pytest.mark.skipif(not HAS_BAKE, reason="operators/bake.py not written yet")
+def test_scene_too_large_is_refused_with_the_limit(cli, tmp_path, capsys):
+    out = tmp_path / "bake"
+    argv = ["bake", str(SAMPLES / "spheres.blend"), "-o", str(out), "--resolution",
+            "20000x20000", "--aa", "4"]
+    assert cli.main(argv) == 2
+    line = _error_line(capsys)
+    assert "20000x20000" in line and "limit" in line
+    assert not out.exists()
 
 
 @pytest.mark.skipif(not HAS_BAKE, reason="operators/bake.py not written yet")
