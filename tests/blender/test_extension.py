@@ -105,7 +105,7 @@ def test_zip_keeps_out_tests_docs_samples_and_dev_files(built_zip):
 
 # The child: install the zip, enable, record what is registered, disable, record again.
 _CHILD = r"""
-import json, os, sys, tempfile
+import json, os, shutil, sys, tempfile
 zip_path, report_path = sys.argv[1], sys.argv[2]
 user = tempfile.mkdtemp(prefix="softshadow-install-")
 for var, sub in (("BLENDER_USER_CONFIG", "config"), ("BLENDER_USER_SCRIPTS", "scripts"),
@@ -168,6 +168,7 @@ report["re_enabled"] = snapshot(classes)
 addon_utils.disable(MODULE, default_set=True)
 with open(report_path, "w") as fh:
     json.dump(report, fh)
+shutil.rmtree(user, ignore_errors=True)
 sys.stdout.flush()
 sys.stderr.flush()
 os._exit(0)  # bpy 4.2 can crash in its own teardown at exit (see conftest.py)
