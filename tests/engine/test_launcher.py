@@ -197,3 +197,10 @@ def test_missing_bpy_libraries_map_to_debian_packages(launcher, fake_repo, monke
     monkeypatch.setattr(launcher.sys, "platform", "linux")
     assert launcher.missing_bpy_libraries("fake") == (["libxi6", "libxkbcommon0"],
                                                       ["libweird.so.9"])
+
+
+def test_a_folder_above_the_tests_stands_for_both(launcher):
+    engine, blender, other, options = launcher._split_pytest_args([str(REPO / "tests"), "-q"])
+    assert engine == [str(REPO / "tests" / "engine")]
+    assert blender == [str(REPO / "tests" / "blender")]
+    assert other == [] and options == ["-q"]
