@@ -148,6 +148,14 @@ def _bad_files(tmp_path, good):
     cases["png"].write_bytes(b"\x89PNG\r\n\x1a\n" + bytes(64))
     cases["truncated"].write_bytes(data[: len(data) // 2])
     cases["bad_body"].write_bytes(b"BLENDER-v402REND" + bytes(200))
+    packed = (SAMPLES / "spheres.blend").read_bytes()  # zstd-compressed
+    cases["truncated_zstd"] = tmp_path / "truncated_zstd.blend"
+    cases["truncated_zstd"].write_bytes(packed[: len(packed) // 3])
+    flipped = bytearray(packed)
+    for i in range(2000, len(flipped), 997):
+        flipped[i] ^= 0x5A
+    cases["flipped_zstd"] = tmp_path / "flipped_zstd.blend"
+    cases["flipped_zstd"].write_bytes(bytes(flipped))
     return cases
 
 
@@ -156,7 +164,8 @@ def test_missing_corrupt_or_not_blend_files(cli, scene, tmp_path, capsys, comman
     good = _save(tmp_path / "good.blend")
     expected = {"missing": "no such file", "folder": "folder", "empty": "empty",
                 "text": "not a .blend", "png": "not a .blend", "truncated": "cannot be opened",
-                "bad_body": "cannot be opened"}
+                "bad_body": "cannot be opened", "truncated_zstd": "cannot be opened",
+                "flipped_zstd": "cannot be opened"}
     for case, path in _bad_files(tmp_path, good).items():
         before = _digest(path) if path.is_file() else None
         out = tmp_path / f"out_{case}" / ("scene.json" if command == "export-scene" else "")
