@@ -7,14 +7,19 @@ and for real Blender's ``blender -c softshadow bake ...`` (registered in :func:`
 code  meaning
 ====  =====================================================================================
 0     done
-1     the bake failed while running (render or engine error); finished frames are kept and
-      marked done in ``DIR/bake.json``, so ``--resume`` continues from there
+1     a failure while running: a render or engine error in a bake, a write that failed (full
+      disk). Finished frames are kept and marked done in ``DIR/bake.json``; ``--resume``
+      bakes only the others
 2     bad input: invalid arguments, a missing / corrupt / not-a-.blend file, no camera, no
-      soft-shadowed light, no soft-shadow caster, an output folder that cannot be written,
-      resolution 0. One line on stderr (``softshadow: error: ...``) naming the file, object
-      or field; nothing is written
-130   interrupted (Ctrl-C)
+      soft-shadowed light, no soft-shadow caster, bad primitive data, an output folder that
+      cannot be written, resolution 0, a scene too large. One line on stderr
+      (``softshadow[ bake]: error: ...``) naming the file, object or field. Found before the
+      bake starts, nothing is written; found at a later frame (data animated into a bad
+      value), the frames before it are kept, as for 1
+130   interrupted (Ctrl-C); finished frames kept, as for 1
 ====  =====================================================================================
+
+A bake prints one line per step on stdout: ``softshadow: [ 42%] frame 3: evaluate``.
 
 Files are opened with ``use_scripts=False``: the Python a .blend may carry never runs. The
 opened file is never saved: a batch bake or export leaves the .blend exactly as it was.
