@@ -391,7 +391,8 @@ def _view_layer(scene):
 
 
 def _positions(scene, options, files):
-    """World positions (H, W, 3) float64 and the foreground mask of one positions render.
+    """World positions (H, W, 3) float64 (0 outside the mask), the foreground mask, and how
+    many pixels showed geometry but had a NaN/inf position (masked out, f_sd = 0 there).
 
     Cycles: its Position pass (float32, pixel centres). EEVEE: its Position pass is float16, so
     positions are rebuilt from its float32 Depth and the camera, at the sub-pixel offset where
@@ -403,8 +404,9 @@ def _positions(scene, options, files):
         offset = render.sample_offset(scene, scene.camera, pos, mask)
         pos = render.positions_from_depth(scene, scene.camera, depth, offset)
     mask = render.foreground_mask(depth, scene.camera, pos)
+    non_finite = int((render.foreground_mask(depth, scene.camera) & ~mask).sum())
     pos = np.where(mask[..., None], pos, 0.0)
-    return pos, mask
+    return pos, mask, non_finite
 
 
 def _render_step(scene, options, desc, lights, work, view_layer):
@@ -488,7 +490,7 @@ def _bake_frame(scene, options, frame, out_dir, work, light_files, view_layer):
     yield "evaluate"
 
     t0 = time.perf_counter()
-    pos, mask = _positions(scene, options, pos_files)
+    pos, mask, non_finite = _positions(scene, options, pos_files)
     points = pos[mask]
     dens_pts, report = _evaluate(desc, points, options["model"], options["samples"])
     w, h = options["resolution"]
@@ -529,8 +531,9 @@ def _bake_frame(scene, options, frame, out_dir, work, light_files, view_layer):
 
     skipped = [{"light": pl.get("light"), "reason": pl["skipped"]}
                for pl in report.get("per_light", []) if pl.get("skipped")]
-    if report.get("non_finite_points"):
-        skipped.append({"reason": "non-finite positions", "count": report["non_finite_points"]})
+    non_finite += int(report.get("non_finite_points", 0))
+    if non_finite:
+        skipped.append({"reason": "non-finite positions", "count": non_finite})
     stats = {"pixels": int(w * h), "positions": int(mask.size), "evaluated": int(mask.sum()),
              "evaluations": int(report.get("evaluations", mask.sum() * len(desc["primitives"])
                                            * len(lights))),

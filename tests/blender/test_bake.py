@@ -367,3 +367,27 @@ def test_killed_bake_leaves_nothing_half_written_and_resumes(mods, tmp_path):
                                frames=(1, 3), resume=True)
     assert [e["status"] for e in manifest["frames"]] == ["done"] * 3
     assert not [p for p in os.listdir(out) if p.startswith(".softshadow-tmp-")]
+
+
+def test_nan_and_inf_positions_are_masked_and_reported(mods, scene, tmp_path, monkeypatch):
+    bake, render, _, _, _ = mods
+    scene = sb.one_light_scene(16, 12)
+    real = render.read_exr
+
+    def poisoned(path):
+        arr = real(path)
+        if Path(path).name.startswith("position"):
+            arr[2, 3, 0] = np.nan
+            arr[4, 5, 1] = np.inf
+        return arr
+
+    monkeypatch.setattr(render, "read_exr", poisoned)
+    manifest = bake.bake_scene(scene, tmp_path, engine="CYCLES", model=MODEL,
+                               resolution=(16, 12))
+    monkeypatch.setattr(render, "read_exr", real)
+    (entry,) = manifest["frames"]
+    assert {"reason": "non-finite positions", "count": 2} in entry["stats"]["skipped"]
+    dens = real(tmp_path / entry["lights"]["Lamp"]["shadow_density"])
+    assert np.all(np.isfinite(dens)) and dens[2, 3, 0] == 0 and dens[4, 5, 0] == 0
+    pos = real(tmp_path / entry["position"])
+    assert pos[2, 3, 3] == 0 and pos[4, 5, 3] == 0                  # not evaluated there
