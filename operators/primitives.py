@@ -35,18 +35,31 @@ def candidates(objects, kind, use_meshes=False):
     return [o for o in objects if o.type in types]
 
 
-def convert(objects, kind, depsgraph=None, use_meshes=False):
+def convert(objects, kind, depsgraph=None, use_meshes=False, default_bevel=0.0):
     """Make every applicable object in ``objects`` a primitive of ``kind``; all or nothing.
 
-    Returns the converted objects. Raises ExportError (naming the object and field) when one
-    object would not export, or when none applies; then nothing has changed.
+    ``default_bevel`` > 0 gives curves without a bevel (bevel depth 0) that bevel depth first,
+    so that they have a radius. Returns the converted objects. Raises ExportError (naming the
+    object and field) when one object would not export, or when none applies; then nothing has
+    changed (bevels set here are put back).
     """
     targets = candidates(objects, kind, use_meshes)
     if not targets:
         kinds = " or ".join(t.lower() for t in KIND_OF[kind] if use_meshes or t != "MESH")
         raise ExportError(f"No {kinds} object selected to make {kind} primitives of")
-    for obj in targets:
-        primitive_entries(obj, depsgraph, kind=kind)  # raises for bad input, changes nothing
+    bevelled = []
+    if default_bevel > 0:
+        bevelled = list({o.data for o in targets
+                         if o.type == "CURVE" and o.data.bevel_depth == 0.0})
+    for data in bevelled:
+        data.bevel_depth = default_bevel
+    try:
+        for obj in targets:
+            primitive_entries(obj, depsgraph, kind=kind)  # raises for bad input
+    except ExportError:
+        for data in bevelled:
+            data.bevel_depth = 0.0
+        raise
     for obj in targets:
         obj.softshadow.kind = kind
         obj.softshadow.enabled = True
@@ -221,10 +234,13 @@ class _Convert:
     def _use_meshes(self):
         return False
 
+    def _default_bevel(self):
+        return 0.0
+
     def execute(self, context):
         try:
-            done = convert(_selected(context), self.kind,
-                           context.evaluated_depsgraph_get(), self._use_meshes())
+            done = convert(_selected(context), self.kind, context.evaluated_depsgraph_get(),
+                           self._use_meshes(), self._default_bevel())
         except ExportError as exc:
             return _report_error(self, exc)
         names = ", ".join(o.name for o in done)
@@ -249,6 +265,13 @@ class SOFTSHADOW_OT_curves_to_segments(_Convert, bpy.types.Operator):
     bl_label = "Curves to Segments"
     kind = "SEGMENTS"
 
+    bevel: FloatProperty(name="Bevel Depth", default=0.0, min=0.0, unit="LENGTH",
+                         description="Bevel depth given to curves that have none (0: such "
+                                     "curves are refused, having no radius)")
+
+    def _default_bevel(self):
+        return self.bevel
+
 
 class SOFTSHADOW_OT_curves_to_triangles(_Convert, bpy.types.Operator):
     """Make the selected curves of three-point splines (and, as an option, low-poly meshes'
@@ -266,8 +289,15 @@ class SOFTSHADOW_OT_curves_to_triangles(_Convert, bpy.types.Operator):
     def poll(cls, context):
         return any(o.type in ("CURVE", "MESH") for o in _selected(context))
 
+    bevel: FloatProperty(name="Bevel Depth", default=0.0, min=0.0, unit="LENGTH",
+                         description="Bevel depth given to curves that have none (0: such "
+                                     "curves are refused, having no radius)")
+
     def _use_meshes(self):
         return self.use_meshes
+
+    def _default_bevel(self):
+        return self.bevel
 
 
 class SOFTSHADOW_OT_metaballs_to_primitives(_Convert, bpy.types.Operator):

@@ -106,6 +106,24 @@ def test_curves_to_segments(scene, export):
     assert len(segs) == 2 and segs[0]["radius_p"] == pytest.approx(0.6)
 
 
+def test_curves_without_bevel_get_the_default_bevel(scene, export):
+    c = curve(scene, "Wire", [(0, 0, 0), (1, 0, 0)], bevel=0.0)
+    select(c)
+    assert bpy.ops.softshadow.curves_to_segments(bevel=0.05) == {"FINISHED"}
+    assert c.data.bevel_depth == pytest.approx(0.05)
+    assert entries(export, c)[0]["radius_p"] == pytest.approx(0.05)
+
+
+def test_default_bevel_is_put_back_when_a_curve_fails(scene):
+    wire = curve(scene, "Wire", [(0, 0, 0), (1, 0, 0)], bevel=0.0)
+    dot = curve(scene, "Dot", [(0, 0, 0)], bevel=0.0)
+    select(wire, dot)
+    before = snapshot()
+    with pytest.raises(RuntimeError, match="'Dot'"):
+        bpy.ops.softshadow.curves_to_segments(bevel=0.05)
+    assert snapshot() == before and wire.data.bevel_depth == 0.0
+
+
 def test_curves_to_triangles_and_mesh_faces(scene, export):
     tri = curve(scene, "Tri", [(0, 0, 0), (1, 0, 0), (0, 1, 0)], cyclic=True)
     bpy.ops.mesh.primitive_cube_add(size=1)
