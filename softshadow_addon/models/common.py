@@ -203,8 +203,10 @@ def segment_density(spec: Spec, p, q, rp, rq, fp, fq, light, x) -> np.ndarray:
     q = np.asarray(q, dtype=np.float64)
     j = q - p
     jj = geo.norm(j)
-    scale = max(float(rp), float(rq), 1e-300)
-    if jj <= geo.REL_EPS * max(scale, geo.norm(p - _light_anchor(light, p))):
+    size = max(float(rp), float(rq))
+    if light.kind == "sphere":
+        size = max(size, geo.norm(p - light.center))
+    if jj == 0.0 or jj <= geo.REL_EPS * size:
         return sphere_density(spec, 0.5 * (p + q), max(rp, rq), max(fp, fq), light, x)
     if light.kind == "sun":
         along = geo.norm(np.cross(light.direction, j)) <= 1e-9 * jj
@@ -225,15 +227,7 @@ def segment_density(spec: Spec, p, q, rp, rq, fp, fq, light, x) -> np.ndarray:
     return sphere_density(spec, c, r, r2, light, x)
 
 
-def _light_anchor(light, p) -> np.ndarray:
-    return p if light.kind == "sun" else light.center
-
-
 # ---- triangle (paper 3.3) --------------------------------------------------------------------
-
-#: number of negative barycentric coordinates -> what casts the shadow (paper 3.3)
-TRIANGLE_CASES = {0: "inside", 1: "edge", 2: "vertex", 3: "vertex"}
-
 
 def triangle_barycentrics(light, pts, x):
     """Barycentrics (N, 3) of x-bar, where the line light-x meets the triangle's plane, and
@@ -275,8 +269,53 @@ def triangle_barycentrics(light, pts, x):
     return np.stack([b0, b1, b2], axis=1), behind
 
 
+def _edge(spec, tri, a, b, light, x):
+    pts, radii, fradii = tri
+    return segment_density(spec, pts[a], pts[b], radii[a], radii[b], fradii[a], fradii[b],
+                           light, x)
+
+
+def _case_inside(spec, tri, light, x, bary, behind):
+    """No negative barycentric: 1 behind the plane, 0 on the light's side."""
+    return behind.astype(np.float64)
+
+
+def _case_edge(spec, tri, light, x, bary, behind):
+    """One negative barycentric (vertex i): the segment of the opposite edge."""
+    out = np.zeros(len(x))
+    neg = np.argmin(bary, axis=1)
+    for i in range(3):
+        sel = neg == i
+        if sel.any():
+            out[sel] = _edge(spec, tri, (i + 1) % 3, (i + 2) % 3, light, x[sel])
+    return out
+
+
+def _case_vertex(spec, tri, light, x, bary, behind):
+    """Two negative barycentrics: the sphere of the remaining vertex i (``spec.vertex_edges``:
+    the max of the segments of the two edges at i)."""
+    pts, radii, fradii = tri
+    out = np.zeros(len(x))
+    keep = np.argmax(bary, axis=1)
+    for i in range(3):
+        sel = keep == i
+        if not sel.any():
+            continue
+        if spec.vertex_edges:
+            out[sel] = np.maximum(_edge(spec, tri, i, (i + 1) % 3, light, x[sel]),
+                                  _edge(spec, tri, i, (i + 2) % 3, light, x[sel]))
+        else:
+            out[sel] = sphere_density(spec, pts[i], radii[i], fradii[i], light, x[sel])
+    return out
+
+
+#: number of negative barycentrics of x-bar -> what casts the shadow (paper 3.3). Three
+#: negatives cannot happen (they sum to 1, or to 0 for a parallel line's direction).
+TRIANGLE_CASES = {0: _case_inside, 1: _case_edge, 2: _case_vertex, 3: _case_vertex}
+
+
 def triangle_density(spec: Spec, pts, radii, fradii, light, x) -> np.ndarray:
-    """Density (N,) of the implicit triangle (paper 3.3).
+    """Density (N,) of the implicit triangle (paper 3.3), by ``TRIANGLE_CASES``.
 
     All barycentrics >= 0 and x behind the plane -> 1 (not behind -> 0); one negative ->
     the segment of the opposite edge; two negative -> the sphere of the remaining vertex
@@ -284,40 +323,21 @@ def triangle_density(spec: Spec, pts, radii, fradii, light, x) -> np.ndarray:
     A collinear or zero-area triangle is the union (max) of its three edge segments.
     """
     x = geo.as_points(x)
-    pts = np.asarray(pts, dtype=np.float64)
+    tri = (np.asarray(pts, dtype=np.float64), radii, fradii)
+    pts = tri[0]
     e1 = pts[1] - pts[0]
     e2 = pts[2] - pts[0]
     size = max(geo.norm(e1), geo.norm(e2), geo.norm(pts[2] - pts[1]))
-    area2 = geo.norm(np.cross(e1, e2))
-    out = np.zeros(len(x))
-    if area2 <= 1e-9 * size * size or size == 0.0:
-        for i in range(3):
-            a, b = (i + 1) % 3, (i + 2) % 3
-            out = np.maximum(out, segment_density(spec, pts[a], pts[b], radii[a], radii[b],
-                                                  fradii[a], fradii[b], light, x))
-        return out
+    if size == 0.0 or geo.norm(np.cross(e1, e2)) <= 1e-9 * size * size:
+        return np.max([_edge(spec, tri, a, b, light, x) for a, b in ((0, 1), (1, 2), (2, 0))],
+                      axis=0)
     bary, behind = triangle_barycentrics(light, pts, x)
-    neg = bary < 0
-    count = neg.sum(axis=1)
-    out[(count == 0) & behind] = 1.0
-    for i in range(3):
-        a, b = (i + 1) % 3, (i + 2) % 3
-        sel = (count == 1) & neg[:, i]
+    count = (bary < 0).sum(axis=1)
+    out = np.zeros(len(x))
+    for n_neg, case in TRIANGLE_CASES.items():
+        sel = count == n_neg
         if sel.any():
-            out[sel] = segment_density(spec, pts[a], pts[b], radii[a], radii[b], fradii[a],
-                                       fradii[b], light, x[sel])
-        vsel = (count >= 2) & (np.argmax(bary, axis=1) == i)
-        if not vsel.any():
-            continue
-        if spec.vertex_edges:
-            xv = x[vsel]
-            out[vsel] = np.maximum(
-                segment_density(spec, pts[i], pts[a], radii[i], radii[a], fradii[i], fradii[a],
-                                light, xv),
-                segment_density(spec, pts[i], pts[b], radii[i], radii[b], fradii[i], fradii[b],
-                                light, xv))
-        else:
-            out[vsel] = sphere_density(spec, pts[i], radii[i], fradii[i], light, x[vsel])
+            out[sel] = case(spec, tri, light, x[sel], bary[sel], behind[sel])
     return out
 
 
