@@ -279,11 +279,15 @@ def _row(method, setting, seconds, truth: Truth, density, image, **extra) -> dic
     return row
 
 
-def cycles_contenders(scene, setup, work_dir, truth: Truth, spps, log=print):
-    """One row per spp: a Cycles render with the casters' shadows (its own seed)."""
+def cycles_contenders(scene, setup, work_dir, truth: Truth, spps, log=print, repeat: int = 1):
+    """One row per spp: a Cycles render with the casters' shadows (its own seed). With
+    ``repeat`` > 1 the same render (same seed, same pixels) runs that many times and the row
+    keeps the fastest wall clock (other work on a shared machine only ever adds time)."""
     rows, pictures = [], {}
     for k, spp in enumerate(spps):
-        f = render_frame(scene, setup, work_dir, spp=spp, seed=CONTENDER_SEED + k, shadows=True)
+        runs = [render_frame(scene, setup, work_dir, spp=spp, seed=CONTENDER_SEED + k,
+                             shadows=True) for _ in range(max(1, repeat))]
+        f = min(runs, key=lambda fr: fr.seconds)
         dens = []
         for i in range(len(setup.lights)):
             d, _ = report.true_density(f.lights[i], truth.unlit[i], truth.valid[i])
@@ -330,8 +334,9 @@ def _composite_path(entry: dict):
 
 
 def bake_contenders(scene, setup, work_dir, truth: Truth, models, aas, *, bake_spp: int,
-                    model_samples: int | None, log=print):
-    """One row per (model, aa): a whole bake with Cycles, timed."""
+                    model_samples: int | None, log=print, repeat: int = 1):
+    """One row per (model, aa): a whole bake with Cycles, timed; with ``repeat`` > 1 the same
+    bake runs that many times and the row keeps the fastest (its evaluation time with it)."""
     from . import bake
 
     rows, pictures = [], {}
@@ -340,12 +345,21 @@ def bake_contenders(scene, setup, work_dir, truth: Truth, models, aas, *, bake_s
     scene.cycles.seed = CONTENDER_SEED + 100
     for model in models:
         for k in aas:
-            out = Path(tempfile.mkdtemp(prefix=f"bake-{model}-{k}-", dir=work_dir))
-            t0 = time.perf_counter()
-            bake.bake_scene(scene, str(out), progress=None, engine="CYCLES", model=model,
-                            samples=samples, resolution=setup.resolution, frames=(frame, frame),
-                            aa=int(k), render_samples=int(bake_spp))
-            total = time.perf_counter() - t0
+            best = None
+            for _ in range(max(1, repeat)):
+                run_dir = Path(tempfile.mkdtemp(prefix=f"bake-{model}-{k}-", dir=work_dir))
+                t0 = time.perf_counter()
+                bake.bake_scene(scene, str(run_dir), progress=None, engine="CYCLES",
+                                model=model, samples=samples, resolution=setup.resolution,
+                                frames=(frame, frame), aa=int(k), render_samples=int(bake_spp))
+                seconds = time.perf_counter() - t0
+                if best is None or seconds < best[0]:
+                    if best is not None:
+                        shutil.rmtree(best[1], ignore_errors=True)
+                    best = (seconds, run_dir)
+                else:
+                    shutil.rmtree(run_dir, ignore_errors=True)
+            total, out = best
             meta = json.loads((out / "bake.json").read_text())
             entry = _bake_frame_entry(meta)
             timings = entry.get("timings_s") or meta.get("timings_s") or {}
@@ -429,18 +443,20 @@ def _short(row) -> str:
 def compare_scene(blend_path, out_dir, *, spp=DEFAULT_SPP, models=DEFAULT_MODELS,
                   reference_spp=DEFAULT_REFERENCE_SPP, resolution=None, aa=DEFAULT_AA,
                   bake_spp=DEFAULT_BAKE_SPP, model_samples=None, scene_name=None,
-                  log=print) -> dict:
+                  repeat: int = 1, log=print) -> dict:
     """Compare the bake with Cycles on ``blend_path``; write the outputs into ``out_dir``.
 
     ``spp``: Cycles contender sample counts; ``models``: engine model names; ``aa``: the bake's
     k x k sub-pixel factors; ``reference_spp``: samples of the ground truth (two halves);
     ``resolution``: (W, H) pixels (default: the file's); ``bake_spp``: samples of the bake's own
     Cycles render; ``model_samples``: light samples of the engine's reference model (default:
-    the scene's setting). Returns the content of compare.json. Raises CompareError for bad input.
+    the scene's setting); ``repeat``: timed runs per contender, the fastest kept (a shared
+    machine only adds time). Returns the content of compare.json. Raises CompareError for bad
+    input.
     """
     blend_path = Path(blend_path).resolve()
     out_dir = Path(out_dir).resolve()
-    _check_options(spp, models, reference_spp, aa, bake_spp)
+    _check_options(spp, models, reference_spp, aa, bake_spp, repeat)
     from .cli import CliError, open_blend
 
     try:
@@ -463,11 +479,11 @@ def compare_scene(blend_path, out_dir, *, spp=DEFAULT_SPP, models=DEFAULT_MODELS
         log(f"reference noise ({truth.spp} spp, shadow density RMS): "
             f"{truth.noise['rms']:.5f} over receivers, {truth.noise['penumbra_rms']:.5f} in "
             f"penumbrae (max {truth.noise['max']:.4f})")
-        rows, pictures = cycles_contenders(scene, setup, work, truth, spp, log)
+        rows, pictures = cycles_contenders(scene, setup, work, truth, spp, log, repeat)
         if models and aa:
             brows, bpics = bake_contenders(scene, setup, work, truth, models, aa,
                                            bake_spp=bake_spp, model_samples=model_samples,
-                                           log=log)
+                                           log=log, repeat=repeat)
             rows += brows
             pictures.update(bpics)
         images = write_pictures(out_dir, setup, truth, rows, pictures)
@@ -483,7 +499,7 @@ def compare_scene(blend_path, out_dir, *, spp=DEFAULT_SPP, models=DEFAULT_MODELS
             "reference_noise": truth.noise, "receiver_pixels": int(truth.valid.any(0).sum()),
             "penumbra_pixels": int(report.penumbra_mask(truth.density, truth.valid).sum()),
             "lights": setup.lights, "casters": setup.casters, "hidden": setup.hidden,
-            "bake_spp": int(bake_spp), "blender": bpy.app.version_string,
+            "bake_spp": int(bake_spp), "repeat": int(repeat), "blender": bpy.app.version_string,
             "cpus": os.cpu_count(), "machine": platform.machine(),
             "python": sys.version.split()[0],
             "settings": {"max_bounces": 0, "pixel_filter": "BOX 1px", "denoising": False,
@@ -501,13 +517,15 @@ def compare_scene(blend_path, out_dir, *, spp=DEFAULT_SPP, models=DEFAULT_MODELS
         shutil.rmtree(work, ignore_errors=True)
 
 
-def _check_options(spp, models, reference_spp, aa, bake_spp):
+def _check_options(spp, models, reference_spp, aa, bake_spp, repeat=1):
     for name, values, low in (("--spp", spp, 1), ("--aa", aa, 1)):
         bad = [v for v in values if int(v) < low]
         if bad:
             raise CompareError(f"{name}: values must be at least {low}, got {bad}")
     if int(reference_spp) < 2:
         raise CompareError(f"--reference-spp must be at least 2, got {reference_spp}")
+    if int(repeat) < 1:
+        raise CompareError(f"--repeat must be at least 1, got {repeat}")
     if int(bake_spp) < 1:
         raise CompareError(f"--bake-spp must be at least 1, got {bake_spp}")
     try:
@@ -560,6 +578,8 @@ def _add_compare_arguments(parser):
                              f"{DEFAULT_BAKE_SPP})")
     parser.add_argument("--model-samples", type=int, metavar="N",
                         help="light samples of the reference model (default: the scene's)")
+    parser.add_argument("--repeat", type=int, default=1, metavar="N",
+                        help="timed runs per contender; the fastest is kept (default 1)")
     parser.add_argument("--scene", metavar="NAME", help="scene (default: the file's active)")
 
 
@@ -572,7 +592,7 @@ def _run_compare(args) -> int:
         compare_scene(path, out, spp=args.spp, models=args.models,
                       reference_spp=args.reference_spp, resolution=args.resolution, aa=args.aa,
                       bake_spp=args.bake_spp, model_samples=args.model_samples,
-                      scene_name=args.scene, log=_log)
+                      scene_name=args.scene, repeat=args.repeat, log=_log)
     except CompareError as exc:
         raise CliError(str(exc), prog="softshadow compare") from None
     return 0

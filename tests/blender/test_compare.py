@@ -247,13 +247,14 @@ def test_compare_scene_writes_measured_rows_and_pictures(addon, scene, tmp_path)
     out = tmp_path / "cmp"
     lines = []
     compare.compare_scene(blend, out, spp=(1, 4), models=("paper", "physical"),
-                          reference_spp=8, aa=(1, 2), bake_spp=2, log=lines.append)
+                          reference_spp=8, aa=(1, 2), bake_spp=2, repeat=2,
+                          log=lines.append)
     assert any("reference noise" in ln for ln in lines)       # printed
     saved = json.loads((out / "compare.json").read_text())
     rows = saved["rows"]
     assert [r["setting"] for r in rows] == ["spp=1", "spp=4", "paper aa=1", "paper aa=2",
                                             "physical aa=1", "physical aa=2"]
-    assert saved["resolution"] == [W, H] and saved["reference_spp"] == 8
+    assert saved["resolution"] == [W, H] and saved["reference_spp"] == 8 and saved["repeat"] == 2
     assert saved["reference_noise"]["penumbra_rms"] > 0.0
     for r in rows:
         assert all(r[k] is not None for k in ROW_KEYS), r

@@ -1,0 +1,81 @@
+"""Make the measured part of docs/accuracy.md from compare runs (numpy + standard library).
+
+    python docs/accuracy_tables.py out/accuracy > /tmp/accuracy_tables.md
+
+For each ``out/accuracy/<sample>/compare.json`` (made by ``./softshadow compare``, see
+docs/accuracy.md): copies side_by_side.png, accuracy_vs_time.png and two heatmaps to
+``docs/img/accuracy_<sample>_*.png`` and prints a Markdown section with the run's settings, its
+reference noise, the table of rows and the equal-error time ratios. Nothing is typed in by hand.
+"""
+
+import importlib.util
+import json
+import shutil
+import sys
+from pathlib import Path
+
+DOCS = Path(__file__).resolve().parent
+_spec = importlib.util.spec_from_file_location("report", DOCS.parent / "operators" / "report.py")
+report = importlib.util.module_from_spec(_spec)
+_spec.loader.exec_module(report)
+
+
+def section(run_dir: Path) -> str:
+    data = json.loads((run_dir / "compare.json").read_text())
+    name = run_dir.name
+    rows = data["rows"]
+    img = DOCS / "img"
+    img.mkdir(exist_ok=True)
+    pics = {"side": "side_by_side.png", "time": "accuracy_vs_time.png"}
+    cyc = [r for r in rows if r["method"] == "cycles"]
+    bakes = [r for r in rows if r["method"] == "bake"]
+    best = min(bakes, key=lambda r: r["shadow_rmse"]) if bakes else None
+    mid = cyc[len(cyc) // 2] if cyc else None
+    for key, row in (("heat_cycles", mid), ("heat_best", best)):
+        if row is not None:
+            pics[key] = row["heatmap"]
+    for key, rel in pics.items():
+        shutil.copyfile(run_dir / rel, img / f"accuracy_{name}_{key}.png")
+    n = data["reference_noise"]
+    lines = [f"### {data['scene']}", "",
+             f"{data['resolution'][0]}x{data['resolution'][1]} px, truth {data['reference_spp']} "
+             f"spp ({data['reference_seconds']:.1f} s for its four half renders), "
+             f"{data['receiver_pixels']} receiver pixels, {data['penumbra_pixels']} penumbra "
+             f"pixel-lights; lights {', '.join(data['lights'])}; bake render "
+             f"{data['bake_spp']} spp. Reference noise (RMS density): {n['rms']:.4f} over "
+             f"receivers, {n['penumbra_rms']:.4f} in penumbrae. Blender {data['blender']}, "
+             f"{data['cpus']} CPU threads.", "", report.markdown_table(rows), ""]
+    for key, what in (("shadow_rmse", "shadow RMSE"),
+                      ("image_rmse_receivers", "image RMSE on receivers")):
+        ratios = report.equal_error_ratios(rows, key)
+        if not ratios:
+            continue
+        lines += [f"Equal {what} (Cycles time interpolated log-log along its curve):", "",
+                  f"| bake | {what} | total s | Cycles s at that error | Cycles / bake |",
+                  "| --- | --- | --- | --- | --- |"]
+        for q in ratios:
+            cs = "-" if q["cycles_seconds"] is None else f"{q['cycles_seconds']:.2f}"
+            ratio = ((q["note"] or "-") if q["time_ratio"] is None
+                     else f"{q['time_ratio']:.2f}x")
+            lines.append(f"| {q['setting']} | {q['error']:.4f} | {q['bake_seconds']:.2f} | "
+                         f"{cs} | {ratio} |")
+        lines.append("")
+    lines += [f"![{name}: side by side](img/accuracy_{name}_side.png)", "",
+              f"![{name}: shadow RMSE against seconds](img/accuracy_{name}_time.png)", ""]
+    if "heat_cycles" in pics:
+        lines += [f"Error maps (|error|, 0 .. {report.HEAT_MAX}): Cycles {mid['setting']} and "
+                  f"the most accurate bake, {best['setting']}:", "",
+                  f"![{name}: error of Cycles {mid['setting']}]"
+                  f"(img/accuracy_{name}_heat_cycles.png) "
+                  f"![{name}: error of {best['setting']}](img/accuracy_{name}_heat_best.png)", ""]
+    return "\n".join(lines)
+
+
+def main(argv):
+    root = Path(argv[0] if argv else "out/accuracy")
+    runs = sorted(p for p in root.iterdir() if (p / "compare.json").exists())
+    print("\n".join(section(p) for p in runs))
+
+
+if __name__ == "__main__":
+    main(sys.argv[1:])
