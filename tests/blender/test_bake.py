@@ -284,8 +284,15 @@ def test_eevee_gives_the_same_densities_as_cycles(mods, scene, tmp_path):
                                    render_samples=1)
         entry = manifest["frames"][0]
         assert manifest["settings"]["engine"] == engine and entry["status"] == "done"
-        dens[engine] = render.read_exr(out / entry["lights"]["Lamp"]["shadow_density"])[..., 0]
+        light = entry["lights"]["Lamp"]
+        dens[engine] = render.read_exr(out / light["shadow_density"])[..., 0]
         assert (out / entry["composite"]["png"]).is_file()
+        combined, contrib, comp = (render.read_exr(out / p)[..., :3].astype(np.float64) for p in
+                                   (entry["combined"], light["contribution"],
+                                    entry["composite"]["exr"]))
+        assert contrib.max() > 0                           # the light-only render saw the lamp
+        expected = combined - light["strength"] * contrib * dens[engine][..., None]
+        assert np.abs(comp - expected).max() < 1e-4
     assert dens["CYCLES"].max() > 0.5
     assert np.abs(dens["CYCLES"] - dens["EEVEE"]).max() < 0.02
 
