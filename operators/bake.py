@@ -573,7 +573,7 @@ def bake_steps(scene, out_dir, *, engine=None, model=None, samples=None, resolut
     first, last = options["frames"]
     todo = list(range(first, last + 1))
     kept = _done_frames(read_manifest(out_dir), options, out_dir) if resume else {}
-    entries = {f: e for f, e in kept.items() if first <= f <= last}
+    entries = dict(kept)  # done frames outside this range stay listed too (same settings)
     total = len(todo) * STEPS_PER_FRAME
     manifest_path = out_dir / "bake.json"
     work_root = out_dir / f"{TMP_PREFIX}{os.getpid()}"

@@ -42,9 +42,15 @@ def test_render_passes_are_read_back_as_float_images(mods, scene, tmp_path):
     assert np.all(depth[~mask] > 1e9)                      # Cycles background depth 1e10
 
 
-def test_positions_rebuilt_from_depth_match_the_position_pass(mods, scene, tmp_path):
+@pytest.mark.parametrize("camera", ["PERSP", "PERSP_SHIFT", "ORTHO"])
+def test_positions_rebuilt_from_depth_match_the_position_pass(mods, scene, tmp_path, camera):
     _, render, _, _ = mods
     scene = sb.one_light_scene()
+    cam = scene.camera.data
+    if camera == "PERSP_SHIFT":
+        cam.shift_x, cam.shift_y = 0.1, -0.05
+    elif camera == "ORTHO":
+        cam.type, cam.ortho_scale = "ORTHO", 8.0
     files = _cycles_passes(render, scene, tmp_path)
     pos = render.read_exr(files["position"])[..., :3].astype(np.float64)
     depth = render.read_exr(files["depth"])[..., 0]
