@@ -122,6 +122,14 @@ def test_missing_or_unknown_arguments(cli, capsys, argv, needle):
     assert needle in _error_line(capsys)
 
 
+def test_other_modules_add_subcommands_through_the_hook(cli, addon, capsys):
+    for module_name in cli.HOOK_MODULES:
+        module = getattr(addon.operators, module_name, None)
+        for name in getattr(module, "CLI_COMMANDS", {}):
+            assert cli.main([name, "--help"]) == 0
+            assert f"softshadow {name}" in capsys.readouterr().out
+
+
 def test_help_returns_0(cli, capsys):
     assert cli.main(["--help"]) == 0
     assert cli.main(["bake", "--help"]) == 0
