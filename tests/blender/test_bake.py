@@ -398,3 +398,15 @@ def test_nan_and_inf_positions_are_masked_and_reported(mods, scene, tmp_path, mo
     assert np.all(np.isfinite(dens)) and dens[2, 3, 0] == 0 and dens[4, 5, 0] == 0
     pos = real(tmp_path / entry["position"])
     assert pos[2, 3, 3] == 0 and pos[4, 5, 3] == 0                  # not evaluated there
+
+
+def test_resume_over_split_ranges_lists_every_done_frame(mods, scene, tmp_path):
+    bake = mods[0]
+    scene = sb.one_light_scene(16, 12)
+    opts = {"engine": "CYCLES", "model": MODEL, "resolution": (16, 12)}
+    bake.bake_scene(scene, tmp_path, frames=(1, 1), **opts)
+    manifest = bake.bake_scene(scene, tmp_path, frames=(2, 2), resume=True, **opts)
+    assert [(e["frame"], e["status"]) for e in manifest["frames"]] == [(1, "done"), (2, "done")]
+    assert manifest["frame_range"] == [2, 2]
+    manifest = bake.bake_scene(scene, tmp_path, frames=(2, 2), **opts)   # no resume: this run
+    assert [e["frame"] for e in manifest["frames"]] == [2]
