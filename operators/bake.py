@@ -569,6 +569,7 @@ def bake_steps(scene, out_dir, *, engine=None, model=None, samples=None, resolut
     options = resolve_options(scene, engine=engine, model=model, samples=samples,
                               resolution=resolution, frames=frames, aa=aa,
                               render_samples=render_samples)
+    _export(scene)  # bad primitive or light data: refuse before making or writing anything
     out_dir = check_output_dir(out_dir)
     first, last = options["frames"]
     todo = list(range(first, last + 1))
@@ -609,7 +610,7 @@ def bake_steps(scene, out_dir, *, engine=None, model=None, samples=None, resolut
                     entries[frame] = stop.value
                 except BaseException as exc:
                     steps.close()
-                    if not isinstance(exc, GeneratorExit):
+                    if isinstance(exc, Exception):  # not a cancel (GeneratorExit, Ctrl-C)
                         entries[frame] = {"frame": frame, "status": "failed",
                                           "error": f"{type(exc).__name__}: {exc}"}
                     try:  # keep the finished frames listed; never mask the error itself
@@ -644,8 +645,8 @@ def bake_scene(scene, out_dir, *, engine=None, model=None, samples=None, resolut
     - ``cancel``: called before each step; True cancels (raises BakeCancelled).
 
     Raises BakeInputError (nothing changed, nothing written) for bad input, BakeCancelled when
-    cancelled; any other error in a frame marks it failed in bake.json (finished frames kept)
-    and propagates. Scene settings are restored in every case.
+    cancelled (``cancel`` or Ctrl-C); any other error in a frame marks it failed in bake.json
+    (finished frames kept) and propagates. Scene settings are restored in every case.
     """
     steps = bake_steps(scene, out_dir, engine=engine, model=model, samples=samples,
                        resolution=resolution, frames=frames, aa=aa, resume=resume,
@@ -662,6 +663,8 @@ def bake_scene(scene, out_dir, *, engine=None, model=None, samples=None, resolut
         if progress is not None:
             progress(1.0, "bake finished")
         return stop.value
+    except KeyboardInterrupt:  # Ctrl-C in a batch bake: state restored, finished frames kept
+        raise BakeCancelled("interrupted; finished frames are listed in bake.json") from None
 
 
 # ------------------------------------------------------------------------ modal operator

@@ -239,6 +239,7 @@ def test_no_camera_no_light_and_unwritable_folder_are_refused(mods, scene, tmp_p
     scene.objects["Lamp"].data.softshadow.enabled = False
     with pytest.raises(bake.BakeInputError, match="no light"):
         bake.bake_scene(scene, tmp_path / "nolight")
+    assert not (tmp_path / "nolight").exists()
     assert _diff(before, bake.state_signature(scene)) == []
     scene.camera = None
     with pytest.raises(bake.BakeInputError, match="camera"):
@@ -410,3 +411,26 @@ def test_resume_over_split_ranges_lists_every_done_frame(mods, scene, tmp_path):
     assert manifest["frame_range"] == [2, 2]
     manifest = bake.bake_scene(scene, tmp_path, frames=(2, 2), **opts)   # no resume: this run
     assert [e["frame"] for e in manifest["frames"]] == [2]
+
+
+def test_ctrl_c_is_a_cancel_that_keeps_finished_frames(mods, scene, tmp_path, monkeypatch):
+    bake, _, _, compositor, compat = mods
+    scene = sb.one_light_scene(16, 12)
+    _user_setup(scene, compat)
+    before = bake.state_signature(scene)
+    real = compositor.composite
+    calls = []
+
+    def interrupted(*args, **kwargs):
+        calls.append(1)
+        if len(calls) == 2:
+            raise KeyboardInterrupt
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(compositor, "composite", interrupted)
+    with pytest.raises(bake.BakeCancelled):
+        bake.bake_scene(scene, tmp_path, engine="CYCLES", model=MODEL, resolution=(16, 12),
+                        frames=(1, 2))
+    assert _diff(before, bake.state_signature(scene)) == []
+    manifest = bake.read_manifest(tmp_path)
+    assert [(e["frame"], e["status"]) for e in manifest["frames"]] == [(1, "done")]
