@@ -434,3 +434,25 @@ def test_ctrl_c_is_a_cancel_that_keeps_finished_frames(mods, scene, tmp_path, mo
     assert _diff(before, bake.state_signature(scene)) == []
     manifest = bake.read_manifest(tmp_path)
     assert [(e["frame"], e["status"]) for e in manifest["frames"]] == [(1, "done")]
+
+
+def test_shadow_of_mesh_casts_no_engine_shadow_during_the_bake(mods, scene, tmp_path):
+    bake, render, _, _, _ = mods
+    scene = sb.one_light_scene()
+    bpy.ops.mesh.primitive_uv_sphere_add(radius=0.6, location=(0.0, 0.0, 1.0))
+    mesh = bpy.context.active_object
+    ball = scene.objects["Ball"]
+    combined = {}
+    for use in (True, False):
+        ball.softshadow.shadow_of = mesh if use else None
+        out = tmp_path / str(use)
+        manifest = bake.bake_scene(scene, out, engine="CYCLES", model=MODEL, render_samples=8)
+        entry = manifest["frames"][0]
+        combined[use] = render.read_exr(out / entry["combined"])[..., :3].sum(axis=-1)
+        dens = render.read_exr(out / entry["lights"]["Lamp"]["shadow_density"])[..., 0]
+        pos = render.read_exr(out / entry["position"])
+        assert mesh.visible_shadow                          # restored after the bake
+    umbra_on_floor = (dens > 0.99) & (np.abs(pos[..., 2]) < 1e-3) & (pos[..., 3] > 0)
+    assert umbra_on_floor.sum() >= 3
+    # with shadow_of the floor in the primitive's umbra is lit in the render (no double shadow)
+    assert np.all(combined[True][umbra_on_floor] > 2 * combined[False][umbra_on_floor] + 1e-3)
