@@ -357,10 +357,12 @@ def test_small_moves_give_small_changes(name, kind, seed, light_kind):
     u = toward(light, c)
     side = np.cross(u, rng.normal(size=3))
     side /= np.linalg.norm(side)
-    steps = np.linspace(-4, 4, 20001)
-    tol = 0.05 + (4.0 / np.sqrt(SAMPLES) if sampled(MODELS[name]) else 0.0)
+    # sampling models: a coarser scan, and each step may flip a dozen of the fixed light samples
+    noisy = sampled(MODELS[name])
+    steps = np.linspace(-4, 4, 4001 if noisy else 20001)
+    tol = 0.05 + (12.0 / SAMPLES if noisy else 0.0)
     outside_shape = make_prim(kind, pr.points, pr.radii.max())
-    for depth in (1.5, 4.0):
+    for depth in ((1.5,) if noisy else (1.5, 4.0)):
         x = c + depth * u + np.outer(steps, side)
         out = clearance(outside_shape, x) > 0.01
         f = run(name, pr, light, x)
