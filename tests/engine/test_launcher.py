@@ -204,3 +204,18 @@ def test_a_folder_above_the_tests_stands_for_both(launcher):
     assert engine == [str(REPO / "tests" / "engine")]
     assert blender == [str(REPO / "tests" / "blender")]
     assert other == [] and options == ["-q"]
+
+
+def test_readme_opens_with_demo_and_test_and_names_only_real_commands(launcher):
+    import re
+
+    readme = (REPO / "README.md").read_text()
+    first_block = readme.split("```sh", 1)[1].split("```", 1)[0]
+    assert [line.split("#")[0].strip() for line in first_block.strip().splitlines()] == [
+        "./softshadow demo", "./softshadow test"]
+    known = set(launcher.COMMANDS) | set(launcher.CLI_COMMANDS)
+    used = set(re.findall(r"\./softshadow ([a-z][a-z-]*)", readme))
+    assert used and used <= known, f"README names unknown commands: {sorted(used - known)}"
+    for link in re.findall(r"\]\(([^)#]+)\)", readme):
+        if "://" not in link:
+            assert (REPO / link).exists(), f"README links to a missing {link}"
