@@ -419,6 +419,7 @@ def _render_step(scene, options, desc, lights, work, view_layer):
     r.engine = compat.render_engine_id(options["engine"])
     r.resolution_x, r.resolution_y, r.resolution_percentage = w, h, 100
     r.use_border = False
+    view_layer.use = True
     render.enable_passes(view_layer, position=True, depth=True)
     for obj in _casters_to_hide(scene):
         obj.visible_shadow = False

@@ -456,3 +456,17 @@ def test_shadow_of_mesh_casts_no_engine_shadow_during_the_bake(mods, scene, tmp_
     assert umbra_on_floor.sum() >= 3
     # with shadow_of the floor in the primitive's umbra is lit in the render (no double shadow)
     assert np.all(combined[True][umbra_on_floor] > 2 * combined[False][umbra_on_floor] + 1e-3)
+
+
+def test_a_view_of_only_sky_bakes_zero_density(mods, scene, tmp_path):
+    bake, render, _, _, _ = mods
+    scene = sb.one_light_scene(16, 12)
+    scene.camera.rotation_euler = (3.0, 0.0, 0.0)           # looking up, away from the floor
+    manifest = bake.bake_scene(scene, tmp_path, engine="CYCLES", model=MODEL,
+                               resolution=(16, 12))
+    entry = manifest["frames"][0]
+    assert entry["stats"]["evaluated"] == 0
+    dens = render.read_exr(tmp_path / entry["lights"]["Lamp"]["shadow_density"])[..., 0]
+    assert not dens.any()
+    comp = render.read_exr(tmp_path / entry["composite"]["exr"])
+    assert np.array_equal(comp[..., :3], render.read_exr(tmp_path / entry["combined"])[..., :3])
