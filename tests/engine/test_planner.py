@@ -184,3 +184,33 @@ def test_morton_order_is_a_permutation_of_finite_rows():
     finite = np.isfinite(pts).all(axis=1)
     order = morton_order(pts, finite)
     assert sorted(order.tolist()) == np.flatnonzero(finite).tolist()
+
+
+def _translated(obj, offset):
+    """The scene description moved by ``offset`` (positions only; directions unchanged)."""
+    out = {**obj, "lights": [], "primitives": []}
+    for light in obj["lights"]:
+        light = dict(light)
+        if "position" in light:
+            light["position"] = [a + b for a, b in zip(light["position"], offset, strict=True)]
+        out["lights"].append(light)
+    for prim in obj["primitives"]:
+        prim = dict(prim)
+        for key in ("center", "p", "q"):
+            if key in prim:
+                prim[key] = [a + b for a, b in zip(prim[key], offset, strict=True)]
+        if "vertices" in prim:
+            prim["vertices"] = [[a + b for a, b in zip(v, offset, strict=True)]
+                                for v in prim["vertices"]]
+        out["primitives"].append(prim)
+    return out
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_plan_equals_naive_far_from_the_origin_and_for_float32(seed):
+    offset = np.array([1e5, -1e5, 1e5])
+    scene = parse_scene(_translated(random_scene(seed), offset))
+    points = (floor_image(seed=seed) + offset).astype(np.float32)
+    a = evaluate_detailed(scene, points, model=MODEL)
+    b = evaluate_detailed(scene, points, model=MODEL, plan=False)
+    np.testing.assert_allclose(a.densities, b.densities, rtol=0, atol=1e-6)
