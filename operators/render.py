@@ -91,8 +91,8 @@ def isolated_compositor(scene):
     original = {n.name for n in tree.nodes} if had_tree else set()
     mutes = {n.name: n.mute for n in tree.nodes if n.name in original}
     made_defaults = [n.name for n in tree.nodes if n.name not in original]
-    for node in tree.nodes:
-        if node.name in original and node.bl_idname not in ("NodeFrame", "NodeReroute"):
+    for node in tree.nodes:  # the user's nodes and Blender's defaults of a new tree
+        if node.bl_idname not in ("NodeFrame", "NodeReroute"):
             node.mute = True
     scene.render.use_compositing = True
     scene.render.use_sequencer = False  # with strips, render() would show the sequencer
