@@ -33,7 +33,7 @@ from pathlib import Path
 import bpy
 import numpy as np
 
-from . import compat, compositor, render
+from . import compat, compositor, filecheck, render
 
 MANIFEST_FORMAT = "softshadow-bake"
 MANIFEST_VERSION = 1
@@ -273,12 +273,16 @@ def check_scene(scene) -> None:
 
 def _write_json_atomic(path: Path, data: dict) -> None:
     tmp = path.with_name(f"{TMP_PREFIX}{path.name}.{os.getpid()}")
-    with open(tmp, "w", encoding="utf-8") as fh:
-        json.dump(data, fh, indent=2, allow_nan=False)
-        fh.write("\n")
-        fh.flush()
-        os.fsync(fh.fileno())
-    os.replace(tmp, path)
+    try:
+        with open(tmp, "w", encoding="utf-8") as fh:
+            json.dump(data, fh, indent=2, allow_nan=False)
+            fh.write("\n")
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, path)
+    except BaseException:  # a full disk: no half-written temporary left behind
+        tmp.unlink(missing_ok=True)
+        raise
 
 
 def read_manifest(out_dir) -> dict | None:
@@ -526,6 +530,8 @@ def _bake_frame(scene, options, frame, out_dir, work, light_files, view_layer):
     for i, safe in enumerate(light_files(names)):
         final[f"density{i}"] = (written[f"density{i}"], f"shadow_density_{safe}_{tag}.exr")
         final[f"light{i}"] = (contrib[i], f"light_{safe}_{tag}.exr")
+    for src, _dst in final.values():  # a full disk truncates files silently: none gets a name
+        filecheck.check_complete(src)
     for src, dst in final.values():
         os.replace(src, out_dir / dst)
     shutil.rmtree(work, ignore_errors=True)

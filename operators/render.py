@@ -23,7 +23,7 @@ from pathlib import Path
 import bpy
 import numpy as np
 
-from . import compat
+from . import compat, filecheck
 
 # (file name, File Output kind, Render Layers socket)
 POSITION = ("position", "VECTOR", "Position")
@@ -43,6 +43,7 @@ def read_exr(path) -> np.ndarray:
     The image datablock is removed again. Raises OSError naming the file when it has no pixels.
     """
     path = str(path)
+    filecheck.check_complete(path)  # bpy 5.0 crashes loading a truncated EXR (full disk)
     image = bpy.data.images.load(path, check_existing=False)
     try:
         image.colorspace_settings.is_data = True

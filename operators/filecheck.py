@@ -1,0 +1,119 @@
+"""Is an image file complete? Structure checks of OpenEXR and PNG files (standard library only).
+
+Why: on a full disk Blender's image writers (File Output nodes) print an error and carry on,
+leaving a truncated file with no Python exception; and bpy 5.0 crashes (segfault) loading a
+truncated multi-chunk EXR. So files are checked here, without bpy, before they are read back
+or renamed into their final names.
+
+``check_complete(path)`` returns None for a complete file and raises ``IncompleteFile`` (an
+OSError) naming the file and what is missing otherwise. What is checked:
+
+- OpenEXR (magic 76 2f 31 01), single-part scan-line files (what Blender writes for
+  single-layer EXRs): the header parses; every offset of the chunk table points inside the
+  file; every chunk's declared size ends inside the file. Tiled, deep and multi-part files
+  only get the header check.
+- PNG: the signature, then every chunk's length and CRC, ending with IEND.
+- A ``.exr`` / ``.png`` name without its format's signature is incomplete; any other file
+  must not be empty.
+"""
+
+from __future__ import annotations
+
+import struct
+import zlib
+from pathlib import Path
+
+EXR_MAGIC = b"\x76\x2f\x31\x01"
+PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
+# OpenEXR compression code -> scan lines per chunk (OpenEXR file layout documentation).
+EXR_LINES_PER_CHUNK = {0: 1, 1: 1, 2: 1, 3: 16, 4: 32, 5: 16, 6: 32, 7: 32, 8: 32, 9: 256}
+EXR_TILED, EXR_LONG_NAMES, EXR_DEEP, EXR_MULTIPART = 0x200, 0x400, 0x800, 0x1000
+
+
+class IncompleteFile(OSError):
+    """A file that is truncated or damaged; the message names it and what is wrong."""
+
+
+def _fail(path, what):
+    return IncompleteFile(f"{path}: incomplete or damaged file ({what}; disk full?)")
+
+
+def _exr_header(data: bytes, path) -> tuple[dict, int]:
+    """The attributes {name: (type, raw value)} of a single-part header and the offset after it."""
+    attrs, pos = {}, 8
+    while True:
+        end = data.find(b"\0", pos)
+        if end < 0:
+            raise _fail(path, "EXR header cut short")
+        if end == pos:                      # an empty name ends the header
+            return attrs, pos + 1
+        name = data[pos:end].decode("latin-1")
+        type_end = data.find(b"\0", end + 1)
+        if type_end < 0 or type_end + 5 > len(data):
+            raise _fail(path, f"EXR attribute '{name}' cut short")
+        kind = data[end + 1:type_end].decode("latin-1")
+        (size,) = struct.unpack_from("<i", data, type_end + 1)
+        start = type_end + 5
+        if size < 0 or start + size > len(data):
+            raise _fail(path, f"EXR attribute '{name}' cut short")
+        attrs[name] = (kind, data[start:start + size])
+        pos = start + size
+
+
+def _check_exr(data: bytes, path) -> None:
+    if len(data) < 8:
+        raise _fail(path, "EXR header cut short")
+    (flags,) = struct.unpack_from("<i", data, 4)
+    attrs, table = _exr_header(data, path)
+    if flags & (EXR_TILED | EXR_DEEP | EXR_MULTIPART):
+        return                              # only the header is checked for these layouts
+    if "chunkCount" in attrs:
+        (count,) = struct.unpack("<i", attrs["chunkCount"][1][:4])
+    else:
+        try:
+            xmin, ymin, xmax, ymax = struct.unpack("<4i", attrs["dataWindow"][1][:16])
+            lines = EXR_LINES_PER_CHUNK[attrs["compression"][1][0]]
+        except (KeyError, IndexError, struct.error):
+            return                          # an unknown layout: only the header is checked
+        count = -(-(ymax - ymin + 1) // lines)
+    if count < 0 or table + 8 * count > len(data):
+        raise _fail(path, "EXR chunk table cut short")
+    offsets = struct.unpack_from(f"<{count}Q", data, table)
+    first = table + 8 * count
+    for i, offset in enumerate(offsets):
+        if offset < first or offset + 8 > len(data):
+            raise _fail(path, f"EXR chunk {i} of {count} missing")
+        (size,) = struct.unpack_from("<i", data, offset + 4)
+        if size < 0 or offset + 8 + size > len(data):
+            raise _fail(path, f"EXR chunk {i} of {count} cut short")
+
+
+def _check_png(data: bytes, path) -> None:
+    pos = len(PNG_MAGIC)
+    while True:
+        if pos + 8 > len(data):
+            raise _fail(path, "PNG ends before its IEND chunk")
+        length, kind = struct.unpack_from(">I4s", data, pos)
+        end = pos + 8 + length + 4
+        if end > len(data):
+            raise _fail(path, f"PNG chunk {kind!r} cut short")
+        (crc,) = struct.unpack_from(">I", data, end - 4)
+        if zlib.crc32(data[pos + 4:end - 4]) != crc:
+            raise _fail(path, f"PNG chunk {kind!r} has a wrong CRC")
+        if kind == b"IEND":
+            return
+        pos = end
+
+
+def check_complete(path) -> None:
+    """Raise IncompleteFile unless ``path`` is a complete EXR / PNG (or a non-empty other file).
+    An unreadable or missing file raises the OSError of reading it."""
+    data = Path(path).read_bytes()
+    if data.startswith(EXR_MAGIC):
+        _check_exr(data, path)
+    elif data.startswith(PNG_MAGIC):
+        _check_png(data, path)
+    elif Path(path).suffix.lower() in (".exr", ".png"):
+        raise _fail(path, f"not a {Path(path).suffix.lower()[1:].upper()} file")
+    elif not data:
+        raise _fail(path, "empty")
