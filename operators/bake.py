@@ -292,7 +292,7 @@ def read_manifest(out_dir) -> dict | None:
             data = json.load(fh)
     except (OSError, ValueError):
         return None
-    return data if data.get("format") == MANIFEST_FORMAT else None
+    return data if isinstance(data, dict) and data.get("format") == MANIFEST_FORMAT else None
 
 
 def _frame_files(entry: dict):
@@ -311,13 +311,14 @@ def _done_frames(manifest, options, out_dir) -> dict:
     if manifest.get("settings", {}) != {k: v for k, v in options.items() if k != "frames"}:
         return {}
     out = {}
-    for entry in manifest.get("frames", []):
-        if entry.get("status") != "done":
+    frames = manifest.get("frames")
+    for entry in frames if isinstance(frames, list) else []:
+        if not isinstance(entry, dict) or entry.get("status") != "done":
             continue
         try:
             if all((out_dir / p).is_file() for p in _frame_files(entry)):
                 out[int(entry["frame"])] = entry
-        except (KeyError, TypeError):
+        except (KeyError, TypeError, ValueError):  # a damaged entry is baked again
             continue
     return out
 

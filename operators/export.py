@@ -163,6 +163,9 @@ def _segments(obj, ev):
                         "p": _finite_vec(p, obj, "location"),
                         "q": _finite_vec(q, obj, "location"),
                         "radius_p": radius_p, "radius_q": radius_q})
+    if not out:
+        raise ExportError(f"Curve '{obj.name}': has no splines; a segment needs a spline of at "
+                          "least two points")
     return out
 
 
@@ -356,7 +359,15 @@ def _direction(obj, m):
 
 def _light_point(obj, m):
     return {"type": "sphere", "position": _finite_vec(m.translation, obj, "location"),
-            "radius": max(0.0, float(obj.data.shadow_soft_size))}
+            "radius": _light_radius(obj)}
+
+
+def _light_radius(obj):
+    """The light's shadow_soft_size; NaN/inf is refused naming the light (max() would hide it)."""
+    r = float(obj.data.shadow_soft_size)
+    if not math.isfinite(r):
+        raise ExportError(f"Light '{obj.name}': radius (shadow_soft_size) is not finite: {r}")
+    return max(0.0, r)
 
 
 def _light_spot(obj, m):
