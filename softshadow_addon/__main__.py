@@ -13,7 +13,9 @@ Exit status: 0 on success, 2 on invalid input with one line ``path: message`` on
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
+import os
 import sys
 
 import numpy as np
@@ -57,6 +59,8 @@ def _load_points(path: str) -> np.ndarray:
         arr = np.load(path, allow_pickle=False)
     except (OSError, ValueError, EOFError) as exc:
         raise SceneError(path, f"cannot read a .npy array: {exc}") from None
+    except MemoryError as exc:  # a huge (or lying) header: a clear refusal, not a traceback
+        raise SceneError(path, f"too large for memory: {exc}") from None
     if arr.ndim < 2 or arr.shape[-1] != 3 or not (np.issubdtype(arr.dtype, np.floating)
                                                   or np.issubdtype(arr.dtype, np.integer)):
         raise SceneError(path, f"must hold an (N, 3) float array, got {arr.dtype} {arr.shape}")
@@ -73,15 +77,38 @@ def _cmd_evaluate(args) -> int:
                                    plan=not args.no_plan)
     except ValueError as exc:  # unknown model name
         raise SceneError("--model", str(exc).split(": ", 1)[-1]) from None
-    try:
-        np.save(args.out, result.densities.astype(np.float32))
-        if args.stats:
-            with open(args.stats, "w", encoding="utf-8") as fh:
-                json.dump(result.stats, fh, indent=1)
-    except OSError as exc:
-        raise SceneError(args.out, f"cannot write: {exc.strerror or exc}") from None
+    except MemoryError:
+        need = 8 * (len(scene.lights) + 3) * len(points)
+        raise SceneError(args.points, f"too large for memory: {len(points)} points x "
+                                      f"{len(scene.lights)} lights need more than {need} bytes "
+                                      "of float64; evaluate fewer points per call") from None
+    _write_atomic(args.out, lambda fh: np.save(fh, result.densities.astype(np.float32)))
+    if args.stats:
+        _write_atomic(args.stats, lambda fh: fh.write(json.dumps(result.stats, indent=1)
+                                                      .encode("utf-8")))
     print(f"non-finite points: {result.non_finite}", file=sys.stderr)
     return 0
+
+
+def _write_atomic(path: str, write) -> None:
+    """``write(binary file)`` into a temporary beside ``path``, renamed to ``path`` when complete:
+    a full disk or a killed run never leaves a half-written file under the final name."""
+    tmp = os.path.join(os.path.dirname(os.path.abspath(path)),
+                       f".{os.path.basename(path)}.tmp-{os.getpid()}")
+    try:
+        with open(tmp, "wb") as fh:
+            write(fh)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, path)
+    except OSError as exc:
+        with contextlib.suppress(OSError):
+            os.unlink(tmp)
+        raise SceneError(path, f"cannot write: {exc.strerror or exc}") from None
+    except BaseException:
+        with contextlib.suppress(OSError):
+            os.unlink(tmp)
+        raise
 
 
 def _cmd_validate(args) -> int:
