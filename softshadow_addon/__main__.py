@@ -5,7 +5,8 @@
   (L, N), one row per light in file order, 0 = lit, 1 = umbra. The number of rows of P with a
   non-finite coordinate (they get 0) is printed on stderr.
 - ``validate --scene S.json``: check a scene file, print a one-line summary.
-- ``bench [--naive] [--quick]``: the benchmark of bench.py.
+- ``bench [--naive] [--quick] [--models M1,M2] [--only table|targets]``: the benchmark of
+  bench.py.
 
 Exit status: 0 on success, 2 on invalid input with one line ``path: message`` on stderr.
 """
@@ -50,6 +51,8 @@ def _parser() -> argparse.ArgumentParser:
     be = sub.add_parser("bench", help="benchmark fixed synthetic workloads")
     be.add_argument("--naive", action="store_true", help="also run without planning, with ratio")
     be.add_argument("--quick", action="store_true", help="a short version")
+    be.add_argument("--models", help="comma-separated models of the table (default: all)")
+    be.add_argument("--only", choices=("table", "targets"), help="run one part only")
     return parser
 
 
@@ -121,7 +124,9 @@ def _cmd_validate(args) -> int:
 def _cmd_bench(args) -> int:
     from .bench import main as bench_main
 
-    return bench_main(naive=args.naive, quick=args.quick)
+    models = [m for m in (args.models or "").split(",") if m] or None
+    parts = (args.only,) if args.only else ("table", "targets")
+    return bench_main(naive=args.naive, quick=args.quick, models=models, parts=parts)
 
 
 _COMMANDS = {"evaluate": _cmd_evaluate, "validate": _cmd_validate, "bench": _cmd_bench}

@@ -175,12 +175,22 @@ def bake_peak_rss(width: int, height: int, count: int, model: str) -> tuple[floa
     return seconds, mib
 
 
-def main(naive: bool = False, quick: bool = False) -> int:
-    """Print the benchmark; returns 0."""
+def main(naive: bool = False, quick: bool = False, models=None, parts=("table", "targets")) -> int:
+    """Print the benchmark (``parts``: "table" and/or "targets"; ``models``: the table's models,
+    default all); returns 0."""
     width, height = (480, 270) if quick else (1920, 1080)
-    counts = (1, 10, 100) if quick else (1, 10, 100, 1000)
-    models = _models()
     points = floor_points(width, height)
+    if "targets" in parts:
+        _targets(points, width, height, quick)
+    if "table" in parts:
+        _table(points, width, height, quick, naive, models or _models())
+    print(f"this process peak resident: "
+          f"{resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024:.0f} MiB")
+    return 0
+
+
+def _table(points, width, height, quick, naive, models):
+    counts = (1, 10, 100) if quick else (1, 10, 100, 1000)
     print(f"softshadow bench: {width}x{height} floor positions, one sphere light "
           f"(radius 1), models {', '.join(models)} (reference with {REFERENCE_SAMPLES} samples)")
     for model in models:
@@ -194,6 +204,10 @@ def main(naive: bool = False, quick: bool = False) -> int:
                            _naive(scene, points, model) if naive else None)
                 print(f"{row}  shadow/prim {100 * footprint(kind, count, model):.2f} %",
                       flush=True)
+
+
+def _targets(points, width, height, quick):
+    models = _models()
     target_model = "physical" if "physical" in models else DEFAULT_MODEL
     if target_model not in models:
         target_model = models[0]
@@ -203,7 +217,7 @@ def main(naive: bool = False, quick: bool = False) -> int:
     r1, t1, p1 = _best_of(3, base, points, target_model)
     r2, t2, p2 = _best_of(3, crowd, points, target_model)
     print(_row("100 visible spheres", r1, t1, p1))
-    print(_row("+1000 outside the view", r2, t2, p2)
+    print(_row("+1000 outside the view", r2, t2, p2, _naive(crowd, points, target_model))
           + f"  added {100 * (t2[0] - t1[0]) / t1[0]:+.1f} % (cpu "
             f"{100 * (t2[1] - t1[1]) / t1[1]:+.1f} %)  max diff "
             f"{np.abs(r1.densities - r2.densities).max():.1e}")
@@ -211,6 +225,3 @@ def main(naive: bool = False, quick: bool = False) -> int:
         seconds, mib = bake_peak_rss(3840, 2160, 1000, target_model)
         print(f"3840x2160, 1000 spheres: {seconds:.2f} s, peak resident {mib:.0f} MiB "
               f"(fresh process, float32 positions in)")
-    print(f"this process peak resident: "
-          f"{resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024:.0f} MiB")
-    return 0
