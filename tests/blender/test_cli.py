@@ -16,7 +16,6 @@ import pytest
 
 REPO = Path(__file__).resolve().parents[2]
 SAMPLES = REPO / "sample_blends"
-HAS_BAKE = (REPO / "operators" / "bake.py").exists()
 
 
 @pytest.fixture(scope="module")
@@ -435,7 +434,6 @@ def _frame_files(out, entry):
     return [out / rel for rel in rels]
 
 
-@pytest.mark.skipif(not HAS_BAKE, reason="operators/bake.py not written yet")
 def test_bake_through_the_command_line(cli, tmp_path, capsys):
     blend = SAMPLES / "spheres.blend"
     before = _digest(blend)
@@ -462,7 +460,6 @@ def constant_keys():
     edit.keyframe_new_interpolation_type = old
 
 
-@pytest.mark.skipif(not HAS_BAKE, reason="operators/bake.py not written yet")
 def test_failure_mid_range_keeps_finished_frames_and_resume_skips_them(
         cli, sample_file, tmp_path, capsys, constant_keys):
     def bad_at_frame_2(scene):  # radius 0 from frame 2 on: frame 1 bakes, frame 2 fails
@@ -496,7 +493,6 @@ def test_failure_mid_range_keeps_finished_frames_and_resume_skips_them(
     assert [p.name for p in out.iterdir() if p.name.startswith(".")] == []
 
 
-@pytest.mark.skipif(not HAS_BAKE, reason="operators/bake.py not written yet")
 def test_scene_too_large_is_refused_with_the_limit(cli, tmp_path, capsys):
     out = tmp_path / "bake"
     argv = ["bake", str(SAMPLES / "spheres.blend"), "-o", str(out), "--resolution",
@@ -507,7 +503,6 @@ def test_scene_too_large_is_refused_with_the_limit(cli, tmp_path, capsys):
     assert not out.exists()
 
 
-@pytest.mark.skipif(not HAS_BAKE, reason="operators/bake.py not written yet")
 def test_resume_with_other_settings_bakes_again(cli, tmp_path, capsys):
     blend = SAMPLES / "spheres.blend"
     out = tmp_path / "bake"
@@ -518,7 +513,6 @@ def test_resume_with_other_settings_bakes_again(cli, tmp_path, capsys):
     assert _report(out)["settings"]["aa"] == 2
 
 
-@pytest.mark.skipif(not HAS_BAKE, reason="operators/bake.py not written yet")
 def test_interrupt_mid_range_exits_130_and_keeps_finished_frames(cli, tmp_path, capsys,
                                                                  monkeypatch):
     real = cli._print_progress

@@ -16,7 +16,6 @@ import pytest
 REPO = Path(__file__).resolve().parents[2]
 SAMPLES = REPO / "sample_blends"
 NAMES = ("spheres", "stick_figure", "canopy", "blends", "crowd", "hard_cases")
-HAS_BAKE = (REPO / "operators" / "bake.py").exists()
 # EEVEE renders headless through software GL: about 9 s per 32x24 render here (2 cores, loaded),
 # and a bake renders once plus once per light. By default the EEVEE bake runs for the default
 # sample only; SOFTSHADOW_EEVEE_ALL=1 bakes all six (about three minutes more per Blender
@@ -173,7 +172,6 @@ def test_hard_cases_are_hard(addon):
 
 # --------------------------------------------------------------------------- end to end bake
 
-@pytest.mark.skipif(not HAS_BAKE, reason="operators/bake.py not written yet")
 @pytest.mark.parametrize("engine", ["cycles", "eevee"])
 @pytest.mark.parametrize("name", NAMES)
 def test_sample_bakes_through_the_command_line(addon, tmp_path, name, engine):
