@@ -177,7 +177,7 @@ def test_output_folder_that_cannot_be_written_is_refused(mods, scene, tmp_path, 
     out = where(tmp_path)
     with pytest.raises(bake.BakeInputError) as info:
         bake.bake_scene(scene, out, **TINY)
-    happened(f"refused: {info.value}")
+    happened(f"refused: {str(info.value).replace(str(tmp_path), 'TMP')}")
     for needle in needles:
         assert needle in str(info.value)
     assert bake.state_signature(scene) == before
