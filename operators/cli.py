@@ -369,9 +369,10 @@ def run_bake(args) -> int:
     except getattr(bake, "BakeInputError", ()) as exc:
         _print_resume_hint(out_dir)  # bad data at a later frame: earlier frames are kept
         raise CliError(f"{path}: {exc}", prog=f"{PROG} bake") from None
-    except getattr(bake, "BakeCancelled", ()) as exc:
-        print(f"{PROG}: bake cancelled: {exc}", file=sys.stderr)
-        return 1
+    except getattr(bake, "BakeCancelled", ()) as exc:  # in batch: Ctrl-C, as the bake reports it
+        _print_resume_hint(out_dir)
+        print(f"{PROG}: bake interrupted: {exc}", file=sys.stderr, flush=True)
+        return 130
     except Exception as exc:  # a render or engine failure mid-bake: finished frames are kept
         _print_resume_hint(out_dir)
         print(f"{PROG} bake: error: bake of {path} failed: {type(exc).__name__}: {exc}",
