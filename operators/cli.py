@@ -317,21 +317,18 @@ def check_bake_scene(scene, path: Path) -> None:
 
     The scene is read only. Raises CliError naming the file, scene and missing piece.
     """
+    from . import export
+
     where = f"{path}: scene {scene.name!r}"
     camera = scene.camera
     if camera is None:
         raise CliError(f"{where} has no camera (set Scene > Camera)")
     if camera.type != "CAMERA":
         raise CliError(f"{where}: its camera {camera.name!r} is a {camera.type}, not a camera")
-    lights = [obj for obj in scene.objects
-              if obj.type == "LIGHT" and obj.data.softshadow.enabled]
-    if not lights:
+    if not export.light_objects(scene):  # the export's own choice: enabled and rendered
         raise CliError(f"{where} has no soft-shadowed light (enable Light > Soft Shadows > "
                        "Casts Primitive Soft Shadows on at least one light)")
-    casters = [obj for obj in scene.objects
-               if obj.softshadow.kind != "NONE" and obj.softshadow.enabled
-               and not obj.softshadow.generated]
-    if not casters:
+    if not export.primitive_objects(scene):
         raise CliError(f"{where} has no soft-shadow caster (no object with Soft Shadows "
                        "Primitive other than None)")
     width = scene.render.resolution_x * scene.render.resolution_percentage // 100

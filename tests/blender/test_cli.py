@@ -196,6 +196,16 @@ def _no_soft_light(scene):
             obj.data.softshadow.enabled = False
 
 
+def _soft_light_not_rendered(scene):
+    scene.objects["Lamp"].hide_render = True
+
+
+def _caster_not_rendered(scene):
+    for obj in scene.objects:
+        if obj.softshadow.kind != "NONE":
+            obj.hide_render = True
+
+
 def _no_caster(scene):
     for obj in scene.objects:
         obj.softshadow.kind = "NONE"
@@ -215,7 +225,9 @@ def _camera_is_empty(scene):
     (_no_camera, ["scene 'spheres'", "no camera"]),
     (_camera_is_empty, ["'NotACamera'", "not a camera"]),
     (_no_soft_light, ["scene 'spheres'", "no soft-shadowed light"]),
+    (_soft_light_not_rendered, ["scene 'spheres'", "no soft-shadowed light"]),
     (_no_caster, ["scene 'spheres'", "no soft-shadow caster"]),
+    (_caster_not_rendered, ["scene 'spheres'", "no soft-shadow caster"]),
     (_zero_radius, ["'Ball.prim'", "radius"]),
 ])
 def test_bake_refuses_bad_scenes_before_writing(cli, sample_file, tmp_path, capsys, edit,
