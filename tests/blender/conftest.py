@@ -10,10 +10,10 @@ Fixtures:
   returns ``bpy.context.scene``.
 - ``tmp_path`` as usual for outputs.
 
-The process ends with ``os._exit`` once pytest is done (reports and --junitxml written): the bpy
-4.2 module segfaults in its own teardown at interpreter exit once a PointerProperty with a
-``poll`` callback has been registered (bpy 4.2.23; 4.5 and 5.0 do not), which would turn a
-passing run into exit code 139.
+The process ends with ``os._exit`` once pytest is done (reports and --junitxml written): once a
+PointerProperty with a ``poll`` callback has been registered, the bpy module's own teardown at
+interpreter exit segfaults on 4.2.23 (exit code 139 for a passing run) and hangs for good on
+4.5.15; 5.0.1 exits normally. Child processes that import bpy should end with ``os._exit`` too.
 """
 
 import os

@@ -171,7 +171,7 @@ with open(report_path, "w") as fh:
 shutil.rmtree(user, ignore_errors=True)
 sys.stdout.flush()
 sys.stderr.flush()
-os._exit(0)  # bpy 4.2 can crash in its own teardown at exit (see conftest.py)
+os._exit(0)  # bpy's teardown crashes (4.2) or hangs (4.5) at exit: see conftest.py
 """
 
 
