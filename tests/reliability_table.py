@@ -148,7 +148,8 @@ ROWS = (
      [B + "test_bake.py::test_frame_range_failure_keeps_done_frames_and_resume_skips_them",
       B + "test_cli.py::test_failure_mid_range_keeps_finished_frames_and_resume_skips_them",
       B + "test_bake.py::test_resume_over_split_ranges_lists_every_done_frame",
-      B + "test_cli.py::test_resume_with_other_settings_bakes_again"]),
+      B + "test_cli.py::test_resume_with_other_settings_bakes_again",
+      REL + "test_an_exception_in_the_operator_restores_the_scene"]),
     ("Faults", "Full disk (a real write failure: the file-size limit)",
      "Blender's image writers truncate files without an error: files are structure-checked, so "
      "the frame fails and no truncated file gets a final name (fixed: operators/filecheck.py, "
@@ -160,10 +161,12 @@ ROWS = (
       B + "test_bake.py::test_full_disk_mid_range_keeps_finished_frames",
       B + "test_cli.py::test_full_disk_during_export_leaves_no_file",
       RELE + "test_cli_full_disk_leaves_no_half_written_output"]),
-    ("Faults", "Killed batch process (SIGKILL mid-frame)",
+    ("Faults", "Killed batch process (SIGKILL mid-frame: a bpy child; ./softshadow bake's "
+     "process group)",
      "nothing half-written under a final name, the dead work folder removed by the next bake, "
      "--resume finishes the range",
-     [B + "test_bake.py::test_killed_bake_leaves_nothing_half_written_and_resumes"]),
+     [B + "test_bake.py::test_killed_bake_leaves_nothing_half_written_and_resumes",
+      REL + "test_killed_batch_through_the_launcher_leaves_nothing_half_written"]),
     ("Faults", "Damaged bake.json with --resume",
      "ignored (a list, garbage, frames not a list): the frames are baked again (was a crash: "
      "fixed in operators/bake.py)",
@@ -258,7 +261,7 @@ def table(runs: dict) -> str:
     lines = ["| # | Case | What must happen (asserted) | What happened (recorded in the run) "
              "| Tests | " + " | ".join(labels) + " |",
              "|---|---|---|---|---|" + "---|" * len(labels)]
-    totals = {label: [0, 0, 0] for label in labels}
+    counted = {label: {} for label in labels}  # node id -> outcome, each test counted once
     for n, (section, case, expected, tests) in enumerate(ROWS, 1):
         seen, cells = [], []
         for label in labels:
@@ -270,8 +273,7 @@ def table(runs: dict) -> str:
                         and label.startswith(("blender-5.0", "numpy-1.26")):
                     seen.append(text)
             counts = [sum(1 for _n, r in got if r == k) for k in ("passed", "failed", "skipped")]
-            for i in range(3):
-                totals[label][i] += counts[i]
+            counted[label].update(got)
             if not got:
                 cells.append("–")
             else:
@@ -285,9 +287,13 @@ def table(runs: dict) -> str:
         lines.append(f"| {n} | {_cell(section)}: {_cell(case)} | {_cell(expected)} | "
                      f"{seen_text} | {'<br>'.join(_short(t) for t in tests)} | "
                      + " | ".join(cells) + " |")
-    total = " | ".join(f"{p} passed" + (f", **{f} FAILED**" if f else "")
-                       + (f", {s} skipped" if s else "") for p, f, s in totals.values())
-    lines.append(f"| | **all** | | | | {total} |")
+    cells = []
+    for label in labels:
+        res = list(counted[label].values())
+        p, f, k = (res.count(x) for x in ("passed", "failed", "skipped"))
+        cells.append(f"{p} passed" + (f", **{f} FAILED**" if f else "")
+                     + (f", {k} skipped" if k else ""))
+    lines.append(f"| | **all (each test once)** | | | | {' | '.join(cells)} |")
     return "\n".join(lines)
 
 
@@ -318,9 +324,10 @@ def run(keep: Path | None) -> None:
         if not exe.exists():
             print(f"reliability: {label}: {python} missing, skipped", file=sys.stderr)
             continue
+        ids = run_ids(kind)
         argv = [str(exe), "-m", "pytest", "-q", "-p", "no:cacheprovider",
-                f"--junitxml={xml_dir / (label + '.xml')}", *run_ids(kind)]
-        print(f"reliability: {label}: {len(argv) - 6} test selections", flush=True)
+                f"--junitxml={xml_dir / (label + '.xml')}", *ids]
+        print(f"reliability: {label}: {len(ids)} test selections", flush=True)
         env = {**os.environ, "PYTHONPATH": str(REPO)}
         code = subprocess.run(argv, cwd=REPO, env=env).returncode
         print(f"reliability: {label}: pytest exit {code}", flush=True)

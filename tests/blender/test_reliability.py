@@ -383,3 +383,85 @@ def test_hard_cases_sample_bakes_end_to_end(mods, tmp_path, capsys, happened):
     happened(f"{len(entry['lights'])} lights, {entry['stats']['primitives']} "
                                 f"primitives: densities finite in [0, 1] ({', '.join(shadowed)}), "
                                 "composite finite, .blend unchanged")
+
+
+# ------------------------------------------------------------------------- faults, batch
+
+def test_killed_batch_through_the_launcher_leaves_nothing_half_written(mods, tmp_path, happened):
+    """A farm kills ``./softshadow bake`` (the launcher and its bpy child: SIGKILL to the process
+    group) in frame 2's composite step; the folder holds frame 1 whole and nothing of frames 2-3
+    under a final name; ``--resume`` finishes the range and removes the dead work folder."""
+    import subprocess
+    import time
+
+    bake, _export, _render, _cli, filecheck = mods
+    out = tmp_path / "farm"
+    argv = [str(REPO / "softshadow"), "bake", str(SAMPLES / "spheres.blend"), "-o", str(out),
+            "--engine", "cycles", "--resolution", "16x12", "--samples", "4",
+            "--render-samples", "2", "--frames", "1-3",
+            "--blender", "{}.{}".format(*bpy.app.version[:2])]    # this test's Blender
+    env = {k: v for k, v in os.environ.items() if not k.startswith("BLENDER_USER")}
+    proc = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True,
+                            env=env, start_new_session=True)
+    killed_at = None
+    try:
+        for line in proc.stdout:
+            if "frame 2: composite" in line:
+                killed_at = line.strip()
+                os.killpg(proc.pid, signal.SIGKILL)
+                break
+    finally:
+        if proc.poll() is None and killed_at is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+        proc.wait()
+    assert killed_at is not None and proc.returncode == -signal.SIGKILL
+    deadline = time.monotonic() + 30          # the group's members are gone
+    while time.monotonic() < deadline:
+        try:
+            os.killpg(proc.pid, 0)
+        except ProcessLookupError:
+            break
+        time.sleep(0.1)
+    manifest = bake.read_manifest(out)
+    assert [(e["frame"], e["status"]) for e in manifest["frames"]] == [(1, "done")]
+    assert not [p for p in _finals(out) if "_0002" in p or "_0003" in p]
+    for name in _finals(out):
+        filecheck.check_complete(out / name)
+    dead = [p for p in os.listdir(out) if p.startswith(".")]
+    res = subprocess.run([*argv, "--resume"], capture_output=True, text=True, env=env,
+                         timeout=600)
+    assert res.returncode == 0, res.stderr
+    assert "frame 1: done before, skipped" in res.stdout
+    manifest = bake.read_manifest(out)
+    assert [e["status"] for e in manifest["frames"]] == ["done"] * 3
+    assert not [p for p in os.listdir(out) if p.startswith(".")]
+    happened(f"killed at '{killed_at}': bake.json lists frame 1 done, frames 2-3 have no file "
+             f"under a final name, {len(dead)} dead work folder(s); --resume skipped frame 1, "
+             "baked 2-3 and removed the dead work")
+
+
+def test_an_exception_in_the_operator_restores_the_scene(mods, scene, tmp_path, monkeypatch,
+                                                         happened):
+    from softshadow.operators import compositor
+
+    bake = mods[0]
+    scene = sb.one_light_scene(16, 12)
+    scene.softshadow.output_dir = str(tmp_path / "op")
+    scene.softshadow.render_samples = 2
+    before = bake.state_signature(scene)
+
+    def broken(*_args, **_kwargs):
+        raise RuntimeError("injected fault in the composite")
+
+    monkeypatch.setattr(compositor, "composite", broken)
+    with pytest.raises(RuntimeError, match="injected fault") as info:
+        bpy.ops.softshadow.bake()
+    assert bake.state_signature(scene) == before
+    manifest = bake.read_manifest(tmp_path / "op")
+    (entry,) = manifest["frames"]
+    assert entry["status"] == "failed" and "injected fault" in entry["error"]
+    assert not [p for p in os.listdir(tmp_path / "op") if p.endswith((".exr", ".png"))]
+    assert not [p for p in os.listdir(tmp_path / "op") if p.startswith(".")]
+    last = str(info.value).strip().splitlines()[-1]
+    happened(f"the operator raised ({last}); settings restored, frame marked failed in "
+             "bake.json, no image and no temporary left")

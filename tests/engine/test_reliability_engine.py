@@ -88,6 +88,7 @@ def test_a_folder_or_missing_file_as_the_scene(tmp_path, happened):
     happened("SceneError: " + "; ".join(messages))
 
 
+@pytest.mark.filterwarnings("ignore::RuntimeWarning")  # numpy overflow near 1e300 (cleaned)
 @pytest.mark.parametrize("model", ["paper", "exact_tangent", "smooth", "physical"])
 def test_positions_with_nan_inf_or_huge_values_give_finite_densities(happened, model):
     scene = parse_scene(SCENE)
