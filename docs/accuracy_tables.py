@@ -71,9 +71,41 @@ def section(run_dir: Path) -> str:
     return "\n".join(lines)
 
 
+def summary(run_dirs) -> str:
+    """One line per sample: the most accurate bake (shadow RMSE) and the Cycles time at its
+    error, and the same for the fastest bake within 10 % of the best error."""
+    lines = ["| sample | bake | shadow RMSE | total s | evaluation s | Cycles s at that error "
+             "| Cycles / bake | Cycles 64 spp: RMSE, s |", "| --- | --- | --- | --- | --- | --- "
+             "| --- | --- |"]
+    for run in run_dirs:
+        data = json.loads((run / "compare.json").read_text())
+        rows = data["rows"]
+        bakes = [r for r in rows if r["method"] == "bake"]
+        if not bakes:
+            continue
+        best = min(bakes, key=lambda r: r["shadow_rmse"])
+        quick = min((r for r in bakes if r["shadow_rmse"] <= 1.1 * best["shadow_rmse"]),
+                    key=lambda r: r["seconds"])
+        ratios = {q["setting"]: q for q in report.equal_error_ratios(rows)}
+        c64 = next((r for r in rows if r["method"] == "cycles" and r["spp"] == 64), None)
+        c64s = "-" if c64 is None else f"{c64['shadow_rmse']:.4f}, {c64['seconds']:.2f}"
+        for r in [best] + ([quick] if quick is not best else []):
+            q = ratios[r["setting"]]
+            cs = "-" if q["cycles_seconds"] is None else f"{q['cycles_seconds']:.2f}"
+            ratio = ((q["note"] or "-") if q["time_ratio"] is None
+                     else f"{q['time_ratio']:.2f}x")
+            lines.append(f"| {run.name} | {r['setting']} | {r['shadow_rmse']:.4f} | "
+                         f"{r['seconds']:.2f} | {r['bake_seconds']:.3f} | {cs} | {ratio} | "
+                         f"{c64s} |")
+    return "\n".join(lines)
+
+
 def main(argv):
     root = Path(argv[0] if argv else "out/accuracy")
     runs = sorted(p for p in root.iterdir() if (p / "compare.json").exists())
+    print("## Summary\n")
+    print(summary(runs))
+    print()
     print("\n".join(section(p) for p in runs))
 
 
