@@ -12,8 +12,9 @@ Fixtures:
 
 The process ends with ``os._exit`` once pytest is done (reports and --junitxml written): once a
 PointerProperty with a ``poll`` callback has been registered, the bpy module's own teardown at
-interpreter exit segfaults on 4.2.23 (exit code 139 for a passing run) and hangs for good on
-4.5.15; 5.0.1 exits normally. Child processes that import bpy should end with ``os._exit`` too.
+interpreter exit segfaults on 4.2.23 even after unregistering (exit code 139 for a passing
+run), and hangs for good on 4.5.15 while it is still registered; 5.0.1 exits normally. Child
+processes that import bpy should end with ``os._exit`` too.
 """
 
 import os
