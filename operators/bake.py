@@ -305,7 +305,7 @@ def _frame_files(entry: dict):
 
 def _done_frames(manifest, options, out_dir) -> dict:
     """Frames of an earlier bake.json that are done, made with the same settings, and whose files
-    all exist (what --resume keeps)."""
+    all exist and are complete (filecheck; what --resume keeps)."""
     if not manifest:
         return {}
     if manifest.get("settings", {}) != {k: v for k, v in options.items() if k != "frames"}:
@@ -316,7 +316,7 @@ def _done_frames(manifest, options, out_dir) -> dict:
         if not isinstance(entry, dict) or entry.get("status") != "done":
             continue
         try:
-            if all((out_dir / p).is_file() for p in _frame_files(entry)):
+            if all(filecheck.is_complete(out_dir / p) for p in _frame_files(entry)):
                 out[int(entry["frame"])] = entry
         except (KeyError, TypeError, ValueError):  # a damaged entry is baked again
             continue

@@ -19,6 +19,8 @@ OSError) naming the file and what is missing otherwise. What is checked:
 
 from __future__ import annotations
 
+import mmap
+import os
 import struct
 import zlib
 from pathlib import Path
@@ -107,11 +109,30 @@ def _check_png(data: bytes, path) -> None:
 
 def check_complete(path) -> None:
     """Raise IncompleteFile unless ``path`` is a complete EXR / PNG (or a non-empty other file).
-    An unreadable or missing file raises the OSError of reading it."""
-    data = Path(path).read_bytes()
-    if data.startswith(EXR_MAGIC):
+    An unreadable or missing file raises the OSError of reading it. The file is memory-mapped:
+    an EXR's pixel data is not read (only its header, chunk table and chunk headers)."""
+    with open(path, "rb") as fh:
+        if os.fstat(fh.fileno()).st_size == 0:
+            data = b""
+        else:
+            with mmap.mmap(fh.fileno(), 0, access=mmap.ACCESS_READ) as data:
+                return _check_data(data, path)
+    return _check_data(data, path)
+
+
+def is_complete(path) -> bool:
+    """True when ``path`` is a regular file that passes check_complete."""
+    try:
+        check_complete(path)
+    except OSError:
+        return False
+    return Path(path).is_file()
+
+
+def _check_data(data, path) -> None:
+    if data[:4] == EXR_MAGIC:
         _check_exr(data, path)
-    elif data.startswith(PNG_MAGIC):
+    elif data[:8] == PNG_MAGIC:
         _check_png(data, path)
     elif Path(path).suffix.lower() in (".exr", ".png"):
         raise _fail(path, f"not a {Path(path).suffix.lower()[1:].upper()} file")

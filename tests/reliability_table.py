@@ -171,6 +171,10 @@ ROWS = (
      "ignored (a list, garbage, frames not a list): the frames are baked again (was a crash: "
      "fixed in operators/bake.py)",
      [REL + "test_resume_over_a_damaged_bake_json_bakes_again"]),
+    ("Faults", "A done frame's file damaged later, then --resume",
+     "the frame is baked again, the intact frames are skipped (resume checks files complete, "
+     "not only present: added in operators/bake.py)",
+     [REL + "test_resume_bakes_again_a_done_frame_whose_file_was_damaged"]),
     ("Fuzzing", "Scene reader and evaluate (hypothesis)",
      "the reader lets only SceneError escape (mutated and arbitrary JSON); evaluate is always "
      "finite in [0, 1] (every model, float32, planned or not)",

@@ -465,3 +465,24 @@ def test_an_exception_in_the_operator_restores_the_scene(mods, scene, tmp_path, 
     last = str(info.value).strip().splitlines()[-1]
     happened(f"the operator raised ({last}); settings restored, frame marked failed in "
              "bake.json, no image and no temporary left")
+
+
+def test_resume_bakes_again_a_done_frame_whose_file_was_damaged(mods, scene, tmp_path,
+                                                                 happened):
+    bake = mods[0]
+    scene = sb.one_light_scene(16, 12)
+    out = tmp_path / "out"
+    opts = {**TINY, "frames": (1, 2)}
+    manifest = bake.bake_scene(scene, out, **opts)
+    png = out / manifest["frames"][0]["composite"]["png"]
+    png.write_bytes(png.read_bytes()[:-20])              # frame 1's PNG lost its end
+    kept = out / manifest["frames"][1]["composite"]["exr"]
+    stamp = kept.stat().st_mtime_ns
+    lines = []
+    manifest = bake.bake_scene(scene, out, resume=True, progress=lambda f, t: lines.append(t),
+                               **opts)
+    assert [e["status"] for e in manifest["frames"]] == ["done", "done"]
+    assert "frame 2: done before, skipped" in lines and "frame 1: render" in lines
+    assert kept.stat().st_mtime_ns == stamp
+    mods[4].check_complete(png)
+    happened("frame 1 (a truncated PNG) baked again, frame 2 skipped; the PNG is whole again")
