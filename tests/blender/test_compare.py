@@ -312,3 +312,31 @@ def test_demo_compares_the_default_sample_and_says_where_the_pictures_are(
     assert str(tmp_path / "demo" / "side_by_side.png") in out
     rows = json.loads((tmp_path / "demo" / "compare.json").read_text())["rows"]
     assert [r["setting"] for r in rows] == ["spp=1", "paper aa=1"]
+
+
+def test_compare_on_primitives_made_by_the_operators(addon, scene, tmp_path):
+    """A capsule and a sphere from Add Shadow Primitive, proxies fitted to a mesh: compare
+    hides what the primitives stand in for and measures every row."""
+    import bpy
+
+    compare = addon.operators.compare
+    _hand_made_scene(scene)
+    bpy.data.objects.remove(scene.objects["Ball"])
+    scene.cursor.location = (-0.5, 0.8, 1.0)
+    added = bpy.ops.softshadow.add_primitive(kind="SEGMENT", radius=0.25, size=1.5)
+    assert added == {"FINISHED"}
+    scene.cursor.location = (0.5, -1.0, 0.8)
+    assert bpy.ops.softshadow.add_primitive(kind="SPHERE", radius=0.4) == {"FINISHED"}
+    bpy.ops.mesh.primitive_cylinder_add(radius=0.3, depth=1.2, location=(1.0, 1.5, 0.8))
+    mesh = bpy.context.object.name
+    addon.operators.primitives.make_proxies(bpy.context.object)
+    blend = tmp_path / "made.blend"
+    bpy.ops.wm.save_as_mainfile(filepath=str(blend), copy=True)
+    out = tmp_path / "cmp"
+    result = compare.compare_scene(blend, out, spp=(2,), models=("paper",), reference_spp=4,
+                                   aa=(1,), bake_spp=1, log=lambda _t: None)
+    assert mesh in result["hidden"]                            # its own shadow is replaced
+    assert len(result["casters"]) >= 3                         # generated geometry per object
+    assert [r["setting"] for r in result["rows"]] == ["spp=2", "paper aa=1"]
+    assert result["penumbra_pixels"] > 0
+    assert all(r["seconds"] > 0 and r["pixels"] > 0 for r in result["rows"])
