@@ -16,9 +16,11 @@ Occluders:
   the primitive seen locally as a strip: F((theta - b) / h) - F((theta + b) / h), F the
   straight-edge coverage, theta the angle from the cell's direction to the centre of the ball of
   the hull closest to that ray (closed form, ``hull.capsule_min``) and b that ball's angular
-  radius. A triangle takes the largest of its three edges' strips and of its face (a ray through
-  the triangle of centres: F(-(b + theta_edge) / h)). The result is continuous in x and tends to
-  the hard step as the light shrinks.
+  radius. A triangle: near side delta = min over its edges of (theta_k - b_k), or
+  -(b_face + min theta_k) for a ray through the triangle of centres; far side the second
+  smallest theta_k + b_k; coverage F(delta / h) - F(far / h). The result is continuous in x
+  (up to the pattern's turn where the first edge points at the light) and tends to the hard
+  step as the light shrinks.
 - x inside the occluder: 1.
 - Depth: the cap-cap picture assumes the occluder lies between x and the light. For a sphere
   light each ball (the sphere, or the ball a quadrature cell sees) is weighted by
@@ -184,6 +186,26 @@ def _ball_view(w, cb, rb, sx, rs):
     return theta, b, g
 
 
+def _triangle_cells(crm, r, dirs, hh, sx, rs):
+    """Cell coverages (n, m) of a triangle: near side delta = min_k (theta_k - b_k) over the
+    edges (outside the triangle of centres) or -(b_face + min_k theta_k) (a ray through it);
+    far side the second smallest theta_k + b_k (the other side of a thin triangle, far away for
+    a fat one): F(near / h) - F(far / h). Both sides are continuous where the ray crosses an
+    edge of the triangle of centres."""
+    cands = triangle_line_candidates([crm[0], crm[1], crm[2]], r, dirs)
+    views = [_ball_view(dirs, cb, rb, sx, rs) for cb, rb, _phi in cands]
+    theta = np.stack([v[0] for v in views[:3]])
+    b = np.stack([v[1] for v in views[:3]])
+    g = np.max(np.stack([v[2] for v in views[:3]]), axis=0)
+    near = np.min(theta - b, axis=0)
+    far = np.sort(theta + b, axis=0)[1]
+    cf, _rf, phif = cands[3]
+    inside = np.isfinite(phif) & (_dot(dirs, cf) > 0)
+    near = np.where(inside, -(views[3][1] + np.min(theta, axis=0)), near)
+    g = np.where(inside, np.maximum(g, views[3][2]), g)
+    return np.clip(_edge(near, hh) - _edge(far, hh), 0.0, 1.0) * g
+
+
 def hull_density(kind, c, r, light, x):
     """Smooth-quadrature density (N,) of a segment (c (2, 3)) or triangle (c (3, 3)) with radii
     r at x (N, 3) (module docstring)."""
@@ -202,19 +224,7 @@ def hull_density(kind, c, r, light, x):
             theta, b, g = _ball_view(dirs, cb, rb, sx, rs)
             cov = _strip(theta, b, hh) * g
         else:
-            cands = triangle_line_candidates([crm[0], crm[1], crm[2]], r, dirs)
-            cov = np.zeros(dirs.shape[:2])
-            theta_edge = np.full(dirs.shape[:2], np.inf)
-            for cb, rb, _phi in cands[:3]:
-                theta, b, g = _ball_view(dirs, cb, rb, sx, rs)
-                cov = np.maximum(cov, _strip(theta, b, hh) * g)
-                theta_edge = np.minimum(theta_edge, theta)
-            cf, rf, phif = cands[3]
-            inside = np.isfinite(phif)
-            theta, b, g = _ball_view(dirs, cf, rf, sx, rs)
-            front = _dot(dirs, cf) > 0
-            face = _edge(-(b + np.where(inside, theta_edge, 0.0)), hh) * g
-            cov = np.maximum(cov, np.where(inside & front, face, 0.0))
+            cov = _triangle_cells(crm, r, dirs, hh, sx, rs)
         f = cov.mean(axis=1)
         inside_x = point_phi(kind, cr, r) <= 0
         out[lo:lo + HULL_CHUNK] = np.where(inside_x, 1.0, f)
