@@ -38,6 +38,7 @@ import shutil
 import sys
 import tempfile
 import time
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -76,6 +77,32 @@ class Setup:
     hidden: list[str]
     resolution: tuple[int, int]
     description: dict = field(default_factory=dict)
+    quiet: bool = False          # hide Blender's own lines ("Saved: ...") while rendering
+
+
+@contextmanager
+def blender_output_hidden(enabled: bool):
+    """While active, what Blender writes to stdout (file descriptor 1: a "Saved: ..." line per
+    pass file) goes to a temporary file; it is replayed on stderr if the block raises."""
+    if not enabled:
+        yield
+        return
+    sys.stdout.flush()
+    saved = os.dup(1)
+    with tempfile.TemporaryFile() as sink:
+        os.dup2(sink.fileno(), 1)
+        try:
+            yield
+        except BaseException:
+            sys.stdout.flush()
+            os.dup2(saved, 1)
+            sink.seek(0)
+            sys.stderr.write(sink.read().decode(errors="replace")[-4000:])
+            raise
+        finally:
+            sys.stdout.flush()
+            os.dup2(saved, 1)
+            os.close(saved)
 
 
 # ------------------------------------------------------------------------------ scene setup
@@ -188,9 +215,10 @@ def render_frame(scene, setup: Setup, work_dir, *, spp: int, seed: int, shadows:
     slots = [render.IMAGE, render.DEPTH, ("index", "FLOAT", compat.object_index_socket())]
     slots += [render.light_pass(f"light{i}", g) for i, g in enumerate(setup.lightgroups)]
     folder = Path(tempfile.mkdtemp(prefix="frame-", dir=work_dir))
-    t0 = time.perf_counter()
-    paths = render.render_passes(scene, folder, slots)
-    seconds = time.perf_counter() - t0
+    with blender_output_hidden(setup.quiet):
+        t0 = time.perf_counter()
+        paths = render.render_passes(scene, folder, slots)
+        seconds = time.perf_counter() - t0
 
     def read(name):
         return np.ascontiguousarray(render.read_exr(paths[name])[::-1]).astype(np.float64)
@@ -348,11 +376,13 @@ def bake_contenders(scene, setup, work_dir, truth: Truth, models, aas, *, bake_s
             best = None
             for _ in range(max(1, repeat)):
                 run_dir = Path(tempfile.mkdtemp(prefix=f"bake-{model}-{k}-", dir=work_dir))
-                t0 = time.perf_counter()
-                bake.bake_scene(scene, str(run_dir), progress=None, engine="CYCLES",
-                                model=model, samples=samples, resolution=setup.resolution,
-                                frames=(frame, frame), aa=int(k), render_samples=int(bake_spp))
-                seconds = time.perf_counter() - t0
+                with blender_output_hidden(setup.quiet):
+                    t0 = time.perf_counter()
+                    bake.bake_scene(scene, str(run_dir), progress=None, engine="CYCLES",
+                                    model=model, samples=samples, resolution=setup.resolution,
+                                    frames=(frame, frame), aa=int(k),
+                                    render_samples=int(bake_spp))
+                    seconds = time.perf_counter() - t0
                 if best is None or seconds < best[0]:
                     if best is not None:
                         shutil.rmtree(best[1], ignore_errors=True)
@@ -443,7 +473,7 @@ def _short(row) -> str:
 def compare_scene(blend_path, out_dir, *, spp=DEFAULT_SPP, models=DEFAULT_MODELS,
                   reference_spp=DEFAULT_REFERENCE_SPP, resolution=None, aa=DEFAULT_AA,
                   bake_spp=DEFAULT_BAKE_SPP, model_samples=None, scene_name=None,
-                  repeat: int = 1, log=print) -> dict:
+                  repeat: int = 1, quiet: bool = False, log=print) -> dict:
     """Compare the bake with Cycles on ``blend_path``; write the outputs into ``out_dir``.
 
     ``spp``: Cycles contender sample counts; ``models``: engine model names; ``aa``: the bake's
@@ -451,7 +481,8 @@ def compare_scene(blend_path, out_dir, *, spp=DEFAULT_SPP, models=DEFAULT_MODELS
     ``resolution``: (W, H) pixels (default: the file's); ``bake_spp``: samples of the bake's own
     Cycles render; ``model_samples``: light samples of the engine's reference model (default:
     the scene's setting); ``repeat``: timed runs per contender, the fastest kept (a shared
-    machine only adds time). Returns the content of compare.json. Raises CompareError for bad
+    machine only adds time); ``quiet``: hide Blender's own stdout lines while rendering.
+    Returns the content of compare.json. Raises CompareError for bad
     input.
     """
     blend_path = Path(blend_path).resolve()
@@ -464,6 +495,7 @@ def compare_scene(blend_path, out_dir, *, spp=DEFAULT_SPP, models=DEFAULT_MODELS
     except CliError as exc:
         raise CompareError(str(exc)) from None
     setup = prepare_scene(scene, resolution)
+    setup.quiet = bool(quiet)
     log(f"compare {blend_path.name}: {setup.resolution[0]}x{setup.resolution[1]} px, "
         f"{len(setup.lights)} soft-shadowed light(s), "
         f"{len(setup.description['primitives'])} primitives, casters {setup.casters}")
@@ -581,6 +613,8 @@ def _add_compare_arguments(parser):
     parser.add_argument("--repeat", type=int, default=1, metavar="N",
                         help="timed runs per contender; the fastest is kept (default 1)")
     parser.add_argument("--scene", metavar="NAME", help="scene (default: the file's active)")
+    parser.add_argument("--verbose", action="store_true",
+                        help="show Blender's own output while rendering")
 
 
 def _run_compare(args) -> int:
@@ -592,7 +626,8 @@ def _run_compare(args) -> int:
         compare_scene(path, out, spp=args.spp, models=args.models,
                       reference_spp=args.reference_spp, resolution=args.resolution, aa=args.aa,
                       bake_spp=args.bake_spp, model_samples=args.model_samples,
-                      scene_name=args.scene, repeat=args.repeat, log=_log)
+                      scene_name=args.scene, repeat=args.repeat, quiet=not args.verbose,
+                      log=_log)
     except CompareError as exc:
         raise CliError(str(exc), prog="softshadow compare") from None
     return 0
@@ -608,6 +643,8 @@ def _add_demo_arguments(parser):
                         help="output folder (default out/demo)")
     parser.add_argument("--file", metavar="FILE.blend", default=str(DEMO_SAMPLE),
                         help="the sample to use (default sample_blends/spheres.blend)")
+    parser.add_argument("--verbose", action="store_true",
+                        help="show Blender's own output while rendering")
 
 
 def _run_demo(args) -> int:
@@ -617,7 +654,7 @@ def _run_demo(args) -> int:
     out = check_output_dir(args.output)
     t0 = time.perf_counter()
     try:
-        compare_scene(path, out, log=_log, **DEMO)
+        compare_scene(path, out, log=_log, quiet=not args.verbose, **DEMO)
     except CompareError as exc:
         raise CliError(str(exc), prog="softshadow demo") from None
     _log(f"demo done in {time.perf_counter() - t0:.0f} s. Pictures: {out / 'side_by_side.png'} "
