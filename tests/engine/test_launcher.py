@@ -219,3 +219,13 @@ def test_readme_opens_with_demo_and_test_and_names_only_real_commands(launcher):
     for link in re.findall(r"\]\(([^)#]+)\)", readme):
         if "://" not in link:
             assert (REPO / link).exists(), f"README links to a missing {link}"
+
+
+def test_a_run_past_its_timeout_is_stopped_and_failed(tmp_path):
+    test = tmp_path / "test_slow.py"
+    test.write_text("import time\n\ndef test_slow():\n    time.sleep(120)\n")
+    proc = run("test", "--engine-only", str(test), "--part-timeout", "2", "-q")
+    assert proc.returncode == 1, proc.stdout + proc.stderr
+    lines = proc.stdout.rstrip().splitlines()
+    assert sum("TIMED OUT" in line for line in lines) == 2
+    assert lines[-1] == "0 passed, 2 failed, 0 skipped"
