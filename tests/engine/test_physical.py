@@ -33,8 +33,9 @@ def cap_area_fraction(a, b, c):
     """Independent: occluded fraction by Gauss-Legendre over the polar angle rho in [0, a],
     split where a ring about the light's axis starts or stops meeting the occluder's cap."""
     cuts = sorted({0.0, a, *[k for k in (abs(b - c), b + c) if 0 < k < a]})
-    rho = np.concatenate([0.5 * (hi - lo) * (XG + 1) + lo for lo, hi in zip(cuts, cuts[1:], strict=False)])
-    w = np.concatenate([0.5 * (hi - lo) * WG for lo, hi in zip(cuts, cuts[1:], strict=False)])
+    pieces = list(zip(cuts, cuts[1:], strict=False))
+    rho = np.concatenate([0.5 * (hi - lo) * (XG + 1) + lo for lo, hi in pieces])
+    w = np.concatenate([0.5 * (hi - lo) * WG for lo, hi in pieces])
     with np.errstate(divide="ignore", invalid="ignore"):
         cosphi = (np.cos(b) - np.cos(rho) * np.cos(c)) / (np.sin(rho) * np.sin(c))
     arc = np.where(np.isfinite(cosphi), 2 * np.arccos(np.clip(cosphi, -1, 1)),
