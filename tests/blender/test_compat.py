@@ -53,3 +53,39 @@ def test_engine_ids_are_accepted(compat, scene):
     for engine in ("CYCLES", "EEVEE"):
         scene.render.engine = compat.render_engine_id(engine)
         assert scene.render.engine == compat.render_engine_id(engine)
+
+
+@pytest.fixture
+def tree(compat, scene):
+    return compat.compositor_tree(scene)
+
+
+def test_math_node_sockets(compat, tree):
+    node, a, b, out = compat.new_math_node(tree, "MULTIPLY")
+    expected = "CompositorNodeMath" if compat.VERSION < (4, 5) else "ShaderNodeMath"
+    assert node.bl_idname == expected
+    assert node.operation == "MULTIPLY"
+    assert a.node == node and b.node == node and a != b
+    assert out.is_output and out.node == node
+
+
+def test_mix_color_node_sockets(compat, tree):
+    node, fac, a, b, out = compat.new_mix_color_node(tree, "MULTIPLY")
+    expected = "CompositorNodeMixRGB" if compat.VERSION < (4, 5) else "ShaderNodeMix"
+    assert node.bl_idname == expected
+    assert fac.default_value == 1.0
+    assert a.type == "RGBA" and b.type == "RGBA" and out.type == "RGBA"
+    assert a != b and out.is_output
+
+
+def test_file_output_slots(compat, tree, tmp_path):
+    node, sockets = compat.new_file_output(tree, str(tmp_path), [("density", "RGBA"),
+                                                                  ("position", "VECTOR")])
+    assert node.bl_idname == "CompositorNodeOutputFile"
+    assert set(sockets) == {"density", "position"}
+    assert node.format.file_format == "OPEN_EXR" and node.format.color_depth == "32"
+
+
+def test_output_node_kind(compat, tree):
+    expected = "NodeGroupOutput" if compat.VERSION >= (5, 0) else "CompositorNodeComposite"
+    assert compat.group_output_kind(tree) == expected
