@@ -22,7 +22,8 @@ Samples (primitives; soft-shadowed lights):
   same pair as a plain union; one sphere light.
 - ``crowd``: 100 capsule bodies and 100 sphere heads (200 primitives); a sun.
 - ``hard_cases``: a light inside a sphere, a light almost touching one, a light on a segment's
-  line, a 1e-3 sphere, a sphere of radius 400 far away; three point lights and a sun.
+  line, a 1e-3 sphere (scale 1e-4), a sphere of radius 400 (scale 100) far away; three point
+  lights and a sun.
 
 Used from the tests too (with the add-on already registered): :func:`build` fills the current
 file with one sample, :data:`SAMPLES` lists them. Only running this file as a script loads the
@@ -393,7 +394,7 @@ def make_hard_cases():
     """Where formulas break: a point light inside a sphere primitive ("Inside", radius 0.15 in a
     sphere of radius 0.3), a light almost touching a sphere ("Close", its surface 0.01 from the
     sphere's), a light exactly on a segment's line ("OnLine"), a tiny sphere (radius 1e-3, made
-    by scale 1e-4), and a huge sphere (radius 400, far away) under a sun."""
+    by scale 1e-4), and a huge sphere (radius 400 by scale 100, far away) under a sun."""
     _start("hard_cases")
     grey = _material("Grey", (0.6, 0.6, 0.6))
     _sphere_primitive("Shell", (-1.5, 0.5, 1.2), 0.3)                   # holds light "Inside"
@@ -406,7 +407,7 @@ def make_hard_cases():
     _light("OnLine", "POINT", tuple(a + t * (b - a) for a, b in zip(p, q, strict=True)),
            energy=150.0, radius=0.1)
     _sphere_primitive("Tiny", (0.6, -0.6, 0.05), 1e-3, display_size=10.0, scale=1e-4)
-    _sphere_primitive("Huge", (-900.0, 600.0, 300.0), 400.0)
+    _sphere_primitive("Huge", (-900.0, 600.0, 300.0), 400.0, display_size=4.0, scale=100.0)
     _light("Sun", "SUN", (0.0, 0.0, 10.0), energy=2.0, angle=0.2, target=(0.3, -0.2, 0.0))
     _camera((0.0, -6.0, 3.5), (0.0, 0.3, 0.6))
 

@@ -165,6 +165,9 @@ def test_hard_cases_are_hard(addon):
     p, q, s = (np.array(v) for v in (rod["p"], rod["q"], lights["OnLine"]["position"]))
     assert np.linalg.norm(np.cross(q - p, s - p)) < 1e-6 * np.linalg.norm(q - p) ** 2
 
+    scene = bpy.context.scene
+    assert max(scene.objects["Huge"].scale) == pytest.approx(100.0)
+    assert max(scene.objects["Tiny"].scale) == pytest.approx(1e-4)
     radii = [e["radius"] for e in desc["primitives"] if e["type"] == "sphere"]
     assert min(radii) == pytest.approx(1e-3) and max(radii) == pytest.approx(400.0)
     assert all(math.isfinite(r) and r > 0 for r in radii)
