@@ -7,6 +7,7 @@
 - ``validate --scene S.json``: check a scene file, print a one-line summary.
 - ``bench [--naive] [--quick] [--models M1,M2] [--only table|targets]``: the benchmark of
   bench.py.
+- ``accuracy [--quick] [--out FILE]``: the measured accuracy and cost table of accuracy.py.
 
 Exit status: 0 on success, 2 on invalid input with one line ``path: message`` on stderr.
 """
@@ -53,6 +54,9 @@ def _parser() -> argparse.ArgumentParser:
     be.add_argument("--quick", action="store_true", help="a short version")
     be.add_argument("--models", help="comma-separated models of the table (default: all)")
     be.add_argument("--only", choices=("table", "targets"), help="run one part only")
+    ac = sub.add_parser("accuracy", help="measured accuracy/cost table (docs/method.md)")
+    ac.add_argument("--quick", action="store_true", help="truth at 1024 samples, 6x6 receivers")
+    ac.add_argument("--out", help="also write the table (markdown) to this file")
     return parser
 
 
@@ -129,7 +133,14 @@ def _cmd_bench(args) -> int:
     return bench_main(naive=args.naive, quick=args.quick, models=models, parts=parts)
 
 
-_COMMANDS = {"evaluate": _cmd_evaluate, "validate": _cmd_validate, "bench": _cmd_bench}
+def _cmd_accuracy(args) -> int:
+    from .accuracy import run
+
+    return run(quick=args.quick, out=args.out)
+
+
+_COMMANDS = {"evaluate": _cmd_evaluate, "validate": _cmd_validate, "bench": _cmd_bench,
+             "accuracy": _cmd_accuracy}
 
 
 def main(argv=None) -> int:
