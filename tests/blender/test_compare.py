@@ -340,3 +340,27 @@ def test_compare_on_primitives_made_by_the_operators(addon, scene, tmp_path):
     assert [r["setting"] for r in result["rows"]] == ["spp=2", "paper aa=1"]
     assert result["penumbra_pixels"] > 0
     assert all(r["seconds"] > 0 and r["pixels"] > 0 for r in result["rows"])
+
+
+def test_ground_truth_agrees_with_the_exact_occluded_fraction(addon, scene, tmp_path):
+    """On the hand-made scene the truth from light-group passes matches the engine's exact
+    sphere-sphere occluded fraction (physical model), box-filtered over each pixel like the
+    render: the formula, the masks and the pixel mapping are right."""
+    from softshadow import softshadow_addon as engine
+
+    compare = addon.operators.compare
+    _hand_made_scene(scene)
+    setup = compare.prepare_scene(scene)
+    truth = compare.ground_truth(scene, setup, tmp_path, reference_spp=64, log=lambda _t: None)
+    k = 4                                                    # 4 x 4 points per pixel
+    xs = -4.0 + (np.arange(W * k) + 0.5) * 8.0 / (W * k)
+    ys = 3.0 - (np.arange(H * k) + 0.5) * 6.0 / (H * k)      # row 0 at the top
+    pts = np.stack(np.broadcast_arrays(xs[None, :], ys[:, None], 0.0), axis=-1)
+    exact = engine.evaluate(engine.parse_scene(setup.description), pts, model="physical")[0]
+    exact = exact.reshape(H, k, W, k).mean(axis=(1, 3))
+    pen = report.penumbra_mask(truth.density[0], truth.valid[0])
+    err = np.abs(truth.density[0] - exact)[truth.valid[0]]
+    assert pen.sum() > 5
+    # measured on 5.0: RMS 0.012, mean |error| in penumbrae 0.047 (hull facets, 64-spp noise)
+    assert np.sqrt(np.mean(err ** 2)) < 0.03
+    assert np.abs(truth.density[0] - exact)[pen].mean() < 0.08
