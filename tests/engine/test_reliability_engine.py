@@ -158,3 +158,31 @@ def test_cli_full_disk_leaves_no_half_written_output(cli_files, tmp_path, happen
     assert np.load(out).shape == (2, 20_000)
     happened(f"exit 2: {line.replace(str(tmp_path) + '/', '')}; the earlier f.npy untouched, "
              "no temporary left; the next run wrote it whole")
+
+
+def test_every_test_the_reliability_table_names_exists():
+    """tests/reliability_table.py names tests by node id: each must be a test function of its
+    file (a renamed test would silently drop out of docs/reliability.md)."""
+    import ast
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("reliability_table",
+                                                  REPO / "tests" / "reliability_table.py")
+    table = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(table)
+    functions = {}
+    missing = []
+    for _section, case, _expected, tests in table.ROWS:
+        assert tests, case
+        for selector in tests:
+            path, _, name = selector.partition("::")
+            if path not in functions:
+                tree = ast.parse((REPO / path).read_text(encoding="utf-8"))
+                functions[path] = {n.name for n in tree.body if isinstance(n, ast.FunctionDef)}
+            if name.split("[")[0] not in functions[path]:
+                missing.append(selector)
+    assert not missing, missing
+    assert table.matches("a.py::t[x", "a.py::t[x-1]") and table.matches("a.py::t", "a.py::t[2]")
+    assert not table.matches("a.py::t", "a.py::t_other")
+    assert table._node_id("tests.engine.test_scene", "test_x[1]") == \
+        "tests/engine/test_scene.py::test_x[1]"
