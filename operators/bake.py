@@ -673,6 +673,8 @@ def bake_scene(scene, out_dir, *, engine=None, model=None, samples=None, resolut
         return stop.value
     except KeyboardInterrupt:  # Ctrl-C in a batch bake: state restored, finished frames kept
         raise BakeCancelled("interrupted; finished frames are listed in bake.json") from None
+    finally:  # restore the scene now, not when the generator is collected (progress raised)
+        steps.close()
 
 
 # ------------------------------------------------------------------------ modal operator

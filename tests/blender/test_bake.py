@@ -174,6 +174,24 @@ def test_frame_range_failure_keeps_done_frames_and_resume_skips_them(mods, scene
         assert np.abs(got - ref["Lamp"]).max() < 1e-6
 
 
+def test_an_error_in_the_progress_callback_restores_settings_at_once(mods, scene, tmp_path):
+    bake, _, _, _, compat = mods
+    scene = sb.one_light_scene(16, 12)
+    _user_setup(scene, compat)
+    before = bake.state_signature(scene)
+
+    def progress(fraction, text):
+        if fraction > 0.2:
+            raise RuntimeError("the caller failed")
+
+    with pytest.raises(RuntimeError, match="the caller failed"):
+        bake.bake_scene(scene, tmp_path, engine="CYCLES", model=MODEL, resolution=(16, 12),
+                        progress=progress)
+    # restored before bake_scene returned, not whenever the step generator is collected
+    assert _diff(before, bake.state_signature(scene)) == []
+    assert not [p for p in os.listdir(tmp_path) if p.startswith(".softshadow-tmp")]
+
+
 @pytest.mark.parametrize("after_steps", [1, 2, 3])
 def test_cancel_restores_settings(mods, scene, tmp_path, after_steps):
     bake, _, _, _, compat = mods
