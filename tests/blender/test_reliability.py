@@ -400,7 +400,7 @@ def test_killed_batch_through_the_launcher_leaves_nothing_half_written(mods, tmp
             "--engine", "cycles", "--resolution", "16x12", "--samples", "4",
             "--render-samples", "2", "--frames", "1-3",
             "--blender", "{}.{}".format(*bpy.app.version[:2])]    # this test's Blender
-    env = {k: v for k, v in os.environ.items() if not k.startswith("BLENDER_USER")}
+    env = dict(os.environ)          # the harness's own Blender user folders, as for this test
     proc = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True,
                             env=env, start_new_session=True)
     killed_at = None
