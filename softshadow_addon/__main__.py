@@ -5,8 +5,8 @@
   (L, N), one row per light in file order, 0 = lit, 1 = umbra. The number of rows of P with a
   non-finite coordinate (they get 0) is printed on stderr.
 - ``validate --scene S.json``: check a scene file, print a one-line summary.
-- ``bench [--naive] [--quick] [--models M1,M2] [--only table|targets]``: the benchmark of
-  bench.py.
+- ``bench [--naive] [--quick] [--models M1,M2] [--only table|targets|combine]``: the
+  benchmark of bench.py.
 - ``accuracy [--quick] [--out FILE]``: the measured accuracy and cost table of accuracy.py.
 
 Exit status: 0 on success, 2 on invalid input with one line ``path: message`` on stderr.
@@ -53,7 +53,8 @@ def _parser() -> argparse.ArgumentParser:
     be.add_argument("--naive", action="store_true", help="also run without planning, with ratio")
     be.add_argument("--quick", action="store_true", help="a short version")
     be.add_argument("--models", help="comma-separated models of the table (default: all)")
-    be.add_argument("--only", choices=("table", "targets"), help="run one part only")
+    be.add_argument("--only", choices=("table", "targets", "combine"),
+                    help="run one part only (combine: union combines against reference)")
     ac = sub.add_parser("accuracy", help="measured accuracy/cost table (docs/method.md)")
     ac.add_argument("--quick", action="store_true", help="truth at 1024 samples, 6x6 receivers")
     ac.add_argument("--out", help="also write the table (markdown) to this file")
@@ -129,7 +130,7 @@ def _cmd_bench(args) -> int:
     from .bench import main as bench_main
 
     models = [m for m in (args.models or "").split(",") if m] or None
-    parts = (args.only,) if args.only else ("table", "targets")
+    parts = (args.only,) if args.only else ("targets", "table", "combine")
     return bench_main(naive=args.naive, quick=args.quick, models=models, parts=parts)
 
 

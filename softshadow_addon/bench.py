@@ -184,6 +184,8 @@ def main(naive: bool = False, quick: bool = False, models=None, parts=("table", 
         _targets(points, width, height, quick)
     if "table" in parts:
         _table(points, width, height, quick, naive, models or _models())
+    if "combine" in parts:
+        print_combine_accuracy(samples=1024 if quick else 4096)
     print(f"this process peak resident: "
           f"{resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024:.0f} MiB")
     return 0
@@ -225,3 +227,54 @@ def _targets(points, width, height, quick):
         seconds, mib = bake_peak_rss(3840, 2160, 1000, target_model)
         print(f"3840x2160, 1000 spheres: {seconds:.2f} s, peak resident {mib:.0f} MiB "
               f"(fresh process, float32 positions in)")
+
+
+# ---- which union combine is closer to the truth ---------------------------------------------
+
+COMBINE_CASES = {
+    # name -> two spheres (center, radius) under the sphere light (0, 0, 10) of radius 1
+    "separated (gap 0.2)": (((-0.6, 0.0, 3.0), 0.5), ((0.6, 0.0, 3.0), 0.5)),
+    "overlapping (half)": (((-0.25, 0.0, 3.0), 0.5), ((0.25, 0.0, 3.0), 0.5)),
+    "stacked on the axis": (((0.0, 0.0, 3.0), 0.5), ((0.0, 0.0, 5.0), 0.4)),
+    "far apart (gap 2)": (((-1.5, 0.0, 3.0), 0.5), ((1.5, 0.0, 3.0), 0.5)),
+}
+
+
+def combine_accuracy(model: str = "physical", samples: int = 4096) -> list[dict]:
+    """Max and RMS error of each union combine (``max``, ``multiply`` and a clamped sum) of
+    ``model``'s per-primitive densities against ``reference``'s joint union (``samples`` rays).
+
+    Receivers: a 201 x 201 grid of the floor z = 0 over [-3, 3]^2; errors over the points where
+    the reference or any combine is > 0.
+    """
+    from . import compose
+    from .lights import model_light
+    from .models import MODELS
+    from .types import Light, Primitive
+
+    light = model_light(Light(name="Key", type="sphere", position=np.array([0.0, 0.0, 10.0]),
+                              radius=1.0))
+    g = np.linspace(-3.0, 3.0, 201)
+    gx, gy = np.meshgrid(g, g)
+    x = np.stack([gx.ravel(), gy.ravel(), np.zeros(gx.size)], axis=1)
+    rows = []
+    for name, balls in COMBINE_CASES.items():
+        prims = [Primitive("sphere", np.array([c]), np.array([r]), np.array([2 * r]))
+                 for c, r in balls]
+        fs = [MODELS[model].density(p, light, x, samples=samples) for p in prims]
+        truth = MODELS["reference"].joint_density(prims, light, x, samples=samples, blend=None)
+        combos = {"max": compose.fold("max", fs), "multiply": compose.fold("multiply", fs),
+                  "sum": compose.fold("sum", fs)}
+        where = (truth > 0) | np.any([c > 0 for c in combos.values()], axis=0)
+        for combo, f in combos.items():
+            err = (f - truth)[where]
+            rows.append({"case": name, "combine": combo, "max": float(np.abs(err).max()),
+                         "rms": float(np.sqrt(np.mean(err * err)))})
+    return rows
+
+
+def print_combine_accuracy(model: str = "physical", samples: int = 4096) -> None:
+    print(f"union combines of {model} against reference ({samples} samples), two spheres, "
+          f"sphere light r = 1 at height 10, floor grid 201 x 201 over [-3, 3]^2")
+    for row in combine_accuracy(model, samples):
+        print(f"{row['case']:<22} {row['combine']:<9} max {row['max']:.4f}  rms {row['rms']:.4f}")
