@@ -206,3 +206,28 @@ def test_scale_and_translation_invariance(scale):
     assert np.max(np.abs(f - base)) < 1e-6
     f32 = PHYS.density(prim(kind, pts, radii), light, x.astype(np.float32))
     assert np.max(np.abs(f32 - base)) < 1e-4
+
+
+# ---- the accuracy table -----------------------------------------------------------------------
+
+def test_committed_configs_are_the_default_set():
+    assert accuracy.load_configs() == json_roundtrip(accuracy.default_configs())
+
+
+def json_roundtrip(obj):
+    import json
+
+    return json.loads(json.dumps(obj))
+
+
+def test_accuracy_table_on_two_configs():
+    cfgs = [c for c in accuracy.load_configs() if c["name"] in ("segment/capsule",
+                                                                "combine/separated")]
+    for c in cfgs:
+        c["receiver"]["n"] = 4
+    rows = accuracy.measure(cfgs, truth_samples=256, reference_samples=(16,), timing=False)
+    text = accuracy.table(rows)
+    assert "| segment/sphere-light | physical |" in text
+    assert "| combine separated | physical, sum |" in text
+    phys = [r for r in rows if r["model"] == "physical"][0]
+    assert phys["max"] < 0.1
