@@ -89,13 +89,19 @@ def primitive_balls(prims, falloff) -> tuple[np.ndarray, np.ndarray]:
     ``falloff`` (P,) bool: the primitive is evaluated with its falloff radii (blend groups), so
     its ball holds the balls of those radii too.
     """
-    if not prims:
-        return np.zeros((0, 3)), np.zeros(0)
-    centers = np.array([p.points.mean(axis=0) for p in prims])
-    radii = np.array([
-        float(np.max(np.linalg.norm(p.points - c, axis=1)
-                     + (np.maximum(p.radii, p.falloff_radii) if f else p.radii)))
-        for p, c, f in zip(prims, centers, falloff, strict=True)])
+    centers = np.zeros((len(prims), 3))
+    radii = np.zeros(len(prims))
+    by_count: dict[int, list[int]] = {}
+    for j, prim in enumerate(prims):
+        by_count.setdefault(len(prim.radii), []).append(j)
+    for idx in by_count.values():  # vectorised per vertex count (1, 2, 3)
+        pts = np.stack([prims[j].points for j in idx])  # (m, k, 3)
+        own = np.stack([prims[j].radii for j in idx])
+        wide = np.maximum(own, np.stack([prims[j].falloff_radii for j in idx]))
+        use = np.where(np.asarray([falloff[j] for j in idx], dtype=bool)[:, None], wide, own)
+        mid = pts.mean(axis=1)
+        centers[idx] = mid
+        radii[idx] = np.max(np.sqrt(np.sum((pts - mid[:, None, :]) ** 2, axis=2)) + use, axis=1)
     return centers, radii
 
 
