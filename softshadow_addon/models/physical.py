@@ -93,7 +93,7 @@ def depth_weight(sx, rs, ball_c, ball_r):
     lp = _norm(ball_c)
     g1 = np.clip(((ls + rs) - (lp - ball_r)) / np.maximum(2.0 * (rs + ball_r), 1e-300), 0.0, 1.0)
     dsp = _norm(sx - ball_c)
-    g2 = np.clip((ball_r - dsp) / np.maximum(rs, 1e-12 * ball_r + 1e-300), 0.0, 1.0)
+    g2 = np.clip((ball_r - dsp) / np.maximum(rs, 1e-12 * np.abs(ball_r) + 1e-300), 0.0, 1.0)
     return np.maximum(g1, g2)
 
 
@@ -180,6 +180,7 @@ def _edge(delta, h):
 def _ball_view(w, cb, rb, sx, rs):
     """For rays w (N, m, 3) and balls (centre cb relative to x, radius rb): (theta, b, g)."""
     d = _norm(cb)
+    rb = np.maximum(rb, 0.0)       # the face's ball off the triangle (unused there) may be < 0
     theta = _angle(w, cb)
     b = np.arcsin(np.clip(rb / np.where(d > 0, d, 1.0), 0.0, 1.0))
     g = depth_weight(None if sx is None else sx[:, None, :], rs, cb, rb)
