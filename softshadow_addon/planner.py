@@ -21,10 +21,10 @@ t - x, is a ray from t that meets the balls grown by rho; so the tile is skipped
 fails at t for B(c, R + rho) and the light ball (s, r + rho) (:func:`may_shadow`). With r = 0
 (a point light, a sun of angle 0) the test is the exact shadow cone of B: the hard-shadow path.
 
-Points are cut into tiles (16 x 16 pixel blocks for (H, W, 3) input, runs of 256 points in the
-Morton order of their quantised positions for (N, 3) input), tiles in Morton order are grouped
-into chunks; culling runs chunk against primitive, then tile against the surviving
-primitives, then point against the surviving primitives.
+Points are cut into tiles (16 x 16 pixel blocks for (H, W, 3) input; for (N, 3) input, octree
+cells of the points' bounding box in Morton order, cut into runs of at most 256 points), tiles
+in Morton order are grouped into chunks; culling runs chunk against primitive, then tile
+against the surviving primitives, then point against the surviving primitives.
 """
 
 from __future__ import annotations
@@ -189,19 +189,44 @@ def _spread_bits(v: np.ndarray, stride: int) -> np.ndarray:
     return out
 
 
-def morton_order(points: np.ndarray, finite: np.ndarray) -> np.ndarray:
-    """Indices of the finite rows of ``points`` (N, 3) in a spatially coherent (Morton) order:
-    by the Morton code of their positions quantised to a 1024^3 grid over their bounding box."""
+def morton_order(points: np.ndarray, finite: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Indices of the finite rows of ``points`` (N, 3) in Morton order, and their sorted codes.
+
+    The code is that of the position quantised to a 1024^3 grid over the points' bounding box.
+    """
     idx = np.flatnonzero(finite)
     if idx.size == 0:
-        return idx
+        return idx, np.zeros(0, dtype=np.uint64)
     pts = points[idx]
     lo, hi = pts.min(axis=0), pts.max(axis=0)
     span = np.where(hi > lo, hi - lo, 1.0)
     cells = np.clip(((pts - lo) / span * 1023.0).astype(np.int64), 0, 1023)
     code = (_spread_bits(cells[:, 0], 3) | (_spread_bits(cells[:, 1], 3) << np.uint64(1))
             | (_spread_bits(cells[:, 2], 3) << np.uint64(2)))
-    return idx[np.argsort(code, kind="stable")]
+    order = np.argsort(code, kind="stable")
+    return idx[order], code[order]
+
+
+def morton_tiles(codes: np.ndarray, tile_points: int = TILE_POINTS) -> np.ndarray:
+    """Tile starts for points sorted by Morton ``codes``: tiles never straddle a grid cell.
+
+    A run of consecutive Morton codes can jump across the box, so tiles are the cells of the
+    finest octree level whose mean occupancy is at least tile_points / 4, each cell cut into
+    runs of at most ``tile_points``; every tile then lies inside one cell.
+    """
+    n = codes.size
+    if n == 0:
+        return np.zeros(1, dtype=np.int64)
+    for level in range(11):
+        cell = codes >> np.uint64(3 * level)
+        new = np.concatenate([[True], cell[1:] != cell[:-1]])
+        if np.count_nonzero(new) * (tile_points // 4) <= n:
+            break
+    first = np.flatnonzero(new)
+    group = np.cumsum(new) - 1
+    pos = np.arange(n) - first[group]
+    split = new | (pos % tile_points == 0)
+    return np.append(np.flatnonzero(split), n).astype(np.int64)
 
 
 def image_order(finite: np.ndarray, shape: tuple[int, int], block: int = IMAGE_BLOCK):
@@ -265,8 +290,8 @@ def make_tiling(points: np.ndarray, finite: np.ndarray, image_shape=None,
     if image_shape is not None:
         order, starts = image_order(finite, image_shape)
     else:
-        order = morton_order(points, finite)
-        starts = np.append(np.arange(0, order.size, tile_points), order.size).astype(np.int64)
+        order, codes = morton_order(points, finite)
+        starts = morton_tiles(codes, tile_points)
     if order.size == 0:
         starts = np.zeros(1, dtype=np.int64)
     centers, radii = tile_bounds(points[order], starts)

@@ -182,8 +182,25 @@ def test_image_order_covers_every_finite_pixel_once():
 def test_morton_order_is_a_permutation_of_finite_rows():
     pts = scattered_points(500)
     finite = np.isfinite(pts).all(axis=1)
-    order = morton_order(pts, finite)
+    order, codes = morton_order(pts, finite)
     assert sorted(order.tolist()) == np.flatnonzero(finite).tolist()
+    assert np.all(np.diff(codes.astype(np.float64)) >= 0)
+
+
+def test_point_list_tiles_are_compact():
+    """A flattened image in (N, 3) form gets tiles about as small as the image's own blocks."""
+    from softshadow_addon.bench import floor_points
+    from softshadow_addon.planner import make_tiling
+
+    pts = floor_points(240, 135)
+    flat = pts.reshape(-1, 3)
+    finite = np.ones(len(flat), dtype=bool)
+    as_list = make_tiling(flat, finite)
+    as_image = make_tiling(flat, finite, (135, 240))
+    assert sorted(as_list.order.tolist()) == list(range(len(flat)))
+    assert np.max(np.diff(as_list.starts)) <= 256
+    assert np.median(as_list.radii) <= 2 * np.median(as_image.radii)
+    assert np.max(as_list.radii) <= 2 * np.max(as_image.radii)
 
 
 def _translated(obj, offset):
