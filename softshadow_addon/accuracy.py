@@ -10,7 +10,9 @@ small scene (format ``softshadow-scene``, docs/scene_format.md) plus a receiver 
   emitter, compared with ``physical`` and ``reference`` on the equal-area sphere the models see;
 - ``"combine"``: two primitives in the scene's union; the truth is ``reference``'s joint
   density (exact union), compared with ``physical`` per primitive combined by max, multiply
-  and sum.
+  and sum;
+- ``"blend"``: a sum-blend group; the truth is ``reference`` marching the soft-object
+  isosurface, compared with ``physical`` summed with and without ``falloff=True``.
 
 Errors are in density units (0 = lit, 1 = umbra). Times are wall-clock on this machine, one
 thread, and depend on its load: they are indicative. Numpy only.
@@ -120,6 +122,17 @@ def default_configs() -> list[dict]:
         _cfg("area/disk-slanted-sphere", "area",
              _sc([{"name": "A", "type": "area", "position": [3, 0, 6], "direction": [-0.5, 0, -1],
                    "shape": "DISK", "size": 2.0}], [_ball([0, 0, 3], 0.8)]), [-4, 2, -3, 3]),
+        _cfg("blend/lone-ball", "blend",
+             _sc([_sphere_l([0, 0, 10], 1.0)], [dict(_ball([0, 0, 5], 0.8), group="g")],
+                 {"g": {"blend": "sum"}}), e3, n=14),
+        _cfg("blend/neck", "blend",
+             _sc([_sphere_l([0, 0, 10], 1.0)], [dict(_ball([-0.7, 0, 5], 0.6), group="g"),
+                                                dict(_ball([0.7, 0, 5], 0.6), group="g")],
+                 {"g": {"blend": "sum"}}), e3, n=14),
+        _cfg("blend/apart", "blend",
+             _sc([_sphere_l([0, 0, 10], 1.0)], [dict(_ball([-1.0, 0, 5], 0.6), group="g"),
+                                                dict(_ball([1.0, 0, 5], 0.6), group="g")],
+                 {"g": {"blend": "sum"}}), e3, n=14),
         _cfg("combine/separated", "combine",
              _sc([_sphere_l([0, 0, 10], 1.0)],
                  [_ball([-1.05, 0, 5], 1.0), _ball([1.05, 0, 5], 1.0)]),
@@ -178,6 +191,13 @@ def _runs_for(cfg, scene, ml, truth_samples, reference_samples):
                  _density_of(ref, prim, eq, truth_samples))]
         return "area light (equal-area sphere)", _density_of(ref, prim, ml, truth_samples), runs
     prims = scene.primitives
+    if kind == "blend":
+        def blend_truth(x):
+            return ref.joint_density(prims, ml, x, samples=truth_samples, blend="sum")
+
+        runs = [(f"physical{' falloff' if fo else ''}, sum", _combined(prims, ml, "sum", fo))
+                for fo in (True, False)]
+        return "blend " + cfg["name"].split("/", 1)[1], blend_truth, runs
 
     def truth(x):
         return ref.joint_density(prims, ml, x, samples=truth_samples)
@@ -193,9 +213,10 @@ def _density_of(model, prim, ml, samples):
     return fn
 
 
-def _combined(prims, ml, rule):
+def _combined(prims, ml, rule, falloff=False):
     def fn(x):
-        return compose.fold(rule, [MODELS["physical"].density(p, ml, x) for p in prims])
+        return compose.fold(rule, [MODELS["physical"].density(p, ml, x, falloff=falloff)
+                                   for p in prims])
     return fn
 
 

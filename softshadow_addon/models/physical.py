@@ -31,10 +31,14 @@ Occluders:
   the cap picture at all, exactly).
 
 ``falloff=True`` (blend groups, paper section 5): the primitive is read as a solid core of its
-radii with a halo out to its falloff radii whose opacity falls linearly from 1 to 0; the halo's
-shadow is the average of the densities over the radii r + u (R - r), u uniform in [0, 1], taken
-with the trapezoid rule on ``FALLOFF_NODES`` nodes. So the umbra is the core's, and the
-penumbra ends where the falloff sphere's penumbra ends, as in the paper.
+radii with a semi-transparent halo out to its falloff radii R. At radius r + u (R - r), u in
+[0, 1], the halo's opacity is o(u) = min(1, 2 C(1/2 + u/2)), C Wyvill's soft-object field
+(o = 1 at the core, 0 at R; with R = 2 r this is exactly 2 x the primitive's field, so the
+opacities of a sum-blend group reach 1 where the blended field reaches the iso-value 0.5).
+A ray's opacity is that of its closest approach, so the halo's shadow is the layer-cake
+average of the densities of the hulls of radii r + u (R - r) over the opacity levels: the mean
+over ``FALLOFF_NODES`` = 4 levels (j + 1/2) / 4, at the radii where o takes those levels
+(``falloff_nodes``). The umbra stays the core's; the penumbra widens with R, as in the paper.
 """
 
 from __future__ import annotations
@@ -48,8 +52,8 @@ from .hull import _dot, capsule_min, cross, point_phi, triangle_line_candidates
 
 #: cells of the smooth quadrature for segments and triangles
 QUAD_POINTS = 32
-#: trapezoid nodes over [radius, falloff radius] for falloff=True
-FALLOFF_NODES = 3
+#: opacity levels of the halo for falloff=True
+FALLOFF_NODES = 4
 #: points per chunk: keeps the working arrays in cache (measured: 4x faster than one pass over
 #: 2e6 points); hulls work on CHUNK x QUAD_POINTS arrays, so use smaller chunks there
 CHUNK = 16384
@@ -232,6 +236,25 @@ def hull_density(kind, c, r, light, x):
     return out
 
 
+def halo_opacity(u) -> np.ndarray:
+    """Opacity o(u) = min(1, 2 C(1/2 + u/2)) of the falloff halo at relative radius u in [0, 1]
+    (0 = the core's radius, 1 = the falloff radius); C is Wyvill's field of z = r / R."""
+    z2 = np.square(0.5 + 0.5 * np.clip(np.asarray(u, dtype=np.float64), 0.0, 1.0))
+    c = 1.0 - (4.0 / 9.0) * z2 ** 3 + (17.0 / 9.0) * z2 * z2 - (22.0 / 9.0) * z2
+    return np.clip(2.0 * c, 0.0, 1.0)
+
+
+def falloff_nodes(k: int = FALLOFF_NODES) -> np.ndarray:
+    """Relative radii u_j (k,) where the halo's opacity is (j + 1/2) / k (bisection, 60 steps)."""
+    level = (np.arange(k) + 0.5) / k
+    lo, hi = np.zeros(k), np.ones(k)
+    for _ in range(60):
+        mid = 0.5 * (lo + hi)
+        above = halo_opacity(mid) > level
+        lo, hi = np.where(above, mid, lo), np.where(above, hi, mid)
+    return 0.5 * (lo + hi)
+
+
 def _density_at_radii(prim, r, light, x):
     pts = np.asarray(prim.points, dtype=np.float64).reshape(-1, 3)
     if prim.type == "sphere":
@@ -251,12 +274,9 @@ def density(prim, light, x, *, samples: int = 0, falloff: bool = False) -> np.nd
     if not falloff:
         f = _density_at_radii(prim, radii, light, x)
     else:
-        fr = np.asarray(prim.falloff_radii, dtype=np.float64).reshape(-1)
-        nodes = np.linspace(0.0, 1.0, FALLOFF_NODES)
-        weights = np.full(FALLOFF_NODES, 1.0 / (FALLOFF_NODES - 1))
-        weights[[0, -1]] *= 0.5
-        f = sum(wt * _density_at_radii(prim, radii + u * (fr - radii), light, x)
-                for u, wt in zip(nodes, weights, strict=True))
+        fr = np.maximum(np.asarray(prim.falloff_radii, dtype=np.float64).reshape(-1), radii)
+        f = np.mean([_density_at_radii(prim, radii + u * (fr - radii), light, x)
+                     for u in falloff_nodes()], axis=0)
     return np.clip(np.nan_to_num(f, nan=0.0), 0.0, 1.0)
 
 
