@@ -231,3 +231,15 @@ def test_accuracy_table_on_two_configs():
     assert "| combine separated | physical, sum |" in text
     phys = [r for r in rows if r["model"] == "physical"][0]
     assert phys["max"] < 0.1
+
+
+def test_no_jump_where_the_segment_points_at_the_light():
+    """The cell pattern's orientation falls back to a fixed frame on the line through the light
+    parallel to pq; crossing it must not show a step (docs/method.md, "physical")."""
+    light = sphere_light([0, 0, 10], 1.5)
+    for r in (0.3, 0.05):
+        p = prim("segment", [[0, 0, 3], [0, 0, 5]], [r, r])
+        t = np.linspace(-0.5, 0.5, 2001)
+        x = np.stack([t, np.zeros_like(t), np.zeros_like(t)], axis=1)
+        f = PHYS.density(p, light, x)
+        assert np.max(np.abs(np.diff(f))) < 0.002
