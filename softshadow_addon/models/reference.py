@@ -194,7 +194,10 @@ def field(prim, y) -> np.ndarray:
     big_r = np.asarray(prim.falloff_radii, dtype=np.float64).reshape(-1)
     c = np.stack([p - y for p in pts])
     phi_half = point_phi(prim.type, c, 0.5 * big_r)
-    return wyvill(0.5 + phi_half / float(np.mean(big_r)))
+    rbar = float(np.mean(big_r))
+    if not rbar > 0:
+        return np.zeros(np.shape(phi_half))            # a zero falloff radius: no field
+    return wyvill(0.5 + phi_half / rbar)
 
 
 def _support(prim):
