@@ -21,7 +21,8 @@ Occluders:
   smallest theta_k + b_k; coverage F(delta / h) - F(far / h). The result is continuous in x
   (up to the pattern's turn where the first edge points at the light) and tends to the hard
   step as the light shrinks.
-- x inside the occluder: 1.
+- x inside the occluder: read on its surface (``models/surface.py``): the part of the light
+  behind the tangent plane there, so a primitive's own lit side stays lit.
 - Depth: the cap-cap picture assumes the occluder lies between x and the light. For a sphere
   light each ball (the sphere, or the ball a quadrature cell sees) is weighted by
   g = max(g1, g2), g1 = clip(((L_s + r_s) - (L_p - r)) / (2 (r_s + r)), 0, 1) (1 when the ball
@@ -49,6 +50,7 @@ from .. import geometry as geo
 from . import Model
 from .caps import cap_fraction, edge_fraction, one_minus_cos
 from .hull import _dot, capsule_min, cross, point_phi, triangle_line_candidates
+from .surface import surface_normals
 
 #: cells of the smooth quadrature for segments and triangles
 QUAD_POINTS = 32
@@ -257,6 +259,27 @@ def falloff_nodes(k: int = FALLOFF_NODES) -> np.ndarray:
 
 def _density_at_radii(prim, r, light, x):
     pts = np.asarray(prim.points, dtype=np.float64).reshape(-1, 3)
+    # a receiver inside the occluder is read on its surface (models/surface.py): the exact
+    # fraction of the light behind the tangent plane there, which is what the density just
+    # outside tends to (relative coordinates: nothing rounds far from the origin)
+    rel = pts - pts[0]
+    inside, normals = surface_normals(lambda y: point_phi(prim.type, rel[:, None, :] - y[None], r),
+                                      x - pts[0], float(np.max(r)))
+    f = _density_outside(prim, pts, r, light, x)
+    if np.any(inside):
+        f[inside] = half_space_density(light, x[inside], normals[inside])
+    return f
+
+
+def half_space_density(light, x, normals):
+    """Occluded fraction (N,) of the light at x (N, 3) by the half-space behind the plane
+    through x with outward unit normal ``normals``: the cap-cap fraction with a hemisphere."""
+    axis, a, omc_a, _sx, _rs = light_cap(light, x)
+    c = _angle(axis, -normals)
+    return cap_fraction(a, np.full(len(x), 0.5 * np.pi), c, omc_a, np.ones(len(x)))
+
+
+def _density_outside(prim, pts, r, light, x):
     if prim.type == "sphere":
         return np.concatenate([sphere_density(pts[0], float(r[0]), light, x[lo:lo + CHUNK])
                                for lo in range(0, len(x), CHUNK)])

@@ -39,6 +39,7 @@ from .. import geometry as geo
 from . import Model
 from .caps import one_minus_cos
 from .hull import capsule_min, point_phi, triangle_line_candidates
+from .surface import to_surface
 
 SEED = 19990611
 #: ray x sample elements per chunk (bounds memory)
@@ -165,7 +166,29 @@ def _chunks(n, per_point):
         yield slice(lo, min(n, lo + step))
 
 
+def _toward_light(light, x):
+    if light.kind == "sun":
+        return np.broadcast_to(-np.asarray(light.direction, dtype=np.float64), np.shape(x))
+    return geo.safe_normalize(np.asarray(light.center, dtype=np.float64) - x,
+                              fallback=(0.0, 0.0, 1.0))
+
+
+def _out_of_union(prims, light, xs):
+    """xs with receivers inside a primitive moved onto its surface (models/surface.py); twice
+    over the set, since leaving one primitive can enter an overlapping one."""
+    for _ in range(2):
+        for prim in prims:
+            pts = np.asarray(prim.points, dtype=np.float64).reshape(-1, 3)
+            r = np.asarray(prim.radii, dtype=np.float64).reshape(-1)
+            rel = pts - pts[0]  # relative coordinates: nothing rounds far from the origin
+            xs = pts[0] + to_surface(lambda y, rel=rel, r=r, prim=prim:
+                                     point_phi(prim.type, rel[:, None, :] - y[None], r),
+                                     xs - pts[0], float(np.max(r)), _toward_light(light, xs))
+    return xs
+
+
 def _union_chunk(prims, light, xs, u):
+    xs = _out_of_union(prims, light, xs)
     dirs, tl, w = light_samples(light, xs, u)
     blocked = np.zeros(dirs.shape[:2], dtype=bool)
     inside = np.zeros(len(xs), dtype=bool)
@@ -213,6 +236,11 @@ def _blend_field(prims, blend, y):
 
 
 def _blend_chunk(prims, light, xs, u, blend):
+    scale = max(float(np.max(p.falloff_radii)) for p in prims)
+    if scale > 0:  # receivers inside the blended surface are read on it (models/surface.py)
+        o = np.asarray(prims[0].points, dtype=np.float64).reshape(-1, 3)[0]
+        xs = o + to_surface(lambda y: ISO - _blend_field(prims, blend, y + o), xs - o, scale,
+                            _toward_light(light, xs))
     dirs, tl, w = light_samples(light, xs, u)
     lo = np.full(dirs.shape[:2], np.inf)
     hi = np.full(dirs.shape[:2], -np.inf)
@@ -240,8 +268,9 @@ def _blend_chunk(prims, light, xs, u, blend):
         best = np.argmax(vals, axis=1)
         top = vals[np.arange(len(best)), best]
         step = (a1 - a0) / MARCH_STEPS
-        left = ts[np.arange(len(best)), best] - step
-        right = left + 2.0 * step
+        centre = ts[np.arange(len(best)), best]
+        left = np.maximum(centre - step, a0)   # stay on the ray's live span: before it lies x's
+        right = np.minimum(centre + step, a1)  # own inside (a receiver read on the surface)
         gr = 0.5 * (np.sqrt(5.0) - 1.0)
         for _ in range(REFINE_STEPS):
             m1 = right - gr * (right - left)

@@ -91,12 +91,13 @@ def test_sphere_density_is_the_exact_solid_angle_fraction():
 def test_sun_sphere_and_hand_cases():
     sun = sun_light([0, 0, -1], np.radians(10))
     occ = prim("sphere", [0, 0, 3], 1.0)
-    x = np.array([[0.0, 0, 0], [0.0, 0, 3.5], [0.0, 0, 5.0], [50.0, 0, 0]])
+    x = np.array([[0.0, 0, 0], [0.0, 0, 3.5], [0.0, 0, 5.0], [50.0, 0, 0], [0.0, 0, 2.5]])
     f = PHYS.density(occ, sun, x)
     assert f[0] == 1.0          # umbra
-    assert f[1] == 1.0          # inside the occluder
+    assert f[1] == 0.0          # inside, lit side: read on the surface (models/surface.py)
     assert f[2] == 0.0          # above it: the occluder is behind x
     assert f[3] == 0.0
+    assert f[4] == 1.0          # inside, far side: the whole light is behind the tangent plane
     light = sphere_light([0, 0, 5], 0.5)
     beyond = prim("sphere", [0, 0, 10], 1.0)
     assert PHYS.density(beyond, light, [[0.0, 0, 0]])[0] == 0.0   # occluder beyond the light

@@ -92,7 +92,9 @@ def test_concentric_antumbra_and_hand_cases():
     a, b = np.arcsin(0.2), np.arcsin(0.2 / 5)
     f = REF.density(occ, light, [[0.0, 0, 0]], samples=16384)[0]
     assert f == pytest.approx((1 - np.cos(b)) / (1 - np.cos(a)), abs=2e-3)   # ~ (b / a)^2
-    assert REF.density(occ, light, [[0.0, 0, 5.1]], samples=16)[0] == 1.0       # inside
+    # inside: read on the surface (models/surface.py): lit side lit, far side umbra
+    assert REF.density(occ, light, [[0.0, 0, 5.1]], samples=16)[0] == 0.0
+    assert REF.density(occ, light, [[0.0, 0, 4.9]], samples=16)[0] == 1.0
     beyond = prim("sphere", [0, 0, 14], 1.0)
     assert REF.density(beyond, light, [[0.0, 0, 0]], samples=256)[0] == 0.0     # beyond the light
     sun = sun_light([0, 0, -1], 0.0)
