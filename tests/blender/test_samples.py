@@ -17,10 +17,10 @@ REPO = Path(__file__).resolve().parents[2]
 SAMPLES = REPO / "sample_blends"
 NAMES = ("spheres", "stick_figure", "canopy", "blends", "crowd", "hard_cases")
 # EEVEE renders headless through software GL: about 9 s per 32x24 render here (2 cores, loaded),
-# and a bake renders once plus once per light. By default the EEVEE bake runs for the default
-# sample only; SOFTSHADOW_EEVEE_ALL=1 bakes all six (about three minutes more per Blender
-# version). Cycles bakes every sample always.
-EEVEE_SAMPLES = NAMES if os.environ.get("SOFTSHADOW_EEVEE_ALL") == "1" else ("spheres",)
+# and a bake renders once plus once per light. Every sample is baked with both engines (the
+# bake issue's "done when"; about three minutes of EEVEE per Blender version);
+# SOFTSHADOW_EEVEE_QUICK=1 limits the EEVEE bakes to the default sample for quick local runs.
+EEVEE_SAMPLES = ("spheres",) if os.environ.get("SOFTSHADOW_EEVEE_QUICK") == "1" else NAMES
 
 
 @pytest.fixture(scope="module")
@@ -179,7 +179,7 @@ def test_hard_cases_are_hard(addon):
 @pytest.mark.parametrize("name", NAMES)
 def test_sample_bakes_through_the_command_line(addon, tmp_path, name, engine):
     if engine == "eevee" and name not in EEVEE_SAMPLES:
-        pytest.skip("EEVEE bake of this sample only with SOFTSHADOW_EEVEE_ALL=1")
+        pytest.skip("SOFTSHADOW_EEVEE_QUICK=1: EEVEE bakes the default sample only")
     lights = sorted(light["object"] for light in _describe(addon, _open(name))["lights"])
     out = tmp_path / "bake"
     argv = ["bake", str(SAMPLES / f"{name}.blend"), "-o", str(out), "--engine", engine,
