@@ -102,8 +102,11 @@ class _Accumulator:
         return np.clip(out, 0.0, 1.0)
 
 
-def _falloff(scene: Scene, group: str | None) -> bool:
-    return group is not None and scene.groups[group].blend in FALLOFF_BLENDS
+def _falloff(scene: Scene, group: str | None, model) -> bool:
+    """Evaluate a primitive of ``group`` with its falloff radii (paper section 5)? Only in
+    blend groups, and only for models that keep that remedy (``Model.blend_falloff``)."""
+    return (group is not None and scene.groups[group].blend in FALLOFF_BLENDS
+            and getattr(model, "blend_falloff", True))
 
 
 def _joint_sets(scene: Scene):
@@ -141,7 +144,8 @@ def _naive_light(scene, model, ml, x, samples, chunk, stats) -> np.ndarray:
         acc = _Accumulator(scene, len(xc))
         every = np.arange(len(xc))
         for prim in scene.primitives:
-            f = model.density(prim, ml, xc, samples=samples, falloff=_falloff(scene, prim.group))
+            fo = _falloff(scene, prim.group, model)
+            f = model.density(prim, ml, xc, samples=samples, falloff=fo)
             acc.add(prim.group, every, _clean(f, len(xc)))
             stats["evaluations"] += len(xc)
         out[a:a + chunk] = acc.result()
@@ -193,7 +197,8 @@ def _planned_chunk(scene, model, ml, xs, tiling, tiles, keep, balls, bound, samp
         if idx.size == 0:
             continue
         prim = scene.primitives[j]
-        f = model.density(prim, ml, xs[idx], samples=samples, falloff=_falloff(scene, prim.group))
+        fo = _falloff(scene, prim.group, model)
+        f = model.density(prim, ml, xs[idx], samples=samples, falloff=fo)
         acc.add(prim.group, idx, _clean(f, idx.size))
         report["evaluations"] += int(idx.size)
     report["early_exits"] += int(acc.done.sum())
@@ -205,7 +210,7 @@ def _planned_light(scene, light, model, ml, x, receivers, image, samples, chunk,
     ``image``: (H, W) when the points are an image's pixels in row-major order."""
     bound = planner.light_bound(light, extra_radius=_model_radius(ml))
     balls = planner.primitive_balls(scene.primitives,
-                                    [_falloff(scene, p.group) for p in scene.primitives])
+                                    [_falloff(scene, p.group, model) for p in scene.primitives])
     tiling = planner.make_tiling(x, receivers, image)
     chunks = planner.chunk_ranges(tiling, chunk)
     chunk_keep = planner.cull_chunks(tiling, chunks, balls[0], balls[1], bound)

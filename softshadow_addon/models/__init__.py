@@ -29,13 +29,16 @@ class Model:
 
     ``density_fn(prim, light, x, *, samples, falloff)`` and, for joint models,
     ``joint_fn(prims, light, x, *, samples, blend)`` do the work; ``description`` is one line
-    for command-line help.
+    for command-line help. ``blend_falloff``: evaluate inside "sum"/"smooth" blend groups with
+    ``falloff=True`` (the paper's section-5 remedy); False where that measured worse.
     """
 
     def __init__(self, name: str, density_fn: DensityFn, *, joint: bool = False,
-                 joint_fn: DensityFn | None = None, description: str = ""):
+                 joint_fn: DensityFn | None = None, description: str = "",
+                 blend_falloff: bool = True):
         self.name = name
         self.joint = bool(joint)
+        self.blend_falloff = bool(blend_falloff)
         self.description = description
         self._density_fn = density_fn
         self._joint_fn = joint_fn

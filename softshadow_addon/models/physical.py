@@ -303,6 +303,8 @@ def density(prim, light, x, *, samples: int = 0, falloff: bool = False) -> np.nd
     return np.clip(np.nan_to_num(f, nan=0.0), 0.0, 1.0)
 
 
-MODEL = Model("physical", density,
+# blend_falloff=False: inside blend groups the section-5 halo measured 2.5x worse against the
+# marched soft-object isosurface than the primitives' own radii (docs/method.md)
+MODEL = Model("physical", density, blend_falloff=False,
               description="occluded solid-angle fraction: exact for spheres, smooth quadrature "
                           "for segments and triangles")
