@@ -23,7 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import compose, planner
-from .types import Light, Scene
+from .types import MAX_MAGNITUDE, Light, Scene
 
 DEFAULT_MODEL = "physical"  # the model docs/method.md recommends
 DEFAULT_CHUNK = 65536  # points per chunk: bounds the memory of the models' temporaries
@@ -235,7 +235,9 @@ def evaluate_detailed(scene: Scene, points, *, model=DEFAULT_MODEL, samples: int
 
     ``points``: (N, 3) or (H, W, 3) world positions, any real dtype (float32 is converted to
     float64). ``model``: a name of ``models.MODELS`` or a model object. ``samples``: light
-    samples of sampling models. ``chunk``: points per chunk (memory bound).
+    samples of sampling models. ``chunk``: points per chunk (memory bound). Points with a
+    non-finite coordinate, or one beyond +-MAX_MAGNITUDE (1e12), get 0 and are counted as
+    ``non_finite``.
     """
     if isinstance(samples, bool) or not isinstance(samples, (int, np.integer)) or samples < 1:
         raise ValueError(f"samples: must be an integer >= 1, got {samples!r}")
@@ -244,7 +246,9 @@ def evaluate_detailed(scene: Scene, points, *, model=DEFAULT_MODEL, samples: int
     x, lead, image = _as_points(points)
     model_obj = resolve_model(model)
     name = model if isinstance(model, str) else getattr(model_obj, "name", type(model_obj).__name__)
-    finite = np.isfinite(x[:, 0]) & np.isfinite(x[:, 1]) & np.isfinite(x[:, 2])
+    # a point beyond MAX_MAGNITUDE is as unusable as a non-finite one (its squares overflow)
+    with np.errstate(invalid="ignore"):
+        finite = np.all(np.abs(x) <= MAX_MAGNITUDE, axis=1)
     non_finite = len(x) - int(np.count_nonzero(finite))
     if non_finite:
         x = np.where(finite[:, None], x, 0.0)

@@ -22,6 +22,7 @@ from .types import (
     BLEND_MODES,
     COMBINES,
     LIGHT_TYPES,
+    MAX_MAGNITUDE,
     PRIMITIVE_TYPES,
     Group,
     Light,
@@ -70,6 +71,8 @@ def _number(value, path: str) -> float:
     out = float(value)
     if not math.isfinite(out):
         raise _fail(path, "must be finite", value)
+    if abs(out) > MAX_MAGNITUDE:
+        raise _fail(path, f"must be within +-{MAX_MAGNITUDE:g}", value)
     return out
 
 

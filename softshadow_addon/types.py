@@ -13,6 +13,11 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+#: largest magnitude of a coordinate, radius or other number the engine takes (world units):
+#: beyond it squares and products of positions would overflow float64 in the models; the scene
+#: reader refuses such numbers and ``evaluate`` treats such points like non-finite ones (0)
+MAX_MAGNITUDE = 1e12
+
 LIGHT_TYPES = ("sphere", "sun", "spot", "area")
 PRIMITIVE_TYPES = ("sphere", "segment", "triangle")
 BLEND_MODES = ("sum", "smooth", "union")
