@@ -237,14 +237,19 @@ class SOFTSHADOW_PT_view3d(bpy.types.Panel):
         draw_actions(layout)
 
 
-class SOFTSHADOW_PT_view3d_active(bpy.types.Panel):
-    """The active object's primitive settings, or the active light's"""
+class _SidebarChild:
+    """What the sidebar's sub-panels share: the Soft Shadows tab, under its main panel."""
 
-    bl_label = "Active Object"
     bl_space_type = "VIEW_3D"
     bl_region_type = "UI"
     bl_category = CATEGORY
     bl_parent_id = "SOFTSHADOW_PT_view3d"
+
+
+class SOFTSHADOW_PT_view3d_active(_SidebarChild, bpy.types.Panel):
+    """The active object's primitive settings, or the active light's"""
+
+    bl_label = "Active Object"
 
     @classmethod
     def poll(cls, context):
@@ -259,14 +264,10 @@ class SOFTSHADOW_PT_view3d_active(bpy.types.Panel):
             draw_object_settings(self.layout, obj)
 
 
-class SOFTSHADOW_PT_view3d_groups(bpy.types.Panel):
+class SOFTSHADOW_PT_view3d_groups(_SidebarChild, bpy.types.Panel):
     """Blend-group settings (how each group's densities combine)"""
 
     bl_label = "Blend Groups"
-    bl_space_type = "VIEW_3D"
-    bl_region_type = "UI"
-    bl_category = CATEGORY
-    bl_parent_id = "SOFTSHADOW_PT_view3d"
     bl_options = {"DEFAULT_CLOSED"}
 
     def draw(self, context):
@@ -278,14 +279,10 @@ class SOFTSHADOW_PT_view3d_groups(bpy.types.Panel):
         col.operator("softshadow.group_remove", text="", icon="REMOVE")
 
 
-class SOFTSHADOW_PT_view3d_geometry(bpy.types.Panel):
+class SOFTSHADOW_PT_view3d_geometry(_SidebarChild, bpy.types.Panel):
     """Generated geometry for Cycles comparison renders"""
 
     bl_label = "Geometry"
-    bl_space_type = "VIEW_3D"
-    bl_region_type = "UI"
-    bl_category = CATEGORY
-    bl_parent_id = "SOFTSHADOW_PT_view3d"
     bl_options = {"DEFAULT_CLOSED"}
 
     def draw(self, context):
@@ -296,14 +293,10 @@ class SOFTSHADOW_PT_view3d_geometry(bpy.types.Panel):
         row.operator("softshadow.remove_geometry", icon="TRASH")
 
 
-class SOFTSHADOW_PT_view3d_settings(bpy.types.Panel):
+class SOFTSHADOW_PT_view3d_settings(_SidebarChild, bpy.types.Panel):
     """Model, samples, engine and output of the bake"""
 
     bl_label = "Settings"
-    bl_space_type = "VIEW_3D"
-    bl_region_type = "UI"
-    bl_category = CATEGORY
-    bl_parent_id = "SOFTSHADOW_PT_view3d"
     bl_options = {"DEFAULT_CLOSED"}
 
     def draw(self, context):
