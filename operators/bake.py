@@ -363,12 +363,9 @@ def _evaluate(desc, points, model, samples):
     """(L, N) densities and the engine's report for world points (N, 3)."""
     from .. import softshadow_addon as engine
 
-    scene = engine.parse_scene(desc)
-    if hasattr(engine, "evaluate_detailed"):
-        result = engine.evaluate_detailed(scene, points, model=model, samples=samples)
-        return np.asarray(result.densities), dict(result.stats)
-    dens = engine.evaluate(scene, points, model=model, samples=samples)
-    return np.asarray(dens), {}
+    result = engine.evaluate_detailed(engine.parse_scene(desc), points, model=model,
+                                      samples=samples)
+    return np.asarray(result.densities), dict(result.stats)
 
 
 def _light_objects(scene, desc):
