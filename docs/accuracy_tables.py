@@ -5,7 +5,8 @@
 For each ``out/accuracy/<sample>/compare.json`` (made by ``./softshadow compare``, see
 docs/accuracy.md): copies side_by_side.png, accuracy_vs_time.png and two heatmaps to
 ``docs/img/accuracy_<sample>_*.png`` and prints a Markdown section with the run's settings, its
-reference noise, the table of rows and the equal-error time ratios. Nothing is typed in by hand.
+reference noise, the table of rows and the equal-error time ratios (shadow RMSE; whole-frame
+image RMSE). Nothing is typed in by hand.
 """
 
 import importlib.util
@@ -46,7 +47,7 @@ def section(run_dir: Path) -> str:
              f"receivers, {n['penumbra_rms']:.4f} in penumbrae. Blender {data['blender']}, "
              f"{data['cpus']} CPU threads.", "", report.markdown_table(rows), ""]
     for key, what in (("shadow_rmse", "shadow RMSE"),
-                      ("image_rmse_receivers", "image RMSE on receivers")):
+                      ("image_rmse", "whole-frame image RMSE")):
         ratios = report.equal_error_ratios(rows, key)
         if not ratios:
             continue
