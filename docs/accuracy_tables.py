@@ -51,16 +51,9 @@ def section(run_dir: Path) -> str:
         ratios = report.equal_error_ratios(rows, key)
         if not ratios:
             continue
-        lines += [f"Equal {what} (Cycles time interpolated log-log along its curve):", "",
-                  f"| bake | {what} | total s | Cycles s at that error | Cycles / bake |",
-                  "| --- | --- | --- | --- | --- |"]
-        for q in ratios:
-            cs = "-" if q["cycles_seconds"] is None else f"{q['cycles_seconds']:.2f}"
-            ratio = ((q["note"] or "-") if q["time_ratio"] is None
-                     else f"{q['time_ratio']:.2f}x")
-            lines.append(f"| {q['setting']} | {q['error']:.4f} | {q['bake_seconds']:.2f} | "
-                         f"{cs} | {ratio} |")
-        lines.append("")
+        lines += [f"Equal {what} (Cycles time interpolated log-log along its curve):", ""]
+        lines += report.ratio_table(ratios, ("bake", what, "total s", "Cycles s at that error",
+                                             "Cycles / bake"), digits=2)
     lines += [f"![{name}: side by side](img/accuracy_{name}_side.png)", "",
               f"![{name}: shadow RMSE against seconds](img/accuracy_{name}_time.png)", ""]
     if "heat_cycles" in pics:

@@ -524,6 +524,18 @@ def equal_error_ratios(rows, key: str = "shadow_rmse") -> list[dict]:
     return out
 
 
+
+def ratio_table(ratios, header, *, digits=3) -> list[str]:
+    """Markdown lines (ending with a blank) of an equal-error table: ``ratios`` from
+    ``equal_error_ratios``, ``header`` its five column titles, seconds to ``digits`` places."""
+    lines = ["| " + " | ".join(header) + " |", "| --- | --- | --- | --- | --- |"]
+    for q in ratios:
+        cs = "-" if q["cycles_seconds"] is None else f"{q['cycles_seconds']:.{digits}f}"
+        ratio = (q["note"] or "-") if q["time_ratio"] is None else f"{q['time_ratio']:.2f}x"
+        lines.append(f"| {q['setting']} | {q['error']:.4f} | {q['bake_seconds']:.{digits}f} | "
+                     f"{cs} | {ratio} |")
+    return lines + [""]
+
 def write_report(out_dir, meta: dict, rows, images: dict) -> Path:
     """Write ``DIR/report.md``: what was measured, the table, equal-error time ratios and the
     pictures (``images``: caption -> path relative to DIR). Returns the path."""
@@ -543,16 +555,9 @@ def write_report(out_dir, meta: dict, rows, images: dict) -> Path:
               "`bake s` the density evaluation alone.", "", markdown_table(rows), ""]
     ratios = equal_error_ratios(rows)
     if ratios:
-        lines += ["## Equal shadow error: Cycles time against bake time", "",
-                  "| bake | shadow RMSE | bake s | Cycles s at that error | ratio |",
-                  "| --- | --- | --- | --- | --- |"]
-        for q in ratios:
-            cs = "-" if q["cycles_seconds"] is None else f"{q['cycles_seconds']:.3f}"
-            ratio = ((q["note"] or "-") if q["time_ratio"] is None
-                     else f"{q['time_ratio']:.2f}x")
-            lines.append(f"| {q['setting']} | {q['error']:.4f} | {q['bake_seconds']:.3f} | "
-                         f"{cs} | {ratio} |")
-        lines.append("")
+        lines += ["## Equal shadow error: Cycles time against bake time", ""]
+        lines += ratio_table(ratios, ("bake", "shadow RMSE", "bake s", "Cycles s at that error",
+                                      "ratio"), digits=3)
     for caption, rel in images.items():
         lines += [f"### {caption}", "", f"![{caption}]({rel})", ""]
     path = out_dir / "report.md"
