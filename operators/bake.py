@@ -446,6 +446,12 @@ def _render_step(scene, options, desc, lights, work, view_layer):
             files = render.render_passes(scene, work / f"light{i}", [render.IMAGE],
                                          view_layer=view_layer)
             contrib[i] = files["image"]
+        if _has_emission(scene):  # emission is in every light-alone render: take it out once
+            for other in all_lights:
+                other.hide_render = True
+            files = render.render_passes(scene, work / "emission", [render.IMAGE],
+                                         view_layer=view_layer)
+            contrib = _minus_emission(scene, work / "net", contrib, render.read_exr(files["image"]))
         for other in all_lights:
             other.hide_render = False
         scene.world = world
@@ -462,6 +468,49 @@ def _render_step(scene, options, desc, lights, work, view_layer):
         _set_samples(scene, options, options["render_samples"])
         k = aa
     return main, contrib, pos_files, k
+
+
+#: node types that emit, with their (strength, colour) input names; a linked input counts as
+#: emitting (its value is unknown here)
+EMITTERS = {"EMISSION": ("Strength", "Color"),
+            "BSDF_PRINCIPLED": ("Emission Strength", "Emission Color")}
+
+
+def _emits(node) -> bool:
+    strength, colour = (node.inputs.get(name) for name in EMITTERS[node.type])
+    if strength is None or colour is None:
+        return False
+    if strength.is_linked or colour.is_linked:
+        return True
+    return strength.default_value > 0 and max(colour.default_value[:3]) > 0
+
+
+def _has_emission(scene) -> bool:
+    """Does a rendered object's material emit light? (EEVEE bakes then render the emission
+    alone once and subtract it from each light's render, so baked shadows leave it alone.)"""
+    for obj in scene.objects:
+        if obj.hide_render or not hasattr(obj, "material_slots"):
+            continue
+        for slot in obj.material_slots:
+            mat = slot.material
+            # (use_nodes is not read: 5.0 deprecates it; a tree that is off only costs a render)
+            if mat is None or mat.node_tree is None:
+                continue
+            if any(n.type in EMITTERS and _emits(n) for n in mat.node_tree.nodes):
+                return True
+    return False
+
+
+def _minus_emission(scene, work, contrib, emission):
+    """Each light-alone render (EXR paths by light index) minus the emission-only render, as new
+    EXRs in ``work``: what each light itself contributes. Alpha is kept."""
+    arrays = {}
+    for i, path in contrib.items():
+        arr = render.read_exr(path).astype(np.float32)
+        arr[..., :3] = np.maximum(arr[..., :3] - emission[..., :3], 0.0)
+        arrays[f"net{i}"] = arr
+    written = render.write_exrs(scene, work, arrays)
+    return {i: written[f"net{i}"] for i in contrib}
 
 
 def _casters_to_hide(scene):

@@ -488,3 +488,50 @@ def test_a_view_of_only_sky_bakes_zero_density(mods, scene, tmp_path):
     assert not dens.any()
     comp = render.read_exr(tmp_path / entry["composite"]["exr"])
     assert np.array_equal(comp[..., :3], render.read_exr(tmp_path / entry["combined"])[..., :3])
+
+
+def _emissive_patch(scene):
+    """A small self-lit quad on the floor inside the ball's shadow (Emission shader, white, 2)."""
+    mesh = bpy.data.meshes.new("Patch")
+    mesh.from_pydata([(-0.6, -0.6, 0.005), (0.3, -0.6, 0.005), (0.3, 0.3, 0.005),
+                      (-0.6, 0.3, 0.005)], [], [(0, 1, 2, 3)])
+    mat = bpy.data.materials.new("Glow")
+    mat.use_nodes = True
+    nodes = mat.node_tree.nodes
+    for n in list(nodes):
+        if n.type != "OUTPUT_MATERIAL":
+            nodes.remove(n)
+    emit = nodes.new("ShaderNodeEmission")
+    emit.inputs["Strength"].default_value = 2.0
+    out = next(n for n in nodes if n.type == "OUTPUT_MATERIAL")
+    mat.node_tree.links.new(emit.outputs["Emission"], out.inputs["Surface"])
+    mesh.materials.append(mat)
+    obj = bpy.data.objects.new("Patch", mesh)
+    scene.collection.objects.link(obj)
+    return obj
+
+
+def test_eevee_bake_leaves_emission_out_of_the_shadowed_light(mods, scene, tmp_path):
+    """EEVEE has no light groups: each light's render alone also holds every emissive surface.
+    The bake takes that emission out, so a baked shadow darkens only the light."""
+    bake, render, _, _, _ = mods
+    scene = sb.one_light_scene(16, 12)
+    assert not bake._has_emission(scene)
+    _emissive_patch(scene)
+    assert bake._has_emission(scene)
+    manifest = bake.bake_scene(scene, tmp_path, engine="EEVEE", model=MODEL,
+                               resolution=(16, 12), render_samples=1)
+    entry = manifest["frames"][0]
+    light = entry["lights"]["Lamp"]
+    combined, contrib, comp = (render.read_exr(tmp_path / p)[..., :3].astype(np.float64)
+                               for p in (entry["combined"], light["contribution"],
+                                         entry["composite"]["exr"]))
+    dens = render.read_exr(tmp_path / light["shadow_density"])[..., 0]
+    emission = combined - contrib                  # what stays when the lamp is gone
+    glowing = emission.mean(axis=-1) > 0.5         # the patch's pixels
+    assert glowing.any() and (glowing & (dens > 0.5)).any()
+    # the lamp's own share on the patch is small next to the patch's glow ...
+    assert contrib[glowing].mean() < 0.5 * emission[glowing].mean()
+    # ... and the composite keeps the glow where the patch is in the primitive's shadow
+    shade = glowing & (dens > 0.5)
+    assert np.all(comp[shade] >= emission[shade] - 1e-3)
