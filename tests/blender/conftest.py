@@ -17,6 +17,7 @@ run), and hangs for good on 4.5.15 while it is still registered; 5.0.1 exits nor
 processes that import bpy should end with ``os._exit`` too.
 """
 
+import importlib.util
 import os
 import shutil
 import sys
@@ -73,3 +74,13 @@ def pytest_unconfigure(config):
     sys.stdout.flush()
     sys.stderr.flush()
     os._exit(status)
+
+
+@pytest.fixture(scope="module")
+def make_samples():
+    """The sample generator (sample_blends/make_samples.py) imported as a module."""
+    path = REPO / "sample_blends" / "make_samples.py"
+    spec = importlib.util.spec_from_file_location("make_samples", path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module

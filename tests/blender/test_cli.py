@@ -6,7 +6,6 @@ must change nothing: the .blend is byte-for-byte the same and the output folder 
 """
 
 import hashlib
-import importlib.util
 import json
 import os
 from pathlib import Path
@@ -17,13 +16,6 @@ import pytest
 REPO = Path(__file__).resolve().parents[2]
 SAMPLES = REPO / "sample_blends"
 
-
-@pytest.fixture(scope="module")
-def make_samples():
-    spec = importlib.util.spec_from_file_location("make_samples", SAMPLES / "make_samples.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
 
 
 @pytest.fixture

@@ -3,7 +3,6 @@ generator says, are what the generator makes, and bake end to end through the co
 with Cycles and with EEVEE at a tiny resolution.
 """
 
-import importlib.util
 import json
 import math
 import os
@@ -22,13 +21,6 @@ NAMES = ("spheres", "stick_figure", "canopy", "blends", "crowd", "hard_cases")
 # SOFTSHADOW_EEVEE_QUICK=1 limits the EEVEE bakes to the default sample for quick local runs.
 EEVEE_SAMPLES = ("spheres",) if os.environ.get("SOFTSHADOW_EEVEE_QUICK") == "1" else NAMES
 
-
-@pytest.fixture(scope="module")
-def make_samples():
-    spec = importlib.util.spec_from_file_location("make_samples", SAMPLES / "make_samples.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
 
 
 def _open(name):
