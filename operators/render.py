@@ -23,7 +23,7 @@ from pathlib import Path
 import bpy
 import numpy as np
 
-from . import compat, filecheck
+from . import compat, files
 
 # (file name, File Output kind, Render Layers socket)
 POSITION = ("position", "VECTOR", "Position")
@@ -37,13 +37,35 @@ def light_pass(file_name: str, lightgroup: str):
     return (file_name, "RGBA", f"Combined_{lightgroup}")
 
 
+def effective_resolution(scene) -> tuple[int, int]:
+    """The size in pixels (width, height) that ``scene`` renders at: its resolution after its
+    percentage, rounded down as Blender does (may be 0 for a tiny percentage)."""
+    r = scene.render
+    return (r.resolution_x * r.resolution_percentage // 100,
+            r.resolution_y * r.resolution_percentage // 100)
+
+
+def add_light_groups(view_layer, lights, prefix: str) -> list[str]:
+    """Put each light object of ``lights`` alone in a Cycles light group ``<prefix><i>`` of
+    ``view_layer`` (made when missing); returns the group names in order (their passes:
+    ``light_pass``). The caller restores ``obj.lightgroup`` and removes the groups."""
+    names = []
+    for i, obj in enumerate(lights):
+        name = f"{prefix}{i}"
+        if view_layer.lightgroups.get(name) is None:
+            view_layer.lightgroups.add(name=name)
+        obj.lightgroup = name
+        names.append(name)
+    return names
+
+
 def read_exr(path) -> np.ndarray:
     """Pixels of an image file as (H, W, 4) float32, row 0 at the bottom, no colour transform.
 
     The image datablock is removed again. Raises OSError naming the file when it has no pixels.
     """
     path = str(path)
-    filecheck.check_complete(path)  # bpy 5.0 crashes loading a truncated EXR (full disk)
+    files.check_complete(path)  # bpy 5.0 crashes loading a truncated EXR (full disk)
     image = bpy.data.images.load(path, check_existing=False)
     try:
         image.colorspace_settings.is_data = True

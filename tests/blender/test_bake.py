@@ -243,7 +243,7 @@ def test_too_large_a_bake_is_refused_with_the_limit(mods, scene, tmp_path):
     bake, _, _, _, _ = mods
     scene = sb.one_light_scene(16, 12)
     with pytest.raises(bake.BakeInputError, match=str(bake.MAX_POINTS)):
-        bake.bake_scene(scene, tmp_path, resolution=(20000, 20000), aa=8)
+        bake.bake_scene(scene, tmp_path, resolution=(20000, 20000), aa=bake.MAX_AA)
 
 
 def test_no_camera_no_light_and_unwritable_folder_are_refused(mods, scene, tmp_path):
@@ -516,9 +516,9 @@ def test_eevee_bake_leaves_emission_out_of_the_shadowed_light(mods, scene, tmp_p
     The bake takes that emission out, so a baked shadow darkens only the light."""
     bake, render, _, _, _ = mods
     scene = sb.one_light_scene(16, 12)
-    assert not bake._has_emission(scene)
+    assert not bake.has_emission(scene)
     _emissive_patch(scene)
-    assert bake._has_emission(scene)
+    assert bake.has_emission(scene)
     manifest = bake.bake_scene(scene, tmp_path, engine="EEVEE", model=MODEL,
                                resolution=(16, 12), render_samples=1)
     entry = manifest["frames"][0]

@@ -114,7 +114,7 @@ def test_missing_or_unknown_arguments(cli, capsys, argv, needle):
 
 
 def test_other_modules_add_subcommands_through_the_hook(cli, addon, capsys):
-    for module_name in cli.HOOK_MODULES:
+    for module_name in cli.COMMAND_MODULES:
         module = getattr(addon.operators, module_name, None)
         for name in getattr(module, "CLI_COMMANDS", {}):
             assert cli.main([name, "--help"]) == 0
@@ -519,14 +519,16 @@ def test_resume_with_other_settings_bakes_again(cli, tmp_path, capsys):
 
 def test_interrupt_mid_range_exits_130_and_keeps_finished_frames(cli, tmp_path, capsys,
                                                                  monkeypatch):
-    real = cli._print_progress
+    from softshadow.operators import cli_commands
+
+    real = cli_commands._print_progress
 
     def interrupt_at_frame_2(fraction, text):
         real(fraction, text)
         if text.startswith("frame 2: evaluate"):
             raise KeyboardInterrupt
 
-    monkeypatch.setattr(cli, "_print_progress", interrupt_at_frame_2)
+    monkeypatch.setattr(cli_commands, "_print_progress", interrupt_at_frame_2)
     out = tmp_path / "bake"
     argv = ["bake", str(SAMPLES / "spheres.blend"), "-o", str(out), *TINY, "--frames", "1-3"]
     assert cli.main(argv) == 130

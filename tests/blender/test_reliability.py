@@ -42,9 +42,9 @@ def happened(request, record_testsuite_property):
 
 @pytest.fixture
 def mods(addon):
-    from softshadow.operators import bake, cli, export, filecheck, render
+    from softshadow.operators import bake, cli, export, files, render
 
-    return bake, export, render, cli, filecheck
+    return bake, export, render, cli, files
 
 
 def _digest(path):
@@ -137,8 +137,8 @@ BAD_INPUT = [
      ["resolution", "0x0"]),
     ("samples_zero", None, {"samples": 0}, ["samples", "got 0"]),
     ("frames_reversed", None, {"frames": (5, 2)}, ["frames", "5", "2"]),
-    ("too_large_for_memory", None, {"resolution": (20000, 20000), "aa": 8},
-     ["25600000000", "limit of 64000000"]),
+    ("too_large_for_memory", None, {"resolution": (20000, 20000), "aa": 4},
+     ["6400000000", "limit of 64000000"]),
 ]
 BAD_FOLDERS = [
     ("folder_is_a_file", lambda tmp: tmp / "a_file" / "out", ["a_file", "cannot be written"]),
@@ -254,7 +254,7 @@ def test_full_disk_in_a_frame_keeps_it_from_being_done(mods, scene, tmp_path, ha
     Blender's image writers only print an error and leave truncated files; the frame must fail
     (not be listed done), no truncated file may get a final name, frame 1 stays, and --resume
     bakes frame 2."""
-    bake, _export, _render, _cli, filecheck = mods
+    bake, _export, _render, _cli, files = mods
     scene = sb.one_light_scene(32, 24)
     before = bake.state_signature(scene)
     out = tmp_path / "out"
@@ -278,7 +278,7 @@ def test_full_disk_in_a_frame_keeps_it_from_being_done(mods, scene, tmp_path, ha
     assert not [p for p in _finals(out) if "_0002" in p]
     assert not [p for p in os.listdir(out) if p.startswith(".")]
     for name in _finals(out):
-        filecheck.check_complete(out / name)     # frame 1's files are whole
+        files.check_complete(out / name)     # frame 1's files are whole
     manifest = bake.bake_scene(scene, out, resume=True, **opts)
     assert [e["status"] for e in manifest["frames"]] == ["done", "done"]
     error = str(info.value).replace(str(out), "DIR")
@@ -308,34 +308,34 @@ def test_full_disk_while_writing_bake_json_leaves_no_temporary(mods, scene, tmp_
 
 def test_filecheck_refuses_every_truncation_of_blender_written_images(mods, scene, tmp_path,
                                                                       happened):
-    bake, _export, render, _cli, filecheck = mods
+    bake, _export, render, _cli, files = mods
     scene = sb.one_light_scene(32, 24)
     manifest = bake.bake_scene(scene, tmp_path / "out", **{**TINY, "resolution": (32, 24)})
     entry = manifest["frames"][0]
-    files = [entry["composite"]["exr"], entry["composite"]["png"], entry["position"]]
-    files += [light["shadow_density"] for light in entry["lights"].values()]
+    names = [entry["composite"]["exr"], entry["composite"]["png"], entry["position"]]
+    names += [light["shadow_density"] for light in entry["lights"].values()]
     refused = 0
-    for rel in files:
+    for rel in names:
         path = tmp_path / "out" / rel
-        filecheck.check_complete(path)
+        files.check_complete(path)
         data = path.read_bytes()
         cut = tmp_path / f"cut{path.suffix}"
         for n in range(0, len(data), max(1, len(data) // 97)):
             cut.write_bytes(data[:n])
-            with pytest.raises(filecheck.IncompleteFile):
-                filecheck.check_complete(cut)
+            with pytest.raises(files.IncompleteFile):
+                files.check_complete(cut)
             refused += 1
         if path.suffix == ".png":        # one flipped bit in the pixel data: a wrong CRC
             flipped = bytearray(data)
             flipped[len(data) // 2] ^= 0x10
             cut.write_bytes(bytes(flipped))
-            with pytest.raises(filecheck.IncompleteFile, match="CRC"):
-                filecheck.check_complete(cut)
+            with pytest.raises(files.IncompleteFile, match="CRC"):
+                files.check_complete(cut)
             refused += 1
-        with pytest.raises(filecheck.IncompleteFile):   # read_exr refuses it before bpy does
+        with pytest.raises(files.IncompleteFile):   # read_exr refuses it before bpy does
             cut.write_bytes(data[: len(data) // 2])
             render.read_exr(cut)
-    happened(f"{len(files)} complete files accepted, {refused} truncated or "
+    happened(f"{len(names)} complete files accepted, {refused} truncated or "
                                 "damaged copies refused")
 
 
@@ -360,7 +360,7 @@ def test_resume_over_a_damaged_bake_json_bakes_again(mods, scene, tmp_path, happ
 # ------------------------------------------------------------------------------ end to end
 
 def test_hard_cases_sample_bakes_end_to_end(mods, tmp_path, capsys, happened):
-    bake, _export, render, cli, filecheck = mods
+    bake, _export, render, cli, files = mods
     blend = SAMPLES / "hard_cases.blend"
     before = _digest(blend)
     out = tmp_path / "bake"
@@ -372,7 +372,7 @@ def test_hard_cases_sample_bakes_end_to_end(mods, tmp_path, capsys, happened):
     (entry,) = manifest["frames"]
     assert entry["status"] == "done" and entry["lights"]
     for name in _finals(out):
-        filecheck.check_complete(out / name)
+        files.check_complete(out / name)
     shadowed = []
     for light, files in entry["lights"].items():
         dens = render.read_exr(out / files["shadow_density"])[..., 0]
@@ -394,7 +394,7 @@ def test_killed_batch_through_the_launcher_leaves_nothing_half_written(mods, tmp
     import subprocess
     import time
 
-    bake, _export, _render, _cli, filecheck = mods
+    bake, _export, _render, _cli, files = mods
     out = tmp_path / "farm"
     argv = [str(REPO / "softshadow"), "bake", str(SAMPLES / "spheres.blend"), "-o", str(out),
             "--engine", "cycles", "--resolution", "16x12", "--samples", "4",
@@ -426,7 +426,7 @@ def test_killed_batch_through_the_launcher_leaves_nothing_half_written(mods, tmp
     assert [(e["frame"], e["status"]) for e in manifest["frames"]] == [(1, "done")]
     assert not [p for p in _finals(out) if "_0002" in p or "_0003" in p]
     for name in _finals(out):
-        filecheck.check_complete(out / name)
+        files.check_complete(out / name)
     dead = [p for p in os.listdir(out) if p.startswith(".")]
     res = subprocess.run([*argv, "--resume"], capture_output=True, text=True, env=env,
                          timeout=600)

@@ -1,9 +1,17 @@
-"""Is an image file complete? Structure checks of OpenEXR and PNG files (standard library only).
+"""Files of the output folder: is the folder usable, is an image file complete (no bpy here).
 
-Why: on a full disk Blender's image writers (File Output nodes) print an error and carry on,
-leaving a truncated file with no Python exception; and bpy 5.0 crashes (segfault) loading a
-truncated multi-chunk EXR. So files are checked here, without bpy, before they are read back
-or renamed into their final names.
+**Output folder and file checks.** ``check_output_dir(path, make=...)`` proves a folder can be
+written by writing for real (a temporary file or folder, removed at once: permission bits say
+nothing for root or on read-only mounts) and returns its absolute path; ``check_output_file``
+does the same for a file's folder. Both raise ``OutputPathError`` (a ValueError) whose message
+names the folder or file and why (``output folder DIR: cannot be written (...)``); callers turn
+it into their own error type. Atomic writes are ``softshadow_addon.atomic``'s (one owner for the
+engine and the extension).
+
+**File completeness.** Why: on a full disk Blender's image writers (File Output nodes) print an
+error and carry on, leaving a truncated file with no Python exception; and bpy 5.0 crashes
+(segfault) loading a truncated multi-chunk EXR. So files are checked here, without bpy, before
+they are read back or renamed into their final names.
 
 ``check_complete(path)`` returns None for a complete file and raises ``IncompleteFile`` (an
 OSError) naming the file and what is missing otherwise. What is checked:
@@ -22,15 +30,85 @@ from __future__ import annotations
 import mmap
 import os
 import struct
+import tempfile
 import zlib
 from pathlib import Path
+
+from ..softshadow_addon.atomic import TMP_PREFIX
 
 EXR_MAGIC = b"\x76\x2f\x31\x01"
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 # OpenEXR compression code -> scan lines per chunk (OpenEXR file layout documentation).
 EXR_LINES_PER_CHUNK = {0: 1, 1: 1, 2: 1, 3: 16, 4: 32, 5: 16, 6: 32, 7: 32, 8: 32, 9: 256}
 EXR_TILED, EXR_LONG_NAMES, EXR_DEEP, EXR_MULTIPART = 0x200, 0x400, 0x800, 0x1000
+PROBE_PREFIX = f"{TMP_PREFIX}probe-"  # the write probe's temporary name (removed at once)
 
+
+# ------------------------------------------------------------------------ output folder
+
+class OutputPathError(ValueError):
+    """An output folder or file that cannot be used; the message names it and why."""
+
+
+def _probe(folder: Path, *, as_folder: bool = False) -> None:
+    """Write a temporary file (or make a folder) in ``folder`` and remove it; OSError if not."""
+    if as_folder:
+        os.rmdir(tempfile.mkdtemp(prefix=PROBE_PREFIX, dir=folder))
+        return
+    fd, probe = tempfile.mkstemp(prefix=PROBE_PREFIX, dir=folder)
+    os.close(fd)
+    os.remove(probe)
+
+
+def check_output_dir(path, *, make: bool = False) -> Path:
+    """The absolute path of an output folder that can be written; OutputPathError otherwise.
+
+    ``make=True`` (the bake): the folder and its parents are made now, then written to; any
+    failure reads ``output folder DIR: cannot be written (reason)``. ``make=False`` (the command
+    line, before a .blend is opened): nothing is left behind; a folder that does not exist yet
+    must be makeable in its nearest existing parent (``... cannot be made in PARENT: reason``;
+    ``... is a file``; ``... cannot be made: PARENT is a file``).
+    """
+    path = Path(path).expanduser().absolute()
+    if make:
+        try:
+            path.mkdir(parents=True, exist_ok=True)
+            _probe(path)
+        except OSError as exc:
+            raise OutputPathError(f"output folder {path}: cannot be written "
+                                  f"({exc.strerror or exc})") from None
+        return path
+    if path.exists() and not path.is_dir():
+        raise OutputPathError(f"output folder {path}: is a file")
+    existing = path
+    while not existing.exists():
+        existing = existing.parent
+    if not existing.is_dir():
+        raise OutputPathError(f"output folder {path}: cannot be made: {existing} is a file")
+    try:
+        _probe(existing, as_folder=existing != path)
+    except OSError as exc:
+        verb = "cannot be written" if existing == path else f"cannot be made in {existing}"
+        raise OutputPathError(f"output folder {path}: {verb}: {exc.strerror or exc}") from None
+    return path
+
+
+def check_output_file(path) -> Path:
+    """A file path whose folder exists (or can be made) and can be written; OutputPathError
+    (``output file FILE: ...``) otherwise. Nothing is made."""
+    path = Path(path).expanduser().absolute()
+    if path.is_dir():
+        raise OutputPathError(f"output file {path}: is a folder")
+    if path.exists() and not path.is_file():  # a device or a pipe: never rename over it
+        raise OutputPathError(f"output file {path}: is not a regular file")
+    try:
+        check_output_dir(path.parent)
+    except OutputPathError as exc:
+        raise OutputPathError(f"output file {path}: {exc}") from None
+    return path
+
+
+# ----------------------------------------------------------------------- file completeness
 
 class IncompleteFile(OSError):
     """A file that is truncated or damaged; the message names it and what is wrong."""

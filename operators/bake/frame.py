@@ -1,0 +1,166 @@
+"""One frame of a bake: render the passes, evaluate the densities, composite, name the files.
+
+``bake_frame(job, frame, tick)`` is a generator: it yields ``tick(step)`` after each step
+(``evaluate``, ``composite``, ``done``) and returns the frame's bake.json entry. Every file is
+written under ``job.work_root/<frame>/`` and renamed into ``job.out_dir`` only once all of the
+frame's files exist and are complete (``files.check_complete``): a failed or killed frame never
+leaves a file under a final name.
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from .. import compositor, export, files, render
+from . import passes
+from .options import BakeInputError, unique_names
+
+
+@dataclass(frozen=True)
+class BakeJob:
+    """What every frame of one bake shares."""
+
+    scene: object
+    options: dict          # resolve_options' dict
+    out_dir: Path          # the checked output folder
+    work_root: Path        # this process's work folder in out_dir
+    view_layer: object
+    _names: dict = field(default_factory=dict, compare=False)
+
+    def light_files(self, names) -> list[str]:
+        """File-name forms of the light names, unique, the same for the same names."""
+        key = tuple(names)
+        if key not in self._names:
+            self._names[key] = unique_names(names)
+        return self._names[key]
+
+
+def describe(scene) -> dict:
+    """The engine's scene description of the current frame; BakeInputError for bad data."""
+    try:
+        return export.scene_description(scene)
+    except export.ExportError as exc:
+        raise BakeInputError(str(exc)) from None
+
+
+def _light_objects(scene, desc):
+    objs = []
+    for entry in desc["lights"]:
+        obj = scene.objects.get(entry.get("object", entry.get("name", "")))
+        if obj is None:
+            raise BakeInputError(f"light '{entry.get('object')}': not found in the scene")
+        objs.append(obj)
+    return objs
+
+
+def _evaluate(desc, points, model, samples):
+    """(L, N) densities and the engine's report for world points (N, 3)."""
+    from ... import softshadow_addon as engine
+
+    result = engine.evaluate_detailed(engine.parse_scene(desc), points, model=model,
+                                      samples=samples)
+    return np.asarray(result.densities), dict(result.stats)
+
+
+def _densities(desc, options, pos, mask, n_lights, k):
+    """Per light the density image (H, W) float32 in [0, 1] (k x k box-filtered), and the
+    engine's report."""
+    points = pos[mask]
+    dens_pts, report = _evaluate(desc, points, options["model"], options["samples"])
+    densities = []
+    for i in range(n_lights):
+        full = np.zeros(mask.shape, dtype=np.float64)
+        full[mask] = dens_pts[i] if len(points) else 0.0
+        densities.append(np.clip(render.box_filter(full, k), 0.0, 1.0).astype(np.float32))
+    return densities, report
+
+
+def _strength(light_obj) -> float:
+    return round(float(getattr(getattr(light_obj.data, "softshadow", None), "strength", 1.0)), 6)
+
+
+def _stats(options, desc, mask, n_lights, report, non_finite) -> dict:
+    w, h = options["resolution"]
+    skipped = [{"light": pl.get("light"), "reason": pl["skipped"]}
+               for pl in report.get("per_light", []) if pl.get("skipped")]
+    non_finite += int(report.get("non_finite_points", 0))
+    if non_finite:
+        skipped.append({"reason": "non-finite positions", "count": non_finite})
+    return {"pixels": int(w * h), "positions": int(mask.size), "evaluated": int(mask.sum()),
+            "evaluations": int(report.get("evaluations", mask.sum() * len(desc["primitives"])
+                                           * n_lights)),
+            "primitives": len(desc["primitives"]), "lights": n_lights, "skipped": skipped}
+
+
+def _move_into_place(final: dict, out_dir: Path) -> None:
+    """Rename each {key: (work file, final name)} into ``out_dir``, once all are complete."""
+    for src, _dst in final.values():  # a full disk truncates files silently: none gets a name
+        files.check_complete(src)
+    for src, dst in final.values():
+        os.replace(src, out_dir / dst)
+
+
+def bake_frame(job: BakeJob, frame: int, tick):
+    """Generator: bake ``frame`` into ``job.work_root/<frame>``, then rename its files into
+    ``job.out_dir``. Yields ``tick(step name)``; returns the frame's bake.json entry."""
+    scene, options = job.scene, job.options
+    work = job.work_root / f"{frame:04d}"
+    scene.frame_set(frame)
+    desc = describe(scene)
+    lights = _light_objects(scene, desc)
+    names = [obj.name for obj in lights]
+    tag = f"{frame:04d}"
+    t0 = time.perf_counter()
+    main, contrib, pos_files, k = passes.render_frame(
+        scene, options, lights, work, job.view_layer, export.shadow_casters_to_hide(scene))
+    t_render = time.perf_counter() - t0
+    yield tick("evaluate")
+
+    t0 = time.perf_counter()
+    pos, mask, non_finite = passes.positions(scene, options, pos_files)
+    densities, report = _densities(desc, options, pos, mask, len(lights), k)
+    arrays = {"position": np.concatenate([pos, mask[..., None].astype(np.float64)], axis=-1)}
+    arrays.update((f"density{i}", dens) for i, dens in enumerate(densities))
+    written = render.write_exrs(scene, work / "out", arrays)
+    t_bake = time.perf_counter() - t0
+    yield tick("composite")
+
+    t0 = time.perf_counter()
+    combined = render.read_exr(main["image"])
+    comp_lights = [{"name": names[i], "contribution": render.read_exr(contrib[i]),
+                    "density": densities[i], "strength": _strength(lights[i])}
+                   for i in range(len(lights))]
+    exr, png = compositor.composite(scene, work / "comp", combined, comp_lights)
+    t_comp = time.perf_counter() - t0
+
+    final = {"composite_exr": (exr, f"composite_{tag}.exr"),
+             "composite_png": (png, f"composite_{tag}.png"),
+             "position": (written["position"], f"position_{tag}.exr"),
+             "combined": (main["image"], f"combined_{tag}.exr")}
+    for i, safe in enumerate(job.light_files(names)):
+        final[f"density{i}"] = (written[f"density{i}"], f"shadow_density_{safe}_{tag}.exr")
+        final[f"light{i}"] = (contrib[i], f"light_{safe}_{tag}.exr")
+    _move_into_place(final, job.out_dir)
+    shutil.rmtree(work, ignore_errors=True)
+    stats = _stats(options, desc, mask, len(lights), report, non_finite)
+    yield tick("done")
+    return {
+        "frame": frame,
+        "status": "done",
+        "composite": {"exr": final["composite_exr"][1], "png": final["composite_png"][1]},
+        "position": final["position"][1],
+        "combined": final["combined"][1],
+        "lights": {names[i]: {"shadow_density": final[f"density{i}"][1],
+                              "contribution": final[f"light{i}"][1],
+                              "strength": comp_lights[i]["strength"]}
+                   for i in range(len(lights))},
+        "timings_s": {"render": round(t_render, 4), "bake": round(t_bake, 4),
+                      "composite": round(t_comp, 4)},
+        "stats": stats,
+    }

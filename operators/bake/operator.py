@@ -1,0 +1,119 @@
+"""``SOFTSHADOW_OT_bake`` (``softshadow.bake``): the bake from the UI, modal with a progress bar.
+
+Invoked from a window it advances the bake (``pipeline.drive``) one step per timer tick, Esc
+cancels (finished frames kept); in background mode or from a script (``execute``) it bakes
+synchronously, one progress line per step on stdout. The output folder is
+``Scene.softshadow.output_dir`` (default ``//softshadow/``). When done, the last frame's
+composite and densities are loaded as images.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import bpy
+
+from .options import BakeInputError
+from .pipeline import bake_scene, bake_steps, drive
+
+
+class SOFTSHADOW_OT_bake(bpy.types.Operator):
+    """Bake primitive soft shadows: render passes, evaluate the shadow densities, composite"""
+
+    bl_idname = "softshadow.bake"
+    bl_label = "Bake Soft Shadows"
+    bl_options = {"REGISTER"}
+
+    _timer = None
+    _steps = None
+
+    def _out_dir(self, context):
+        return bpy.path.abspath(context.scene.softshadow.output_dir or "//softshadow/")
+
+    def execute(self, context):
+        """Synchronous bake (background mode and scripts): one progress line per step."""
+        try:
+            manifest = bake_scene(context.scene, self._out_dir(context),
+                                  progress=lambda f, t: print(f"softshadow: [{100 * f:3.0f}%] {t}",
+                                                              flush=True))
+        except BakeInputError as exc:
+            self.report({"ERROR"}, str(exc))
+            return {"CANCELLED"}
+        self._load_results(context, manifest)
+        return {"FINISHED"}
+
+    def invoke(self, context, event):
+        if bpy.app.background or context.window_manager is None or context.window is None:
+            return self.execute(context)
+        try:
+            self._steps = bake_steps(context.scene, self._out_dir(context))
+            drive(self._steps, count=1)  # validates the input before anything changes
+        except BakeInputError as exc:
+            self.report({"ERROR"}, str(exc))
+            return {"CANCELLED"}
+        wm = context.window_manager
+        self._timer = wm.event_timer_add(0.05, window=context.window)
+        wm.progress_begin(0.0, 1.0)
+        wm.modal_handler_add(self)
+        context.workspace.status_text_set("Soft Shadows: baking (Esc cancels)")
+        return {"RUNNING_MODAL"}
+
+    def _finish(self, context):
+        wm = context.window_manager
+        if self._timer is not None:
+            wm.event_timer_remove(self._timer)
+            self._timer = None
+        wm.progress_end()
+        context.workspace.status_text_set(None)
+
+    def modal(self, context, event):
+        if event.type == "ESC":
+            self._steps.close()
+            self._finish(context)
+            self.report({"WARNING"}, "Soft Shadows bake cancelled; finished frames kept")
+            return {"CANCELLED"}
+        if event.type != "TIMER":
+            return {"RUNNING_MODAL"}
+
+        def show(fraction, text):
+            context.window_manager.progress_update(fraction)
+            context.workspace.status_text_set(f"Soft Shadows: {100 * fraction:.0f}% {text} "
+                                              "(Esc cancels)")
+
+        try:
+            manifest = drive(self._steps, progress=show, count=1)
+        except Exception as exc:  # the frame is marked failed in bake.json; state restored
+            self._finish(context)
+            self.report({"ERROR"}, f"Soft Shadows bake failed: {exc}")
+            return {"CANCELLED"}
+        if manifest is None:
+            return {"RUNNING_MODAL"}
+        self._finish(context)
+        self._load_results(context, manifest)
+        self.report({"INFO"}, "Soft Shadows bake finished")
+        return {"FINISHED"}
+
+    def _load_results(self, context, manifest):
+        """Load the last frame's composite and densities as images; show the composite in an
+        Image Editor when the screen has one."""
+        done = [e for e in manifest["frames"] if e["status"] == "done"]
+        if not done:
+            return
+        out_dir = Path(self._out_dir(context))
+        entry = done[-1]
+        composite = bpy.data.images.load(str(out_dir / entry["composite"]["exr"]),
+                                         check_existing=True)
+        composite.reload()
+        for light in entry["lights"].values():
+            img = bpy.data.images.load(str(out_dir / light["shadow_density"]),
+                                       check_existing=True)
+            img.colorspace_settings.is_data = True
+            img.reload()
+        screen = context.screen
+        for area in (screen.areas if screen else ()):
+            if area.type == "IMAGE_EDITOR":
+                area.spaces.active.image = composite
+                break
+
+
+classes = (SOFTSHADOW_OT_bake,)

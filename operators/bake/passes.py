@@ -1,0 +1,181 @@
+"""The render passes of one frame, per engine, and the positions the densities are taken at.
+
+``render_frame(scene, options, lights, work, view_layer)`` renders into the folder ``work``:
+
+- the main render (Image, Depth, Position) at the output resolution;
+- each soft-shadowed light's own contribution: Cycles gives it in the same render, one light
+  group per light (``render.add_light_groups``); EEVEE has no light groups, so each light is
+  rendered alone without the world, and when a material emits, the emission-only render is
+  subtracted from each (emission is in every light-alone render);
+- with anti-aliasing k > 1 (or EEVEE with more than one sample), Depth and Position again at
+  k x resolution with one sample.
+
+Scene settings are changed freely here: the pipeline restores them (``state.scene_state``).
+"""
+
+from __future__ import annotations
+
+import bpy
+import numpy as np
+
+from .. import compat, render
+
+LIGHTGROUP_PREFIX = "softshadow_"
+#: node types that emit, with their (strength, colour) input names; a linked input counts as
+#: emitting (its value is unknown here)
+EMITTERS = {"EMISSION": ("Strength", "Color"),
+            "BSDF_PRINCIPLED": ("Emission Strength", "Emission Color")}
+
+
+def view_layer_of(scene):
+    """The context's view layer when it is one of ``scene``'s, else its first."""
+    vl = bpy.context.view_layer
+    if vl is not None and scene.view_layers.get(vl.name) == vl:
+        return vl
+    return scene.view_layers[0]
+
+
+def _set_samples(scene, options, samples):
+    if options["engine"] == "CYCLES":
+        scene.cycles.samples = samples
+    else:
+        setattr(scene.eevee, compat.eevee_samples_attr(), samples)
+
+
+def _prepare(scene, options, view_layer, casters):
+    """Engine, resolution (percentage 100, no border), passes, samples; casters cast no
+    shadow of their own (the baked shadow replaces it)."""
+    w, h = options["resolution"]
+    r = scene.render
+    r.engine = compat.render_engine_id(options["engine"])
+    r.resolution_x, r.resolution_y, r.resolution_percentage = w, h, 100
+    r.use_border = False
+    view_layer.use = True
+    render.enable_passes(view_layer, position=True, depth=True)
+    for obj in casters:
+        obj.visible_shadow = False
+    _set_samples(scene, options, options["render_samples"])
+
+
+def _cycles_main(scene, lights, work, view_layer):
+    """One render with a light group per light: (main files, {light index: its pass})."""
+    groups = render.add_light_groups(view_layer, lights, LIGHTGROUP_PREFIX)
+    slots = [render.DEPTH, render.IMAGE, render.POSITION]
+    slots += [render.light_pass(f"light{i}", g) for i, g in enumerate(groups)]
+    main = render.render_passes(scene, work / "main", slots, view_layer=view_layer)
+    return main, {i: main[f"light{i}"] for i in range(len(lights))}
+
+
+def _render_image(scene, work, view_layer):
+    return render.render_passes(scene, work, [render.IMAGE], view_layer=view_layer)["image"]
+
+
+def _eevee_main(scene, lights, work, view_layer):
+    """The main render, then each light alone with no world (emission taken out): (main files,
+    {light index: its contribution})."""
+    main = render.render_passes(scene, work / "main", [render.DEPTH, render.IMAGE,
+                                                       render.POSITION], view_layer=view_layer)
+    all_lights = [o for o in scene.objects if o.type == "LIGHT" and not o.hide_render]
+    world, scene.world = scene.world, None
+    contrib = {}
+    for i, obj in enumerate(lights):
+        for other in all_lights:
+            other.hide_render = other is not obj
+        contrib[i] = _render_image(scene, work / f"light{i}", view_layer)
+    if has_emission(scene):  # emission is in every light-alone render: take it out once
+        for other in all_lights:
+            other.hide_render = True
+        emission = render.read_exr(_render_image(scene, work / "emission", view_layer))
+        contrib = minus_emission(scene, work / "net", contrib, emission)
+    for other in all_lights:
+        other.hide_render = False
+    scene.world = world
+    return main, contrib
+
+
+def _position_render(scene, options, work, view_layer):
+    """Depth and Position only, at aa x resolution, one sample: Cycles' come from sample 0
+    anyway; EEVEE's from its (jittered) TAA sample, centred with one sample."""
+    w, h = options["resolution"]
+    aa, r = options["aa"], scene.render
+    r.resolution_x, r.resolution_y = w * aa, h * aa
+    _set_samples(scene, options, 1)
+    render.enable_passes(view_layer, position=True, depth=True)
+    files = render.render_passes(scene, work / "positions", [render.DEPTH, render.POSITION],
+                                 view_layer=view_layer)
+    r.resolution_x, r.resolution_y = w, h
+    _set_samples(scene, options, options["render_samples"])
+    return files
+
+
+def render_frame(scene, options, lights, work, view_layer, casters):
+    """Render the passes of the current frame into ``work``; ``casters``: the objects whose
+    own shadows the baked ones replace. Returns (main files {image, depth, position},
+    {light index: contribution EXR}, position files {depth, position}, k of the position
+    render)."""
+    eevee = options["engine"] == "EEVEE"
+    _prepare(scene, options, view_layer, casters)
+    engine_main = _eevee_main if eevee else _cycles_main
+    main, contrib = engine_main(scene, lights, work, view_layer)
+    if options["aa"] > 1 or (eevee and options["render_samples"] > 1):
+        return main, contrib, _position_render(scene, options, work, view_layer), options["aa"]
+    return main, contrib, main, 1
+
+
+def positions(scene, options, files):
+    """World positions (H, W, 3) float64 (0 outside the mask), the foreground mask, and how
+    many pixels showed geometry but had a NaN/inf position (masked out, f_sd = 0 there).
+
+    Cycles: its Position pass (float32, pixel centres). EEVEE: its Position pass is float16, so
+    positions are rebuilt from its float32 Depth and the camera, at the sub-pixel offset where
+    EEVEE sampled (``render.sample_offset``, fitted to the float16 pass)."""
+    depth = render.read_exr(files["depth"])[..., 0]
+    pos = render.read_exr(files["position"])[..., :3].astype(np.float64)
+    if options["engine"] == "EEVEE":
+        mask = render.foreground_mask(depth, scene.camera)
+        offset = render.sample_offset(scene, scene.camera, pos, mask)
+        pos = render.positions_from_depth(scene, scene.camera, depth, offset)
+    mask = render.foreground_mask(depth, scene.camera, pos)
+    non_finite = int((render.foreground_mask(depth, scene.camera) & ~mask).sum())
+    pos = np.where(mask[..., None], pos, 0.0)
+    return pos, mask, non_finite
+
+
+# ------------------------------------------------------------------------------ emission
+
+def _emits(node) -> bool:
+    strength, colour = (node.inputs.get(name) for name in EMITTERS[node.type])
+    if strength is None or colour is None:
+        return False
+    if strength.is_linked or colour.is_linked:
+        return True
+    return strength.default_value > 0 and max(colour.default_value[:3]) > 0
+
+
+def has_emission(scene) -> bool:
+    """Does a rendered object's material emit light? (EEVEE bakes then render the emission
+    alone once and subtract it from each light's render, so baked shadows leave it alone.)"""
+    for obj in scene.objects:
+        if obj.hide_render or not hasattr(obj, "material_slots"):
+            continue
+        for slot in obj.material_slots:
+            mat = slot.material
+            # (use_nodes is not read: 5.0 deprecates it; a tree that is off only costs a render)
+            if mat is None or mat.node_tree is None:
+                continue
+            if any(n.type in EMITTERS and _emits(n) for n in mat.node_tree.nodes):
+                return True
+    return False
+
+
+def minus_emission(scene, work, contrib, emission):
+    """Each light-alone render (EXR paths by light index) minus the emission-only render
+    ((H, W, 4) array), as new EXRs in ``work``: what each light itself contributes. Alpha is
+    kept. Returns {light index: path}."""
+    arrays = {}
+    for i, path in contrib.items():
+        arr = render.read_exr(path).astype(np.float32)
+        arr[..., :3] = np.maximum(arr[..., :3] - emission[..., :3], 0.0)
+        arrays[f"net{i}"] = arr
+    written = render.write_exrs(scene, work, arrays)
+    return {i: written[f"net{i}"] for i in contrib}

@@ -1,0 +1,140 @@
+"""The bake of a frame range: the step generator, its one driver, and the synchronous bake.
+
+``bake_steps(...)`` is the bake as a generator of progress steps ``(fraction in [0, 1], text)``
+that returns the bake.json dict; closing it cancels cleanly (scene restored, finished frames
+listed in bake.json). ``drive(steps, ...)`` is the one thing that advances it: to the end
+(``bake_scene``, scripts, the command line) or a few steps at a time (the modal operator's
+timer), with a progress callback and a cancel check.
+"""
+
+from __future__ import annotations
+
+import shutil
+
+from . import manifest as bake_json
+from .frame import BakeJob, bake_frame, describe
+from .options import check_scene, resolve_options
+from .passes import view_layer_of
+from .state import scene_state
+from .workdir import check_output_dir, remove_stale_work, work_root
+
+STEPS_PER_FRAME = 4  # render, evaluate, composite, done
+_STEP_INDEX = {"evaluate": 1, "composite": 2, "done": 3}  # bake_frame's steps after render
+
+
+class BakeCancelled(Exception):
+    """The bake was cancelled; finished frames are kept and listed in bake.json."""
+
+
+def _failed(frame: int, exc: BaseException) -> dict:
+    return {"frame": frame, "status": "failed", "error": f"{type(exc).__name__}: {exc}"}
+
+
+def bake_steps(scene, out_dir, *, engine=None, model=None, samples=None, resolution=None,
+               frames=None, aa=None, resume=False, render_samples=None):
+    """The bake as a generator: yields (fraction in [0, 1], message) after each step and returns
+    the bake.json dict. Closing it (``.close()``) cancels: state is restored, finished frames
+    stay in bake.json. Arguments as in ``bake_scene``; the input is checked (BakeInputError)
+    before the first yield, before anything is changed or written."""
+    check_scene(scene)
+    options = resolve_options(scene, engine=engine, model=model, samples=samples,
+                              resolution=resolution, frames=frames, aa=aa,
+                              render_samples=render_samples)
+    describe(scene)  # bad primitive or light data: refuse before making or writing anything
+    out_dir = check_output_dir(out_dir)
+    first, last = options["frames"]
+    todo = list(range(first, last + 1))
+    kept = bake_json.kept_frames(bake_json.read_manifest(out_dir), options, out_dir) \
+        if resume else {}
+    entries = dict(kept)  # done frames outside this range stay listed too (same settings)
+    total = len(todo) * STEPS_PER_FRAME
+    remove_stale_work(out_dir)
+    yield 0.0, f"bake {len(todo)} frame(s) of '{scene.name}' with {options['engine']} into " \
+               f"{out_dir}"
+
+    def write(entries):
+        return bake_json.write_manifest(
+            out_dir, bake_json.build_manifest(scene, options, entries.values()))
+
+    try:
+        with scene_state(scene):
+            job = BakeJob(scene, options, out_dir, work_root(out_dir), view_layer_of(scene))
+            for n, frame in enumerate(todo):
+                base = n * STEPS_PER_FRAME
+                if frame in entries:
+                    yield (base + STEPS_PER_FRAME) / total, f"frame {frame}: done before, skipped"
+                    continue
+                yield base / total, f"frame {frame}: render"
+
+                def tick(step, base=base, frame=frame):
+                    return (base + _STEP_INDEX[step]) / total, f"frame {frame}: {step}"
+
+                try:
+                    entries[frame] = yield from bake_frame(job, frame, tick)
+                except BaseException as exc:
+                    if isinstance(exc, Exception):  # not a cancel (GeneratorExit, Ctrl-C)
+                        entries[frame] = _failed(frame, exc)
+                    try:  # keep the finished frames listed; never mask the error itself
+                        write(entries)
+                    except OSError:
+                        pass
+                    raise
+                write(entries)
+    finally:
+        shutil.rmtree(work_root(out_dir), ignore_errors=True)
+    return write(entries)
+
+
+def drive(steps, *, progress=None, cancel=None, count=None):
+    """Advance the step generator ``steps`` (from ``bake_steps``) by up to ``count`` steps
+    (None: to the end). ``cancel()`` is asked before each step: True closes the generator and
+    raises BakeCancelled. ``progress(fraction, text)`` is called after each step, and with
+    (1.0, "bake finished") at the end. Returns the bake.json dict once the bake is done, None
+    while steps remain. Errors of the bake propagate (the generator is then finished)."""
+    taken = 0
+    while count is None or taken < count:
+        if cancel is not None and cancel():
+            steps.close()
+            raise BakeCancelled("cancelled; finished frames are listed in bake.json")
+        try:
+            fraction, text = next(steps)
+        except StopIteration as stop:
+            if progress is not None:
+                progress(1.0, "bake finished")
+            return stop.value
+        taken += 1
+        if progress is not None:
+            progress(fraction, text)
+    return None
+
+
+def bake_scene(scene, out_dir, *, engine=None, model=None, samples=None, resolution=None,
+               frames=None, aa=None, progress=None, resume=False, render_samples=None,
+               cancel=None) -> dict:
+    """Bake soft shadows of ``scene`` into the folder ``out_dir``; returns the bake.json dict.
+
+    - ``engine``: 'CYCLES' or 'EEVEE' (default ``scene.softshadow.engine``);
+    - ``model``: an engine model name (default ``scene.softshadow.model``);
+    - ``samples``: the engine's light samples (sampling models), default scene.softshadow.samples;
+    - ``resolution``: (width, height) in pixels (default: the scene's, after its percentage);
+    - ``frames``: (first, last), inclusive (default: the current frame only);
+    - ``aa``: k for k x k sub-pixel evaluation, 1..MAX_AA (default ``scene.softshadow.aa``);
+    - ``progress``: called as ``progress(fraction, text)``, fraction in [0, 1], per step;
+    - ``resume``: keep frames an earlier bake.json in ``out_dir`` lists as done (same settings,
+      files present) and bake only the others;
+    - ``render_samples``: render samples (default ``scene.softshadow.render_samples``);
+    - ``cancel``: called before each step; True cancels (raises BakeCancelled).
+
+    Raises BakeInputError (nothing changed, nothing written) for bad input, BakeCancelled when
+    cancelled (``cancel`` or Ctrl-C); any other error in a frame marks it failed in bake.json
+    (finished frames kept) and propagates. Scene settings are restored in every case.
+    """
+    steps = bake_steps(scene, out_dir, engine=engine, model=model, samples=samples,
+                       resolution=resolution, frames=frames, aa=aa, resume=resume,
+                       render_samples=render_samples)
+    try:
+        return drive(steps, progress=progress, cancel=cancel)
+    except KeyboardInterrupt:  # Ctrl-C in a batch bake: state restored, finished frames kept
+        raise BakeCancelled("interrupted; finished frames are listed in bake.json") from None
+    finally:  # restore the scene now, not when the generator is collected (progress raised)
+        steps.close()
