@@ -221,6 +221,20 @@ def test_closing_the_step_generator_mid_frame_cancels_cleanly(mods, scene, tmp_p
     assert _diff(before, bake.state_signature(scene)) == []
 
 
+def test_the_driver_steps_the_bake_a_step_at_a_time(mods, scene, tmp_path):
+    bake, _, _, _, _ = mods
+    scene = sb.one_light_scene(16, 12)
+    steps = bake.bake_steps(scene, tmp_path, engine="CYCLES", model=MODEL, resolution=(16, 12))
+    seen = []
+    for _ in range(1 + bake.STEPS_PER_FRAME):  # the start, then render ... done of frame 1
+        assert bake.drive(steps, progress=lambda f, t: seen.append((f, t)), count=1) is None
+    manifest = bake.drive(steps, progress=lambda f, t: seen.append((f, t)), count=1)
+    assert manifest == bake.read_manifest(tmp_path)
+    assert [e["status"] for e in manifest["frames"]] == ["done"]
+    assert len(seen) == 2 + bake.STEPS_PER_FRAME and seen[-1] == (1.0, "bake finished")
+    assert [f for f, _t in seen] == sorted(f for f, _t in seen)
+
+
 @pytest.mark.parametrize("case, match", [
     ({"resolution": (0, 12)}, "resolution"),
     ({"aa": 0}, "aa"),

@@ -121,3 +121,26 @@ def test_box_filter_averages_blocks(mods):
     a = np.arange(16, dtype=float).reshape(4, 4)
     assert np.array_equal(render.box_filter(a, 2), [[2.5, 4.5], [10.5, 12.5]])
     assert render.box_filter(a, 1) is a
+
+
+def test_effective_resolution_applies_the_percentage_rounding_down(mods, scene):
+    _, render, _, _ = mods
+    r = scene.render
+    r.resolution_x, r.resolution_y, r.resolution_percentage = 101, 75, 50
+    assert render.effective_resolution(scene) == (50, 37)
+    r.resolution_percentage = 1
+    assert render.effective_resolution(scene) == (1, 0)
+
+
+def test_light_groups_put_each_light_alone_in_its_group(mods, scene):
+    _, render, _, _ = mods
+    scene = sb.one_light_scene()
+    second = bpy.data.objects.new("Second", bpy.data.lights.new("Second", "POINT"))
+    scene.collection.objects.link(second)
+    lights = [o for o in scene.objects if o.type == "LIGHT"]
+    vl = scene.view_layers[0]
+    names = render.add_light_groups(vl, lights, "test_")
+    assert names == [f"test_{i}" for i in range(len(lights))]
+    assert [o.lightgroup for o in lights] == names
+    assert render.add_light_groups(vl, lights, "test_") == names   # made once
+    assert sorted(lg.name for lg in vl.lightgroups) == names
