@@ -8,7 +8,6 @@ docstring for the exit codes.
 from __future__ import annotations
 
 import json
-import math
 import sys
 from pathlib import Path
 
@@ -208,24 +207,10 @@ def _json_default(value):
     raise TypeError(f"{type(value).__name__} is not JSON serialisable")
 
 
-def _print_progress(*args, **kwargs) -> None:
-    """One line per bake step on stdout: ``softshadow: [ 42%] text``.
-
-    Accepts ``(fraction, text)`` (fraction in [0, 1]) or just ``(text)``.
-    """
-    fraction = kwargs.get("fraction")
-    text = kwargs.get("text", "")
-    if len(args) >= 2:
-        fraction, text = args[0], args[1]
-    elif len(args) == 1:
-        if isinstance(args[0], str):
-            text = args[0]
-        else:
-            fraction = args[0]
-    if isinstance(fraction, (int, float)) and math.isfinite(fraction):
-        print(f"{PROG}: [{100 * min(max(fraction, 0.0), 1.0):3.0f}%] {text}", flush=True)
-    else:
-        print(f"{PROG}: {text}", flush=True)
+def _print_progress(fraction: float, text: str) -> None:
+    """One line per bake step on stdout: ``softshadow: [ 42%] text`` (fraction in [0, 1], as
+    ``bake.bake_scene`` reports it)."""
+    print(f"{PROG}: [{100 * min(max(fraction, 0.0), 1.0):3.0f}%] {text}", flush=True)
 
 
 CLI_COMMANDS = {
