@@ -2,8 +2,7 @@
 
 Each module listed in MODULE_NAMES exposes ``classes`` (registered in order) and may define
 ``register()`` / ``unregister()`` for extra work (properties, handlers, CLI commands). Modules are
-registered in MODULE_NAMES order and unregistered in reverse. A module not written yet is skipped.
-If registering fails part way, what was already registered is unregistered again before the
+registered in MODULE_NAMES order and unregistered in reverse. If registering fails part way, what was already registered is unregistered again before the
 error propagates, so a failed enable leaves nothing behind; unregistering goes on past a module
 that fails and re-raises the first error at the end.
 """
@@ -13,7 +12,7 @@ import importlib
 MODULE_NAMES = (
     "properties",
     "primitives",
-    "geometry",
+    "generated",
     "bake",
     "compare",
     "ui",
@@ -22,14 +21,7 @@ MODULE_NAMES = (
 
 
 def _modules():
-    out = []
-    for name in MODULE_NAMES:
-        try:
-            out.append(importlib.import_module(f".{name}", __name__))
-        except ModuleNotFoundError as exc:  # a module not written yet
-            if exc.name != f"{__name__}.{name}":
-                raise
-    return out
+    return [importlib.import_module(f".{name}", __name__) for name in MODULE_NAMES]
 
 
 def modules():

@@ -3,7 +3,7 @@
 ``compare_scene(blend, out_dir, ...)`` opens a .blend (without running its scripts; it is never
 saved) and measures, at one frame and resolution:
 
-1. **Ground truth.** Cycles renders the primitives' generated geometry (``geometry.py``; metaball
+1. **Ground truth.** Cycles renders the primitives' generated geometry (``generated.py``; metaball
    primitives are their own geometry) with real soft shadows at the reference sample count, as
    two halves with different seeds. Sphere lights are true spheres (``use_soft_falloff`` off);
    no denoising, no adaptive sampling, direct light only (``max_bounces = 0``), a 1-pixel box
@@ -45,7 +45,7 @@ from pathlib import Path
 import bpy
 import numpy as np
 
-from . import compat, export, geometry, render, report
+from . import compat, export, generated, render, report
 
 DEFAULT_SPP = (1, 4, 16, 64, 256)
 DEFAULT_MODELS = ("paper", "exact_tangent", "smooth", "physical", "reference")
@@ -125,7 +125,7 @@ def prepare_scene(scene, resolution=None) -> Setup:
         raise CompareError(str(exc)) from None
     if not desc["primitives"]:
         raise CompareError(f"scene {scene.name!r} has no soft-shadow primitive")
-    built = geometry.update_geometry(scene, bpy.context.evaluated_depsgraph_get())
+    built = generated.update_geometry(scene, bpy.context.evaluated_depsgraph_get())
     if built["errors"]:
         name, msg = next(iter(built["errors"].items()))
         raise CompareError(f"Object '{name}': no geometry can be made for it: {msg}")

@@ -10,7 +10,7 @@
   anti-aliasing, render engine, union combine, and per-group blend settings.
 
 Nothing here has update callbacks with side effects: geometry follows edits through the
-depsgraph handler in ``geometry.py``.
+depsgraph handler in ``generated.py``.
 """
 
 import bpy

@@ -10,7 +10,7 @@ import pytest
 
 @pytest.fixture
 def geo(addon):
-    return addon.operators.geometry
+    return addon.operators.generated
 
 
 @pytest.fixture
