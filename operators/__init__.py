@@ -2,9 +2,10 @@
 
 Each module listed in MODULE_NAMES exposes ``classes`` (registered in order) and may define
 ``register()`` / ``unregister()`` for extra work (properties, handlers, CLI commands). Modules are
-registered in MODULE_NAMES order and unregistered in reverse. If registering fails part way, what was already registered is unregistered again before the
-error propagates, so a failed enable leaves nothing behind; unregistering goes on past a module
-that fails and re-raises the first error at the end.
+registered in MODULE_NAMES order and unregistered in reverse. If registering fails part way,
+what was already registered is unregistered again before the error propagates, so a failed
+enable leaves nothing behind; unregistering goes on past a module that fails and re-raises the
+first error at the end.
 """
 
 import importlib
