@@ -9,16 +9,14 @@ reference noise, the table of rows and the equal-error time ratios (shadow RMSE;
 image RMSE). Nothing is typed in by hand.
 """
 
-import importlib.util
 import json
 import shutil
 import sys
 from pathlib import Path
 
 DOCS = Path(__file__).resolve().parent
-_spec = importlib.util.spec_from_file_location("report", DOCS.parent / "operators" / "report.py")
-report = importlib.util.module_from_spec(_spec)
-_spec.loader.exec_module(report)
+sys.path.insert(0, str(DOCS.parent))  # operators/report is numpy only: no bpy needed
+from operators import report  # noqa: E402
 
 
 def section(run_dir: Path) -> str:
