@@ -41,7 +41,7 @@ def section(run_dir: Path) -> str:
              f"spp ({data['reference_seconds']:.1f} s for its four half renders), "
              f"{data['receiver_pixels']} receiver pixels, {data['penumbra_pixels']} penumbra "
              f"pixel-lights; lights {', '.join(data['lights'])}; bake render "
-             f"{data['bake_spp']} spp. Reference noise (RMS density): {n['rms']:.4f} over "
+             f"{data['render_samples']} spp. Reference noise (RMS density): {n['rms']:.4f} over "
              f"receivers, {n['penumbra_rms']:.4f} in penumbrae. Blender {data['blender']}, "
              f"{data['cpus']} CPU threads.", "", report.markdown_table(rows), ""]
     for key, what in (("shadow_rmse", "shadow RMSE"),

@@ -247,7 +247,7 @@ def test_compare_scene_writes_measured_rows_and_pictures(addon, scene, tmp_path)
     out = tmp_path / "cmp"
     lines = []
     compare.compare_scene(blend, out, spp=(1, 4), models=("paper", "physical"),
-                          reference_spp=8, aa=(1, 2), bake_spp=2, repeat=2,
+                          reference_spp=8, aa=(1, 2), render_samples=2, repeat=2,
                           log=lines.append)
     assert any("reference noise" in ln for ln in lines)       # printed
     saved = json.loads((out / "compare.json").read_text())
@@ -255,6 +255,8 @@ def test_compare_scene_writes_measured_rows_and_pictures(addon, scene, tmp_path)
     assert [r["setting"] for r in rows] == ["spp=1", "spp=4", "paper aa=1", "paper aa=2",
                                             "physical aa=1", "physical aa=2"]
     assert saved["resolution"] == [W, H] and saved["reference_spp"] == 8 and saved["repeat"] == 2
+    assert saved["render_samples"] == 2                        # the bake's name
+    assert all(r["render_samples"] == 2 and r["samples"] == 8 for r in rows[2:])
     assert saved["reference_noise"]["penumbra_rms"] > 0.0
     for r in rows:
         assert all(r[k] is not None for k in ROW_KEYS), r
@@ -296,6 +298,16 @@ def test_cli_has_compare_and_demo(addon):
     assert args.spp == (1, 4) and args.models == ("paper",) and args.resolution == (32, 24)
     assert parser.parse_args(["demo"]).output == "out/demo"
     assert cli.main(["compare", "missing.blend", "-o", "d"]) == 2
+    args = parser.parse_args(["compare", "f.blend", "-o", "d", "--render-samples", "3",
+                              "--samples", "5"])
+    assert (args.render_samples, args.samples) == (3, 5)     # the bake's names
+
+
+def test_demo_is_offered_only_where_its_sample_exists(addon, tmp_path):
+    """The installed zip has no sample_blends/: there ``demo`` is not offered, ``compare`` is."""
+    compare = addon.operators.compare
+    assert set(compare.cli_commands()) == {"compare", "demo"}    # a checkout
+    assert set(compare.cli_commands(tmp_path / "spheres.blend")) == {"compare"}
 
 
 def test_demo_compares_the_default_sample_and_says_where_the_pictures_are(
@@ -304,9 +316,9 @@ def test_demo_compares_the_default_sample_and_says_where_the_pictures_are(
 
     compare = addon.operators.compare
     assert compare.DEMO_SAMPLE.name == "spheres.blend" and compare.DEMO_SAMPLE.exists()
-    monkeypatch.setattr(compare, "DEMO", {"resolution": (32, 24), "spp": (1,),
-                                          "reference_spp": 4, "models": ("paper",),
-                                          "aa": (1,), "bake_spp": 1})
+    monkeypatch.setattr(compare.commands, "DEMO", {"resolution": (32, 24), "spp": (1,),
+                                                   "reference_spp": 4, "models": ("paper",),
+                                                   "aa": (1,), "render_samples": 1})
     assert cli.main(["demo", "-o", str(tmp_path / "demo")]) == 0
     out = capsys.readouterr().out
     assert str(tmp_path / "demo" / "side_by_side.png") in out
@@ -334,7 +346,7 @@ def test_compare_on_primitives_made_by_the_operators(addon, scene, tmp_path):
     bpy.ops.wm.save_as_mainfile(filepath=str(blend), copy=True)
     out = tmp_path / "cmp"
     result = compare.compare_scene(blend, out, spp=(2,), models=("paper",), reference_spp=4,
-                                   aa=(1,), bake_spp=1, log=lambda _t: None)
+                                   aa=(1,), render_samples=1, log=lambda _t: None)
     assert mesh in result["hidden"]                            # its own shadow is replaced
     assert len(result["casters"]) >= 3                         # generated geometry per object
     assert [r["setting"] for r in result["rows"]] == ["spp=2", "paper aa=1"]

@@ -1,0 +1,209 @@
+"""The contenders measured against the truth: Cycles at each sample count, the bake per model
+and anti-aliasing factor. Each is a small frozen object; what they are all measured on travels
+together as one :class:`Bench`.
+
+- :class:`CyclesContender`: one Cycles render with the casters' shadows (its own seed); seconds
+  of the render call; density ``1 - L_i / L_i(reference, no shadows)``; final-image error
+  against the reference image.
+- :class:`BakeContender`: ``bake.bake_scene`` with Cycles (its own shadowless render at
+  ``render_samples``); seconds of the whole bake (wall clock) and of the density evaluation
+  alone (``bake.json`` ``timings_s.bake``); its shadow-density EXRs and composite against the
+  truth.
+
+With ``repeat`` > 1 the same contender (same seed, same pixels) runs that many times and its row
+keeps the fastest wall clock (other work on a shared machine only ever adds time). Every row is
+measured in this run; nothing is copied from elsewhere.
+"""
+
+from __future__ import annotations
+
+import json
+import shutil
+import tempfile
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from .. import render, report
+from .options import CompareError
+from .scene import Setup, blender_output_hidden, render_frame
+from .truth import Truth
+
+CONTENDER_SEED = 31            # Cycles contender k renders with seed CONTENDER_SEED + k
+BAKE_SEED = CONTENDER_SEED + 100  # the Cycles seed of every bake's own render
+
+
+@dataclass(frozen=True)
+class Bench:
+    """What every contender is measured on: the prepared scene and what ``prepare_scene``
+    arranged in it, a work folder for temporary files, the truth, timed runs per contender (the
+    fastest kept) and where progress lines go."""
+
+    scene: object
+    setup: Setup
+    work_dir: Path
+    truth: Truth
+    repeat: int = 1
+    log: Callable[[str], None] = print
+
+
+def measured_row(method, setting, seconds, truth: Truth, density, image, **extra) -> dict:
+    """A compare.json row: errors of ``density`` ((L, H, W)) and ``image`` against ``truth``."""
+    m = report.density_metrics(truth.density, density, truth.valid)
+    row = {"method": method, "setting": setting, "seconds": float(seconds),
+           "bake_seconds": None, **m,
+           "image_rmse": report.image_rmse(truth.image, image),
+           "image_rmse_receivers": report.image_rmse(truth.image, image, truth.receiver)}
+    row.update(extra)
+    return row
+
+
+@dataclass(frozen=True)
+class CyclesContender:
+    """Cycles at ``spp`` samples per pixel with ``seed``, the casters' shadows on."""
+
+    spp: int
+    seed: int
+
+    @property
+    def setting(self) -> str:
+        return f"spp={self.spp}"
+
+    def measure(self, bench: Bench):
+        """``(row, (density (L, H, W), image (H, W, 4)))`` of the fastest of ``repeat`` runs."""
+        runs = [render_frame(bench.scene, bench.setup, bench.work_dir, spp=self.spp,
+                             seed=self.seed, shadows=True) for _ in range(max(1, bench.repeat))]
+        f = min(runs, key=lambda fr: fr.seconds)
+        truth = bench.truth
+        dens = []
+        for i in range(len(bench.setup.lights)):
+            d, _ = report.true_density(f.lights[i], truth.unlit[i], truth.valid[i])
+            dens.append(d)
+        dens = np.stack(dens)
+        row = measured_row("cycles", self.setting, f.seconds, truth, dens, f.image,
+                           spp=int(self.spp), model=None, aa=None)
+        bench.log(f"cycles {self.spp} spp: {f.seconds:.3f} s, shadow RMSE "
+                  f"{row['shadow_rmse']:.4f}, image RMSE {row['image_rmse']:.4f}")
+        return row, (dens, f.image)
+
+
+def cycles_contenders(bench: Bench, spps):
+    """One row per spp (contender k renders with seed CONTENDER_SEED + k); returns
+    ``(rows, {setting: (density, image)})``."""
+    rows, pictures = [], {}
+    for k, spp in enumerate(spps):
+        contender = CyclesContender(spp=int(spp), seed=CONTENDER_SEED + k)
+        row, picture = contender.measure(bench)
+        rows.append(row)
+        pictures[row["setting"]] = picture
+    return rows, pictures
+
+
+# ------------------------------------------------------------------------ reading bake.json
+# The shapes operators/bake.py writes: "frames" is a list of entries; an entry has
+# "composite": {"exr", "png"}, "lights": {light name: {"shadow_density": file, ...}} and
+# "timings_s": {"render", "bake", "composite"}. File names are relative to the output folder.
+
+
+def _bake_frame_entry(meta: dict) -> dict:
+    """The first frame's entry of a bake.json."""
+    frames = meta.get("frames")
+    if isinstance(frames, list) and frames:
+        return frames[0]
+    raise CompareError("bake.json lists no frame")
+
+
+def _light_density_path(entry: dict, light: str):
+    lights = entry.get("lights")
+    if isinstance(lights, dict) and isinstance(lights.get(light), dict):
+        return lights[light]["shadow_density"]
+    raise CompareError(f"bake.json has no shadow_density for light {light!r}")
+
+
+def _composite_path(entry: dict):
+    return entry["composite"]["exr"]
+
+
+@dataclass(frozen=True)
+class BakeContender:
+    """One whole bake with Cycles (the bake's names): engine ``model``, ``aa`` x ``aa``
+    sub-pixel positions, ``samples`` light samples of the reference model, ``render_samples``
+    samples of the bake's own shadowless Cycles render."""
+
+    model: str
+    aa: int
+    samples: int
+    render_samples: int
+
+    @property
+    def setting(self) -> str:
+        return f"{self.model} aa={self.aa}"
+
+    def _timed_bake(self, bench: Bench):
+        """``(seconds, output folder)`` of the fastest of ``repeat`` bakes (the others'
+        folders removed)."""
+        from .. import bake
+
+        frame = bench.scene.frame_current
+        best = None
+        for _ in range(max(1, bench.repeat)):
+            run_dir = Path(tempfile.mkdtemp(prefix=f"bake-{self.model}-{self.aa}-",
+                                            dir=bench.work_dir))
+            with blender_output_hidden(bench.setup.quiet):
+                t0 = time.perf_counter()
+                bake.bake_scene(bench.scene, str(run_dir), progress=None, engine="CYCLES",
+                                model=self.model, samples=self.samples,
+                                resolution=bench.setup.resolution, frames=(frame, frame),
+                                aa=self.aa, render_samples=self.render_samples)
+                seconds = time.perf_counter() - t0
+            if best is None or seconds < best[0]:
+                if best is not None:
+                    shutil.rmtree(best[1], ignore_errors=True)
+                best = (seconds, run_dir)
+            else:
+                shutil.rmtree(run_dir, ignore_errors=True)
+        return best
+
+    def measure(self, bench: Bench):
+        """``(row, (density (L, H, W), image (H, W, 4)))`` of the fastest of ``repeat`` bakes;
+        the bake's output folder is removed afterwards."""
+        total, out = self._timed_bake(bench)
+        entry = _bake_frame_entry(json.loads((out / "bake.json").read_text()))
+        timings = entry.get("timings_s") or {}
+        dens = []
+        for name in bench.setup.lights:
+            arr = render.read_exr(out / _light_density_path(entry, name))[::-1, :, 0]
+            dens.append(np.clip(np.nan_to_num(arr.astype(np.float64)), 0.0, 1.0))
+        dens = np.stack(dens)
+        image = render.read_exr(out / _composite_path(entry))[::-1].astype(np.float64)
+        row = measured_row("bake", self.setting, total, bench.truth, dens, image,
+                           model=self.model, aa=self.aa, render_samples=self.render_samples,
+                           samples=self.samples,
+                           bake_seconds=float(timings.get("bake", float("nan"))),
+                           timings_s={key: float(v) for key, v in timings.items()
+                                      if isinstance(v, (int, float))})
+        bench.log(f"bake {self.model} aa={self.aa}: {total:.3f} s total, "
+                  f"{row['bake_seconds']:.3f} s evaluation, shadow RMSE "
+                  f"{row['shadow_rmse']:.4f}, image RMSE {row['image_rmse']:.4f}")
+        shutil.rmtree(out, ignore_errors=True)
+        return row, (dens, image)
+
+
+def bake_contenders(bench: Bench, models, aas, *, render_samples: int,
+                    samples: int | None = None):
+    """One row per (model, aa), models outermost; ``samples`` defaults to the scene's setting.
+    Returns ``(rows, {setting: (density, image)})``."""
+    samples = int(samples or bench.scene.softshadow.samples)
+    bench.scene.cycles.seed = BAKE_SEED
+    rows, pictures = [], {}
+    for model in models:
+        for k in aas:
+            contender = BakeContender(model=model, aa=int(k), samples=samples,
+                                      render_samples=int(render_samples))
+            row, picture = contender.measure(bench)
+            rows.append(row)
+            pictures[row["setting"]] = picture
+    return rows, pictures

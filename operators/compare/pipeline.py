@@ -1,0 +1,113 @@
+"""One comparison from start to end: open the file, arrange it, the truth, the contenders, the
+pictures, compare.json and report.md.
+
+Outputs in DIR: ``compare.json`` (the settings of the run and one row per contender: method,
+setting, seconds, errors; see ``contenders.py``), ``side_by_side.png``, ``heatmaps/<row>.png``,
+``accuracy_vs_time.png`` and ``report.md`` (see ``report``). Seconds are wall clock; errors are
+in shadow density (0 lit .. 1 umbra) or relative image RMSE.
+"""
+
+from __future__ import annotations
+
+import os
+import platform
+import shutil
+import sys
+import tempfile
+from pathlib import Path
+
+import bpy
+
+from .. import report
+from .contenders import Bench, bake_contenders, cycles_contenders
+from .options import (
+    DEFAULT_AA,
+    DEFAULT_MODELS,
+    DEFAULT_REFERENCE_SPP,
+    DEFAULT_RENDER_SAMPLES,
+    DEFAULT_SPP,
+    CompareError,
+    check_options,
+)
+from .pictures import write_pictures
+from .scene import prepare_scene, render_frame
+from .truth import ground_truth
+
+
+def compare_scene(blend_path, out_dir, *, spp=DEFAULT_SPP, models=DEFAULT_MODELS,
+                  reference_spp=DEFAULT_REFERENCE_SPP, resolution=None, aa=DEFAULT_AA,
+                  render_samples=DEFAULT_RENDER_SAMPLES, samples=None, scene_name=None,
+                  repeat: int = 1, quiet: bool = False, log=print) -> dict:
+    """Compare the bake with Cycles on ``blend_path``; write the outputs into ``out_dir``.
+
+    ``spp``: Cycles contender sample counts; ``models``: engine model names; ``aa``: the bake's
+    k x k sub-pixel factors; ``reference_spp``: samples of the ground truth (two halves);
+    ``resolution``: (W, H) pixels (default: the file's); ``render_samples``: samples of the
+    bake's own Cycles render; ``samples``: light samples of the engine's reference model
+    (default: the scene's setting); ``repeat``: timed runs per contender, the fastest kept (a
+    shared machine only adds time); ``quiet``: hide Blender's own stdout lines while rendering.
+    Returns the content of compare.json. Raises CompareError for bad input.
+    """
+    blend_path = Path(blend_path).resolve()
+    out_dir = Path(out_dir).resolve()
+    check_options(spp, models, reference_spp, aa, render_samples, repeat)
+    from ..cli import CliError, open_blend
+
+    try:
+        scene = open_blend(blend_path, scene_name)
+    except CliError as exc:
+        raise CompareError(str(exc)) from None
+    setup = prepare_scene(scene, resolution)
+    setup.quiet = bool(quiet)
+    log(f"compare {blend_path.name}: {setup.resolution[0]}x{setup.resolution[1]} px, "
+        f"{len(setup.lights)} soft-shadowed light(s), "
+        f"{len(setup.description['primitives'])} primitives, casters {setup.casters}")
+    out_dir.mkdir(parents=True, exist_ok=True)
+    work = Path(tempfile.mkdtemp(prefix=".compare-work-", dir=out_dir))
+    try:
+        # warm-up: Cycles loads its kernels and builds the scene once, outside every timing
+        render_frame(scene, setup, work, spp=1, seed=1, shadows=True)
+        truth = ground_truth(scene, setup, work, reference_spp, log)
+        if not truth.valid.any():
+            raise CompareError(f"{blend_path}: no receiver pixel is lit by a soft-shadowed light "
+                               "in the camera's view")
+        log(f"reference noise ({truth.spp} spp, shadow density RMS): "
+            f"{truth.noise['rms']:.5f} over receivers, {truth.noise['penumbra_rms']:.5f} in "
+            f"penumbrae (max {truth.noise['max']:.4f})")
+        bench = Bench(scene=scene, setup=setup, work_dir=work, truth=truth, repeat=int(repeat),
+                      log=log)
+        rows, pictures = cycles_contenders(bench, spp)
+        if models and aa:
+            brows, bpics = bake_contenders(bench, models, aa, render_samples=render_samples,
+                                           samples=samples)
+            rows += brows
+            pictures.update(bpics)
+        images = write_pictures(out_dir, setup, truth, rows, pictures)
+        _, how = report.plot_accuracy_vs_time(rows, out_dir / "accuracy_vs_time.png",
+                                              noise=truth.noise["penumbra_rms"] or None,
+                                              title=f"{blend_path.name}: shadow RMSE vs seconds")
+        log(how)
+        images["accuracy against time (log-log)"] = "accuracy_vs_time.png"
+        meta = {
+            "format": "softshadow-compare", "version": 1, "scene": blend_path.name,
+            "frame": scene.frame_current, "resolution": list(setup.resolution),
+            "reference_spp": truth.spp, "reference_seconds": truth.seconds,
+            "reference_noise": truth.noise, "receiver_pixels": int(truth.valid.any(0).sum()),
+            "penumbra_pixels": int(report.penumbra_mask(truth.density, truth.valid).sum()),
+            "lights": setup.lights, "casters": setup.casters, "hidden": setup.hidden,
+            "render_samples": int(render_samples), "repeat": int(repeat),
+            "blender": bpy.app.version_string, "cpus": os.cpu_count(),
+            "machine": platform.machine(), "python": sys.version.split()[0],
+            "settings": {"max_bounces": 0, "pixel_filter": "BOX 1px", "denoising": False,
+                         "adaptive_sampling": False, "use_soft_falloff": False,
+                         "penumbra": list(report.PENUMBRA), "heat_max": report.HEAT_MAX},
+            "pictures": images,
+        }
+        result = {**meta, "rows": rows}
+        report.write_json(out_dir / "compare.json", result)
+        report.write_report(out_dir, meta, rows, images)
+        log(f"pictures: {out_dir / 'side_by_side.png'}, {out_dir / 'accuracy_vs_time.png'}, "
+            f"{out_dir / 'heatmaps'}; table: {out_dir / 'report.md'}")
+        return result
+    finally:
+        shutil.rmtree(work, ignore_errors=True)

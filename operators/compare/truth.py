@@ -1,0 +1,69 @@
+"""The ground truth: Cycles' own soft shadows at the reference sample count, per light.
+
+The reference renders as two halves with different seeds, each with and without the casters'
+shadows (the shadowless render shares the seed, so lit and umbra pixels are exact and only
+penumbrae carry noise). The true density of light i at a receiver pixel is
+``1 - L_i(shadows) / L_i(no primitive shadows)`` (``report.true_density``). Receiver pixels: not
+background (Depth), not a caster's own pixel (Object Index, dilated by one pixel), unshadowed
+light above 1e-3 of the light's level. The reference's own noise is RMS(half a - half b) / 2
+(``report.reference_noise``). Arrays have row 0 at the top; densities are 0 lit .. 1 umbra.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from .. import render, report
+from .scene import CASTER_INDEX, Setup, dilate, render_frame
+
+REFERENCE_SEEDS = (1009, 2003)  # the two half-sample reference renders
+
+
+@dataclass
+class Truth:
+    """The ground truth: per light density and validity (L, H, W), the final image, noise."""
+
+    density: np.ndarray
+    valid: np.ndarray
+    image: np.ndarray
+    unlit: list[np.ndarray]
+    receiver: np.ndarray
+    noise: dict
+    seconds: float
+    spp: int
+
+
+def ground_truth(scene, setup: Setup, work_dir, reference_spp: int, log=print) -> Truth:
+    """Reference renders (two halves x with / without the casters' shadows) and the truth."""
+    half = max(1, reference_spp // 2)
+    lit, unlit, t0 = [], [], time.perf_counter()
+    for k, seed in enumerate(REFERENCE_SEEDS):
+        log(f"reference: half {k + 1}/2, {half} spp, with shadows")
+        lit.append(render_frame(scene, setup, work_dir, spp=half, seed=seed, shadows=True))
+        log(f"reference: half {k + 1}/2, {half} spp, without the primitives' shadows")
+        unlit.append(render_frame(scene, setup, work_dir, spp=half, seed=seed, shadows=False))
+    seconds = time.perf_counter() - t0
+    fg = render.foreground_mask(lit[0].depth, scene.camera)
+    receiver = fg & ~dilate(np.round(lit[0].index) == CASTER_INDEX)
+    receiver &= ~dilate(~fg)
+    dens, valid, un_mean, halves = [], [], [], []
+    for i in range(len(setup.lights)):
+        lit_i = 0.5 * (lit[0].lights[i] + lit[1].lights[i])
+        un_i = 0.5 * (unlit[0].lights[i] + unlit[1].lights[i])
+        d, v = report.true_density(lit_i, un_i, receiver)
+        da, _ = report.true_density(lit[0].lights[i], unlit[0].lights[i], v)
+        db, _ = report.true_density(lit[1].lights[i], unlit[1].lights[i], v)
+        dens.append(d)
+        valid.append(v)
+        un_mean.append(un_i)
+        halves.append((da, db))
+    density, valid_arr = np.stack(dens), np.stack(valid)
+    noise = report.reference_noise(np.stack([h[0] for h in halves]),
+                                   np.stack([h[1] for h in halves]), valid_arr,
+                                   report.penumbra_mask(density, valid_arr))
+    image = 0.5 * (lit[0].image + lit[1].image)
+    return Truth(density=density, valid=valid_arr, image=image, unlit=un_mean, receiver=receiver,
+                 noise=noise, seconds=seconds, spp=2 * half)
