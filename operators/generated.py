@@ -34,6 +34,7 @@ import numpy as np
 from bpy.app.handlers import persistent
 from mathutils import Vector
 
+from . import kinds
 from .export import ExportError, primitive_entries, primitive_objects
 
 COLLECTION = "SoftShadow Geometry"
@@ -56,14 +57,7 @@ def sphere_points(n=BALL_POINTS):
 
 def entry_balls(entry):
     """The balls (centre (3,), radius) whose convex hull is the primitive's surface."""
-    t = entry["type"]
-    if t == "sphere":
-        return [(np.asarray(entry["center"], float), float(entry["radius"]))]
-    if t == "segment":
-        return [(np.asarray(entry["p"], float), float(entry["radius_p"])),
-                (np.asarray(entry["q"], float), float(entry["radius_q"]))]
-    return [(np.asarray(v, float), float(r))
-            for v, r in zip(entry["vertices"], entry["radii"], strict=True)]
+    return [(np.asarray(c, float), float(r)) for c, r in kinds.entry_balls(entry)]
 
 
 def hull_points(entry, n=BALL_POINTS):
@@ -156,7 +150,9 @@ def geometry_collection(scene, create=False):
 
 
 def wanted_geometry(scene, depsgraph=None):
-    """What should exist: ({key: (kind 'MESH'|'META', name, entries, source)}, {object: error}).
+    """What should exist: ({key: (object type 'MESH'|'META', name, entries, source)},
+    {object: error}). The object type is the generated object's Blender ``obj.type``: a hull
+    mesh for an object's union primitives, a metaball for a blend group.
 
     Objects whose export fails are left out and their message is returned instead."""
     want, errors, groups = {}, {}, {}
@@ -210,12 +206,12 @@ def update_geometry(scene, depsgraph=None):
             _remove_object(obj)
             del have[key]
             removed.append(key)
-    for key, (kind, name, entries, source) in want.items():
+    for key, (object_type, name, entries, source) in want.items():
         sig = _signature(entries)
         obj = have.get(key)
         if obj is not None and obj.softshadow.signature == sig:
             continue
-        if kind == "MESH":
+        if object_type == "MESH":
             mesh = build_hull_mesh(name, entries)
             if obj is None:
                 obj = _new_generated(name, mesh, key, source, coll)

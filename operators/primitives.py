@@ -16,15 +16,11 @@ import numpy as np
 from bpy.props import BoolProperty, EnumProperty, FloatProperty, IntProperty
 from mathutils import Vector
 
+from . import kinds
 from .export import ExportError, primitive_entries, world_scale
 
-# target kind -> object types it applies to
-KIND_OF = {
-    "SPHERE": ("EMPTY",),
-    "SEGMENTS": ("CURVE",),
-    "TRIANGLES": ("CURVE", "MESH"),
-    "METABALL": ("META",),
-}
+# target kind -> object types it applies to (from the table of kinds)
+KIND_OF = kinds.OBJECT_TYPES
 
 
 def candidates(objects, kind, use_meshes=False):
@@ -45,8 +41,8 @@ def convert(objects, kind, depsgraph=None, use_meshes=False, default_bevel=0.0):
     """
     targets = candidates(objects, kind, use_meshes)
     if not targets:
-        kinds = " or ".join(t.lower() for t in KIND_OF[kind] if use_meshes or t != "MESH")
-        raise ExportError(f"No {kinds} object selected to make {kind} primitives of")
+        types = " or ".join(t.lower() for t in KIND_OF[kind] if use_meshes or t != "MESH")
+        raise ExportError(f"No {types} object selected to make {kind} primitives of")
     bevelled = []
     if default_bevel > 0:
         bevelled = list({o.data for o in targets
@@ -113,28 +109,37 @@ def new_poly_curve(name, points, radius, collection, cyclic=False, kind="SEGMENT
     return _link(obj, collection)
 
 
-ADD_ITEMS = (
-    ("SPHERE", "Sphere", "An empty of display type Sphere"),
-    ("SEGMENT", "Capsule", "A two-point poly curve with a bevel: one segment"),
-    ("TRIANGLE", "Triangle", "A three-point cyclic poly curve with a bevel: one rounded triangle"),
-)
+ADD_ITEMS = kinds.ADD_ITEMS  # (value, label, description); kinds.ADD_KIND: its kind
 
 
 def add_primitive(kind, location, radius, size, collection):
     """Add one primitive at ``location`` (world): ``kind`` from ADD_ITEMS, ``radius`` its
     (world) radius, ``size`` the length of a capsule / the side of a triangle."""
     loc = Vector(location)
-    if kind == "SPHERE":
-        return new_sphere("Shadow Sphere", loc, radius, collection)
-    if kind == "SEGMENT":
-        h = Vector((size / 2, 0, 0))
-        return new_poly_curve("Shadow Capsule", [loc - h, loc + h], radius, collection)
-    if kind == "TRIANGLE":
-        pts = [loc + size * Vector((np.cos(a), np.sin(a), 0)) / np.sqrt(3)
-               for a in (np.pi / 2, np.pi * 7 / 6, np.pi * 11 / 6)]
-        return new_poly_curve("Shadow Triangle", pts, radius, collection, cyclic=True,
-                              kind="TRIANGLES")
-    raise ExportError(f"Unknown primitive kind {kind!r}")
+    if kind not in _ADDERS:
+        raise ExportError(f"Unknown primitive kind {kind!r}")
+    return _ADDERS[kind](loc, radius, size, collection)
+
+
+def _add_sphere(loc, radius, _size, collection):
+    return new_sphere("Shadow Sphere", loc, radius, collection)
+
+
+def _add_capsule(loc, radius, size, collection):
+    h = Vector((size / 2, 0, 0))
+    return new_poly_curve("Shadow Capsule", [loc - h, loc + h], radius, collection,
+                          kind=kinds.ADD_KIND["SEGMENT"])
+
+
+def _add_triangle(loc, radius, size, collection):
+    pts = [loc + size * Vector((np.cos(a), np.sin(a), 0)) / np.sqrt(3)
+           for a in (np.pi / 2, np.pi * 7 / 6, np.pi * 11 / 6)]
+    return new_poly_curve("Shadow Triangle", pts, radius, collection, cyclic=True,
+                          kind=kinds.ADD_KIND["TRIANGLE"])
+
+
+# Add Shadow Primitive's choice (kinds.ADDABLE) -> how the object is made
+_ADDERS = {"SPHERE": _add_sphere, "SEGMENT": _add_capsule, "TRIANGLE": _add_triangle}
 
 
 # --------------------------------------------------------------------------- proxies

@@ -24,19 +24,10 @@ from bpy.props import (
     StringProperty,
 )
 
+from . import kinds
 from .compat import blend_relative_path_options
 
-KIND_ITEMS = (
-    ("NONE", "None", "Not a shadow primitive"),
-    ("SPHERE", "Sphere", "An empty of display type Sphere: centre and radius "
-     "(display size x largest world scale)"),
-    ("SEGMENTS", "Segments", "A curve: one capsule (cone-sphere) between each pair of consecutive "
-     "points; radius = point radius x bevel depth x largest world scale"),
-    ("TRIANGLES", "Triangles", "A curve of three-point splines, or a mesh's faces (triangulated): "
-     "rounded triangles"),
-    ("METABALL", "Metaball", "A metaball's elements: BALL to sphere, CAPSULE to segment, "
-     "blended in one group named after the object"),
-)
+KIND_ITEMS = kinds.ENUM_ITEMS  # the table of kinds lives in kinds.py
 
 MODEL_ITEMS = (
     ("paper", "Paper", "The 1999 paper's formulas as written (with the errata fixed)"),

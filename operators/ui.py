@@ -3,31 +3,21 @@ Render properties and one in a light's Object Data properties.
 
 - The sidebar: primitives (a UIList of the scene's objects whose ``softshadow.kind`` is not
   NONE), the make-primitive operators, the active object's or light's settings, blend groups
-  (a UIList of ``Scene.softshadow.groups``), geometry, model and the bake/compare buttons.
+  (a UIList of ``Scene.softshadow.groups``), geometry, model and the bake button.
 - Render properties: the scene settings (model, samples, output folder, anti-aliasing, engine)
-  and the bake/compare buttons.
+  and the bake button.
 
 Drawing only reads properties: no export, no evaluation, no data changes in ``draw()``. The bake
-and compare buttons (the bake engineer's operators ``softshadow.bake`` and
-``softshadow.compare``) are drawn only when those operators are registered.
+button calls ``softshadow.bake`` (operators/bake.py).
 """
 
 import bpy
 
+from . import kinds
 from .export import is_generated
 
 CATEGORY = "Soft Shadows"
-KIND_ICONS = {
-    "NONE": "BLANK1",
-    "SPHERE": "MESH_UVSPHERE",
-    "SEGMENTS": "MESH_CAPSULE",
-    "TRIANGLES": "MESH_CONE",
-    "METABALL": "META_BALL",
-}
-ACTIONS = (  # (operator class name, idname, label, icon): drawn when registered
-    ("SOFTSHADOW_OT_bake", "softshadow.bake", "Bake Soft Shadows", "RENDER_STILL"),
-    ("SOFTSHADOW_OT_compare", "softshadow.compare", "Compare with Cycles", "IMAGE_REFERENCE"),
-)
+KIND_ICONS = kinds.ICONS  # kind -> icon of the primitives list (the table of kinds)
 CONVERTERS = (
     ("softshadow.empties_to_spheres", "EMPTY_DATA"),
     ("softshadow.curves_to_segments", "CURVE_DATA"),
@@ -44,12 +34,6 @@ def is_listed_primitive(obj):
 def primitive_filter_flags(objects, flag):
     """UIList filter flags: ``flag`` for each listed primitive, 0 for the others."""
     return [flag if is_listed_primitive(o) else 0 for o in objects]
-
-
-def available_actions():
-    """The (idname, label, icon) of the bake/compare operators that are registered now."""
-    return [(idname, label, icon) for cls, idname, label, icon in ACTIONS
-            if hasattr(bpy.types, cls)]
 
 
 # --------------------------------------------------------------------------- lists
@@ -171,14 +155,9 @@ def draw_scene_settings(layout, scene):
 
 
 def draw_actions(layout):
-    actions = available_actions()
-    if not actions:
-        layout.label(text="Bake not available", icon="INFO")
-        return
     row = layout.row(align=True)
     row.scale_y = 1.3
-    for idname, label, icon in actions:
-        row.operator(idname, text=label, icon=icon)
+    row.operator("softshadow.bake", text="Bake Soft Shadows", icon="RENDER_STILL")
 
 
 def draw_object_settings(layout, obj):

@@ -1,6 +1,5 @@
 """UI: panels where the issue puts them, the primitives list's filter, group operators, and the
-bake/compare buttons only when those operators exist. (The bpy module has no window to draw
-in, so draw() itself is not run here.)"""
+bake button. (The bpy module has no window to draw in, so draw() itself is not run here.)"""
 
 import bpy
 import pytest
@@ -39,29 +38,11 @@ def test_primitive_list_shows_primitives_only(ui, scene):
     assert flags == [8, 0, 8, 0]
 
 
-def test_bake_buttons_only_when_the_operators_exist(ui):
-    names = {"softshadow.bake": "SOFTSHADOW_OT_bake", "softshadow.compare":
-             "SOFTSHADOW_OT_compare"}
-    shown = {idname for idname, _, _ in ui.available_actions()}
-    assert shown == {i for i, cls in names.items() if hasattr(bpy.types, cls)}
-    if hasattr(bpy.types, "SOFTSHADOW_OT_compare"):
-        return
-
-    class SOFTSHADOW_OT_compare(bpy.types.Operator):
-        """Stand-in registered only for this test (a real operator)"""
-
-        bl_idname = "softshadow.compare"
-        bl_label = "Compare"
-
-        def execute(self, context):
-            return {"FINISHED"}
-
-    bpy.utils.register_class(SOFTSHADOW_OT_compare)
-    try:
-        assert "softshadow.compare" in {i for i, _, _ in ui.available_actions()}
-    finally:
-        bpy.utils.unregister_class(SOFTSHADOW_OT_compare)
-    assert "softshadow.compare" not in {i for i, _, _ in ui.available_actions()}
+def test_the_bake_button_calls_the_bake_operator(ui):
+    """The panels draw one action, the bake; there is no compare button without an operator."""
+    _, ops = _drawn_names(ui)
+    assert "softshadow.bake" in ops and hasattr(bpy.types, "SOFTSHADOW_OT_bake")
+    assert "softshadow.compare" not in ops
 
 
 def test_group_settings_sync_and_remove(ui, scene):
