@@ -8,7 +8,7 @@ into an ERROR report and CANCELLED.
 
 Conversions (``KIND_OF``): empties -> SPHERE, curves -> SEGMENTS, curves (three-point splines)
 or low-poly meshes -> TRIANGLES, metaballs -> METABALL. Radii come from the objects themselves:
-see ``export.py`` (for metaballs, :func:`export.metaball_radii`).
+see ``export`` (for metaballs, :func:`export.metaball_radii`).
 """
 
 import bpy

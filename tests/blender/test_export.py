@@ -302,6 +302,26 @@ def test_engine_reads_the_description(export, scene):
     from softshadow.softshadow_addon import scene as engine_scene
     parsed = engine_scene.parse_scene(json.loads(json.dumps(d)))
     assert len(parsed.primitives) == 2 and parsed.lights[0].name == "Key"
+    # the format's name and version are the engine's own, not a second copy
+    assert (d["format"], d["version"]) == (engine_scene.FORMAT, engine_scene.VERSION)
+    assert (export.FORMAT, export.VERSION) == (engine_scene.FORMAT, engine_scene.VERSION)
+
+
+def test_every_kind_exports_as_the_entry_types_of_the_table(addon, export, scene):
+    """Each kind of the table in kinds.py has a builder, and what it writes is an engine type."""
+    from softshadow.softshadow_addon.types import PRIMITIVE_TYPES
+
+    kinds = addon.operators.kinds
+    assert set(export.primitives._PRIMITIVE_BUILDERS) == set(kinds.PRIMITIVE_KINDS)
+    for kind in kinds.KINDS:
+        assert set(kind.entry_types) <= set(PRIMITIVE_TYPES), kind
+    light(scene, "Key", "POINT")
+    sphere_empty(scene, "Ball")
+    poly_curve(scene, "Rope", [(0, 0, 0), (1, 0, 0)])
+    d = describe(export, scene)
+    for p in d["primitives"]:
+        kind = bpy.data.objects[p["object"]].softshadow.kind
+        assert p["type"] in kinds.BY_VALUE[kind].entry_types
 
 
 def test_animated_positions_at_the_current_frame(export, scene):

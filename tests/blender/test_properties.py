@@ -23,6 +23,13 @@ def test_enum_items_are_the_fixed_names(addon):
     props = addon.operators.properties
     assert [i[0] for i in props.KIND_ITEMS] == ["NONE", "SPHERE", "SEGMENTS", "TRIANGLES",
                                                 "METABALL"]
+    # one table owns the kinds: the property, the conversions and the list's icons derive it
+    kinds = addon.operators.kinds
+    assert props.KIND_ITEMS == kinds.ENUM_ITEMS
+    assert addon.operators.primitives.KIND_OF == kinds.OBJECT_TYPES
+    assert set(addon.operators.ui.KIND_ICONS) == {i[0] for i in props.KIND_ITEMS}
+    assert {kinds.ADD_KIND[i[0]] for i in addon.operators.primitives.ADD_ITEMS} <= set(
+        kinds.PRIMITIVE_KINDS)
     assert [i[0] for i in props.MODEL_ITEMS] == ["paper", "exact_tangent", "smooth",
                                                  "physical", "reference"]
     assert [i[0] for i in props.COMBINE_ITEMS] == ["max", "multiply"]
