@@ -1,7 +1,7 @@
 """Every difference between Blender 4.2, 4.5 and 5.0 that the extension depends on, in one place.
 
-Each module that needs a version shim appends its functions in a section headed with the module's
-name. Nothing outside this file compares ``bpy.app.version``.
+The shims are grouped in sections headed with the modules that use them. Nothing outside this
+file compares ``bpy.app.version``.
 """
 
 import bpy
@@ -9,7 +9,7 @@ import bpy
 VERSION = bpy.app.version[:2]
 
 
-# =========================================================================== shared (launcher)
+# =========================================================================== shared
 # Facts every module may need. Versions: 4.2 LTS, 4.5 LTS and 5.0, checked on the bpy wheels
 # 4.2.23, 4.5.15 and 5.0.1.
 
