@@ -8,7 +8,9 @@
   package by relative imports (Blender imports it as ``bl_ext.<repo>.softshadow``).
 - Version differences live only in operators/compat.py.
 - Every operators/ module with ``classes`` is in the registry's MODULE_NAMES.
-- The launcher is an executable Python 3 script using the standard library only.
+- The launcher is a small executable Python 3 script over the package launcher/ (modules under
+  450 lines), both standard library only except launcher/boot.py (it runs inside Blender); the
+  zip leaves launcher/ out.
 """
 
 import ast
@@ -194,14 +196,39 @@ def test_every_module_with_classes_is_registered():
     assert not missing, f"operators modules with `classes` not in MODULE_NAMES: {missing}"
 
 
+LAUNCHER_PACKAGE = REPO / "launcher"
+# The one launcher file that runs inside a bpy venv (a program, never imported by the launcher).
+BOOT = LAUNCHER_PACKAGE / "boot.py"
+
+
 def test_launcher_is_an_executable_standard_library_script():
+    """./softshadow and launcher/ run before any venv exists: the standard library only (and
+    launcher/ itself); launcher/boot.py runs inside a bpy venv: bpy and the add-on too."""
     launcher = REPO / "softshadow"
     assert os.access(launcher, os.X_OK), "./softshadow is not executable"
     assert launcher.read_text().splitlines()[0] == "#!/usr/bin/env python3"
-    bad = [f"softshadow:{line}: imports {mod}"
-           for mod, level, line in _imports(launcher, skip_guarded=True)
-           if level == 0 and mod not in STDLIB]
+    allowed = {launcher: STDLIB | {"launcher"}, BOOT: STDLIB | {"bpy", "softshadow"}}
+    bad = []
+    for path in [launcher, *_sources(LAUNCHER_PACKAGE)]:
+        for mod, level, line in _imports(path, skip_guarded=True):
+            if level == 0 and mod not in allowed.get(path, STDLIB):
+                bad.append(f"{_rel(path)}:{line}: imports {mod}")
     assert not bad, "\n".join(bad)
+
+
+def test_launcher_is_a_small_script_over_small_modules():
+    script = len((REPO / "softshadow").read_text().splitlines())
+    assert script < 60, f"./softshadow has {script} lines: its work belongs in launcher/"
+    assert BOOT.is_file(), "the in-Blender boot is launcher/boot.py"
+    big = [f"{_rel(p)}: {n} lines" for p in _sources(LAUNCHER_PACKAGE)
+           if (n := len(p.read_text().splitlines())) >= 450]
+    assert not big, big
+
+
+def test_launcher_stays_out_of_the_zip():
+    """launcher/ is a developer tool: the manifest's build excludes keep it out of the zip."""
+    manifest = tomllib.loads((REPO / "blender_manifest.toml").read_text())
+    assert "/launcher/" in manifest["build"]["paths_exclude_pattern"]
 
 
 def test_ci_script_calls_the_readme_test_command():
