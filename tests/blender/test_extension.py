@@ -1,15 +1,21 @@
 """The built extension: ``./softshadow build`` makes a zip that validates (tags checked), holds
-only the add-on, installs into the user repository, enables, and leaves nothing registered once
-disabled.
+only the add-on, installs into the user repository, enables, leaves nothing registered once
+disabled, and whose every command works from the installed copy.
 
-The zip is built with this Blender version's extension CLI (``--blender X.Y``). Install, enable
-and disable run in a child process with this same venv's python and fresh user folders: the
-installed copy is the package ``bl_ext.user_default.softshadow`` and must never meet the checkout
-copy ``softshadow`` that the ``addon`` fixture registers in this process.
+The zip is built with this Blender version's extension CLI (``--blender X.Y``). Install, enable,
+disable and the command runs happen in child processes (tests/blender/installed_child.py) with
+this same venv's python and fresh user folders: the installed copy is the package
+``bl_ext.user_default.softshadow`` and must never meet the checkout copy ``softshadow`` that the
+``addon`` fixture registers in this process. The commands are the ones the installed add-on
+registers for ``blender -c softshadow`` (asked, not listed here): each prints its ``--help``,
+``export-scene`` and (if shipped) ``compare`` run for real at a tiny size, and the engine's
+``python -m softshadow_addon accuracy`` runs from the installed folder if it offers it.
 """
 
 import ast
 import json
+import os
+import re
 import subprocess
 import sys
 import tomllib
@@ -30,6 +36,9 @@ TAGS = SCRIPTS / "modules" / "_bpy_internal" / "extensions" / "tags.py"
 ALLOWED_TOP = {"blender_manifest.toml", "__init__.py", "operators", "softshadow_addon", "LICENSE"}
 REQUIRED = {"blender_manifest.toml", "__init__.py", "operators/__init__.py"}
 PACKAGE_SUFFIXES = {".py", ".json"}
+DEVELOPER_TOOLS = ("docs/accuracy_tables.py", "docs/scripts", "tests/reliability_table.py",
+                   "launcher", "softshadow", "sample_blends/make_samples.py")
+SAMPLE = REPO / "sample_blends" / "spheres.blend"
 
 
 @pytest.fixture(scope="session")
@@ -84,10 +93,11 @@ def test_zip_holds_the_addon_and_nothing_else(built_zip):
         assert "__pycache__" not in parts and not name.endswith(".pyc"), name
         if len(parts) > 1:
             assert Path(name).suffix in PACKAGE_SUFFIXES, f"not add-on code: {name}"
-    # Every module of the checkout ships.
+    # Every module and data file of the checkout's packages ships (the engine's data, e.g.
+    # softshadow_addon/data/*.json, is read by commands the zip offers).
     for package in ("operators", "softshadow_addon"):
-        for src in (REPO / package).rglob("*.py"):
-            if "__pycache__" not in src.parts:
+        for src in (REPO / package).rglob("*"):
+            if src.suffix in PACKAGE_SUFFIXES and "__pycache__" not in src.parts:
                 rel = src.relative_to(REPO).as_posix()
                 assert rel in names, f"{rel} is missing from the zip"
 
@@ -97,93 +107,38 @@ def test_zip_keeps_out_tests_docs_samples_and_dev_files(built_zip):
     for name in names:
         top = name.split("/", 1)[0]
         assert top not in {"tests", "docs", "sample_blends", "dist", ".ci", ".venv", ".venvs",
-                           ".git"}, name
+                           ".git", "launcher"}, name
         assert name not in {"softshadow", "README.md", "pyproject.toml", "requirements-dev.txt",
                             ".gitignore"}, name
         assert not name.endswith((".blend", ".exr", ".blend1")), name
+    # Developer-only tools (table makers, doc scripts, the launcher) stay out.
+    for tool in DEVELOPER_TOOLS:
+        if (REPO / tool).exists():
+            assert not [n for n in names if n == tool or n.startswith(tool + "/")], tool
 
 
-# The child: install the zip, enable, record what is registered, disable, record again.
-_CHILD = r"""
-import json, os, shutil, sys, tempfile
-zip_path, report_path = sys.argv[1], sys.argv[2]
-user = tempfile.mkdtemp(prefix="softshadow-install-")
-for var, sub in (("BLENDER_USER_CONFIG", "config"), ("BLENDER_USER_SCRIPTS", "scripts"),
-                 ("BLENDER_USER_EXTENSIONS", "extensions"),
-                 ("BLENDER_USER_DATAFILES", "datafiles")):
-    os.makedirs(os.path.join(user, sub))
-    os.environ[var] = os.path.join(user, sub)
-import bpy
-import addon_utils
-
-MODULE = "bl_ext.user_default.softshadow"
+# The child process (a program file): install, then run the installed copy's commands.
+CHILD = Path(__file__).resolve().with_name("installed_child.py")
+CHILD_TIMEOUT_S = 900
 
 
-def snapshot(classes):
-    id_types = [t for t in (getattr(bpy.types, n) for n in dir(bpy.types))
-                if isinstance(t, type) and issubclass(t, bpy.types.ID)]
-    handlers = []
-    for name in dir(bpy.app.handlers):
-        funcs = getattr(bpy.app.handlers, name)
-        if isinstance(funcs, list):
-            handlers += [f"{name}:{getattr(f, '__module__', '')}.{getattr(f, '__name__', f)}"
-                         for f in funcs
-                         if "softshadow" in (getattr(f, "__module__", None) or "")]
-    keymap_items = []
-    kc = bpy.context.window_manager.keyconfigs.addon
-    if kc is not None:
-        for km in kc.keymaps:
-            keymap_items += [kmi.idname for kmi in km.keymap_items
-                             if kmi.idname.startswith("softshadow.")]
-    return {
-        "enabled": MODULE in bpy.context.preferences.addons,
-        "registered": sorted(c.__name__ for c in classes if c.is_registered),
-        "types": sorted(n for n in dir(bpy.types) if n.upper().startswith("SOFTSHADOW")),
-        "ops": sorted(dir(bpy.ops.softshadow)),
-        "id_props": sorted(f"{t.__name__}.softshadow" for t in id_types
-                           if "softshadow" in t.bl_rna.properties),
-        "handlers": handlers,
-        "keymap_items": keymap_items,
-    }
-
-
-report = {}
-bpy.ops.extensions.package_install_files(filepath=zip_path, repo="user_default",
-                                         enable_on_install=True)
-registry = sys.modules.get(MODULE + ".operators")
-classes = registry.all_classes() if registry else []
-report["classes"] = sorted(c.__name__ for c in classes)
-report["operators"] = sorted(c.bl_idname for c in classes if hasattr(c, "bl_idname")
-                             and issubclass(c, bpy.types.Operator))
-report["modules"] = sorted(m.__name__ for m in registry.modules()) if registry else []
-report["enabled"] = snapshot(classes)
-report["scene_settings"] = hasattr(bpy.context.scene, "softshadow")
-addon_utils.disable(MODULE, default_set=True)
-report["disabled"] = snapshot(classes)
-# A CLI command left registered makes Blender warn about a duplicate when one is added again.
-probe = bpy.utils.register_cli_command("softshadow", lambda argv: 0)
-bpy.utils.unregister_cli_command(probe)
-addon_utils.enable(MODULE, default_set=True)
-report["re_enabled"] = snapshot(classes)
-addon_utils.disable(MODULE, default_set=True)
-with open(report_path, "w") as fh:
-    json.dump(report, fh)
-shutil.rmtree(user, ignore_errors=True)
-sys.stdout.flush()
-sys.stderr.flush()
-os._exit(0)  # bpy's teardown crashes (4.2) or hangs (4.5) at exit: see conftest.py
-"""
+def _child(*args, cwd):
+    proc = subprocess.run([sys.executable, str(CHILD), *map(str, args)], capture_output=True,
+                          text=True, timeout=CHILD_TIMEOUT_S, cwd=cwd)
+    return proc.returncode, proc.stdout + proc.stderr
 
 
 @pytest.fixture(scope="session")
 def install_report(built_zip, tmp_path_factory):
+    """Install the zip into fresh user folders; the report says what was registered when. The
+    installed files stay there (``report["installed"]``) for the command runs below."""
+    user = tmp_path_factory.mktemp("user")
     report_path = tmp_path_factory.mktemp("install") / "report.json"
-    proc = subprocess.run([sys.executable, "-c", _CHILD, str(built_zip), str(report_path)],
-                          capture_output=True, text=True, timeout=600)
-    output = proc.stdout + proc.stderr
-    assert proc.returncode == 0 and report_path.is_file(), output
+    code, output = _child("install", built_zip, user, report_path, cwd=user)
+    assert code == 0 and report_path.is_file(), output
     report = json.loads(report_path.read_text())
     report["output"] = output
+    report["user"] = str(user)
     return report
 
 
@@ -223,3 +178,110 @@ def test_enable_again_after_disable(install_report):
     assert state["enabled"]
     assert state["registered"] == install_report["classes"]
     assert state["ops"] == install_report["enabled"]["ops"]
+
+
+# ------------------------------------------------------------------- the installed copy's commands
+
+@pytest.fixture(scope="session")
+def commands_report(install_report, tmp_path_factory):
+    """Every command the installed add-on registers, with ``--help``, and one real run of
+    ``export-scene`` and of ``compare`` (tiny: 24x18, 8-spp truth, 1 spp, one model, one aa)."""
+    out = tmp_path_factory.mktemp("installed-commands")
+    plan = [
+        ["export-scene", str(SAMPLE), "-o", str(out / "scene.json")],
+        ["compare", str(SAMPLE), "-o", str(out / "compare"), "--resolution", "24x18",
+         "--reference-spp", "8", "--spp", "1", "--models", "physical", "--aa", "1",
+         "--bake-spp", "1"],
+    ]
+    plan_path = out / "plan.json"
+    plan_path.write_text(json.dumps(plan))
+    report_path = out / "report.json"
+    code, output = _child("commands", install_report["user"], plan_path, report_path, cwd=out)
+    assert code == 0 and report_path.is_file(), output
+    report = json.loads(report_path.read_text())
+    report["output"], report["out"] = output, out
+    return report
+
+
+def _run(report, command):
+    runs = [r for r in report["runs"] if r["argv"][0] == command]
+    assert len(runs) == 1, f"{command} did not run: {report['output']}"
+    run = runs[0]
+    assert run["code"] == 0, f"{run['argv']}: exit {run['code']}\n{run['stdout']}{run['stderr']}"
+    return run
+
+
+def test_installed_copy_registers_its_blender_command(commands_report):
+    assert commands_report["enabled"]
+    assert commands_report["cli_ids"] == ["softshadow"], commands_report["output"]
+    assert commands_report["cli_module"].startswith(MODULE + "."), commands_report["cli_module"]
+    assert {"bake", "export-scene"} <= set(commands_report["subcommands"])
+
+
+def test_every_registered_command_prints_its_help(commands_report):
+    assert set(commands_report["help"]) == set(commands_report["subcommands"])
+    for name, run in commands_report["help"].items():
+        assert run["code"] == 0, f"{name} --help: exit {run['code']}\n{run['stderr']}"
+        assert f"usage: softshadow {name}" in run["stdout"], run["stdout"]
+        assert "Traceback" not in run["stderr"], run["stderr"]
+
+
+def test_registered_commands_read_only_shipped_files(commands_report, install_report):
+    """An option's default that is an absolute path (a file the command reads) exists in the
+    installed copy: a command whose input the zip leaves out must not be registered."""
+    missing = {name: [p for p in paths if not Path(p).exists()]
+               for name, paths in commands_report["absolute_defaults"].items()}
+    missing = {name: paths for name, paths in missing.items() if paths}
+    if missing and all(Path(p).parent.name == "sample_blends"
+                       for paths in missing.values() for p in paths):
+        # Drop this once the compare branch registers `demo` only when its sample exists.
+        pytest.xfail(f"the zip registers {sorted(missing)} whose default sample "
+                     f"sample_blends/spheres.blend is not shipped (manifest excludes "
+                     f"sample_blends/): {missing}")
+    assert not missing, f"commands of the zip that read files it does not ship: {missing}"
+
+
+def test_export_scene_runs_from_the_installed_copy(commands_report):
+    _run(commands_report, "export-scene")
+    scene = json.loads((commands_report["out"] / "scene.json").read_text())
+    assert scene["format"] == "softshadow-scene"
+    assert scene["lights"] and scene["primitives"]
+
+
+def test_compare_runs_from_the_installed_copy(commands_report):
+    if "compare" not in commands_report["subcommands"]:
+        pytest.skip("the zip does not register compare")
+    _run(commands_report, "compare")
+    out = commands_report["out"] / "compare"
+    result = json.loads((out / "compare.json").read_text())
+    assert result
+    assert (out / "report.md").is_file()
+
+
+def _engine(installed, *args, timeout=900):
+    """``python -m softshadow_addon ARGS`` run in the installed folder (its engine, not ours)."""
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
+    return subprocess.run([sys.executable, "-m", "softshadow_addon", *args], cwd=installed,
+                          env=env, capture_output=True, text=True, timeout=timeout)
+
+
+def test_engine_accuracy_works_from_the_installed_copy_or_is_not_offered(install_report,
+                                                                           tmp_path):
+    installed = Path(install_report["installed"])
+    assert (installed / "softshadow_addon" / "__main__.py").is_file(), installed
+    usage = _engine(installed, "--help")
+    assert usage.returncode == 0, usage.stderr
+    offered = re.search(r"\{([^}]*)\}", usage.stdout)
+    assert offered, usage.stdout
+    if "accuracy" not in offered.group(1).split(","):
+        return  # not offered by the installed engine: nothing to run
+    table = tmp_path / "accuracy.md"
+    proc = _engine(installed, "accuracy", "--quick", "--out", str(table))
+    if (proc.returncode != 0 and "accuracy_configs.json" in proc.stdout + proc.stderr
+            and not (installed / "softshadow_addon" / "data" / "accuracy_configs.json").exists()):
+        # Drop this once the engine branch moves the configurations into the engine package.
+        pytest.xfail("accuracy reads tests/engine/accuracy_configs.json, which the zip does not "
+                     "ship (manifest excludes tests/); the engine branch moves it to "
+                     "softshadow_addon/data/accuracy_configs.json")
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    assert table.read_text().lstrip().startswith("| "), table.read_text()
