@@ -25,6 +25,9 @@ Samples (primitives; soft-shadowed lights):
   line, a 1e-3 sphere (scale 1e-4), a sphere of radius 400 (scale 100) far away; three point
   lights and a sun.
 
+The building blocks (floor, camera, lights, primitives, proxy meshes, tiny render settings)
+are in ``sample_builders.py`` next to this file; this one holds the samples and the script.
+
 Used from the tests too (with the add-on already registered): :func:`build` fills the current
 file with one sample, :data:`SAMPLES` lists them. Only running this file as a script loads the
 add-on itself (like ``tests/blender/conftest.py``: isolated user folders, the checkout linked as
@@ -42,226 +45,43 @@ from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
 REPO = HERE.parent
+if str(HERE) not in sys.path:  # imported by file path (tests/blender/conftest.py)
+    sys.path.insert(0, str(HERE))
 
-RESOLUTION = (64, 48)   # pixels
-RENDER_SAMPLES = 4      # Cycles and EEVEE samples of the sample files
-# A primitive standing in for visible geometry is inscribed in it: radius = PROXY_INSET x the
-# geometry's. Pixels of a surface that lies inside its own primitive are umbra (x inside an
-# occluder), so a proxy as large as its mesh (whose flat faces are chords, inside the sphere)
-# would black out the mesh's lit side.
-PROXY_INSET = 0.9
-
-
-# ----------------------------------------------------------------------------- building blocks
-
-def _bpy():
-    import bpy
-
-    return bpy
-
-
-def _link(obj):
-    _bpy().context.scene.collection.objects.link(obj)
-    return obj
-
-
-def _look_at(obj, target):
-    """Point ``obj``'s -Z axis at ``target`` with +Y up (cameras, spots, suns)."""
-    from mathutils import Vector
-
-    direction = Vector(target) - obj.location
-    obj.rotation_euler = direction.to_track_quat("-Z", "Y").to_euler()
-
-
-def _material(name, color):
-    bpy = _bpy()
-    mat = bpy.data.materials.get(name) or bpy.data.materials.new(name)
-    mat.diffuse_color = (*color, 1.0)
-    if mat.node_tree is None:  # 4.x makes materials without nodes; 5.0 always has them
-        mat.use_nodes = True
-    bsdf = next(n for n in mat.node_tree.nodes if n.type == "BSDF_PRINCIPLED")
-    bsdf.inputs["Base Color"].default_value = (*color, 1.0)
-    bsdf.inputs["Roughness"].default_value = 0.8
-    return mat
-
-
-def _mesh_object(name, build, material):
-    """A mesh object whose mesh ``build(bm)`` fills with bmesh; smooth shaded."""
-    import bmesh
-
-    bpy = _bpy()
-    mesh = bpy.data.meshes.new(name)
-    bm = bmesh.new()
-    build(bm)
-    bm.to_mesh(mesh)
-    bm.free()
-    for poly in mesh.polygons:
-        poly.use_smooth = True
-    mesh.materials.append(material)
-    return _link(bpy.data.objects.new(name, mesh))
-
-
-def _uv_sphere(bm, center, radius, segments=16, rings=8):
-    import bmesh
-    from mathutils import Matrix
-
-    bmesh.ops.create_uvsphere(bm, u_segments=segments, v_segments=rings, radius=radius,
-                              matrix=Matrix.Translation(center))
-
-
-def _floor(size=10.0):
-    import bmesh
-
-    def build(bm):
-        bmesh.ops.create_grid(bm, x_segments=1, y_segments=1, size=size / 2)
-
-    obj = _mesh_object("Floor", build, _material("Floor", (0.8, 0.8, 0.8)))
-    for poly in obj.data.polygons:
-        poly.use_smooth = False
-    return obj
-
-
-def _camera(location, target, lens=35.0):
-    bpy = _bpy()
-    cam = _link(bpy.data.objects.new("Camera", bpy.data.cameras.new("Camera")))
-    cam.data.lens = lens
-    cam.location = location
-    _look_at(cam, target)
-    bpy.context.scene.camera = cam
-    return cam
-
-
-def _light(name, kind, location, *, energy, radius=0.0, angle=0.0, target=(0, 0, 0),
-           spot_size=None, strength=1.0):
-    """A light with soft shadows enabled; radius = shadow_soft_size (point/spot), angle = a sun's
-    full angular diameter (radians)."""
-    bpy = _bpy()
-    data = bpy.data.lights.new(name, kind)
-    data.energy = energy
-    if kind in ("POINT", "SPOT"):
-        data.shadow_soft_size = radius
-        data.use_soft_falloff = False  # Cycles: a true sphere light, as the engine models it
-    if kind == "SPOT" and spot_size is not None:
-        data.spot_size = spot_size
-    if kind == "SUN":
-        data.angle = angle
-    data.softshadow.enabled = True
-    data.softshadow.strength = strength
-    obj = _link(bpy.data.objects.new(name, data))
-    obj.location = location
-    if kind in ("SPOT", "SUN"):
-        _look_at(obj, target)
-    return obj
-
-
-def _sphere_primitive(name, center, radius, *, shadow_of=None, group="", display_size=None,
-                      scale=1.0):
-    """An empty of display type Sphere: radius = display size x scale."""
-    bpy = _bpy()
-    empty = _link(bpy.data.objects.new(name, None))
-    empty.empty_display_type = "SPHERE"
-    empty.empty_display_size = radius / scale if display_size is None else display_size
-    empty.scale = (scale, scale, scale)
-    empty.location = center
-    empty.softshadow.kind = "SPHERE"
-    empty.softshadow.group = group
-    if shadow_of is not None:
-        empty.softshadow.shadow_of = shadow_of
-    return empty
-
-
-def _visible_sphere(name, center, radius, material, *, group=""):
-    """A UV-sphere mesh of ``radius`` and its inscribed sphere primitive (PROXY_INSET x radius)
-    whose shadow_of is the mesh."""
-    mesh = _mesh_object(name, lambda bm: _uv_sphere(bm, center, radius, 24, 12), material)
-    return mesh, _sphere_primitive(f"{name}.prim", center, PROXY_INSET * radius, shadow_of=mesh,
-                                   group=group)
-
-
-def _poly_curve(name, splines, *, bevel, material, kind="SEGMENTS", cyclic=False):
-    """A bevelled poly curve, one spline per point list (point radius 1): it renders as tubes
-    of radius ``bevel``; its primitives are inscribed (radius_scale = PROXY_INSET)."""
-    bpy = _bpy()
-    curve = bpy.data.curves.new(name, "CURVE")
-    curve.dimensions = "3D"
-    curve.bevel_depth = bevel
-    curve.bevel_resolution = 4
-    curve.use_fill_caps = True
-    for points in splines:
-        spline = curve.splines.new("POLY")
-        spline.points.add(len(points) - 1)
-        for point, co in zip(spline.points, points, strict=True):
-            point.co = (*co, 1.0)
-            point.radius = 1.0
-        spline.use_cyclic_u = cyclic
-    curve.materials.append(material)
-    obj = _link(bpy.data.objects.new(name, curve))
-    obj.softshadow.kind = kind
-    obj.softshadow.radius_scale = PROXY_INSET
-    obj.visible_shadow = False  # it renders, but its soft shadow is the engine's
-    return obj
-
-
-def _world(color=(0.05, 0.05, 0.06)):
-    bpy = _bpy()
-    world = bpy.data.worlds.new("World")
-    world.color = color
-    bpy.context.scene.world = world
-    return world
-
-
-def _tiny_render(scene):
-    """64x48, Cycles CPU 4 samples without denoising or adaptive sampling; EEVEE 4 samples."""
-    scene.render.engine = "CYCLES"
-    scene.render.resolution_x, scene.render.resolution_y = RESOLUTION
-    scene.render.resolution_percentage = 100
-    scene.cycles.device = "CPU"
-    scene.cycles.samples = RENDER_SAMPLES
-    scene.cycles.preview_samples = RENDER_SAMPLES
-    scene.cycles.use_denoising = False
-    scene.cycles.use_adaptive_sampling = False
-    scene.cycles.max_bounces = 2
-    scene.eevee.taa_render_samples = RENDER_SAMPLES
-    scene.frame_start = scene.frame_end = scene.frame_current = 1
-    settings = scene.softshadow
-    settings.engine = "CYCLES"
-    settings.render_samples = RENDER_SAMPLES
-    settings.samples = 16
-    settings.model = "physical"
-    settings.aa = 1
-
-
-def _start(name):
-    """A fresh empty file whose scene is named after the sample, with world and tiny settings."""
-    bpy = _bpy()
-    bpy.ops.wm.read_homefile(use_empty=True)
-    scene = bpy.context.scene
-    scene.name = name
-    _world()
-    _tiny_render(scene)
-    _floor()
-    return scene
-
+from sample_builders import (  # noqa: E402  (this folder is on sys.path from here on)
+    PROXY_INSET,
+    bpy_module,
+    camera,
+    light,
+    link,
+    make_material,
+    mesh_object,
+    poly_curve,
+    sphere_primitive,
+    start,
+    uv_sphere,
+    visible_sphere,
+)
 
 # ------------------------------------------------------------------------------------ samples
 
 def make_spheres():
     """Three spheres at different heights over the floor under one sphere light (radius 0.5)."""
-    _start("spheres")
-    blue = _material("Blue", (0.2, 0.35, 0.8))
+    start("spheres")
+    blue = make_material("Blue", (0.2, 0.35, 0.8))
     for name, center, radius in (("Ball", (0.0, 0.0, 0.9), 0.5),
                                  ("Ball.Small", (1.2, 0.6, 0.5), 0.3),
                                  ("Ball.High", (-1.1, 0.9, 1.6), 0.35)):
-        _visible_sphere(name, center, radius, blue)
-    _light("Lamp", "POINT", (1.5, -1.0, 4.0), energy=600.0, radius=0.5)
-    _camera((0.0, -6.5, 3.6), (0.0, 0.3, 0.5))
+        visible_sphere(name, center, radius, blue)
+    light("Lamp", "POINT", (1.5, -1.0, 4.0), energy=600.0, radius=0.5)
+    camera((0.0, -6.5, 3.6), (0.0, 0.3, 0.5))
 
 
 def make_stick_figure():
     """A capsule stick figure (one bevelled poly curve: spine, arms, legs) with a sphere head,
     under a sun (angle 0.1 rad) and a point light (radius 0.3)."""
-    _start("stick_figure")
-    skin = _material("Skin", (0.8, 0.55, 0.4))
+    start("stick_figure")
+    skin = make_material("Skin", (0.8, 0.55, 0.4))
     limbs = [
         [(0.0, 0.0, 0.95), (0.0, 0.0, 1.55)],                        # spine
         [(-0.45, 0.0, 1.0), (-0.3, 0.0, 1.3), (0.0, 0.0, 1.5)],       # left arm
@@ -269,21 +89,21 @@ def make_stick_figure():
         [(-0.12, 0.0, 0.07), (-0.1, 0.05, 0.5), (0.0, 0.0, 0.95)],    # left leg
         [(0.0, 0.0, 0.95), (0.13, -0.05, 0.5), (0.2, 0.0, 0.07)],     # right leg
     ]
-    figure = _poly_curve("Figure", limbs, bevel=0.06, material=skin)
+    figure = poly_curve("Figure", limbs, bevel=0.06, material=skin)
     figure.softshadow.falloff_scale = 2.0
-    _visible_sphere("Head", (0.0, 0.0, 1.75), 0.16, skin)
-    _light("Sun", "SUN", (2.0, -2.0, 5.0), energy=3.0, angle=0.1, target=(0.0, 0.0, 0.0))
-    _light("Lamp", "POINT", (-1.8, -1.2, 2.4), energy=250.0, radius=0.3)
-    _camera((0.0, -4.5, 2.2), (0.0, 0.3, 0.8))
+    visible_sphere("Head", (0.0, 0.0, 1.75), 0.16, skin)
+    light("Sun", "SUN", (2.0, -2.0, 5.0), energy=3.0, angle=0.1, target=(0.0, 0.0, 0.0))
+    light("Lamp", "POINT", (-1.8, -1.2, 2.4), energy=250.0, radius=0.3)
+    camera((0.0, -4.5, 2.2), (0.0, 0.3, 0.8))
 
 
 def make_canopy():
     """Implicit triangles: a low-poly canopy mesh (kind TRIANGLES, mesh radius 0.03, hidden
     from the camera; a copy 0.05 higher shows it) on four poles, and three leaves (three-point
     cyclic poly splines), under a spot light."""
-    _start("canopy")
-    green = _material("Leaf", (0.2, 0.6, 0.25))
-    wood = _material("Wood", (0.45, 0.3, 0.15))
+    start("canopy")
+    green = make_material("Leaf", (0.2, 0.6, 0.25))
+    wood = make_material("Wood", (0.45, 0.3, 0.15))
 
     def canopy(bm):
         verts = [bm.verts.new(co) for co in ((-1.0, -0.8, 1.5), (1.0, -0.8, 1.5),
@@ -295,12 +115,12 @@ def make_canopy():
     # The primitive mesh is not seen by the camera: a surface inside its own rounded triangles
     # would be umbra. What the camera sees is "Roof", the same faces 0.05 higher, whose own
     # shadow the bake turns off (shadow_of).
-    primitive = _mesh_object("Canopy", canopy, green)
+    primitive = mesh_object("Canopy", canopy, green)
     primitive.softshadow.kind = "TRIANGLES"
     primitive.softshadow.mesh_radius = 0.03
     primitive.visible_shadow = False
     primitive.visible_camera = False
-    roof = _mesh_object("Roof", canopy, green)
+    roof = mesh_object("Roof", canopy, green)
     roof.location.z = 0.05
     primitive.softshadow.shadow_of = roof
 
@@ -312,23 +132,23 @@ def make_canopy():
             bmesh.ops.create_cone(bm, cap_ends=True, segments=8, radius1=0.03, radius2=0.03,
                                   depth=1.5, matrix=Matrix.Translation((x, y, 0.75)))
 
-    _mesh_object("Poles", poles, wood)
+    mesh_object("Poles", poles, wood)
     leaves = [[(1.3, 0.2, 0.9), (1.9, 0.4, 1.0), (1.5, 0.9, 1.1)],
               [(-1.8, 0.3, 0.8), (-1.3, 0.1, 1.0), (-1.5, 0.8, 0.9)],
               [(0.2, 1.3, 1.1), (0.8, 1.6, 1.2), (0.1, 1.9, 1.0)]]
-    _poly_curve("Leaves", leaves, bevel=0.02, material=green, kind="TRIANGLES", cyclic=True)
-    _light("Spot", "SPOT", (0.8, -1.5, 4.5), energy=1500.0, radius=0.4,
+    poly_curve("Leaves", leaves, bevel=0.02, material=green, kind="TRIANGLES", cyclic=True)
+    light("Spot", "SPOT", (0.8, -1.5, 4.5), energy=1500.0, radius=0.4,
            spot_size=math.radians(70.0), target=(0.0, 0.2, 0.0))
-    _camera((0.0, -6.0, 3.2), (0.0, 0.3, 0.7))
+    camera((0.0, -6.0, 3.2), (0.0, 0.3, 0.7))
 
 
 def make_blends():
     """Soft-object blends where the section-5 remedy shows: a metaball of three balls and a
     capsule (one blend group), a pair of touching spheres blended in group "pair" (sum), and the
     same pair as a plain union for contrast, under one sphere light (radius 0.6)."""
-    scene = _start("blends")
-    red = _material("Red", (0.8, 0.2, 0.2))
-    bpy = _bpy()
+    scene = start("blends")
+    red = make_material("Red", (0.8, 0.2, 0.2))
+    bpy = bpy_module()
     meta = bpy.data.metaballs.new("Blob")
     meta.resolution = 0.08
     meta.render_resolution = 0.05
@@ -343,29 +163,29 @@ def make_blends():
     capsule.radius = 0.45
     capsule.size_x = 0.4
     meta.materials.append(red)
-    blob = _link(bpy.data.objects.new("Blob", meta))
+    blob = link(bpy.data.objects.new("Blob", meta))
     blob.location = (-1.5, 0.3, 1.0)
     blob.softshadow.kind = "METABALL"
     blob.softshadow.radius_scale = PROXY_INSET
     blob.visible_shadow = False  # its soft shadow is the engine's
 
-    blue = _material("Blue", (0.2, 0.35, 0.8))
+    blue = make_material("Blue", (0.2, 0.35, 0.8))
     for suffix, x, group in (("Blended", 0.6, "pair"), ("Union", 2.0, "")):
         for k, dy in enumerate((-0.22, 0.22)):
-            _visible_sphere(f"Pair.{suffix}.{k}", (x, 0.2 + dy, 0.9), 0.28, blue, group=group)
+            visible_sphere(f"Pair.{suffix}.{k}", (x, 0.2 + dy, 0.9), 0.28, blue, group=group)
     item = scene.softshadow.groups.add()
     item.name = "pair"
     item.blend = "sum"
-    _light("Lamp", "POINT", (0.5, -1.0, 4.0), energy=700.0, radius=0.6)
-    _camera((0.2, -6.0, 3.4), (0.2, 0.3, 0.6))
+    light("Lamp", "POINT", (0.5, -1.0, 4.0), energy=700.0, radius=0.6)
+    camera((0.2, -6.0, 3.4), (0.2, 0.3, 0.6))
 
 
 def make_crowd(rows=10, cols=10):
     """A crowd of rows x cols people: a capsule body (one two-point spline each, one curve) and
     a sphere head each (empties showing through one mesh): 2 x rows x cols primitives, under a
     sun (angle 0.05 rad)."""
-    _start("crowd")
-    cloth = _material("Cloth", (0.6, 0.5, 0.3))
+    start("crowd")
+    cloth = make_material("Cloth", (0.6, 0.5, 0.3))
     spacing = 0.55
     people = []
     for i in range(rows):
@@ -374,20 +194,20 @@ def make_crowd(rows=10, cols=10):
             y = (i - (rows - 1) / 2) * spacing + 0.1 * math.cos(2.3 * i - 1.1 * j)
             height = 0.9 + 0.15 * math.sin(1.3 * i * j + i)
             people.append((x, y, height))
-    _poly_curve("Bodies", [[(x, y, 0.12), (x, y, h)] for x, y, h in people], bevel=0.1,
+    poly_curve("Bodies", [[(x, y, 0.12), (x, y, h)] for x, y, h in people], bevel=0.1,
                 material=cloth)
     head_radius = 0.1
 
     def heads_mesh(bm):
         for x, y, h in people:
-            _uv_sphere(bm, (x, y, h + 0.2), head_radius, segments=10, rings=5)
+            uv_sphere(bm, (x, y, h + 0.2), head_radius, segments=10, rings=5)
 
-    heads = _mesh_object("Heads", heads_mesh, cloth)
+    heads = mesh_object("Heads", heads_mesh, cloth)
     for n, (x, y, h) in enumerate(people):
-        _sphere_primitive(f"Head.{n:03d}", (x, y, h + 0.2), PROXY_INSET * head_radius,
+        sphere_primitive(f"Head.{n:03d}", (x, y, h + 0.2), PROXY_INSET * head_radius,
                           shadow_of=heads)
-    _light("Sun", "SUN", (3.0, -3.0, 6.0), energy=4.0, angle=0.05, target=(0.0, 0.0, 0.0))
-    _camera((0.0, -7.5, 5.5), (0.0, 0.0, 0.4))
+    light("Sun", "SUN", (3.0, -3.0, 6.0), energy=4.0, angle=0.05, target=(0.0, 0.0, 0.0))
+    camera((0.0, -7.5, 5.5), (0.0, 0.0, 0.4))
 
 
 def make_hard_cases():
@@ -395,21 +215,21 @@ def make_hard_cases():
     sphere of radius 0.3), a light almost touching a sphere ("Close", its surface 0.01 from the
     sphere's), a light exactly on a segment's line ("OnLine"), a tiny sphere (radius 1e-3, made
     by scale 1e-4), and a huge sphere (radius 400 by scale 100, far away) under a sun."""
-    _start("hard_cases")
-    grey = _material("Grey", (0.6, 0.6, 0.6))
-    _sphere_primitive("Shell", (-1.5, 0.5, 1.2), 0.3)                   # holds light "Inside"
-    _light("Inside", "POINT", (-1.5, 0.5, 1.2), energy=150.0, radius=0.15)
-    _sphere_primitive("Near", (1.2, 0.8, 1.0), 0.35)
-    _light("Close", "POINT", (1.2, 0.8, 1.0 + 0.35 + 0.01 + 0.1), energy=150.0, radius=0.1)
-    _poly_curve("Rod", [[(0.0, -0.5, 0.4), (0.0, 0.5, 1.2)]], bevel=0.05, material=grey)
+    start("hard_cases")
+    grey = make_material("Grey", (0.6, 0.6, 0.6))
+    sphere_primitive("Shell", (-1.5, 0.5, 1.2), 0.3)                   # holds light "Inside"
+    light("Inside", "POINT", (-1.5, 0.5, 1.2), energy=150.0, radius=0.15)
+    sphere_primitive("Near", (1.2, 0.8, 1.0), 0.35)
+    light("Close", "POINT", (1.2, 0.8, 1.0 + 0.35 + 0.01 + 0.1), energy=150.0, radius=0.1)
+    poly_curve("Rod", [[(0.0, -0.5, 0.4), (0.0, 0.5, 1.2)]], bevel=0.05, material=grey)
     p, q = (0.0, -0.5, 0.4), (0.0, 0.5, 1.2)
     t = 2.5  # beyond q on the line through p and q
-    _light("OnLine", "POINT", tuple(a + t * (b - a) for a, b in zip(p, q, strict=True)),
+    light("OnLine", "POINT", tuple(a + t * (b - a) for a, b in zip(p, q, strict=True)),
            energy=150.0, radius=0.1)
-    _sphere_primitive("Tiny", (0.6, -0.6, 0.05), 1e-3, display_size=10.0, scale=1e-4)
-    _sphere_primitive("Huge", (-900.0, 600.0, 300.0), 400.0, display_size=4.0, scale=100.0)
-    _light("Sun", "SUN", (0.0, 0.0, 10.0), energy=2.0, angle=0.2, target=(0.3, -0.2, 0.0))
-    _camera((0.0, -6.0, 3.5), (0.0, 0.3, 0.6))
+    sphere_primitive("Tiny", (0.6, -0.6, 0.05), 1e-3, display_size=10.0, scale=1e-4)
+    sphere_primitive("Huge", (-900.0, 600.0, 300.0), 400.0, display_size=4.0, scale=100.0)
+    light("Sun", "SUN", (0.0, 0.0, 10.0), energy=2.0, angle=0.2, target=(0.3, -0.2, 0.0))
+    camera((0.0, -6.0, 3.5), (0.0, 0.3, 0.6))
 
 
 SAMPLES = {
@@ -426,12 +246,12 @@ DEFAULT_SAMPLE = "spheres"
 def build(name):
     """Replace the current file by sample ``name`` (the add-on must be registered); the scene."""
     SAMPLES[name]()
-    return _bpy().context.scene
+    return bpy_module().context.scene
 
 
 def save(path):
     """Save the current file compressed, without a backup (.blend1) and with relative paths."""
-    bpy = _bpy()
+    bpy = bpy_module()
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     bpy.ops.wm.save_as_mainfile(filepath=str(path), compress=True, copy=False,
