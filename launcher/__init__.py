@@ -16,9 +16,10 @@ boot          the program that runs *inside* a bpy venv (bpy and the add-on: not
 main          the usage text, the command table, ``bench``, ``lint``, signals, exit codes
 ============  ===================================================================================
 
-Exit codes of every command: 0 done, 1 failed (tests failed, a step broke), 2 the user must fix
-something (the message, on stderr, says what and how), 130 Ctrl-C, 143 SIGTERM; a command run
-in a child passes the child's code on (killed by signal N: 128 + N).
+Exit codes: 0 done; 1 ``test`` found a failure or ran no test; 2 the user must fix something or
+a step the launcher ran (pip, the extension build) failed: one line on stderr says what and how;
+130 Ctrl-C, 143 SIGTERM. The commands run in a child (``bake`` ... ``demo``, ``bench``, ``lint``)
+pass on the child's code (killed by signal N: 128 + N).
 """
 
 from __future__ import annotations
