@@ -1,8 +1,9 @@
 """The measured accuracy and cost table (``python -m softshadow_addon accuracy``).
 
-A fixed, committed set of configurations (``tests/engine/accuracy_configs.json``): each is a
-small scene (format ``softshadow-scene``, docs/scene_format.md) plus a receiver grid; its
-``kind`` says what it measures:
+A fixed, committed set of configurations (``softshadow_addon/data/accuracy_configs.json``:
+package data, so it ships in the extension zip and the command works from the installed copy):
+each is a small scene (format ``softshadow-scene``, docs/scene_format.md) plus a receiver grid;
+its ``kind`` says what it measures:
 
 - ``"model"``: one primitive under one sphere light or sun; every model is compared with
   ``reference`` at ``truth_samples`` (max and RMS error, time per million evaluations);
@@ -33,7 +34,7 @@ from .lights import model_light
 from .models import MODELS
 from .scene import parse_scene
 
-CONFIGS = Path(__file__).resolve().parent.parent / "tests" / "engine" / "accuracy_configs.json"
+CONFIGS = Path(__file__).resolve().parent / "data" / "accuracy_configs.json"
 TRUTH_SAMPLES = 16384
 REFERENCE_SAMPLES = (16, 64, 256)
 ANALYTIC = ("paper", "exact_tangent", "smooth", "physical")
@@ -283,7 +284,8 @@ def main(argv=None) -> int:
     ap.add_argument("--quick", action="store_true", help="truth at 1024 samples, 6x6 receivers")
     ap.add_argument("--out", help="also write the table (markdown) to this file")
     ap.add_argument("--write-configs", action="store_true",
-                    help="rewrite tests/engine/accuracy_configs.json from default_configs()")
+                    help="rewrite softshadow_addon/data/accuracy_configs.json from "
+                         "default_configs()")
     args = ap.parse_args(argv)
     return run(quick=args.quick, out=args.out, write_configs=args.write_configs)
 

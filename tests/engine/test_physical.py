@@ -215,6 +215,27 @@ def test_committed_configs_are_the_default_set():
     assert accuracy.load_configs() == json_roundtrip(accuracy.default_configs())
 
 
+def test_configs_are_package_data_that_the_extension_ships():
+    """``accuracy`` must work from the installed zip: its configurations live inside the engine
+    package, and no exclusion of blender_manifest.toml's [build] matches them."""
+    import fnmatch
+    import tomllib
+    from pathlib import Path
+
+    repo = Path(__file__).resolve().parents[2]
+    rel = accuracy.CONFIGS.relative_to(repo).as_posix()
+    assert rel.startswith("softshadow_addon/") and accuracy.CONFIGS.is_file()
+    manifest = tomllib.loads((repo / "blender_manifest.toml").read_text())
+    parts = rel.split("/")
+    prefixes = ["/" + "/".join(parts[:k]) for k in range(1, len(parts) + 1)]
+    for pattern in manifest["build"]["paths_exclude_pattern"]:
+        pat = pattern.rstrip("/")
+        if pat.startswith("/"):
+            assert not any(fnmatch.fnmatch(pre, pat) for pre in prefixes), pattern
+        else:
+            assert not any(fnmatch.fnmatch(part, pat) for part in parts), pattern
+
+
 def json_roundtrip(obj):
     import json
 
