@@ -15,13 +15,12 @@ Exit status: 0 on success, 2 on invalid input with one line ``path: message`` on
 from __future__ import annotations
 
 import argparse
-import contextlib
 import json
-import os
 import sys
 
 import numpy as np
 
+from .atomic import write_atomic
 from .evaluate import DEFAULT_MODEL, evaluate_detailed
 from .scene import SceneError, load_scene
 
@@ -99,24 +98,12 @@ def _cmd_evaluate(args) -> int:
 
 
 def _write_atomic(path: str, write) -> None:
-    """``write(binary file)`` into a temporary beside ``path``, renamed to ``path`` when complete:
-    a full disk or a killed run never leaves a half-written file under the final name."""
-    tmp = os.path.join(os.path.dirname(os.path.abspath(path)),
-                       f".{os.path.basename(path)}.tmp-{os.getpid()}")
+    """``atomic.write_atomic``, with an OSError (a full disk, a missing folder) as the SceneError
+    ``path: cannot write: reason``."""
     try:
-        with open(tmp, "wb") as fh:
-            write(fh)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
+        write_atomic(path, write)
     except OSError as exc:
-        with contextlib.suppress(OSError):
-            os.unlink(tmp)
         raise SceneError(path, f"cannot write: {exc.strerror or exc}") from None
-    except BaseException:
-        with contextlib.suppress(OSError):
-            os.unlink(tmp)
-        raise
 
 
 def _cmd_validate(args) -> int:
