@@ -158,33 +158,60 @@ def _tile_indices(first: np.ndarray, lengths: np.ndarray) -> np.ndarray:
     return np.arange(ends[-1]) + np.repeat(first - (ends - lengths), lengths)
 
 
-def _planned_chunk(scene, model, ml, xs, tiling, tiles, keep, balls, bound, samples, report,
-                   used_any):
-    """Densities at the sorted points ``xs`` of tile range ``tiles`` for the kept primitives.
+@dataclass(frozen=True, eq=False)
+class _LightJob:
+    """What every chunk of one planned light needs: the scene, the model and its mapped light
+    ``ml``, the light's culling ``bound``, the primitives' bounding balls (``centers`` (P, 3),
+    ``radii`` (P,)) and the light samples of sampling models."""
+
+    scene: Scene
+    model: object
+    ml: object
+    bound: planner.LightBound
+    centers: np.ndarray
+    radii: np.ndarray
+    samples: int
+
+
+@dataclass(frozen=True, eq=False)
+class _ChunkResult:
+    """One chunk's densities (n,), which primitives may shadow one of its tiles (P,) bool, the
+    evaluations done and the points that stopped early (their result reached 1)."""
+
+    densities: np.ndarray
+    used: np.ndarray
+    evaluations: int
+    early_exits: int
+
+
+def _planned_chunk(job: _LightJob, xs, tiling, tiles, keep) -> _ChunkResult:
+    """Densities at the sorted points ``xs`` of tile range ``tiles`` (a, b) for the kept primitives.
 
     ``keep`` (P,) marks the primitives that may shadow the chunk; they are culled per tile and
-    per point, evaluated in file order, and points stop once their result is 1. ``used_any``
-    (P,) gets True for every primitive that may shadow some tile of the chunk.
+    per point, evaluated in file order, and points stop once their result is 1.
     """
+    scene, model = job.scene, job.model
     a, b = tiles
     counts = np.diff(tiling.starts[a:b + 1])
-    centers, radii = balls
     cand = np.flatnonzero(keep)
-    tile_keep = planner.may_shadow(centers[cand], radii[cand], tiling.centers[a:b],
-                                   tiling.radii[a:b], bound)
-    used_any[cand[tile_keep.any(axis=0)]] = True
+    tile_keep = planner.may_shadow(job.centers[cand], job.radii[cand], tiling.centers[a:b],
+                                   tiling.radii[a:b], job.bound)
+    used = np.zeros(len(scene.primitives), dtype=bool)
+    used[cand[tile_keep.any(axis=0)]] = True
     if getattr(model, "joint", False):
-        used = cand[tile_keep.any(axis=0)]
+        used_idx = np.flatnonzero(used)
         pts = np.repeat(tile_keep.any(axis=1), counts)
-        used_set = set(used.tolist())
+        used_set = set(used_idx.tolist())
         sets = [(g, [j for j in idx if j in used_set]) for g, idx in _joint_sets(scene)]
         out = np.zeros(len(xs))
-        if used.size and pts.any():
-            out[pts] = _joint_rows(scene, model, ml, xs[pts], samples, sets)
-            report["evaluations"] += int(pts.sum()) * int(used.size)
-        return out
+        evaluations = 0
+        if used_idx.size and pts.any():
+            out[pts] = _joint_rows(scene, model, job.ml, xs[pts], job.samples, sets)
+            evaluations = int(pts.sum()) * int(used_idx.size)
+        return _ChunkResult(out, used, evaluations, 0)
     acc = _Accumulator(scene, len(xs))
     first = tiling.starts[a:b] - tiling.starts[a]
+    evaluations = 0
     for col, j in enumerate(cand):
         kept = np.flatnonzero(tile_keep[:, col])
         if kept.size == 0:
@@ -193,27 +220,27 @@ def _planned_chunk(scene, model, ml, xs, tiling, tiles, keep, balls, bound, samp
         idx = idx[~acc.done[idx]]
         if idx.size == 0:
             continue
-        idx = idx[planner.point_keep(xs[idx], centers[j], radii[j], bound)]
+        idx = idx[planner.point_keep(xs[idx], job.centers[j], job.radii[j], job.bound)]
         if idx.size == 0:
             continue
         prim = scene.primitives[j]
         fo = _falloff(scene, prim.group, model)
-        f = model.density(prim, ml, xs[idx], samples=samples, falloff=fo)
+        f = model.density(prim, job.ml, xs[idx], samples=job.samples, falloff=fo)
         acc.add(prim.group, idx, _clean(f, idx.size))
-        report["evaluations"] += int(idx.size)
-    report["early_exits"] += int(acc.done.sum())
-    return acc.result()
+        evaluations += int(idx.size)
+    return _ChunkResult(acc.result(), used, evaluations, int(acc.done.sum()))
 
 
 def _planned_light(scene, light, model, ml, x, receivers, image, samples, chunk, report):
     """One light's densities at all points (N,), planned. ``receivers``: the points it lights;
     ``image``: (H, W) when the points are an image's pixels in row-major order."""
-    bound = planner.light_bound(light, extra_radius=_model_radius(ml))
-    balls = planner.primitive_balls(scene.primitives,
-                                    [_falloff(scene, p.group, model) for p in scene.primitives])
+    centers, radii = planner.primitive_balls(
+        scene.primitives, [_falloff(scene, p.group, model) for p in scene.primitives])
+    job = _LightJob(scene, model, ml, planner.light_bound(light, extra_radius=_model_radius(ml)),
+                    centers, radii, samples)
     tiling = planner.make_tiling(x, receivers, image)
     chunks = planner.chunk_ranges(tiling, chunk)
-    chunk_keep = planner.cull_chunks(tiling, chunks, balls[0], balls[1], bound)
+    chunk_keep = planner.cull_chunks(tiling, chunks, centers, radii, job.bound)
     report["tiles"] = tiling.count
     used_any = np.zeros(len(scene.primitives), dtype=bool)
     out = np.zeros(len(x))
@@ -221,8 +248,11 @@ def _planned_light(scene, light, model, ml, x, receivers, image, samples, chunk,
         if not keep.any():
             continue
         sel = tiling.order[tiling.starts[a]:tiling.starts[b]]
-        out[sel] = _planned_chunk(scene, model, ml, x[sel], tiling, (a, b), keep, balls, bound,
-                                  samples, report, used_any)
+        res = _planned_chunk(job, x[sel], tiling, (a, b), keep)
+        out[sel] = res.densities
+        used_any |= res.used
+        report["evaluations"] += res.evaluations
+        report["early_exits"] += res.early_exits
     report["primitives_culled"] = int((~used_any).sum())
     if not used_any.any():
         report["skipped"] = "no caster"
