@@ -22,9 +22,13 @@ Blender's light types map as follows (``model_light``):
   ``emitter_normal``) for the ``reference`` model to sample; ``lit_mask`` removes the points
   behind an area light (it emits only to its front).
 
-Blender gives an area light's normal but not its rotation about the normal in ``types.Light``;
-``emitter_axes`` then uses ``geometry.perpendicular_basis(normal)`` (deterministic). If the
-scene's Light carries ``axis_x`` (a unit vector in the emitter's plane), it is used instead.
+An area light's rotation about its normal: the scene format (docs/scene_format.md, and so
+``types.Light``) carries the emitter's position, normal (``direction``), shape and sizes, not
+its rotation about the normal (the exporter writes none). The equal-area sphere the models see
+is round, so for them that rotation changes nothing; only ``reference`` sampling the true
+rectangle or ellipse would see it, and it gets the deterministic in-plane axes
+``vectors.perpendicular_basis(normal)``: ``size`` lies along the first, ``size_y`` along the
+second. The mapping depends on the light's orientation only through its normal.
 """
 
 from __future__ import annotations
@@ -33,7 +37,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import geometry as geo
+from . import vectors as vec
 from .types import Light
 
 #: ModelLight.kind values
@@ -75,7 +79,7 @@ def sphere_light(center, radius: float, name: str = "") -> ModelLight:
 
 def sun_light(direction, angle: float, name: str = "") -> ModelLight:
     """A sun whose light travels along ``direction`` (normalised here), full angle ``angle``."""
-    d = geo.safe_normalize(_vec(direction), fallback=(0.0, 0.0, -1.0))
+    d = vec.safe_normalize(_vec(direction), fallback=(0.0, 0.0, -1.0))
     return ModelLight(kind="sun", direction=d, theta=0.5 * float(angle), emitter="sun", name=name)
 
 
@@ -97,7 +101,7 @@ def _map_point(light: Light) -> ModelLight:
 
 
 def _map_spot(light: Light) -> ModelLight:
-    axis = geo.safe_normalize(_vec(light.direction), fallback=(0.0, 0.0, -1.0))
+    axis = vec.safe_normalize(_vec(light.direction), fallback=(0.0, 0.0, -1.0))
     return ModelLight(kind="sphere", center=_vec(light.position), radius=float(light.radius),
                       cone_axis=axis, cone_half_angle=0.5 * float(light.spot_size),
                       name=light.name)
@@ -109,14 +113,8 @@ def _map_sun(light: Light) -> ModelLight:
 
 def _map_area(light: Light) -> ModelLight:
     shape = light.shape
-    normal = geo.safe_normalize(_vec(light.direction), fallback=(0.0, 0.0, -1.0))
-    axis_x = getattr(light, "axis_x", None)
-    if axis_x is not None:
-        u = _vec(axis_x)
-        u = geo.safe_normalize(u - geo.dot(u, normal) * normal)
-        v = np.cross(normal, u)
-    else:
-        u, v = geo.perpendicular_basis(normal)
+    normal = vec.safe_normalize(_vec(light.direction), fallback=(0.0, 0.0, -1.0))
+    u, v = vec.perpendicular_basis(normal)     # the rotation about the normal is not carried
     a = float(light.size)
     b = float(light.size_y) if shape in ("RECTANGLE", "ELLIPSE") else a
     emitter = "ellipse" if shape in ("DISK", "ELLIPSE") else "rectangle"
@@ -147,16 +145,16 @@ def lit_mask(light: ModelLight, x) -> np.ndarray:
     and behind an area light's plane ((x - center) . emitter_normal <= 0). What a point outside
     gets is the caller's choice (it receives none of this light's energy either way).
     """
-    x = geo.as_points(x)
+    x = vec.as_points(x)
     mask = np.ones(len(x), dtype=bool)
     if light.kind == "sun":
         return mask
     rel = x - light.center
     if light.cone_axis is not None and light.cone_half_angle is not None:
         if light.cone_half_angle < np.pi:
-            along = geo.dot(rel, light.cone_axis)
-            across = geo.norm(np.cross(rel, light.cone_axis))
+            along = vec.dot(rel, light.cone_axis)
+            across = vec.norm(np.cross(rel, light.cone_axis))
             mask &= np.arctan2(across, along) <= light.cone_half_angle
     if light.emitter in ("rectangle", "ellipse") and light.emitter_normal is not None:
-        mask &= geo.dot(rel, light.emitter_normal) > 0
+        mask &= vec.dot(rel, light.emitter_normal) > 0
     return mask

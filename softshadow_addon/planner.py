@@ -34,6 +34,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .types import Light, Scene
+from .vectors import cross_length_of, length, length_of
 
 TILE_POINTS = 256  # points per tile of a point list
 IMAGE_BLOCK = 16  # an image's tiles are IMAGE_BLOCK x IMAGE_BLOCK pixels
@@ -101,29 +102,13 @@ def primitive_balls(prims, falloff) -> tuple[np.ndarray, np.ndarray]:
         use = np.where(np.asarray([falloff[j] for j in idx], dtype=bool)[:, None], wide, own)
         mid = pts.mean(axis=1)
         centers[idx] = mid
-        radii[idx] = np.max(np.sqrt(np.sum((pts - mid[:, None, :]) ** 2, axis=2)) + use, axis=1)
+        radii[idx] = np.max(length(pts - mid[:, None, :]) + use, axis=1)
     return centers, radii
-
-
-def _norm(v: np.ndarray) -> np.ndarray:
-    return np.sqrt(np.einsum("...i,...i->...", v, v))
 
 
 def _components(c: np.ndarray, t: np.ndarray):
     """The three broadcast components of ``c - t`` (both (..., 3))."""
     return [c[..., i] - t[..., i] for i in range(3)]
-
-
-def _length(v) -> np.ndarray:
-    return np.sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2])
-
-
-def _cross_length(q, u) -> np.ndarray:
-    """|q x u| for component lists q, u (never by |q|^2 - (q.u)^2: that cancels)."""
-    x = q[1] * u[2] - q[2] * u[1]
-    y = q[2] * u[0] - q[0] * u[2]
-    z = q[0] * u[1] - q[1] * u[0]
-    return np.sqrt(x * x + y * y + z * z)
 
 
 def _tiny(scale):
@@ -144,20 +129,20 @@ def support(c: np.ndarray, radius, t: np.ndarray, rho, bound: LightBound) -> np.
     ``c`` and ``t`` are (..., 3); ``radius`` and ``rho`` broadcast with their leading shapes.
     """
     q = _components(c, t)
-    lc = _length(q)
+    lc = length_of(*q)
     big = radius + rho
     inside = lc <= big
     if bound.kind == "sun":
         w = bound.to_light
         along = q[0] * w[0] + q[1] * w[1] + q[2] * w[2]
-        angle = np.arctan2(_cross_length(q, w), along)
+        angle = np.arctan2(cross_length_of(q, w), along)
         reach = _reach(big, lc) + min(LIGHT_WIDEN * bound.half_angle, 0.5 * np.pi)
         return inside | (angle <= reach * (1.0 + MARGIN_REL) + _tiny(lc + big))
     v = _components(bound.position, t)
-    ls = _length(v)
+    ls = length_of(*v)
     light_r = LIGHT_WIDEN * bound.radius + rho
     along = q[0] * v[0] + q[1] * v[1] + q[2] * v[2]
-    angle = np.arctan2(_cross_length(q, v), along)
+    angle = np.arctan2(cross_length_of(q, v), along)
     reach = _reach(big, lc) + _reach(light_r, ls)
     scale = lc + ls + big + light_r
     near = lc - big <= ls + light_r + MARGIN_REL * scale
@@ -276,7 +261,7 @@ def tile_bounds(sorted_points: np.ndarray, starts: np.ndarray):
         return np.zeros((0, 3)), np.zeros(0)
     lo = np.minimum.reduceat(sorted_points, starts[:-1], axis=0)
     hi = np.maximum.reduceat(sorted_points, starts[:-1], axis=0)
-    return 0.5 * (lo + hi), 0.5 * _norm(hi - lo)
+    return 0.5 * (lo + hi), 0.5 * length(hi - lo)
 
 
 def make_tiling(points: np.ndarray, finite: np.ndarray, image_shape=None,
@@ -328,7 +313,7 @@ def cull_chunks(tiling: Tiling, chunks, centers, radii, bound: LightBound) -> np
     c, r = tiling.centers, tiling.radii[:, None]
     lo = np.array([np.min(c[a:b] - r[a:b], axis=0) for a, b in chunks])
     hi = np.array([np.max(c[a:b] + r[a:b], axis=0) for a, b in chunks])
-    return may_shadow(centers, radii, 0.5 * (lo + hi), 0.5 * _norm(hi - lo), bound)
+    return may_shadow(centers, radii, 0.5 * (lo + hi), 0.5 * length(hi - lo), bound)
 
 
 def point_keep(points: np.ndarray, center: np.ndarray, radius: float,

@@ -21,7 +21,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .. import geometry as geo
+from .. import vectors as vec
+from .caps import edge_fraction
 
 #: relative width under which the ramp between d1 and d2 is replaced by a step (lambda -> 0,
 #: r_s = 0, sun angle 0): f = 1 for d <= (d1 + d2) / 2, else 0.
@@ -60,7 +61,7 @@ def _step_or(ramp: Callable, d, d1, d2) -> np.ndarray:
     tol = STEP_EPS * (np.abs(d1) + np.abs(d2))
     wide = width > tol
     step = (d <= 0.5 * (d1 + d2)).astype(np.float64)
-    u = geo.safe_divide(d - d1, width, 0.0, tol=tol)          # 0 at d1, 1 at d2
+    u = vec.safe_divide(d - d1, width, 0.0, tol=tol)          # 0 at d1, 1 at d2
     return np.where(wide, ramp(np.clip(u, 0.0, 1.0)), step)
 
 
@@ -70,13 +71,12 @@ def linear_profile(d, d1, d2) -> np.ndarray:
 
 
 def edge_coverage(u) -> np.ndarray:
-    """Straight-edge coverage F(w) = (acos w - w sqrt(1 - w^2)) / pi with w = 2u - 1, u in [0, 1].
+    """Straight-edge coverage ``caps.edge_fraction(w)`` with w = 2u - 1, u in [0, 1].
 
     The occluded fraction of a unit disk cut by a straight edge at signed offset w (radii):
     1 at u = 0 (d = d1), 0.5 in the middle, 0 at u = 1 (d = d2).
     """
-    w = np.clip(2.0 * np.asarray(u, dtype=np.float64) - 1.0, -1.0, 1.0)
-    return np.clip((np.arccos(w) - w * np.sqrt(np.maximum(1.0 - w * w, 0.0))) / np.pi, 0.0, 1.0)
+    return edge_fraction(2.0 * np.asarray(u, dtype=np.float64) - 1.0)
 
 
 def coverage_profile(d, d1, d2) -> np.ndarray:
@@ -108,8 +108,8 @@ def exact_sphere_borders(lam, D, r, r2, rs):
     where the tangent does not exist (the light touches, overlaps or contains the occluder).
     """
     d1, d2 = paper_sphere_borders(lam, D, r, r2, rs)
-    k1 = geo.safe_divide(rs - r, D, 0.0)
-    k2 = geo.safe_divide(rs + r2, D, 1.0)
+    k1 = vec.safe_divide(rs - r, D, 0.0)
+    k2 = vec.safe_divide(rs + r2, D, 1.0)
     return d1 / _cos_from_sin(k1), d2 / _cos_from_sin(k2)
 
 
@@ -128,22 +128,22 @@ def sphere_density(spec: Spec, c, r, r2, light, x) -> np.ndarray:
     r is the umbra-border radius, r2 the penumbra-border radius (r, or the falloff radius).
     Light centre at the occluder centre (|p - s| ~ 0): f = 1 where r > 0 (the light is inside).
     """
-    x = geo.as_points(x)
+    x = vec.as_points(x)
     c = np.asarray(c, dtype=np.float64)
     r = np.broadcast_to(np.asarray(r, dtype=np.float64), (len(x),))
     r2 = np.broadcast_to(np.asarray(r2, dtype=np.float64), (len(x),))
     v = x - c                                       # x relative to the occluder centre
     if light.kind == "sun":
-        t, dist = geo.project_on_line(v, light.direction)
+        t, dist = vec.project_on_line(v, light.direction)
         d1, d2 = spec.sun_borders(t, r, r2, light.theta)
         return np.where(t > 0, spec.profile(dist, d1, d2), 0.0)
     rs = float(light.radius)
     w = np.broadcast_to(c - light.center, x.shape)  # light centre -> occluder centre
-    big_d = geo.norm(w)
-    lam, dist = geo.project_on_line(v, w)
+    big_d = vec.norm(w)
+    lam, dist = vec.project_on_line(v, w)
     d1, d2 = spec.sphere_borders(lam, big_d, r, r2, rs)
     f = np.where(lam > 0, spec.profile(dist, d1, d2), 0.0)
-    coincident = big_d <= geo.REL_EPS * (r + rs + geo.norm(v))
+    coincident = big_d <= vec.REL_EPS * (r + rs + vec.norm(v))
     return np.where(coincident, (r > 0).astype(np.float64), f)
 
 
@@ -159,14 +159,14 @@ def segment_nu(light, p, q, x) -> np.ndarray:
     light) nu falls back to the orthogonal projection of x on pq. The light on the line pq is
     handled by the caller (``segment_density``). Not clipped.
     """
-    x = geo.as_points(x)
+    x = vec.as_points(x)
     j = q - p
     v = x - p
     if light.kind == "sun":
         g = np.broadcast_to(light.direction, x.shape)
         n = np.cross(light.direction, j)
-        nn = geo.dot(n, n)
-        h = v - geo.safe_divide(geo.dot(v, n), nn)[:, None] * n   # x-bar - p
+        nn = vec.dot(n, n)
+        h = v - vec.safe_divide(vec.dot(v, n), nn)[:, None] * n   # x-bar - p
     else:
         # A = (x-s).(p-s), B = (p-s).(p-s), C = E = (q-p).(p-s), D = (x-s).(q-p), F = (q-p).(q-p);
         # lambda = (AF - CD) / (BF - CE), mu = (AE - BD) / (CE - BF). The three combinations are
@@ -176,19 +176,19 @@ def segment_nu(light, p, q, x) -> np.ndarray:
         w = p - light.center                       # p - s
         xs = v + w                                 # x - s
         wxj = np.cross(w, j)
-        det = geo.dot(wxj, wxj)                    # BF - CE
-        lam = geo.safe_divide(geo.dot(np.cross(xs, j), wxj), det)
-        mu = geo.safe_divide(geo.dot(np.cross(w, xs), wxj), det)
+        det = vec.dot(wxj, wxj)                    # BF - CE
+        lam = vec.safe_divide(vec.dot(np.cross(xs, j), wxj), det)
+        mu = vec.safe_divide(vec.dot(np.cross(w, xs), wxj), det)
         g = lam[:, None] * w + mu[:, None] * j      # x-bar - s
         h = g - w                                  # x-bar - p
     jxg = np.cross(j, g)
     hxg = np.cross(h, g)
-    k = geo.largest_component(jxg)
-    den = geo.take_component(jxg, k)
-    num = geo.take_component(hxg, k)
-    tol = geo.REL_EPS * geo.norm(j) * geo.norm(g)
-    fallback = geo.safe_divide(geo.dot(v, j), geo.dot(j, j))
-    return np.where(np.abs(den) > tol, geo.safe_divide(num, den, 0.0, tol=0.0), fallback)
+    k = vec.largest_component(jxg)
+    den = vec.take_component(jxg, k)
+    num = vec.take_component(hxg, k)
+    tol = vec.REL_EPS * vec.norm(j) * vec.norm(g)
+    fallback = vec.safe_divide(vec.dot(v, j), vec.dot(j, j))
+    return np.where(np.abs(den) > tol, vec.safe_divide(num, den, 0.0, tol=0.0), fallback)
 
 
 def segment_density(spec: Spec, p, q, rp, rq, fp, fq, light, x) -> np.ndarray:
@@ -198,24 +198,24 @@ def segment_density(spec: Spec, p, q, rp, rq, fp, fq, light, x) -> np.ndarray:
     p + nu (q - p). A zero-length segment is the sphere of radius max(rp, rq). The light on the
     line pq (sphere light) or a sun along pq: the endpoint sphere closest to the light.
     """
-    x = geo.as_points(x)
+    x = vec.as_points(x)
     p = np.asarray(p, dtype=np.float64)
     q = np.asarray(q, dtype=np.float64)
     j = q - p
-    jj = geo.norm(j)
+    jj = vec.norm(j)
     size = max(float(rp), float(rq))
     if light.kind == "sphere":
-        size = max(size, geo.norm(p - light.center))
-    if jj == 0.0 or jj <= geo.REL_EPS * size:
+        size = max(size, vec.norm(p - light.center))
+    if jj == 0.0 or jj <= vec.REL_EPS * size:
         return sphere_density(spec, 0.5 * (p + q), max(rp, rq), max(fp, fq), light, x)
     if light.kind == "sun":
-        along = geo.norm(np.cross(light.direction, j)) <= 1e-9 * jj
-        p_first = geo.dot(j, light.direction) >= 0     # light meets p before q
+        along = vec.norm(np.cross(light.direction, j)) <= 1e-9 * jj
+        p_first = vec.dot(j, light.direction) >= 0     # light meets p before q
     else:
         w = p - light.center
         wq = q - light.center
-        along = geo.norm(np.cross(w, j)) <= 1e-9 * jj * max(geo.norm(w), 1e-300)
-        p_first = geo.norm(w) <= geo.norm(wq)
+        along = vec.norm(np.cross(w, j)) <= 1e-9 * jj * max(vec.norm(w), 1e-300)
+        p_first = vec.norm(w) <= vec.norm(wq)
     if along:
         if p_first:
             return sphere_density(spec, p, rp, fp, light, x)
@@ -236,35 +236,35 @@ def triangle_barycentrics(light, pts, x):
     (coordinates summing to 0) is returned instead: only its signs are used, and behind is False.
     Requires a non-degenerate triangle.
     """
-    x = geo.as_points(x)
+    x = vec.as_points(x)
     p0 = pts[0]
     e1 = pts[1] - p0
     e2 = pts[2] - p0
     n = np.cross(e1, e2)
-    nn = geo.dot(n, n)
+    nn = vec.dot(n, n)
     nh = n / np.sqrt(nn)
     v = x - p0
-    hx = geo.dot(v, nh)
-    size = max(geo.norm(e1), geo.norm(e2), geo.norm(pts[2] - pts[1]))
+    hx = vec.dot(v, nh)
+    size = max(vec.norm(e1), vec.norm(e2), vec.norm(pts[2] - pts[1]))
     if light.kind == "sun":
-        dn = float(geo.dot(light.direction, nh))
+        dn = float(vec.dot(light.direction, nh))
         parallel = np.full(len(x), abs(dn) <= 1e-12)
-        tau = geo.safe_divide(-hx, dn)
+        tau = vec.safe_divide(-hx, dn)
         xbar = v + tau[:, None] * light.direction            # relative to p0
         direction = np.broadcast_to(light.direction, x.shape)
         behind = (tau < 0) & ~parallel
     else:
         sr = light.center - p0
-        hs = float(geo.dot(sr, nh))
+        hs = float(vec.dot(sr, nh))
         den = hs - hx
-        parallel = np.abs(den) <= geo.REL_EPS * (abs(hs) + np.abs(hx) + size)
-        t = geo.safe_divide(hs, den)
+        parallel = np.abs(den) <= vec.REL_EPS * (abs(hs) + np.abs(hx) + size)
+        t = vec.safe_divide(hs, den)
         xbar = sr + t[:, None] * (v - sr)
         direction = v - sr
         behind = (hs * hx < 0) & ~parallel
     pos = np.where(parallel[:, None], direction, xbar)
-    b1 = geo.dot(np.cross(pos, e2), n) / nn
-    b2 = geo.dot(np.cross(e1, pos), n) / nn
+    b1 = vec.dot(np.cross(pos, e2), n) / nn
+    b2 = vec.dot(np.cross(e1, pos), n) / nn
     b0 = np.where(parallel, -b1 - b2, 1.0 - b1 - b2)
     return np.stack([b0, b1, b2], axis=1), behind
 
@@ -322,13 +322,13 @@ def triangle_density(spec: Spec, pts, radii, fradii, light, x) -> np.ndarray:
     (``spec.vertex_edges``: the max of that vertex's two edge segments instead).
     A collinear or zero-area triangle is the union (max) of its three edge segments.
     """
-    x = geo.as_points(x)
+    x = vec.as_points(x)
     tri = (np.asarray(pts, dtype=np.float64), radii, fradii)
     pts = tri[0]
     e1 = pts[1] - pts[0]
     e2 = pts[2] - pts[0]
-    size = max(geo.norm(e1), geo.norm(e2), geo.norm(pts[2] - pts[1]))
-    if size == 0.0 or geo.norm(np.cross(e1, e2)) <= 1e-9 * size * size:
+    size = max(vec.norm(e1), vec.norm(e2), vec.norm(pts[2] - pts[1]))
+    if size == 0.0 or vec.norm(np.cross(e1, e2)) <= 1e-9 * size * size:
         return np.max([_edge(spec, tri, a, b, light, x) for a, b in ((0, 1), (1, 2), (2, 0))],
                       axis=0)
     bary, behind = triangle_barycentrics(light, pts, x)
@@ -345,7 +345,7 @@ def triangle_density(spec: Spec, pts, radii, fradii, light, x) -> np.ndarray:
 
 def density(spec: Spec, prim, light, x, *, falloff: bool = False) -> np.ndarray:
     """Density (N,) in [0, 1] of one primitive under one ModelLight (the Model contract)."""
-    x = geo.as_points(x)
+    x = vec.as_points(x)
     if len(x) == 0:
         return np.zeros(0)
     pts = np.asarray(prim.points, dtype=np.float64).reshape(-1, 3)

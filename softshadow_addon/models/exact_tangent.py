@@ -9,8 +9,8 @@ sphere (equal at acute vertices; right at obtuse ones, where the paper misses ed
 
 from __future__ import annotations
 
-from . import Model
 from . import common as c
+from .contract import Model
 
 SPEC = c.Spec(name="exact_tangent", sphere_borders=c.exact_sphere_borders,
               sun_borders=c.exact_sun_borders, profile=c.linear_profile, vertex_edges=True)

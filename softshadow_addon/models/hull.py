@@ -20,27 +20,16 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..vectors import cross, dot, length
+
 _TINY = 1e-300
-
-
-def _dot(a, b):
-    """Dot product over the last axis, written out (much faster than a reduction over 3)."""
-    return a[..., 0] * b[..., 0] + a[..., 1] * b[..., 1] + a[..., 2] * b[..., 2]
-
-
-def cross(a, b):
-    """Cross product over the last axis, written out (faster than np.cross on small axes)."""
-    a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
-    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
-    return np.stack(np.broadcast_arrays(a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0),
-                    axis=-1)
 
 
 def _proj(v, w):
     """P v = v - (v.w) w for unit w (w None: identity)."""
     if w is None:
         return v
-    return v - _dot(v, w)[..., None] * w
+    return v - dot(v, w)[..., None] * w
 
 
 def capsule_min(c0, c1, r0, r1, w=None):
@@ -57,9 +46,9 @@ def capsule_min(c0, c1, r0, r1, w=None):
     """
     u = _proj(c0, w)
     v = _proj(c1 - c0, w)
-    a = _dot(v, v)
-    b = _dot(u, v)
-    cc = _dot(u, u)
+    a = dot(v, v)
+    b = dot(u, v)
+    cc = dot(u, u)
     dr = np.asarray(r1, dtype=np.float64) - r0
     dr2 = dr * dr
     ok = a > _TINY
@@ -72,7 +61,7 @@ def capsule_min(c0, c1, r0, r1, w=None):
     t_end = np.where(dr > 0, 1.0, 0.0)
     t = np.where(steep, t_end, np.clip(t0 + tau, 0.0, 1.0))
     pc = u + t[..., None] * v
-    phi = np.sqrt(_dot(pc, pc)) - (r0 + t * dr)
+    phi = length(pc) - (r0 + t * dr)
     return t, phi
 
 
@@ -94,15 +83,15 @@ def triangle_barycentric_line(c, w):
     e1 = c[1] - c[0]
     e2 = c[2] - c[0]
     pv = cross(w, e2)
-    det = _dot(e1, pv)
-    scale = np.sqrt(_dot(e1, e1) * _dot(e2, e2))
+    det = dot(e1, pv)
+    scale = np.sqrt(dot(e1, e1) * dot(e2, e2))
     ok = np.abs(det) > 1e-12 * np.maximum(scale, _TINY)
     inv = np.where(ok, 1.0, 0.0) / np.where(ok, det, 1.0)
     tv = -c[0]
-    b1 = _dot(tv, pv) * inv
+    b1 = dot(tv, pv) * inv
     qv = cross(tv, e1)
-    b2 = _dot(w, qv) * inv
-    s = _dot(e2, qv) * inv
+    b2 = dot(w, qv) * inv
+    s = dot(e2, qv) * inv
     q = np.stack([1.0 - b1 - b2, b1, b2], axis=-1)
     return q, s, ok
 
@@ -152,17 +141,17 @@ def triangle_point_phi(c, r):
     gg = float(g @ g)
     if gg >= 1.0:
         return phi
-    hs = -_dot(c[0], nh)                               # signed height of the point over the plane
+    hs = -dot(c[0], nh)                               # signed height of the point over the plane
     h = np.abs(hs)
     foot = -hs[..., None] * nh                         # the foot y' relative to the point
     z = foot + g * (h / np.sqrt(1.0 - gg))[..., None]
     rel = z - c[0]
-    b1 = _dot(np.cross(rel, e2r), n) / nn
-    b2 = _dot(np.cross(e1r, rel), n) / nn
+    b1 = dot(np.cross(rel, e2r), n) / nn
+    b2 = dot(np.cross(e1r, rel), n) / nn
     inside = (b1 >= 0) & (b2 >= 0) & (b1 + b2 <= 1)
     relf = foot - c[0]
-    f1 = _dot(np.cross(relf, e2r), n) / nn
-    f2 = _dot(np.cross(e1r, relf), n) / nn
+    f1 = dot(np.cross(relf, e2r), n) / nn
+    f2 = dot(np.cross(e1r, relf), n) / nn
     r_foot = r[0] + f1 * (r[1] - r[0]) + f2 * (r[2] - r[0])
     face = h * np.sqrt(1.0 - gg) - r_foot
     return np.minimum(phi, np.where(inside, face, np.inf))
@@ -172,7 +161,7 @@ def point_phi(prim_type, c, r):
     """Clearance (...) of the origin from a primitive: c (k, ..., 3) centres relative to the
     point, r (k,) radii; < 0 inside (world units)."""
     if prim_type == "sphere":
-        return np.sqrt(_dot(c[0], c[0])) - r[0]
+        return length(c[0]) - r[0]
     if prim_type == "segment":
         return capsule_min(c[0], c[1], r[0], r[1])[1]
     return triangle_point_phi(c, r)

@@ -8,8 +8,8 @@ triangle reductions in models/common.py. Formulas and discontinuities: docs/meth
 
 from __future__ import annotations
 
-from . import Model
 from . import common as c
+from .contract import Model
 
 SPEC = c.Spec(name="paper", sphere_borders=c.paper_sphere_borders,
               sun_borders=c.paper_sun_borders, profile=c.linear_profile)

@@ -46,10 +46,12 @@ from __future__ import annotations
 
 import numpy as np
 
-from .. import geometry as geo
-from . import Model
+from .. import vectors as vec
+from ..vectors import cross, dot, length, length_of
 from .caps import cap_fraction, edge_fraction, one_minus_cos
-from .hull import _dot, capsule_min, cross, point_phi, triangle_line_candidates
+from .contract import Model
+from .hull import capsule_min, point_phi, triangle_line_candidates
+from .soft_objects import wyvill
 from .surface import surface_normals
 
 #: cells of the smooth quadrature for segments and triangles
@@ -63,13 +65,9 @@ HULL_CHUNK = 1024
 _GOLDEN = np.pi * (3.0 - np.sqrt(5.0))
 
 
-def _norm(v):
-    return np.sqrt(_dot(v, v))
-
-
 def _angle(u, v):
     """Angle (radians, [0, pi]) between u and v (..., 3): atan2(|u x v|, u.v), never acos."""
-    return np.arctan2(_norm(cross(u, v)), _dot(u, v))
+    return np.arctan2(length(cross(u, v)), dot(u, v))
 
 
 def light_cap(light, x):
@@ -81,9 +79,9 @@ def light_cap(light, x):
         a = np.full(n, float(light.theta))
         return axis, a, 2.0 * np.sin(0.5 * a) ** 2, None, 0.0
     sx = np.asarray(light.center, dtype=np.float64) - x
-    ls = _norm(sx)
+    ls = length(sx)
     rs = float(light.radius)
-    axis = geo.safe_normalize(sx, fallback=(0.0, 0.0, 1.0))
+    axis = vec.safe_normalize(sx, fallback=(0.0, 0.0, 1.0))
     k = np.where(ls > rs, rs / np.where(ls > 0, ls, 1.0), 1.0)
     a = np.arcsin(np.clip(k, 0.0, 1.0))
     return axis, a, one_minus_cos(k), sx, rs
@@ -95,10 +93,10 @@ def depth_weight(sx, rs, ball_c, ball_r):
     centre is sx (..., 3) relative to x with radius rs. sx None (a sun): 1."""
     if sx is None:
         return np.ones(np.shape(ball_r))
-    ls = _norm(sx)
-    lp = _norm(ball_c)
+    ls = length(sx)
+    lp = length(ball_c)
     g1 = np.clip(((ls + rs) - (lp - ball_r)) / np.maximum(2.0 * (rs + ball_r), 1e-300), 0.0, 1.0)
-    dsp = _norm(sx - ball_c)
+    dsp = length(sx - ball_c)
     g2 = np.clip((ball_r - dsp) / np.maximum(rs, 1e-12 * np.abs(ball_r) + 1e-300), 0.0, 1.0)
     return np.maximum(g1, g2)
 
@@ -110,7 +108,7 @@ def sphere_density(center, r, light, x):
     """
     cx, cy, cz = (float(v) for v in np.asarray(center, dtype=np.float64).reshape(3))
     vx, vy, vz = cx - x[:, 0], cy - x[:, 1], cz - x[:, 2]      # occluder centre - x
-    lp = np.sqrt(vx * vx + vy * vy + vz * vz)
+    lp = length_of(vx, vy, vz)
     if light.kind == "sun":
         ax, ay, az = (-float(v) for v in np.asarray(light.direction).reshape(3))
         a = float(light.theta)
@@ -118,18 +116,18 @@ def sphere_density(center, r, light, x):
     else:
         sxc, syc, szc = (float(v) for v in np.asarray(light.center).reshape(3))
         ax, ay, az = sxc - x[:, 0], syc - x[:, 1], szc - x[:, 2]   # light centre - x
-        ls = np.sqrt(ax * ax + ay * ay + az * az)
+        ls = length_of(ax, ay, az)
         rs = float(light.radius)
         ka = np.where(ls > rs, rs / np.where(ls > 0, ls, 1.0), 1.0)
         a = np.arcsin(ka)
         omc_a = one_minus_cos(ka)
     crx, cry, crz = vy * az - vz * ay, vz * ax - vx * az, vx * ay - vy * ax
-    c = np.arctan2(np.sqrt(crx * crx + cry * cry + crz * crz), vx * ax + vy * ay + vz * az)
+    c = np.arctan2(length_of(crx, cry, crz), vx * ax + vy * ay + vz * az)
     kb = np.minimum(r / np.where(lp > 0, lp, 1.0), 1.0)
     f = cap_fraction(a, np.arcsin(kb), c, omc_a, one_minus_cos(kb))
     if light.kind != "sun":
         g1 = np.clip(((ls + rs) - (lp - r)) / max(2.0 * (rs + r), 1e-300), 0.0, 1.0)
-        dsp = float(np.linalg.norm(np.asarray(light.center) - np.asarray(center)))
+        dsp = float(length(np.asarray(light.center) - np.asarray(center)))
         g2 = min(max((r - dsp) / max(rs, 1e-12 * r + 1e-300), 0.0), 1.0)
         f = f * np.maximum(g1, g2)
     return np.where(lp <= r, 1.0, f)
@@ -139,12 +137,12 @@ def _frame(axis, hint):
     """Orthonormal (e1, e2) (N, 3) perpendicular to axis (N, 3); e1 along the part of hint (3,)
     perpendicular to the axis where that is not tiny, else a fixed fallback."""
     h = np.broadcast_to(np.asarray(hint, dtype=np.float64), axis.shape)
-    e1 = h - np.sum(h * axis, axis=-1)[:, None] * axis
-    n1 = _norm(e1)
-    small = n1 <= 1e-6 * np.maximum(_norm(h), 1e-300)
+    e1 = h - dot(h, axis)[:, None] * axis
+    n1 = length(e1)
+    small = n1 <= 1e-6 * np.maximum(length(h), 1e-300)
     helper = np.where((np.abs(axis[:, 0]) < 0.9)[:, None], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0])
     fb = np.cross(helper, axis)
-    fb = fb / _norm(fb)[:, None]
+    fb = fb / length(fb)[:, None]
     e1 = np.where(small[:, None], fb, e1 / np.where(small, 1.0, n1)[:, None])
     e2 = np.cross(axis, e1)
     return e1, e2
@@ -185,7 +183,7 @@ def _edge(delta, h):
 
 def _ball_view(w, cb, rb, sx, rs):
     """For rays w (N, m, 3) and balls (centre cb relative to x, radius rb): (theta, b, g)."""
-    d = _norm(cb)
+    d = length(cb)
     rb = np.maximum(rb, 0.0)       # the face's ball off the triangle (unused there) may be < 0
     theta = _angle(w, cb)
     b = np.arcsin(np.clip(rb / np.where(d > 0, d, 1.0), 0.0, 1.0))
@@ -207,7 +205,7 @@ def _triangle_cells(crm, r, dirs, hh, sx, rs):
     near = np.min(theta - b, axis=0)
     far = np.sort(theta + b, axis=0)[1]
     cf, _rf, phif = cands[3]
-    inside = np.isfinite(phif) & (_dot(dirs, cf) > 0)
+    inside = np.isfinite(phif) & (dot(dirs, cf) > 0)
     near = np.where(inside, -(views[3][1] + np.min(theta, axis=0)), near)
     g = np.where(inside, np.maximum(g, views[3][2]), g)
     return np.clip(_edge(near, hh) - _edge(far, hh), 0.0, 1.0) * g
@@ -241,9 +239,8 @@ def hull_density(kind, c, r, light, x):
 def halo_opacity(u) -> np.ndarray:
     """Opacity o(u) = min(1, 2 C(1/2 + u/2)) of the falloff halo at relative radius u in [0, 1]
     (0 = the core's radius, 1 = the falloff radius); C is Wyvill's field of z = r / R."""
-    z2 = np.square(0.5 + 0.5 * np.clip(np.asarray(u, dtype=np.float64), 0.0, 1.0))
-    c = 1.0 - (4.0 / 9.0) * z2 ** 3 + (17.0 / 9.0) * z2 * z2 - (22.0 / 9.0) * z2
-    return np.clip(2.0 * c, 0.0, 1.0)
+    z = 0.5 + 0.5 * np.clip(np.asarray(u, dtype=np.float64), 0.0, 1.0)
+    return np.clip(2.0 * wyvill(z), 0.0, 1.0)
 
 
 def falloff_nodes(k: int = FALLOFF_NODES) -> np.ndarray:
@@ -290,7 +287,7 @@ def _density_outside(prim, pts, r, light, x):
 
 def density(prim, light, x, *, samples: int = 0, falloff: bool = False) -> np.ndarray:
     """Model.density_fn of ``physical`` (``samples`` is unused: the quadrature is fixed)."""
-    x = geo.as_points(x)
+    x = vec.as_points(x)
     if len(x) == 0:
         return np.zeros(0)
     radii = np.asarray(prim.radii, dtype=np.float64).reshape(-1)

@@ -35,10 +35,11 @@ from __future__ import annotations
 import numpy as np
 
 from .. import compose
-from .. import geometry as geo
-from . import Model
+from .. import vectors as vec
 from .caps import one_minus_cos
+from .contract import Model
 from .hull import capsule_min, point_phi, triangle_line_candidates
+from .soft_objects import wyvill
 from .surface import to_surface
 
 SEED = 19990611
@@ -48,10 +49,6 @@ CHUNK_ELEMENTS = 1 << 20
 MARCH_STEPS = 48
 REFINE_STEPS = 24
 ISO = 0.5
-
-
-def _norm(v):
-    return np.sqrt(np.sum(v * v, axis=-1))
 
 
 def _grid(samples: int) -> np.ndarray:
@@ -67,7 +64,7 @@ def _grid(samples: int) -> np.ndarray:
 def _basis(axis):
     helper = np.where((np.abs(axis[:, 0]) < 0.9)[:, None], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0])
     e1 = np.cross(helper, axis)
-    e1 = e1 / _norm(e1)[:, None]
+    e1 = e1 / vec.length(e1)[:, None]
     return e1, np.cross(axis, e1)
 
 
@@ -104,19 +101,19 @@ def light_samples(light, x, u):
             pu, pv = rho * np.cos(phi), rho * np.sin(phi)
         pts = center + (pu * hs[0])[:, None] * ax[0] + (pv * hs[1])[:, None] * ax[1]   # (S, 3)
         rel = pts[None, :, :] - x[:, None, :]
-        tl = _norm(rel)
+        tl = vec.length(rel)
         dirs = rel / np.where(tl > 0, tl, 1.0)[..., None]
-        cos_l = -np.sum(dirs * np.asarray(light.emitter_normal, dtype=np.float64), axis=-1)
+        cos_l = -vec.dot(dirs, np.asarray(light.emitter_normal, dtype=np.float64))
         w = np.where(cos_l > 0, cos_l, 0.0) / np.where(tl > 0, tl * tl, np.inf)
         tot = w.sum(axis=1, keepdims=True)
         return dirs, tl, np.where(tot > 0, w / np.where(tot > 0, tot, 1.0), 0.0)
     sx = center - x
-    ls = _norm(sx)
+    ls = vec.length(sx)
     rs = float(light.radius)
-    axis = geo.safe_normalize(sx, fallback=(0.0, 0.0, 1.0))
+    axis = vec.safe_normalize(sx, fallback=(0.0, 0.0, 1.0))
     k = np.where(ls > rs, rs / np.where(ls > 0, ls, 1.0), 1.0)
     dirs = _cap_dirs(axis, one_minus_cos(k), u)
-    b = np.sum(dirs * sx[:, None, :], axis=-1)
+    b = vec.dot(dirs, sx[:, None, :])
     disc = np.maximum(b * b - (ls * ls - rs * rs)[:, None], 0.0)
     outside = (ls > rs)[:, None]
     tl = np.where(outside, b - np.sqrt(disc), b + np.sqrt(disc))
@@ -127,8 +124,8 @@ def _balls(prim_type, c, r, dirs):
     """Candidate (ball centre, ball radius, phi) of the line problem for the rays dirs."""
     if prim_type == "sphere":
         cb = np.broadcast_to(c[0], dirs.shape)
-        p = cb - np.sum(cb * dirs, axis=-1)[..., None] * dirs
-        return [(cb, np.full(dirs.shape[:2], r[0]), _norm(p) - r[0])]
+        p = cb - vec.dot(cb, dirs)[..., None] * dirs
+        return [(cb, np.full(dirs.shape[:2], r[0]), vec.length(p) - r[0])]
     if prim_type == "segment":
         t, phi = capsule_min(c[0], c[1], r[0], r[1], dirs)
         return [(c[0] + t[..., None] * (c[1] - c[0]), r[0] + t * (r[1] - r[0]), phi)]
@@ -142,7 +139,7 @@ def ray_blocked(prim_type, c, r, dirs, tl) -> np.ndarray:
     hit = np.zeros(dirs.shape[:2], dtype=bool)
     any_line = np.zeros(dirs.shape[:2], dtype=bool)
     for cb, _rb, phi in _balls(prim_type, c, r, dirs):
-        s = np.sum(cb * dirs, axis=-1)
+        s = vec.dot(cb, dirs)
         line = phi <= 0
         any_line |= line
         hit |= line & (s >= 0) & (s <= tl)
@@ -169,7 +166,7 @@ def _chunks(n, per_point):
 def _toward_light(light, x):
     if light.kind == "sun":
         return np.broadcast_to(-np.asarray(light.direction, dtype=np.float64), np.shape(x))
-    return geo.safe_normalize(np.asarray(light.center, dtype=np.float64) - x,
+    return vec.safe_normalize(np.asarray(light.center, dtype=np.float64) - x,
                               fallback=(0.0, 0.0, 1.0))
 
 
@@ -204,13 +201,6 @@ def _union_chunk(prims, light, xs, u):
 
 # ---- soft-object fields --------------------------------------------------------------------
 
-def wyvill(z) -> np.ndarray:
-    """Wyvill's soft-object field C(z), z = r / R: 1 at 0, 0.5 at 1/2, 0 for z >= 1."""
-    z = np.clip(z, 0.0, 1.0)
-    z2 = z * z
-    return 1.0 - (4.0 / 9.0) * z2 ** 3 + (17.0 / 9.0) * z2 * z2 - (22.0 / 9.0) * z2
-
-
 def field(prim, y) -> np.ndarray:
     """Field (...) of one primitive at points y (..., 3) (module docstring)."""
     pts = np.asarray(prim.points, dtype=np.float64).reshape(-1, 3)
@@ -227,7 +217,7 @@ def _support(prim):
     """Bounding ball (centre, radius) of the field's support."""
     pts = np.asarray(prim.points, dtype=np.float64).reshape(-1, 3)
     cen = pts.mean(axis=0)
-    rad = float(np.max(_norm(pts - cen)) + np.max(prim.falloff_radii))
+    rad = float(np.max(vec.length(pts - cen)) + np.max(prim.falloff_radii))
     return cen, rad
 
 
@@ -247,8 +237,8 @@ def _blend_chunk(prims, light, xs, u, blend):
     for prim in prims:
         cen, rad = _support(prim)
         cr = cen - xs
-        b = np.sum(dirs * cr[:, None, :], axis=-1)
-        disc = b * b - (np.sum(cr * cr, axis=-1) - rad * rad)[:, None]
+        b = vec.dot(dirs, cr[:, None, :])
+        disc = b * b - (vec.dot(cr, cr) - rad * rad)[:, None]
         ok = disc > 0
         sq = np.sqrt(np.where(ok, disc, 0.0))
         lo = np.where(ok, np.minimum(lo, b - sq), lo)
@@ -290,7 +280,7 @@ def _blend_chunk(prims, light, xs, u, blend):
 
 def joint_density(prims, light, x, *, samples: int = 256, blend: str | None = None):
     """(N,) density of the set ``prims`` at x (module docstring for ``blend``)."""
-    x = geo.as_points(x)
+    x = vec.as_points(x)
     prims = list(prims)
     out = np.zeros(len(x))
     if len(x) == 0 or not prims:

@@ -9,8 +9,8 @@ Reduction of segments and triangles as in ``exact_tangent``.
 
 from __future__ import annotations
 
-from . import Model
 from . import common as c
+from .contract import Model
 
 SPEC = c.Spec(name="smooth", sphere_borders=c.exact_sphere_borders,
               sun_borders=c.exact_sun_borders, profile=c.coverage_profile, vertex_edges=True)

@@ -18,6 +18,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..vectors import dot, length
+
 #: Newton steps from inside to the surface (each costs 6 clearance evaluations per point)
 STEPS = 4
 #: where a moved point ends: this far outside the surface, relative to the occluder's size
@@ -62,7 +64,7 @@ def to_surface(clearance, x, scale, fallback):
     # scene takes the same steps and lands on the same relative spot (scale invariance to 1e-9)
     for _ in range(STEPS):
         g = _gradient(clearance, y, h)
-        gg = np.sum(g * g, axis=1)
+        gg = dot(g, g)
         flat = ~(gg > 1e-12)
         # Newton on the clearance: y += (target - phi) g / |g|^2; a flat gradient (a ball's
         # centre): walk along the fallback by the clearance's magnitude (there, the radius)
@@ -85,7 +87,7 @@ def surface_normals(clearance, x, scale):
         fallback = np.array([0.0, 0.0, 1.0])
         y = to_surface(clearance, x[inside], scale, fallback)
         g = _gradient(clearance, y, np.full(len(y), 1e-6 * scale))
-        gn = np.sqrt(np.sum(g * g, axis=1))
+        gn = length(g)
         ok = gn > 1e-12
         normals[inside] = np.where(ok[:, None], g / np.where(ok, gn, 1.0)[:, None], fallback)
     return inside, normals

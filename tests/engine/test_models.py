@@ -1,4 +1,4 @@
-"""The paper / exact_tangent / smooth models against hand-computed cases, lights and geometry.
+"""The paper / exact_tangent / smooth models against hand-computed cases, lights and vectors.
 
 Hard cases for every model in MODELS are in test_hard_cases.py.
 """
@@ -6,7 +6,7 @@ Hard cases for every model in MODELS are in test_hard_cases.py.
 import numpy as np
 import pytest
 
-from softshadow_addon import geometry as geo
+from softshadow_addon import vectors as vec
 from softshadow_addon.lights import (
     area_equivalent_radius,
     lit_mask,
@@ -340,6 +340,60 @@ def test_model_light_mapping_table():
     assert np.dot(np.cross(u, v), down) == pytest.approx(1.0)
 
 
+def _rotation(axis, angle):
+    """Rodrigues' rotation matrix about the unit ``axis`` by ``angle`` (radians)."""
+    k = np.asarray(axis, float) / np.linalg.norm(axis)
+    kx = np.array([[0, -k[2], k[1]], [k[2], 0, -k[0]], [-k[1], k[0], 0]])
+    return np.eye(3) + np.sin(angle) * kx + (1 - np.cos(angle)) * kx @ kx
+
+
+def test_rotated_rectangular_area_light_mapping_follows_its_rotation():
+    """The Light carries the emitter's normal (``direction``), so a rectangle rotated about any
+    axis but its normal maps to a rotated emitter: normal, axes and the shadow the true emitter
+    casts (``reference``) all change; the axes stay an orthonormal frame of the new plane."""
+    down = np.array([0, 0, -1.0])
+    base = Light("A", "area", position=np.array([0, 0, 8.0]), direction=down, shape="RECTANGLE",
+                 size=4.0, size_y=0.5)
+    rot = _rotation([1, 0, 0], 0.6)
+    turned = Light("A", "area", position=base.position, direction=rot @ down,
+                   shape="RECTANGLE", size=4.0, size_y=0.5)
+    m0, m1 = model_light(base), model_light(turned)
+    np.testing.assert_allclose(m1.emitter_normal, rot @ down, atol=1e-15)
+    assert not np.allclose(m1.emitter_normal, m0.emitter_normal)
+    u, v = m1.emitter_axes
+    assert abs(u @ m1.emitter_normal) < 1e-12 and abs(v @ m1.emitter_normal) < 1e-12
+    assert np.cross(u, v) @ m1.emitter_normal == pytest.approx(1.0)
+    ball = prim("sphere", [0, 0, 4], [0.8])
+    x = np.stack([np.linspace(-3, 3, 13), np.zeros(13), np.zeros(13)], axis=1)
+    f0 = MODELS["reference"].density(ball, m0, x, samples=64)
+    f1 = MODELS["reference"].density(ball, m1, x, samples=64)
+    assert np.max(np.abs(f1 - f0)) > 0.05
+
+
+def test_area_light_rotation_about_its_normal_is_not_carried():
+    """The scene format has no rotation about the normal (docs/scene_format.md): the Light has
+    no such field, the emitter's in-plane axes are ``vectors.perpendicular_basis(normal)``, and
+    the equal-area sphere the analytic models see is round, so turning the rectangle by 90
+    degrees about its normal (size and size_y swapped) changes nothing for them."""
+    from dataclasses import fields
+
+    assert {f.name for f in fields(Light)} == {"name", "type", "position", "radius",
+                                               "direction", "angle", "spot_size", "shape",
+                                               "size", "size_y", "energy"}
+    n = np.array([0.2, -0.3, -1.0]) / np.linalg.norm([0.2, -0.3, -1.0])
+    wide = model_light(Light("A", "area", position=np.array([0, 0, 8.0]), direction=n,
+                             shape="RECTANGLE", size=3.0, size_y=1.0))
+    tall = model_light(Light("A", "area", position=np.array([0, 0, 8.0]), direction=n,
+                             shape="RECTANGLE", size=1.0, size_y=3.0))
+    np.testing.assert_allclose(wide.emitter_axes, np.stack(vec.perpendicular_basis(n)))
+    assert wide.radius == tall.radius
+    ball = prim("segment", [[-1, 0, 4], [1, 0.5, 4]], [0.4, 0.3])
+    x = np.stack([np.linspace(-3, 3, 25), np.linspace(-1, 1, 25), np.zeros(25)], axis=1)
+    for name in ("paper", "exact_tangent", "smooth", "physical"):
+        np.testing.assert_array_equal(MODELS[name].density(ball, wide, x),
+                                      MODELS[name].density(ball, tall, x))
+
+
 @pytest.mark.parametrize("shape, size, size_y, radius", [
     ("SQUARE", 2.0, 0.0, 2 / np.sqrt(np.pi)),
     ("RECTANGLE", 2.0, 3.0, np.sqrt(6 / np.pi)),
@@ -367,19 +421,34 @@ def test_lit_mask_spot_cone_and_area_front():
     assert lit_mask(sphere_light([0, 0, 0], 1.0), x).all()
 
 
-# ---- geometry helpers and the registry --------------------------------------------------------
+# ---- vector helpers and the registry ----------------------------------------------------------
 
-def test_geometry_helpers_are_safe():
+def test_vector_helpers_are_safe():
     with np.errstate(all="raise"):
-        assert geo.safe_divide(1.0, 0.0, 7.0) == 7.0
-        np.testing.assert_array_equal(geo.safe_normalize(np.zeros((2, 3))), np.zeros((2, 3)))
-        assert geo.norm(np.array([1e200, 1e200, 0])) == pytest.approx(np.sqrt(2) * 1e200)
-        assert geo.norm(np.array([1e-200, 0, 0])) == pytest.approx(1e-200)
-        t, d = geo.project_on_line(np.array([[1.0, 2, 0]]), np.array([2.0, 0, 0]))
+        assert vec.safe_divide(1.0, 0.0, 7.0) == 7.0
+        np.testing.assert_array_equal(vec.safe_normalize(np.zeros((2, 3))), np.zeros((2, 3)))
+        assert vec.norm(np.array([1e200, 1e200, 0])) == pytest.approx(np.sqrt(2) * 1e200)
+        assert vec.norm(np.array([1e-200, 0, 0])) == pytest.approx(1e-200)
+        t, d = vec.project_on_line(np.array([[1.0, 2, 0]]), np.array([2.0, 0, 0]))
         assert t[0] == 0.5 and d[0] == 2.0
-        assert geo.closest_on_segment(np.array([5.0, 0, 0]), np.array([1.0, 0, 0])) == 1.0
-        u, v = geo.perpendicular_basis(np.array([0, 0, 1.0]))
+        assert vec.closest_on_segment(np.array([5.0, 0, 0]), np.array([1.0, 0, 0])) == 1.0
+        u, v = vec.perpendicular_basis(np.array([0, 0, 1.0]))
         assert np.allclose(np.cross(u, v), [0, 0, 1])
+
+
+def test_written_out_vector_helpers_match_numpy():
+    rng = np.random.default_rng(3)
+    a, b = rng.normal(size=(2, 5, 4, 3))
+    np.testing.assert_allclose(vec.dot(a, b), np.einsum("...i,...i->...", a, b), rtol=1e-15)
+    np.testing.assert_allclose(vec.cross(a, b[0]), np.cross(a, b[0]), rtol=1e-14, atol=1e-15)
+    np.testing.assert_allclose(vec.length(a), np.linalg.norm(a, axis=-1), rtol=1e-15)
+    np.testing.assert_allclose(vec.norm(a), vec.length(a), rtol=1e-15)
+
+
+def test_registry_is_the_table_of_every_model():
+    assert list(MODELS) == ["paper", "exact_tangent", "smooth", "physical", "reference"]
+    assert all(MODELS[name].name == name for name in MODELS)
+    assert [name for name in MODELS if MODELS[name].joint] == ["reference"]
 
 
 def test_registry_holds_the_own_models():

@@ -1,8 +1,13 @@
-"""Small vectorised geometry helpers shared by the models (numpy only, float64, no warnings).
+"""Vector helpers, the one owner of dot, cross and length for the engine (numpy only, float64).
 
 Conventions: vectors are the last axis of an array (``(..., 3)``); every function broadcasts over
-the leading axes. "Safe" functions never divide by zero and never emit numpy warnings: where a
-denominator is zero (or below a tolerance) they return the stated fallback instead of inf/NaN.
+the leading axes. ``dot``, ``cross`` and ``length`` are written out on the three components
+(much faster than a reduction over an axis of 3, and the hot paths use them); ``length`` is the
+plain square root of ``dot(v, v)``, safe for every coordinate the engine takes (at most
+``types.MAX_MAGNITUDE`` = 1e12: squares stay far from overflow), while ``norm`` rescales first
+and so holds for any finite input (1e200, 1e-200). "Safe" functions never divide by zero and
+never emit numpy warnings: where a denominator is zero (or below a tolerance) they return the
+stated fallback instead of inf/NaN.
 All lengths are in the caller's world units; tolerances are *relative* so that scenes from 1e-6
 to 1e4 units behave the same.
 """
@@ -21,9 +26,38 @@ def as_points(x) -> np.ndarray:
     return np.ascontiguousarray(arr.reshape(-1, 3))
 
 
-def dot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Dot product over the last axis (broadcasting)."""
-    return np.sum(np.asarray(a) * np.asarray(b), axis=-1)
+def dot(a, b) -> np.ndarray:
+    """Dot product over the last axis (broadcasting), written out on the three components."""
+    a = np.asarray(a)
+    b = np.asarray(b)
+    return a[..., 0] * b[..., 0] + a[..., 1] * b[..., 1] + a[..., 2] * b[..., 2]
+
+
+def cross(a, b) -> np.ndarray:
+    """Cross product over the last axis (broadcasting), written out (faster than np.cross)."""
+    a = np.asarray(a)
+    b = np.asarray(b)
+    a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
+    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
+    return np.stack(np.broadcast_arrays(a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0),
+                    axis=-1)
+
+
+def length(a) -> np.ndarray:
+    """Euclidean length over the last axis, sqrt(dot(a, a)) (coordinates up to MAX_MAGNITUDE)."""
+    return np.sqrt(dot(a, a))
+
+
+def length_of(x, y, z) -> np.ndarray:
+    """``length`` of the vectors given as their three component arrays (broadcasting)."""
+    return np.sqrt(x * x + y * y + z * z)
+
+
+def cross_length_of(q, u) -> np.ndarray:
+    """|q x u| for vectors given as component triples q, u (never by |q|^2 - (q.u)^2: that
+    cancels where q and u are nearly parallel)."""
+    return length_of(q[1] * u[2] - q[2] * u[1], q[2] * u[0] - q[0] * u[2],
+                     q[0] * u[1] - q[1] * u[0])
 
 
 def norm(a: np.ndarray) -> np.ndarray:

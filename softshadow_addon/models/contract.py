@@ -1,0 +1,48 @@
+"""The model contract: ``Model``, a named penumbra model (see models/__init__.py for the contract).
+
+``density_fn(prim, light, x, *, samples, falloff)`` gives (N,) float64 in [0, 1] (0 = lit,
+1 = umbra) for one primitive; a joint model's ``joint_fn(prims, light, x, *, samples, blend)``
+gives the same for a whole set at once.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+
+import numpy as np
+
+DensityFn = Callable[..., np.ndarray]
+
+
+class Model:
+    """A named penumbra model (see the module docstring for the contract).
+
+    ``density_fn(prim, light, x, *, samples, falloff)`` and, for joint models,
+    ``joint_fn(prims, light, x, *, samples, blend)`` do the work; ``description`` is one line
+    for command-line help. ``blend_falloff``: evaluate inside "sum"/"smooth" blend groups with
+    ``falloff=True`` (the paper's section-5 remedy); False where that measured worse.
+    """
+
+    def __init__(self, name: str, density_fn: DensityFn, *, joint: bool = False,
+                 joint_fn: DensityFn | None = None, description: str = "",
+                 blend_falloff: bool = True):
+        self.name = name
+        self.joint = bool(joint)
+        self.blend_falloff = bool(blend_falloff)
+        self.description = description
+        self._density_fn = density_fn
+        self._joint_fn = joint_fn
+
+    def density(self, prim, light, x, *, samples: int = 64, falloff: bool = False) -> np.ndarray:
+        """(N,) shadow density of one primitive under one ModelLight at points x (N, 3)."""
+        return self._density_fn(prim, light, x, samples=samples, falloff=falloff)
+
+    def joint_density(self, prims: Sequence, light, x, *, samples: int = 64,
+                      blend: str | None = None) -> np.ndarray:
+        """(N,) density of a whole set of primitives at once (joint models only)."""
+        if not self.joint or self._joint_fn is None:
+            raise TypeError(f"model {self.name!r} has no joint_density")
+        return self._joint_fn(prims, light, x, samples=samples, blend=blend)
+
+    def __repr__(self) -> str:
+        return f"Model({self.name!r}, joint={self.joint})"
