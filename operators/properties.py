@@ -25,6 +25,7 @@ from bpy.props import (
 )
 
 from . import kinds
+from .bake.options import MAX_AA
 from .compat import blend_relative_path_options
 
 KIND_ITEMS = kinds.ENUM_ITEMS  # the table of kinds lives in kinds.py
@@ -140,7 +141,7 @@ class SOFTSHADOW_PG_scene(bpy.types.PropertyGroup):
                                options=blend_relative_path_options(),
                                description="Where the bake writes its passes and composites "
                                            "('//' = the .blend's folder)")
-    aa: IntProperty(name="Anti-Aliasing", default=1, min=1, max=4,
+    aa: IntProperty(name="Anti-Aliasing", default=1, min=1, max=MAX_AA,
                     description="Position-pass supersampling per axis (1 = none)")
     engine: EnumProperty(name="Engine", items=ENGINE_ITEMS, default="CYCLES",
                          description="Render engine of the position and lighting passes")

@@ -17,7 +17,6 @@ measured in this run; nothing is copied from elsewhere.
 
 from __future__ import annotations
 
-import json
 import shutil
 import tempfile
 import time
@@ -108,12 +107,15 @@ def cycles_contenders(bench: Bench, spps):
 # "timings_s": {"render", "bake", "composite"}. File names are relative to the output folder.
 
 
-def _bake_frame_entry(meta: dict) -> dict:
-    """The first frame's entry of a bake.json."""
-    frames = meta.get("frames")
-    if isinstance(frames, list) and frames:
-        return frames[0]
-    raise CompareError("bake.json lists no frame")
+def _bake_frame_entry(out_dir: Path) -> dict:
+    """The first done frame's entry of the bake.json in ``out_dir`` (read by the bake's own
+    reader)."""
+    from .. import bake
+
+    done = bake.done_entries(bake.read_manifest(out_dir))
+    if done:
+        return done[0]
+    raise CompareError(f"{out_dir / 'bake.json'}: lists no done frame")
 
 
 def _light_density_path(entry: dict, light: str):
@@ -171,7 +173,7 @@ class BakeContender:
         """``(row, (density (L, H, W), image (H, W, 4)))`` of the fastest of ``repeat`` bakes;
         the bake's output folder is removed afterwards."""
         total, out = self._timed_bake(bench)
-        entry = _bake_frame_entry(json.loads((out / "bake.json").read_text()))
+        entry = _bake_frame_entry(out)
         timings = entry.get("timings_s") or {}
         dens = []
         for name in bench.setup.lights:

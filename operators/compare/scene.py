@@ -102,8 +102,7 @@ def prepare_scene(scene, resolution=None) -> Setup:
 
     r = scene.render
     if resolution is None:
-        resolution = (r.resolution_x * r.resolution_percentage // 100,
-                      r.resolution_y * r.resolution_percentage // 100)
+        resolution = render.effective_resolution(scene)
     r.resolution_x, r.resolution_y = int(resolution[0]), int(resolution[1])
     r.resolution_percentage = 100
     r.engine = "CYCLES"
@@ -127,13 +126,7 @@ def prepare_scene(scene, resolution=None) -> Setup:
             obj.data.use_soft_falloff = False
 
     view_layer = scene.view_layers[0]
-    lightgroups = []
-    for i, obj in enumerate(light_objs):
-        name = f"{LIGHTGROUP_PREFIX}{i}"
-        if view_layer.lightgroups.get(name) is None:
-            view_layer.lightgroups.add(name=name)
-        obj.lightgroup = name
-        lightgroups.append(name)
+    lightgroups = render.add_light_groups(view_layer, light_objs, LIGHTGROUP_PREFIX)
     render.enable_passes(view_layer, depth=True)
     view_layer.use_pass_object_index = True
 

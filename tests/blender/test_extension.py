@@ -232,12 +232,6 @@ def test_registered_commands_read_only_shipped_files(commands_report, install_re
     missing = {name: [p for p in paths if not Path(p).exists()]
                for name, paths in commands_report["absolute_defaults"].items()}
     missing = {name: paths for name, paths in missing.items() if paths}
-    if missing and all(Path(p).parent.name == "sample_blends"
-                       for paths in missing.values() for p in paths):
-        # Drop this once the compare branch registers `demo` only when its sample exists.
-        pytest.xfail(f"the zip registers {sorted(missing)} whose default sample "
-                     f"sample_blends/spheres.blend is not shipped (manifest excludes "
-                     f"sample_blends/): {missing}")
     assert not missing, f"commands of the zip that read files it does not ship: {missing}"
 
 
@@ -249,8 +243,7 @@ def test_export_scene_runs_from_the_installed_copy(commands_report):
 
 
 def test_compare_runs_from_the_installed_copy(commands_report):
-    if "compare" not in commands_report["subcommands"]:
-        pytest.skip("the zip does not register compare")
+    assert "compare" in commands_report["subcommands"]
     _run(commands_report, "compare")
     out = commands_report["out"] / "compare"
     result = json.loads((out / "compare.json").read_text())
@@ -277,11 +270,5 @@ def test_engine_accuracy_works_from_the_installed_copy_or_is_not_offered(install
         return  # not offered by the installed engine: nothing to run
     table = tmp_path / "accuracy.md"
     proc = _engine(installed, "accuracy", "--quick", "--out", str(table))
-    if (proc.returncode != 0 and "accuracy_configs.json" in proc.stdout + proc.stderr
-            and not (installed / "softshadow_addon" / "data" / "accuracy_configs.json").exists()):
-        # Drop this once the engine branch moves the configurations into the engine package.
-        pytest.xfail("accuracy reads tests/engine/accuracy_configs.json, which the zip does not "
-                     "ship (manifest excludes tests/); the engine branch moves it to "
-                     "softshadow_addon/data/accuracy_configs.json")
     assert proc.returncode == 0, proc.stdout + proc.stderr
     assert table.read_text().lstrip().startswith("| "), table.read_text()
