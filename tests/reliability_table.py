@@ -66,7 +66,7 @@ ROWS = (
      "refused naming the light and what to turn off",
      [BAD + "unsupported_light_portal]", EXPORT_BAD + "portal"]),
     ("Bad input", "Light radius NaN",
-     "refused naming the light (was silently a hard light: fixed in operators/export.py)",
+     "refused naming the light (was silently a hard light: fixed in operators/export/)",
      [BAD + "light_radius_nan]"]),
     ("Bad input", "Primitive radius zero",
      "refused naming the object and how the radius is made",
@@ -82,7 +82,7 @@ ROWS = (
      [BAD + "radius_nan]", EXPORT_BAD + "nan_radius",
       E + "test_scene.py::test_error_names_path_and_value[primitives[3].radius:nan"]),
     ("Bad input", "Curve with fewer than two points",
-     "refused naming the curve and the spline (no splines at all: fixed in operators/export.py, "
+     "refused naming the curve and the spline (no splines at all: fixed in operators/export/, "
      "was skipped silently)",
      [BAD + "curve_one_point]", BAD + "curve_no_points]", EXPORT_BAD + "one_point_curve",
       PRIM_BAD + "one_point_curve]", EXPORT_BAD + "four_point_triangle"]),
@@ -152,7 +152,7 @@ ROWS = (
       REL + "test_an_exception_in_the_operator_restores_the_scene"]),
     ("Faults", "Full disk (a real write failure: the file-size limit)",
      "Blender's image writers truncate files without an error: files are structure-checked, so "
-     "the frame fails and no truncated file gets a final name (fixed: operators/filecheck.py, "
+     "the frame fails and no truncated file gets a final name (fixed: operators/files.py, "
      "render.read_exr, bake); bake.json's temporary removed; engine CLI output never half "
      "written (fixed in softshadow_addon/__main__.py)",
      [REL + "test_full_disk_in_a_frame_keeps_it_from_being_done",
@@ -169,11 +169,11 @@ ROWS = (
       REL + "test_killed_batch_through_the_launcher_leaves_nothing_half_written"]),
     ("Faults", "Damaged bake.json with --resume",
      "ignored (a list, garbage, frames not a list): the frames are baked again (was a crash: "
-     "fixed in operators/bake.py)",
+     "fixed in operators/bake/)",
      [REL + "test_resume_over_a_damaged_bake_json_bakes_again"]),
     ("Faults", "A done frame's file damaged later, then --resume",
      "the frame is baked again, the intact frames are skipped (resume checks files complete, "
-     "not only present: added in operators/bake.py)",
+     "not only present: added in operators/bake/)",
      [REL + "test_resume_bakes_again_a_done_frame_whose_file_was_damaged"]),
     ("Fuzzing", "Scene reader and evaluate (hypothesis)",
      "the reader lets only SceneError escape (mutated and arbitrary JSON); evaluate is always "

@@ -247,3 +247,114 @@ def test_manifest_names_the_extension():
     assert manifest["blender_version_min"] == "4.2.0"
     assert "files" in manifest["permissions"]
     assert (REPO / "__init__.py").is_file()
+
+
+# ------------------------------------------------------------------ the layout, stated
+# Every source module of the shipped packages and the launcher, by folder. A module added,
+# renamed or removed changes this table and docs/architecture.md (which names each one).
+LAYOUT = {
+    "softshadow_addon": {"__init__", "__main__", "accuracy", "atomic", "bench", "compose",
+                         "evaluate", "lights", "planner", "scene", "types", "vectors"},
+    "softshadow_addon/models": {"__init__", "caps", "common", "contract", "exact_tangent",
+                                "hull", "paper", "physical", "reference", "smooth",
+                                "soft_objects", "surface"},
+    "operators": {"__init__", "cli", "cli_commands", "compat", "compositor", "files",
+                  "generated", "kinds", "primitives", "properties", "render", "ui"},
+    "operators/bake": {"__init__", "frame", "manifest", "operator", "options", "passes",
+                       "pipeline", "state", "workdir"},
+    "operators/compare": {"__init__", "commands", "contenders", "options", "pictures",
+                          "pipeline", "scene", "truth"},
+    "operators/export": {"__init__", "checks", "lights", "primitives", "scene"},
+    "operators/report": {"__init__", "font", "metrics", "pictures", "plots", "png", "writer"},
+    "launcher": {"__init__", "blender", "boot", "build", "main", "system", "testrun", "venvs"},
+}
+
+# The Blender side in layers: a unit (a module or a package of operators/) imports only units
+# of lower layers, so data and calls flow one way. cli reaches the commands of layer 6 by name
+# (cli.COMMAND_MODULES), the one sanctioned reach upwards.
+OPERATOR_LAYERS = (
+    {"compat", "kinds", "files", "report"},      # no Blender state: shims, tables, files, metrics
+    {"render", "export"},                        # passes and EXRs; the scene as the engine's JSON
+    {"compositor", "generated"},                 # node groups; generated meshes
+    {"bake"},                                    # the bake pipeline and its operator
+    {"properties", "primitives", "ui"},          # what the artist sees
+    {"cli"},                                     # the batch command line's parser and checks
+    {"cli_commands", "compare"},                 # its commands
+)
+MAX_LINES = 450
+PLACEHOLDER = re.compile(r"not (written|there) yet|find_spec|\bthe \w+ engineer\b"
+                         r"|placeholder", re.IGNORECASE)
+
+
+def _tracked_sources():
+    listed = subprocess.run(["git", "ls-files", "*.py"], cwd=REPO, capture_output=True,
+                            text=True)
+    if listed.returncode != 0:
+        pytest.skip("not a git checkout")
+    paths = [REPO / p for p in listed.stdout.split()]
+    return [p for p in paths if p.parts[len(REPO.parts)] != "tests"] + [REPO / "softshadow"]
+
+
+def test_the_layout_is_the_stated_one():
+    found = {}
+    for folder in LAYOUT:
+        found[folder] = {p.stem for p in (REPO / folder).glob("*.py")}
+    assert found == LAYOUT
+    packages = {p.parent.relative_to(REPO).as_posix()
+                for root in ("softshadow_addon", "operators", "launcher")
+                for p in (REPO / root).rglob("__init__.py") if "__pycache__" not in p.parts}
+    assert packages == set(LAYOUT), "a package the table does not state"
+
+
+def test_architecture_doc_names_every_module():
+    doc = (REPO / "docs" / "architecture.md").read_text()
+    missing = [f"{folder}/{name}.py" for folder, names in LAYOUT.items() for name in names
+               if name != "__init__" and f"{name}.py" not in doc and f"{name}/" not in doc]
+    assert not missing, f"docs/architecture.md does not name: {missing}"
+
+
+def test_no_source_file_outside_tests_is_long():
+    long = [f"{_rel(p)}: {n} lines" for p in _tracked_sources()
+            if (n := len(p.read_text().splitlines())) > MAX_LINES]
+    assert not long, f"over {MAX_LINES} lines (cut by job):\n" + "\n".join(long)
+
+
+def test_no_placeholder_for_unwritten_code_remains():
+    bad = [f"{_rel(p)}:{i}: {line.strip()}" for p in _tracked_sources()
+           for i, line in enumerate(p.read_text().splitlines(), 1) if PLACEHOLDER.search(line)]
+    assert not bad, "\n".join(bad)
+
+
+def _operator_unit_imports(path: Path) -> set:
+    """The operators/ units that ``path`` (a module of operators/) imports, lazily or not."""
+    depth = len(path.relative_to(OPERATORS).parts) - 1  # 1 inside a package of operators/
+    units = set()
+    for node in ast.walk(ast.parse(path.read_text())):
+        if isinstance(node, ast.ImportFrom) and node.level - 1 == depth:  # reaches operators/
+            units.update([node.module.split(".")[0]] if node.module else
+                         [a.name for a in node.names])
+    return units
+
+
+def test_operators_import_one_way_down_the_layers():
+    rank = {unit: i for i, layer in enumerate(OPERATOR_LAYERS) for unit in layer}
+    units = {p.relative_to(OPERATORS).parts[0].removesuffix(".py")
+             for p in _sources(OPERATORS)} - {"__init__"}
+    assert units == set(rank), "every operators/ unit has a layer in OPERATOR_LAYERS"
+    bad = []
+    for path in _sources(OPERATORS):
+        unit = path.relative_to(OPERATORS).parts[0].removesuffix(".py")
+        if unit == "__init__":
+            continue
+        for dep in _operator_unit_imports(path) - {unit}:
+            if dep in rank and rank[dep] >= rank[unit]:
+                bad.append(f"{_rel(path)}: {unit} (layer {rank[unit]}) imports {dep} "
+                           f"(layer {rank[dep]})")
+    assert not bad, "imports must go down the layers:\n" + "\n".join(bad)
+
+
+def test_the_engine_never_reaches_the_blender_side():
+    bad = [f"{_rel(p)}:{line}" for p in _sources(ENGINE)
+           for mod, level, line in _imports(p, skip_guarded=False)
+           if mod in {"operators", "launcher", "bpy"}]
+    assert not bad, "the engine never imports operators/ or the launcher:\n" + "\n".join(bad)
