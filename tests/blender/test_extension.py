@@ -191,7 +191,7 @@ def commands_report(install_report, tmp_path_factory):
         ["export-scene", str(SAMPLE), "-o", str(out / "scene.json")],
         ["compare", str(SAMPLE), "-o", str(out / "compare"), "--resolution", "24x18",
          "--reference-spp", "8", "--spp", "1", "--models", "physical", "--aa", "1",
-         "--bake-spp", "1"],
+         "--render-samples", "1"],
     ]
     plan_path = out / "plan.json"
     plan_path.write_text(json.dumps(plan))
