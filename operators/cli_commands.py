@@ -64,7 +64,15 @@ def add_bake_arguments(bake) -> None:
                       help=f"K x K sub-pixel evaluation of the shadows, 1..{MAX_AA}")
     bake.add_argument("--scene", metavar="NAME", help="scene to bake (default: the file's active)")
     bake.add_argument("--resume", action="store_true",
-                      help="skip frames that DIR/bake.json marks done")
+                      help="skip frames that DIR/bake.json marks done (refused when DIR was "
+                           "baked from another .blend, scene, or version of the .blend)")
+    bake.add_argument("--force", action="store_true",
+                      help="with --resume: keep DIR's done frames even if baked from another "
+                           "source")
+    bake.add_argument("--allow-missing", action="store_true",
+                      help="bake without missing libraries, missing linked data and blocked "
+                           "Python drivers (listed in bake.json's \"dropped\"); without it "
+                           "they are refused, exit 2")
 
 
 def add_export_arguments(export) -> None:
@@ -78,18 +86,39 @@ def add_export_arguments(export) -> None:
     export.add_argument("--frame", type=frame_arg, metavar="F",
                         help="frame to evaluate (default: the current frame)")
     export.add_argument("--scene", metavar="NAME", help="scene to export (default: the active)")
+    export.add_argument("--allow-missing", action="store_true",
+                        help="export without missing libraries, missing linked data and "
+                             "blocked Python drivers (named on stderr); without it: exit 2")
 
 
 # --------------------------------------------------------------------------------- input checks
 
-def check_bake_scene(scene, path: Path) -> None:
+def check_missing(scene, path: Path, allow: bool) -> list[dict]:
+    """Missing libraries, missing linked data and failed (blocked Python) drivers of ``scene``
+    (``export.missing_inputs``): CliError naming each unless ``allow``, when one warning line
+    on stderr names them. Returns them."""
+    from . import export
+
+    items = export.missing_inputs(scene)
+    if items and not allow:
+        raise CliError(f"{path}: {export.missing_line(items)}; add --allow-missing to go on "
+                       "without them")
+    if items:
+        print(f"{PROG}: warning: {path}: going on without: {export.missing_line(items)}",
+              file=sys.stderr, flush=True)
+    return items
+
+
+def check_bake_scene(scene, path: Path, missing=()) -> None:
     """What a bake needs before anything is rendered: a camera, a soft-shadowed light, a caster.
 
-    The scene is read only. Raises CliError naming the file, scene and missing piece.
+    The scene is read only. Raises CliError naming the file, scene and missing piece (and the
+    ``missing`` inputs, from ``check_missing``, that may be why).
     """
     from . import export, render
 
     where = f"{path}: scene {scene.name!r}"
+    why = f" ({export.missing_line(missing)})" if missing else ""
     camera = scene.camera
     if camera is None:
         raise CliError(f"{where} has no camera (set Scene > Camera)")
@@ -97,10 +126,10 @@ def check_bake_scene(scene, path: Path) -> None:
         raise CliError(f"{where}: its camera {camera.name!r} is a {camera.type}, not a camera")
     if not export.light_objects(scene):  # the export's own choice: enabled and rendered
         raise CliError(f"{where} has no soft-shadowed light (enable Light > Soft Shadows > "
-                       "Casts Primitive Soft Shadows on at least one light)")
+                       f"Casts Primitive Soft Shadows on at least one light){why}")
     if not export.primitive_objects(scene):
         raise CliError(f"{where} has no soft-shadow caster (no object with Soft Shadows "
-                       "Primitive other than None)")
+                       f"Primitive other than None){why}")
     width, height = render.effective_resolution(scene)
     if width < 1 or height < 1:
         raise CliError(f"{where}: render resolution is {width}x{height} pixels; "
@@ -124,7 +153,8 @@ def run_bake(args) -> int:
     path = check_blend_path(args.file)
     out_dir = check_output_dir(args.output)
     scene = open_blend(path, args.scene)
-    check_bake_scene(scene, path)
+    missing = check_missing(scene, path, args.allow_missing)
+    check_bake_scene(scene, path, missing)
     describe_scene(scene, path)  # bad primitive data is bad input: refuse before rendering
 
     from . import bake
@@ -132,6 +162,8 @@ def run_bake(args) -> int:
     options = bake_options(args)
     try:  # the bake makes the output folder once its own checks pass
         bake.bake_scene(scene, str(out_dir), progress=_print_progress, **options)
+    except bake.SourceMismatchError as exc:  # the folder is another source's: no hint
+        raise CliError(f"{path}: {exc}", prog=f"{PROG} bake") from None
     except bake.BakeInputError as exc:
         _print_resume_hint(out_dir)  # bad data at a later frame: earlier frames are kept
         raise CliError(f"{path}: {exc}", prog=f"{PROG} bake") from None
@@ -176,6 +208,8 @@ def bake_options(args) -> dict:
         "frames": args.frames,
         "aa": args.aa,
         "resume": bool(args.resume),
+        "force": bool(getattr(args, "force", False)),
+        "allow_missing": bool(getattr(args, "allow_missing", False)),
     }
 
 
@@ -186,6 +220,7 @@ def run_export_scene(args) -> int:
     scene = open_blend(path, args.scene)
     if args.frame is not None:
         scene.frame_set(args.frame)
+    check_missing(scene, path, args.allow_missing)
     description = describe_scene(scene, path)
     text = json.dumps(description, indent=2, allow_nan=False, default=_json_default) + "\n"
     try:

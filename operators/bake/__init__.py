@@ -30,10 +30,13 @@ from .frame import BakeJob, bake_frame
 from .manifest import (
     MANIFEST_FORMAT,
     MANIFEST_VERSION,
+    SourceMismatchError,
     build_manifest,
+    check_source,
     done_entries,
     kept_frames,
     read_manifest,
+    source_of,
     write_manifest,
 )
 from .operator import SOFTSHADOW_OT_bake, classes
@@ -49,16 +52,27 @@ from .options import (
     unique_names,
 )
 from .passes import LIGHTGROUP_PREFIX, has_emission, minus_emission
-from .pipeline import STEPS_PER_FRAME, BakeCancelled, bake_scene, bake_steps, drive
+from .pipeline import (
+    STEPS_PER_FRAME,
+    BakeCancelled,
+    MissingInputError,
+    bake_scene,
+    bake_steps,
+    check_missing,
+    drive,
+)
 from .state import scene_state, state_signature
 from .workdir import MANIFEST_NAME, check_output_dir, remove_stale_work, work_root
 
 __all__ = [
     "ENGINES", "LIGHTGROUP_PREFIX", "MANIFEST_FORMAT", "MANIFEST_NAME", "MANIFEST_VERSION",
     "MAX_AA", "MAX_POINTS", "MAX_RESOLUTION", "STEPS_PER_FRAME", "BakeCancelled",
-    "BakeInputError", "BakeJob", "SOFTSHADOW_OT_bake", "bake_frame", "bake_scene", "bake_steps",
-    "build_manifest", "check_output_dir", "check_scene", "classes", "done_entries", "drive",
+    "BakeInputError", "BakeJob", "MissingInputError", "SOFTSHADOW_OT_bake",
+    "SourceMismatchError", "bake_frame", "bake_scene", "bake_steps", "build_manifest",
+    "check_missing", "check_output_dir", "check_scene", "check_source", "classes",
+    "done_entries", "drive",
     "has_emission", "kept_frames", "minus_emission", "read_manifest", "remove_stale_work",
-    "resolve_options", "safe_name", "scene_state", "state_signature", "unique_names",
+    "resolve_options", "safe_name", "scene_state", "source_of", "state_signature",
+    "unique_names",
     "work_root", "write_manifest",
 ]

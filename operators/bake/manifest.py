@@ -1,27 +1,96 @@
 """bake.json, the bake's manifest: its one reader, its writer, and what ``--resume`` keeps.
 
 The file (``DIR/bake.json``, docs/bake.md) is ``{"format": MANIFEST_FORMAT, "version":
-MANIFEST_VERSION, "blender", "blend_file", "scene", "settings" (the options without frames),
-"frame_range": [first, last], "frames": [entry, ...] sorted by frame, "timings_s" (seconds,
-summed over done frames), "stats"}``. A frame entry has ``frame`` and ``status`` ('done' or
-'failed' with ``error``); a done entry names its files relative to DIR (``composite.exr`` /
-``.png``, ``position``, ``combined``, per light ``shadow_density``, ``contribution``,
-``strength``) and has ``timings_s`` and ``stats``.
+MANIFEST_VERSION, "blender", "blend_file", "scene", "source" (``source_of``: where the frames
+come from), "settings" (the options without frames), "frame_range": [first, last], "frames":
+[entry, ...] sorted by frame, "timings_s" (seconds, summed over done frames), "stats",
+"dropped" (``export.missing_inputs``' items a bake with ``allow_missing`` went on without)}``.
+A frame entry has ``frame`` and ``status`` ('done' or 'failed' with ``error``); a done entry
+names its files relative to DIR (``composite.exr`` / ``.png``, ``position``, ``combined``, per
+light ``shadow_density``, ``contribution``, ``strength``) and has ``timings_s`` and ``stats``.
+
+A bake folder belongs to one source: ``check_source`` refuses (``SourceMismatchError``) to
+resume into a folder whose bake.json names another .blend, another scene, or the same .blend
+changed since (size or modification time), unless forced.
 """
 
 from __future__ import annotations
 
+import datetime
 import json
+import os
 from pathlib import Path
 
 import bpy
 
 from ...softshadow_addon.atomic import write_json_atomic
 from .. import files
+from .options import BakeInputError
 from .workdir import MANIFEST_NAME
 
 MANIFEST_FORMAT = "softshadow-bake"
 MANIFEST_VERSION = 1
+
+
+class SourceMismatchError(BakeInputError):
+    """--resume into a folder baked from another source (file, scene or file version)."""
+
+
+def source_of(scene) -> dict:
+    """bake.json's ``source``: ``blend_path`` (absolute), ``size`` (bytes) and ``mtime_ns``
+    (modification time, ns since the epoch) of the open .blend as it is on disk (all None for
+    a file never saved), and ``scene`` (the scene's name)."""
+    path = bpy.data.filepath
+    try:
+        st = os.stat(path) if path else None
+    except OSError:  # saved once, gone since
+        st = None
+    return {"blend_path": str(Path(path).resolve()) if path else None,
+            "size": st.st_size if st else None, "mtime_ns": st.st_mtime_ns if st else None,
+            "scene": scene.name}
+
+
+def _same_source(old, new: dict) -> bool:
+    if isinstance(old, dict):
+        return all(old.get(key) == new[key] for key in ("blend_path", "size", "mtime_ns",
+                                                         "scene"))
+    return False
+
+
+def _legacy_source(manifest: dict) -> dict:
+    """What a bake.json written before ``source`` existed says: the file's name and scene."""
+    return {"blend_path": manifest.get("blend_file") or None, "size": None, "mtime_ns": None,
+            "scene": manifest.get("scene")}
+
+
+def _describe(source: dict) -> str:
+    path = source.get("blend_path") or "an unsaved file"
+    text = f"{path} (scene {source.get('scene')!r}"
+    if source.get("mtime_ns") is not None:
+        when = datetime.datetime.fromtimestamp(source["mtime_ns"] / 1e9, datetime.timezone.utc)
+        text += f", {source.get('size')} bytes, modified {when:%Y-%m-%d %H:%M:%S.%f} UTC"
+    return text + ")"
+
+
+def check_source(manifest, source: dict, out_dir: Path) -> None:
+    """SourceMismatchError, naming both, when ``manifest`` (or None) has done frames baked from
+    another source than ``source`` (``source_of``); a bake.json without ``source`` is judged by
+    its ``blend_file`` name and ``scene``."""
+    if not done_entries(manifest):
+        return
+    old = manifest.get("source")
+    if not isinstance(old, dict):
+        old = _legacy_source(manifest)
+        new = {**source, "size": None, "mtime_ns": None,
+               "blend_path": Path(source["blend_path"]).name if source["blend_path"] else None}
+        same = old == new
+    else:
+        same = _same_source(old, source)
+    if not same:
+        raise SourceMismatchError(
+            f"--resume into {out_dir}: its frames were baked from {_describe(old)}, not from "
+            f"{_describe(source)}; bake into another folder or without --resume, or add "
+            "--force to keep its frames anyway")
 
 
 def read_manifest(out_dir) -> dict | None:
@@ -86,8 +155,9 @@ def _totals(frames) -> tuple[dict, dict]:
     return {k: round(v, 4) for k, v in timings.items()}, stats
 
 
-def build_manifest(scene, options: dict, frames) -> dict:
-    """The bake.json dict for ``frames`` (entries in any order)."""
+def build_manifest(scene, options: dict, frames, dropped=()) -> dict:
+    """The bake.json dict for ``frames`` (entries in any order); ``dropped``: the missing
+    inputs (``export.missing_inputs``) the bake went on without."""
     frames = sorted(frames, key=lambda e: e["frame"])
     timings, stats = _totals(frames)
     return {
@@ -96,11 +166,13 @@ def build_manifest(scene, options: dict, frames) -> dict:
         "blender": bpy.app.version_string,
         "blend_file": bpy.path.basename(bpy.data.filepath),
         "scene": scene.name,
+        "source": source_of(scene),
         "settings": settings_of(options),
         "frame_range": options["frames"],
         "frames": frames,
         "timings_s": timings,
         "stats": stats,
+        "dropped": list(dropped),
     }
 
 

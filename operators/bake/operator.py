@@ -5,6 +5,10 @@ cancels (finished frames kept); in background mode or from a script (``execute``
 synchronously, one progress line per step on stdout. The output folder is
 ``Scene.softshadow.output_dir`` (default ``//softshadow/``). When done, the last frame's
 composite and densities are loaded as images.
+
+Missing libraries, missing linked data and failed (blocked Python) drivers
+(``export.missing_inputs``) do not stop a bake from the UI: a WARNING report names them, the
+bake goes on without them and bake.json lists them under ``dropped``.
 """
 
 from __future__ import annotations
@@ -13,6 +17,7 @@ from pathlib import Path
 
 import bpy
 
+from .. import export
 from .options import BakeInputError
 from .pipeline import bake_scene, bake_steps, drive
 
@@ -30,10 +35,19 @@ class SOFTSHADOW_OT_bake(bpy.types.Operator):
     def _out_dir(self, context):
         return bpy.path.abspath(context.scene.softshadow.output_dir or "//softshadow/")
 
+    def _warn_missing(self, context) -> None:
+        """A WARNING report naming what the bake goes on without (nothing when the file is
+        whole)."""
+        items = export.missing_inputs(context.scene)
+        if items:
+            self.report({"WARNING"}, f"Soft Shadows bake goes on without: "
+                                     f"{export.missing_line(items)}")
+
     def execute(self, context):
         """Synchronous bake (background mode and scripts): one progress line per step."""
         try:
-            manifest = bake_scene(context.scene, self._out_dir(context),
+            self._warn_missing(context)
+            manifest = bake_scene(context.scene, self._out_dir(context), allow_missing=True,
                                   progress=lambda f, t: print(f"softshadow: [{100 * f:3.0f}%] {t}",
                                                               flush=True))
         except BakeInputError as exc:
@@ -46,7 +60,8 @@ class SOFTSHADOW_OT_bake(bpy.types.Operator):
         if bpy.app.background or context.window_manager is None or context.window is None:
             return self.execute(context)
         try:
-            self._steps = bake_steps(context.scene, self._out_dir(context))
+            self._warn_missing(context)
+            self._steps = bake_steps(context.scene, self._out_dir(context), allow_missing=True)
             drive(self._steps, count=1)  # validates the input before anything changes
         except BakeInputError as exc:
             self.report({"ERROR"}, str(exc))

@@ -11,9 +11,10 @@ from __future__ import annotations
 
 import shutil
 
+from .. import export
 from . import manifest as bake_json
 from .frame import BakeJob, bake_frame, describe
-from .options import check_scene, resolve_options
+from .options import BakeInputError, check_scene, resolve_options
 from .passes import view_layer_of
 from .state import scene_state
 from .workdir import check_output_dir, remove_stale_work, work_root
@@ -26,17 +27,38 @@ class BakeCancelled(Exception):
     """The bake was cancelled; finished frames are kept and listed in bake.json."""
 
 
+class MissingInputError(BakeInputError):
+    """Missing libraries, missing linked data or failed drivers (``export.missing_inputs``),
+    named in the message; ``items`` holds them."""
+
+    def __init__(self, items):
+        super().__init__(export.missing_line(items) + "; add --allow-missing (allow_missing=True)"
+                         " to bake without them")
+        self.items = items
+
+
+def check_missing(scene, allow_missing: bool) -> list[dict]:
+    """The scene's missing inputs (``export.missing_inputs``); MissingInputError when there are
+    any and ``allow_missing`` is false."""
+    items = export.missing_inputs(scene)
+    if items and not allow_missing:
+        raise MissingInputError(items)
+    return items
+
+
 def _failed(frame: int, exc: BaseException) -> dict:
     return {"frame": frame, "status": "failed", "error": f"{type(exc).__name__}: {exc}"}
 
 
 def bake_steps(scene, out_dir, *, engine=None, model=None, samples=None, resolution=None,
-               frames=None, aa=None, resume=False, render_samples=None):
+               frames=None, aa=None, resume=False, render_samples=None, force=False,
+               allow_missing=False):
     """The bake as a generator: yields (fraction in [0, 1], message) after each step and returns
     the bake.json dict. Closing it (``.close()``) cancels: state is restored, finished frames
     stay in bake.json. Arguments as in ``bake_scene``; the input is checked (BakeInputError)
     before the first yield, before anything is changed or written."""
     check_scene(scene)
+    dropped = check_missing(scene, allow_missing)
     options = resolve_options(scene, engine=engine, model=model, samples=samples,
                               resolution=resolution, frames=frames, aa=aa,
                               render_samples=render_samples)
@@ -44,8 +66,12 @@ def bake_steps(scene, out_dir, *, engine=None, model=None, samples=None, resolut
     out_dir = check_output_dir(out_dir)
     first, last = options["frames"]
     todo = list(range(first, last + 1))
-    kept = bake_json.kept_frames(bake_json.read_manifest(out_dir), options, out_dir) \
-        if resume else {}
+    kept = {}
+    if resume:
+        old = bake_json.read_manifest(out_dir)
+        if not force:  # a folder belongs to one source: never mix another file's frames
+            bake_json.check_source(old, bake_json.source_of(scene), out_dir)
+        kept = bake_json.kept_frames(old, options, out_dir)
     entries = dict(kept)  # done frames outside this range stay listed too (same settings)
     total = len(todo) * STEPS_PER_FRAME
     remove_stale_work(out_dir)
@@ -54,7 +80,7 @@ def bake_steps(scene, out_dir, *, engine=None, model=None, samples=None, resolut
 
     def write(entries):
         return bake_json.write_manifest(
-            out_dir, bake_json.build_manifest(scene, options, entries.values()))
+            out_dir, bake_json.build_manifest(scene, options, entries.values(), dropped))
 
     try:
         with scene_state(scene):
@@ -110,7 +136,7 @@ def drive(steps, *, progress=None, cancel=None, count=None):
 
 def bake_scene(scene, out_dir, *, engine=None, model=None, samples=None, resolution=None,
                frames=None, aa=None, progress=None, resume=False, render_samples=None,
-               cancel=None) -> dict:
+               cancel=None, force=False, allow_missing=False) -> dict:
     """Bake soft shadows of ``scene`` into the folder ``out_dir``; returns the bake.json dict.
 
     - ``engine``: 'CYCLES' or 'EEVEE' (default ``scene.softshadow.engine``);
@@ -121,7 +147,12 @@ def bake_scene(scene, out_dir, *, engine=None, model=None, samples=None, resolut
     - ``aa``: k for k x k sub-pixel evaluation, 1..MAX_AA (default ``scene.softshadow.aa``);
     - ``progress``: called as ``progress(fraction, text)``, fraction in [0, 1], per step;
     - ``resume``: keep frames an earlier bake.json in ``out_dir`` lists as done (same settings,
-      files present) and bake only the others;
+      files present) and bake only the others; a folder baked from another source (another
+      .blend, scene, or the .blend changed since) is refused (SourceMismatchError);
+    - ``force``: with ``resume``, keep the done frames even when the source differs;
+    - ``allow_missing``: bake without missing libraries, missing linked data and failed
+      (blocked Python) drivers, listing them in bake.json's ``dropped``; without it they are
+      refused (MissingInputError, naming each);
     - ``render_samples``: render samples (default ``scene.softshadow.render_samples``);
     - ``cancel``: called before each step; True cancels (raises BakeCancelled).
 
@@ -131,7 +162,8 @@ def bake_scene(scene, out_dir, *, engine=None, model=None, samples=None, resolut
     """
     steps = bake_steps(scene, out_dir, engine=engine, model=model, samples=samples,
                        resolution=resolution, frames=frames, aa=aa, resume=resume,
-                       render_samples=render_samples)
+                       render_samples=render_samples, force=force,
+                       allow_missing=allow_missing)
     try:
         return drive(steps, progress=progress, cancel=cancel)
     except KeyboardInterrupt:  # Ctrl-C in a batch bake: state restored, finished frames kept

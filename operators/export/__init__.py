@@ -29,10 +29,12 @@ returned; this package never changes the scene.
 | ``primitives``   | one builder per kind: an object's primitive entries                     |
 | ``lights``       | one builder per light type: a light's entry                             |
 | ``scene``        | which objects export, :func:`scene_description`, the casters to hide    |
+| ``missing``      | missing libraries, missing linked data, failed (blocked) drivers        |
 """
 
 from .checks import ExportError, world_scale
 from .lights import light_entry
+from .missing import missing_inputs, missing_line
 from .primitives import (
     MAX_MESH_TRIANGLES,
     MAX_PRIMITIVES,
@@ -54,6 +56,6 @@ from .scene import (
 __all__ = [
     "FORMAT", "MAX_MESH_TRIANGLES", "MAX_PRIMITIVES", "RENDERED_TYPES", "VERSION",
     "ExportError", "curve_polylines", "is_generated", "light_entry", "light_objects",
-    "metaball_radii", "primitive_entries", "primitive_objects", "scene_description",
-    "shadow_casters_to_hide", "world_scale",
+    "metaball_radii", "missing_inputs", "missing_line", "primitive_entries",
+    "primitive_objects", "scene_description", "shadow_casters_to_hide", "world_scale",
 ]

@@ -485,9 +485,9 @@ def test_failure_mid_range_keeps_finished_frames_and_resume_skips_them(
     kept = {p: p.stat().st_mtime_ns for p in _frame_files(out, first)}
     assert all(p.is_file() for p in kept)
 
-    good = sample_file(name="good.blend")  # the same scene without the bad keys
-    assert cli.main(["bake", str(good), "-o", str(out), *TINY, "--frames", "1-3",
-                     "--resume"]) == 0
+    good = sample_file(name="good.blend")  # the same scene without the bad keys: another
+    assert cli.main(["bake", str(good), "-o", str(out), *TINY, "--frames", "1-3",  # file,
+                     "--resume", "--force"]) == 0  # so --force keeps frame 1 (issue 17)
     printed = capsys.readouterr().out
     assert "frame 1: done before, skipped" in printed
     report = _report(out)

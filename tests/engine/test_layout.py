@@ -264,7 +264,7 @@ LAYOUT = {
                        "pipeline", "state", "workdir"},
     "operators/compare": {"__init__", "commands", "contenders", "options", "pictures",
                           "pipeline", "scene", "truth"},
-    "operators/export": {"__init__", "checks", "lights", "primitives", "scene"},
+    "operators/export": {"__init__", "checks", "lights", "missing", "primitives", "scene"},
     "operators/report": {"__init__", "font", "metrics", "pictures", "plots", "png", "writer"},
     "launcher": {"__init__", "blender", "boot", "build", "main", "system", "testrun", "venvs"},
 }
