@@ -48,6 +48,7 @@ REL = B + "test_reliability.py::"
 RELE = E + "test_reliability_engine.py::"
 BAD = REL + "test_bad_input_is_refused_naming_it_and_changes_nothing["
 EXPORT_BAD = B + "test_export.py::test_bad_input_names_object_and_field["
+HARD = B + "test_hardening_bake.py::"
 PRIM_BAD = B + "test_primitives.py::test_bad_input_reports_the_object_and_changes_nothing["
 CLI_BAD_SCENE = B + "test_cli.py::test_bake_refuses_bad_scenes_before_writing["
 
@@ -189,6 +190,28 @@ ROWS = (
      [REL + "test_hard_cases_sample_bakes_end_to_end",
       B + "test_samples.py::test_sample_bakes_through_the_command_line[hard_cases-cycles]",
       B + "test_samples.py::test_hard_cases_are_hard"]),
+    # issue 17, items 1-3 (operators/bake/, operators/export/missing.py)
+    ("Bad input", "--resume into a folder baked from another .blend, scene or version of it",
+     "exit 2 naming both sources, nothing touched (was: skipped frames of the other scene, exit "
+     "0); --force keeps the frames; bake.json records source: path, size, mtime, scene",
+     [HARD + "test_resume_from_another_blend_is_refused_naming_both",
+      HARD + "test_resume_after_the_blend_changed_or_another_scene_is_refused",
+      HARD + "test_resume_over_a_bake_json_without_source_judges_by_file_name",
+      HARD + "test_bake_json_records_the_source"]),
+    ("Bad input", "Missing library and missing linked data (a linked ball, its .blend deleted)",
+     "exit 2 naming the library and each missing datablock, nothing written (was: the linked "
+     "caster dropped silently, exit 0); --allow-missing bakes on and lists them in bake.json's "
+     "dropped; the UI operator warns and goes on",
+     [HARD + "test_missing_library_refuses_the_bake_naming_it",
+      HARD + "test_allow_missing_bakes_on_and_lists_what_was_dropped",
+      HARD + "test_only_caster_linked_names_the_library_not_a_missing_caster",
+      HARD + "test_the_bake_operator_warns_and_goes_on"]),
+    ("Bad input", "Blocked Python driver (a light's energy, a primitive's radius, its location)",
+     "exit 2 naming the object, the property and the expression (was: evaluated to 0 silently, "
+     "exit 0); --allow-missing bakes on and lists it; drivers that evaluate are not reported",
+     [HARD + "test_blocked_python_driver_is_refused_naming_it",
+      HARD + "test_allow_missing_bakes_with_the_blocked_driver_listed",
+      HARD + "test_drivers_that_evaluate_are_not_reported"]),
 )
 
 
