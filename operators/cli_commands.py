@@ -93,13 +93,13 @@ def add_export_arguments(export) -> None:
 
 # --------------------------------------------------------------------------------- input checks
 
-def check_missing(scene, path: Path, allow: bool) -> list[dict]:
-    """Missing libraries, missing linked data and failed (blocked Python) drivers of ``scene``
-    (``export.missing_inputs``): CliError naming each unless ``allow``, when one warning line
-    on stderr names them. Returns them."""
+def check_missing(scene, path: Path, allow: bool, render=True) -> list[dict]:
+    """Missing libraries, missing linked data, missing world images (with ``render``) and
+    failed (blocked Python) drivers of ``scene`` (``export.missing_inputs``): CliError naming
+    each unless ``allow``, when one warning line on stderr names them. Returns them."""
     from . import export
 
-    items = export.missing_inputs(scene)
+    items = export.missing_inputs(scene, render=render)
     if items and not allow:
         raise CliError(f"{path}: {export.missing_line(items)}; add --allow-missing to go on "
                        "without them")
@@ -220,7 +220,7 @@ def run_export_scene(args) -> int:
     scene = open_blend(path, args.scene)
     if args.frame is not None:
         scene.frame_set(args.frame)
-    check_missing(scene, path, args.allow_missing)
+    check_missing(scene, path, args.allow_missing, render=False)
     description = describe_scene(scene, path)
     text = json.dumps(description, indent=2, allow_nan=False, default=_json_default) + "\n"
     try:

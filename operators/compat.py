@@ -232,6 +232,18 @@ def eevee_samples_attr() -> str:
     return "taa_render_samples"
 
 
+# =========================================================================== export
+
+def world_node_tree(world):
+    """The node tree ``world`` renders with, or None: 4.x uses it only with ``use_nodes`` on;
+    5.0 always does (``World.use_nodes`` is deprecated there and warns when read)."""
+    if world is None:
+        return None
+    if VERSION >= (5, 0):
+        return world.node_tree
+    return world.node_tree if world.use_nodes else None
+
+
 # =========================================================================== properties
 
 def blend_relative_path_options() -> set:

@@ -206,6 +206,11 @@ ROWS = (
       HARD + "test_allow_missing_bakes_on_and_lists_what_was_dropped",
       HARD + "test_only_caster_linked_names_the_library_not_a_missing_caster",
       HARD + "test_the_bake_operator_warns_and_goes_on"]),
+    ("Bad input", "Missing image the world needs (its file deleted, not packed)",
+     "the bake: exit 2 naming the image, the world and the path (was: rendered with Blender's "
+     "missing-texture colour, exit 0); --allow-missing bakes on and lists it; export-scene, "
+     "which does not read the world, goes on",
+     [HARD + "test_missing_world_image_refuses_the_bake_naming_it"]),
     ("Bad input", "Blocked Python driver (a light's energy, a primitive's radius, its location)",
      "exit 2 naming the object, the property and the expression (was: evaluated to 0 silently, "
      "exit 0); --allow-missing bakes on and lists it; drivers that evaluate are not reported",

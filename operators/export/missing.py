@@ -1,5 +1,5 @@
-"""What the export cannot read as the file means it: missing libraries, missing linked data and
-failed (blocked) drivers, each by name.
+"""What the export (and the bake's render) cannot read as the file means it: missing libraries,
+missing linked data, missing world images and failed (blocked) drivers, each by name.
 
 ``missing_inputs(scene)`` lists them as plain dicts (JSON-ready; bake.json's ``dropped``):
 
@@ -8,6 +8,8 @@ failed (blocked) drivers, each by name.
 | ``library``   | ``name``, ``path`` (absolute)         | a linked .blend that could not be read   |
 | ``linked``    | ``type``, ``name``, ``library``       | a linked datablock the scene uses, left  |
 |               |                                       | as an empty placeholder (``is_missing``) |
+| ``image``     | ``name``, ``path``, ``world``         | an image file the world's nodes use,     |
+|               |                                       | neither on disk nor packed (the render)  |
 | ``driver``    | ``owner``, ``name``, ``data_path``,   | a driver on something the export reads   |
 |               | ``index``, ``expression``             | (a light, a primitive, their data, their |
 |               |                                       | parents) that failed: a Python           |
@@ -22,8 +24,11 @@ The same on 4.2, 4.5 and 5.0 (``Library.is_missing``, ``ID.is_missing``, ``Drive
 The scene is read only.
 """
 
+import os
+
 import bpy
 
+from .. import compat
 from .scene import _depsgraph_for, light_objects, primitive_objects
 
 
@@ -54,6 +59,35 @@ def _linked(scene):
             out.append({"kind": "linked", "type": word, "name": idb.name, "library": lib,
                         "message": f"linked {word} '{idb.name}' is missing (library "
                                    f"'{lib}')"})
+    return out
+
+
+def _node_images(tree, seen):
+    """The images of ``tree``'s nodes, node groups included (each group once)."""
+    for node in tree.nodes:
+        group = getattr(node, "node_tree", None)
+        if group is not None and group.name not in seen:
+            seen.add(group.name)
+            yield from _node_images(group, seen)
+        image = getattr(node, "image", None)
+        if image is not None:
+            yield image
+
+
+def _world_images(scene):
+    world = scene.world
+    tree = compat.world_node_tree(world)
+    out, seen = [], set()
+    for image in (_node_images(tree, set()) if tree is not None else ()):
+        if image.name in seen or image.packed_file is not None or image.source not in (
+                "FILE", "MOVIE"):
+            continue
+        seen.add(image.name)
+        path = bpy.path.abspath(image.filepath, library=image.library)
+        if not os.path.isfile(path):
+            out.append({"kind": "image", "name": image.name, "path": path, "world": world.name,
+                        "message": f"image '{image.name}' of world '{world.name}' is missing: "
+                                   f"{path}"})
     return out
 
 
@@ -99,13 +133,15 @@ def _is_array(idb, fcurve) -> bool:
         return False
 
 
-def missing_inputs(scene, depsgraph=None) -> list[dict]:
-    """Missing libraries, missing linked data the scene uses and failed drivers on what the
-    export reads (see the module docstring), in that order; [] when the file is whole.
-    Evaluates the depsgraph (as the export does) so that drivers have run."""
+def missing_inputs(scene, depsgraph=None, *, render=True) -> list[dict]:
+    """Missing libraries, missing linked data the scene uses, missing images of the world
+    (only with ``render``: the bake renders it, the export does not read it) and failed drivers
+    on what the export reads (see the module docstring), in that order; [] when the file is
+    whole. Evaluates the depsgraph (as the export does) so that drivers have run."""
     depsgraph = _depsgraph_for(scene, depsgraph)
     view_layer = getattr(depsgraph, "view_layer", None)
-    return [*_libraries(), *_linked(scene), *_drivers(scene, view_layer)]
+    images = _world_images(scene) if render else []
+    return [*_libraries(), *_linked(scene), *images, *_drivers(scene, view_layer)]
 
 
 def missing_line(items) -> str:

@@ -1,7 +1,8 @@
 """Issue 17, items 1-3, on real bpy: a bake folder belongs to one source (``--resume`` refuses
 another .blend, scene or version of the file unless ``--force``); missing libraries, missing
-linked data and blocked Python drivers are named (exit 2 in batch, ``--allow-missing`` goes on
-and bake.json lists them under ``dropped``, a WARNING report in the UI).
+linked data, missing world images and blocked Python drivers are named (exit 2 in batch,
+``--allow-missing`` goes on and bake.json lists them under ``dropped``, a WARNING report in the
+UI).
 
 The broken files are made here: a library .blend linked into a main .blend and then deleted; a
 driver with a Python expression Blender blocks when scripts do not auto-run. Renders are tiny
@@ -225,6 +226,44 @@ def test_a_whole_file_reports_nothing_missing(addon, scene):
 
     sb.one_light_scene(16, 12)
     assert export.missing_inputs(bpy.context.scene) == []
+
+
+def _world_image_blend(tmp_path: Path) -> tuple[Path, Path]:
+    """A one-light scene whose world shows an environment image (a file, not packed), saved;
+    then the image file is deleted. Returns (the .blend, the deleted image)."""
+    bpy.ops.wm.read_homefile(use_empty=True)
+    scene = sb.one_light_scene(16, 12)
+    env = tmp_path / "env.png"
+    image = bpy.data.images.new("env", 4, 2)
+    image.filepath_raw = str(env)
+    image.file_format = "PNG"
+    image.save()
+    image.source = "FILE"
+    world = bpy.data.worlds.new("Sky")
+    if world.node_tree is None:  # 4.x: a new world has no nodes yet (5.0: always has)
+        world.use_nodes = True
+    node = world.node_tree.nodes.new("ShaderNodeTexEnvironment")
+    node.image = image
+    world.node_tree.links.new(node.outputs["Color"],
+                              world.node_tree.nodes["Background"].inputs["Color"])
+    scene.world = world
+    blend = _save(tmp_path / "sky.blend")
+    env.unlink()
+    return blend, env
+
+
+def test_missing_world_image_refuses_the_bake_naming_it(cli, tmp_path, capsys, happened):
+    blend, env = _world_image_blend(tmp_path)
+    out = tmp_path / "bake"
+    assert cli.main(["bake", str(blend), "-o", str(out), *SMALL]) == 2
+    (line,) = _ours(capsys.readouterr().err)
+    assert "image 'env'" in line and "world 'Sky'" in line and str(env) in line, line
+    assert not out.exists()
+    happened(f"exit 2: {line.replace(str(tmp_path) + '/', '')}")
+    # the export does not read the world: export-scene goes on
+    assert cli.main(["export-scene", str(blend), "-o", str(tmp_path / "s.json")]) == 0
+    assert cli.main(["bake", str(blend), "-o", str(out), *SMALL, "--allow-missing"]) == 0
+    assert [(d["kind"], d["name"]) for d in _report(out)["dropped"]] == [("image", "env")]
 
 
 # ------------------------------------------------------------------ 3. blocked Python drivers
