@@ -7,7 +7,7 @@ missing linked data, missing world images and failed (blocked) drivers, each by 
 | ------------- | ------------------------------------- | ---------------------------------------- |
 | ``library``   | ``name``, ``path`` (absolute)         | a linked .blend that could not be read   |
 | ``linked``    | ``type``, ``name``, ``library``       | a linked datablock the scene uses, left  |
-|               |                                       | as an empty placeholder (``is_missing``) |
+|               |                                       | as an empty stand-in (``is_missing``)    |
 | ``image``     | ``name``, ``path``, ``world``         | an image file the world's nodes use,     |
 |               |                                       | neither on disk nor packed (the render)  |
 | ``driver``    | ``owner``, ``name``, ``data_path``,   | a driver on something the export reads   |
@@ -32,9 +32,14 @@ from .. import compat
 from .scene import _depsgraph_for, light_objects, primitive_objects
 
 
+def _library_path(lib) -> str:
+    """A library's absolute path ('//' is relative to the file that links it)."""
+    return bpy.path.abspath(lib.filepath, library=lib.parent)
+
+
 def _libraries():
-    return [{"kind": "library", "name": lib.name, "path": bpy.path.abspath(lib.filepath),
-             "message": f"library '{bpy.path.abspath(lib.filepath)}' is missing"}
+    return [{"kind": "library", "name": lib.name, "path": _library_path(lib),
+             "message": f"library '{_library_path(lib)}' is missing"}
             for lib in bpy.data.libraries if lib.is_missing]
 
 
