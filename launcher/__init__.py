@@ -8,6 +8,7 @@ It runs before any virtual environment exists, so nothing here imports a third-p
 module        job
 ============  ===================================================================================
 system        Debian packages: apt-get installs, the libraries bpy links against (``ldd``), EGL
+children      child processes: own group, signals forwarded, dead with the launcher, temp folders
 venvs         the one table of virtual environments, Python 3.11, stamps, ``setup``
 testrun       ``test``: one pytest run per environment, process groups, timeouts, the summary
 build         ``build``: the extension zip, made and validated with Blender's extension CLI
@@ -18,8 +19,9 @@ main          the usage text, the command table, ``bench``, ``lint``, signals, e
 
 Exit codes: 0 done; 1 ``test`` found a failure or ran no test; 2 the user must fix something or
 a step the launcher ran (pip, the extension build) failed: one line on stderr says what and how;
-130 Ctrl-C, 143 SIGTERM. The commands run in a child (``bake`` ... ``demo``, ``bench``, ``lint``)
-pass on the child's code (killed by signal N: 128 + N).
+130 Ctrl-C or SIGTERM (forwarded to the running child, which is waited for; one line says so).
+The commands run in a child (``bake`` ... ``demo``, ``bench``, ``lint``) pass on the child's
+code (killed by signal N: 128 + N).
 """
 
 from __future__ import annotations

@@ -30,10 +30,9 @@ from __future__ import annotations
 
 import os
 import signal
-import subprocess
 import sys
 
-from . import REPO, LauncherError, exit_code
+from . import REPO, LauncherError, children, exit_code
 from .blender import CLI_COMMANDS, cmd_in_blender
 from .build import cmd_build
 from .testrun import cmd_test
@@ -46,7 +45,7 @@ def cmd_bench(args: list[str]) -> int:
     env = dict(os.environ)
     env["PYTHONPATH"] = os.pathsep.join(filter(None, [str(REPO), env.get("PYTHONPATH")]))
     cmd = [str(venv_python("blender-5.0")), "-m", "softshadow_addon", "bench", *args]
-    return exit_code(subprocess.run(cmd, env=env).returncode)
+    return exit_code(children.run(cmd, env=env))
 
 
 def cmd_lint(args: list[str]) -> int:
@@ -54,8 +53,8 @@ def cmd_lint(args: list[str]) -> int:
     ensure(["blender-5.0"])
     ruff = venv_dir("blender-5.0") / "bin" / "ruff"
     if not args:  # the whole repository (pyproject.toml says what to skip)
-        return subprocess.run([str(ruff), "check", str(REPO)], cwd=REPO).returncode
-    return subprocess.run([str(ruff), "check", *args]).returncode  # paths from the caller's cwd
+        return exit_code(children.run([str(ruff), "check", str(REPO)], cwd=REPO))
+    return exit_code(children.run([str(ruff), "check", *args]))  # paths from the caller's cwd
 
 
 COMMANDS = {
@@ -67,17 +66,15 @@ COMMANDS = {
 }
 
 
-class Terminated(KeyboardInterrupt):
-    """SIGTERM, handled like Ctrl-C: the running child is stopped and nothing more starts."""
-
-
-def _on_sigterm(signum, frame):
-    raise Terminated()
+#: The one line a Ctrl-C or SIGTERM prints (on stderr) when no child said it; exit code 130.
+INTERRUPTED_LINE = "softshadow: interrupted"
 
 
 def main(argv: list[str]) -> int:
-    """Run one command line (without the program name); returns the exit code."""
-    signal.signal(signal.SIGTERM, _on_sigterm)
+    """Run one command line (without the program name); returns the exit code. SIGTERM is
+    handled like Ctrl-C: a running child gets it (launcher/children.py), nothing more starts,
+    one line says so, exit code 130."""
+    signal.signal(signal.SIGTERM, signal.default_int_handler)
     if not argv or argv[0] in ("-h", "--help", "help"):
         print(__doc__.strip())
         return 0 if argv else 2
@@ -92,9 +89,8 @@ def main(argv: list[str]) -> int:
     except LauncherError as exc:
         print(f"softshadow: error: {exc}", file=sys.stderr, flush=True)
         return 2
-    except Terminated:
-        return 143
     except KeyboardInterrupt:
+        print(INTERRUPTED_LINE, file=sys.stderr, flush=True)
         return 130
 
 

@@ -1,5 +1,6 @@
 """``./softshadow test``: the engine tests on numpy 1.26 and numpy 2, then the Blender tests
-once per Blender version, each run (one venv's pytest) in its own process group.
+once per Blender version, each run (one venv's pytest) in its own process group
+(launcher/children.py: Ctrl-C and SIGTERM forwarded to it, dead with the launcher).
 
 A test path goes only to the runs it belongs to (tests/engine or tests/blender). The summary
 ends with one line ``N passed, N failed, N skipped`` (from each run's JUnit XML); the exit code
@@ -11,14 +12,11 @@ from __future__ import annotations
 import argparse
 import os
 import re
-import signal
-import subprocess
-import tempfile
 import time
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
-from . import REPO, LauncherError
+from . import REPO, LauncherError, children
 from .venvs import BLENDER_VERSIONS, VENVS, blender_venv, ensure, venv_python
 
 # The engine's test runs: (label, venv name).
@@ -79,35 +77,6 @@ def _read_junit(path: Path) -> tuple[int, int, int] | None:
     return tests - failed - skipped, failed, skipped
 
 
-def _kill_group(proc: subprocess.Popen, first: int, grace_s: float) -> None:
-    """Send ``first`` to the child's process group, then SIGKILL after ``grace_s``."""
-    for sig, wait_s in ((first, grace_s), (signal.SIGKILL, None)):
-        try:
-            os.killpg(proc.pid, sig)
-        except ProcessLookupError:
-            pass
-        try:
-            proc.wait(timeout=wait_s)
-            return
-        except subprocess.TimeoutExpired:
-            continue
-
-
-def run_group(cmd: list[str], timeout: float | None = None) -> int | None:
-    """Run ``cmd`` from the repository root in its own process group; its exit code, or None
-    when it ran past ``timeout`` seconds (then it and everything it started are killed).
-    Ctrl-C or SIGTERM here stops the whole group too, then propagates."""
-    proc = subprocess.Popen(cmd, cwd=REPO, start_new_session=True)
-    try:
-        return proc.wait(timeout=timeout)
-    except subprocess.TimeoutExpired:
-        _kill_group(proc, signal.SIGTERM, 10.0)
-        return None
-    except KeyboardInterrupt:
-        _kill_group(proc, signal.SIGINT, 10.0)
-        raise
-
-
 def run_part(part: Part, options: list[str], workdir: Path,
              timeout: float | None = None) -> None:
     python = venv_python(part.venv)
@@ -116,7 +85,7 @@ def run_part(part: Part, options: list[str], workdir: Path,
     print(f"\n=== {part.label} ({VENVS[part.venv][0]}) ===", flush=True)
     print("$ " + " ".join(cmd), flush=True)
     start = time.monotonic()
-    rc = run_group(cmd, timeout=timeout)
+    rc = children.run(cmd, cwd=REPO, timeout=timeout)
     part.seconds = time.monotonic() - start
     counts = _read_junit(junit)
     if counts is not None:
@@ -172,7 +141,7 @@ def cmd_test(args: list[str]) -> int:
         raise LauncherError("nothing to run: the options and paths given select no tests")
     ensure(sorted({p.venv for p in parts}))
     interrupted = None
-    with tempfile.TemporaryDirectory(prefix="softshadow-test-") as tmp:
+    with children.temp_folder("test") as tmp:
         for part in parts:
             try:
                 run_part(part, options, Path(tmp), timeout=opts.part_timeout)

@@ -21,7 +21,7 @@ import subprocess
 import sys
 from pathlib import Path
 
-from . import REPO, LauncherError, say, system
+from . import REPO, LauncherError, children, say, system
 
 REQUIREMENTS_DEV = REPO / "requirements-dev.txt"
 STAMP_NAME = ".softshadow-stamp"
@@ -207,9 +207,10 @@ def _setup_lock():
 
 
 def run_checked(cmd: list[str], what: str) -> None:
-    """Run ``cmd`` (echoed first); LauncherError naming ``what`` if it fails."""
+    """Run ``cmd`` (echoed first) as a child of launcher/children.py (signals forwarded, dead
+    with the launcher); LauncherError naming ``what`` if it fails."""
     say(" ".join(str(c) for c in cmd))
-    rc = subprocess.run(cmd).returncode
+    rc = children.run(cmd)
     if rc != 0:
         raise LauncherError(f"{what} failed (exit code {rc}); see the output above")
 
@@ -219,7 +220,7 @@ def _make_venv(folder: Path) -> None:
     python = find_python311()
     cmd = [python, "-m", "venv", str(folder)]
     say(" ".join(cmd))
-    if subprocess.run(cmd).returncode == 0:
+    if children.run(cmd) == 0:
         return
     shutil.rmtree(folder, ignore_errors=True)
     want = "%d.%d" % PYTHON_VERSION

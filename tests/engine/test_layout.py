@@ -266,7 +266,8 @@ LAYOUT = {
                           "pipeline", "scene", "truth"},
     "operators/export": {"__init__", "checks", "lights", "primitives", "scene"},
     "operators/report": {"__init__", "font", "metrics", "pictures", "plots", "png", "writer"},
-    "launcher": {"__init__", "blender", "boot", "build", "main", "system", "testrun", "venvs"},
+    "launcher": {"__init__", "blender", "boot", "build", "children", "main", "system", "testrun",
+                 "venvs"},
 }
 
 # The Blender side in layers: a unit (a module or a package of operators/) imports only units
