@@ -50,6 +50,8 @@ BAD = REL + "test_bad_input_is_refused_naming_it_and_changes_nothing["
 EXPORT_BAD = B + "test_export.py::test_bad_input_names_object_and_field["
 PRIM_BAD = B + "test_primitives.py::test_bad_input_reports_the_object_and_changes_nothing["
 CLI_BAD_SCENE = B + "test_cli.py::test_bake_refuses_bad_scenes_before_writing["
+LREL = B + "test_reliability_launcher.py::"
+LCH = E + "test_launcher_children.py::"
 
 # (section, case, what must happen (what the tests assert), tests)
 ROWS = (
@@ -189,6 +191,32 @@ ROWS = (
      [REL + "test_hard_cases_sample_bakes_end_to_end",
       B + "test_samples.py::test_sample_bakes_through_the_command_line[hard_cases-cycles]",
       B + "test_samples.py::test_hard_cases_are_hard"]),
+    # issue 17 item 4: signals to the launcher (launcher/children.py, launcher/boot.py)
+    ("Signals", "SIGKILL to the launcher's PID mid-bake (crowd.blend, 12 frames)",
+     "the bpy child dies with it (PR_SET_PDEATHSIG; where prctl is missing, boot.py's watch of "
+     "the parent pipe) within seconds, no frame starts after; the next run sweeps the "
+     "temporary folder it left (was: the child baked frames 3-12 on its own)",
+     [LREL + "test_sigkill_of_the_launcher_takes_its_bpy_child_along",
+      LCH + "test_the_child_dies_with_a_killed_launcher",
+      LCH + "test_without_prctl_or_pipe_the_child_would_be_orphaned"]),
+    ("Signals", "SIGINT or SIGTERM to the launcher's PID mid-bake",
+     "forwarded to the child's process group and waited for: exit 130 (SIGTERM too: was 143) "
+     "with the bake's one interrupted line, finished frames kept, no traceback, no temporary "
+     "folder left (was: child killed 0.25 s later, no message, a leaked folder)",
+     [LREL + "test_sigint_or_sigterm_to_the_launcher_stops_the_bake_cleanly",
+      LCH + "test_a_signal_is_forwarded_and_the_child_waited_for",
+      LCH + "test_a_signal_before_the_child_has_its_handlers_waits_for_them",
+      LCH + "test_softshadow_test_stopped_by_a_signal_exits_130_with_one_line"]),
+    ("Signals", "Ctrl-C at any moment (0-1.3 s after ./softshadow starts: launcher loading, "
+     "bpy importing, the add-on registering, the .blend opening)",
+     "one line, exit 130, never a traceback, no temporary folder left (was: up to 127 lines "
+     "of bpy start-up traceback)",
+     [LREL + "test_ctrl_c_at_any_moment_prints_one_line_and_no_traceback"]),
+    ("Signals", "Temporary folders of the launcher (softshadow-run-PID-*, softshadow-test-PID-*)",
+     "removed on every exit path the launcher controls (return, error, Ctrl-C, SIGTERM); those "
+     "of a killed launcher are swept by a later run once their owner PID is gone",
+     [LCH + "test_the_temp_folder_goes_on_every_exit_path",
+      LCH + "test_stale_folders_are_swept_and_live_ones_kept"]),
 )
 
 
