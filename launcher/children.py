@@ -12,6 +12,7 @@ Ctrl-C reaches the launcher only), and:
   between fork and exec); with ``watch_pipe`` the child also gets the read end of a pipe whose
   only write end the launcher holds, named by ``$SOFTSHADOW_PARENT_PIPE`` (launcher/boot.py
   watches it and kills its group at end of file: platforms without prctl);
+- stops the child's group when the launcher stops on Ctrl-Z (SIGTSTP) and goes on with it;
 - runs it past ``timeout`` seconds at most (then SIGTERM, SIGKILL 10 s later; returns None).
 
 :func:`temp_folder` makes ``$TMPDIR/softshadow-KIND-PID-XXXXXXXX`` (PID: the launcher's) and
@@ -118,18 +119,34 @@ def run(cmd: list[str], *, env: dict | None = None, cwd=None, timeout: float | N
     :class:`Interrupted` after the child ended when SIGINT or SIGTERM came meanwhile.
     ``hold_signals``: the child starts with SIGINT and SIGTERM blocked (see :func:`_preexec`);
     ``die_with_parent=False`` leaves out the prctl (the parent pipe alone: a test's knob)."""
-    received: list[int] = []
+    received: list[int] = []  # the signals that came, in order
     first_at = [0.0]
-    child = []
+    child = []  # the Popen, once started
+    sent = [0]  # how many were passed on
+
+    def pass_on():
+        if child and sent[0] < len(received):  # a second signal: no more waiting
+            _kill_group(child[0].pid, received[0] if len(received) == 1 else signal.SIGKILL)
+            sent[0] = len(received)
 
     def forward(signum, frame):
         received.append(signum)
         if len(received) == 1:
             first_at[0] = time.monotonic()
-        if child:  # a second signal: no more waiting
-            _kill_group(child[0].pid, signum if len(received) == 1 else signal.SIGKILL)
+        pass_on()
 
-    before = {sig: signal.signal(sig, forward) for sig in FORWARDED}
+    def suspend(signum, frame):  # Ctrl-Z: the child's group stops and goes on with the launcher
+        if child:
+            _kill_group(child[0].pid, signal.SIGSTOP)
+        os.kill(os.getpid(), signal.SIGSTOP)
+        if child:
+            _kill_group(child[0].pid, signal.SIGCONT)
+
+    # A signal the launcher ignores (SIGINT of a background job in a script) stays ignored.
+    before = {sig: signal.signal(sig, forward) for sig in FORWARDED
+              if signal.getsignal(sig) != signal.SIG_IGN}
+    if signal.getsignal(signal.SIGTSTP) == signal.SIG_DFL:
+        before[signal.SIGTSTP] = signal.signal(signal.SIGTSTP, suspend)
     read_end = write_end = None
     try:
         env = dict(os.environ if env is None else env)
@@ -146,8 +163,7 @@ def run(cmd: list[str], *, env: dict | None = None, cwd=None, timeout: float | N
         if read_end is not None:
             os.close(read_end)
             read_end = None
-        if received:  # signals came while it started
-            _kill_group(proc.pid, received[0] if len(received) == 1 else signal.SIGKILL)
+        pass_on()  # what came while it started
         started, killed = time.monotonic(), False
         while True:
             try:

@@ -212,6 +212,9 @@ ROWS = (
      "one line, exit 130, never a traceback, no temporary folder left (was: up to 127 lines "
      "of bpy start-up traceback)",
      [LREL + "test_ctrl_c_at_any_moment_prints_one_line_and_no_traceback"]),
+    ("Signals", "Ctrl-Z and fg while the launcher runs a child (in its own process group)",
+     "the child's group stops with the launcher and goes on with it",
+     [LCH + "test_ctrl_z_stops_the_child_with_the_launcher_and_fg_resumes_both"]),
     ("Signals", "Temporary folders of the launcher (softshadow-run-PID-*, softshadow-test-PID-*)",
      "removed on every exit path the launcher controls (return, error, Ctrl-C, SIGTERM); those "
      "of a killed launcher are swept by a later run once their owner PID is gone",

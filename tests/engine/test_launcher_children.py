@@ -249,3 +249,32 @@ def test_softshadow_test_stopped_by_a_signal_exits_130_with_one_line(tmp_path, s
     assert err.splitlines().count("softshadow: interrupted") == 1, err
     assert "interrupted" in out  # the summary's status of the run
     assert os.listdir(tmp) == [], "a temporary folder was left or not swept"
+
+
+def _state(pid):
+    return Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
+
+
+def _until_state(pid, states, seconds=10.0):
+    deadline = time.monotonic() + seconds
+    while _state(pid) not in states:
+        assert time.monotonic() < deadline, f"{pid} stays in state {_state(pid)}"
+        time.sleep(0.02)
+
+
+def test_ctrl_z_stops_the_child_with_the_launcher_and_fg_resumes_both(tmp_path):
+    """The child has its own process group, so a terminal's Ctrl-Z (SIGTSTP) reaches only the
+    launcher: it stops the child's group, then itself; SIGCONT (``fg``) resumes both."""
+    proc = _driver(tmp_path, LONG_CHILD.format(launcher_dir=str(REPO / "launcher"),
+                                               pidfile=str(tmp_path / "pidfile")))
+    child = int(_wait_for(tmp_path / "pidfile"))
+    try:
+        os.killpg(proc.pid, signal.SIGTSTP)  # the launcher's group, as a terminal sends it
+        _until_state(proc.pid, {"T"})
+        _until_state(child, {"T"})
+        os.killpg(proc.pid, signal.SIGCONT)
+        _until_state(child, {"S", "R"})
+        _until_state(proc.pid, {"S", "R"})
+    finally:
+        os.kill(child, signal.SIGKILL)
+        proc.wait(timeout=30)
