@@ -51,6 +51,8 @@ EXPORT_BAD = B + "test_export.py::test_bad_input_names_object_and_field["
 HARD = B + "test_hardening_bake.py::"
 PRIM_BAD = B + "test_primitives.py::test_bad_input_reports_the_object_and_changes_nothing["
 CLI_BAD_SCENE = B + "test_cli.py::test_bake_refuses_bad_scenes_before_writing["
+LREL = B + "test_reliability_launcher.py::"
+LCH = E + "test_launcher_children.py::"
 
 # (section, case, what must happen (what the tests assert), tests)
 ROWS = (
@@ -217,6 +219,35 @@ ROWS = (
      [HARD + "test_blocked_python_driver_is_refused_naming_it",
       HARD + "test_allow_missing_bakes_with_the_blocked_driver_listed",
       HARD + "test_drivers_that_evaluate_are_not_reported"]),
+    # issue 17 item 4: signals to the launcher (launcher/children.py, launcher/boot.py)
+    ("Signals", "SIGKILL to the launcher's PID mid-bake (crowd.blend, 12 frames)",
+     "the bpy child dies with it (PR_SET_PDEATHSIG; where prctl is missing, boot.py's watch of "
+     "the parent pipe) within seconds, no frame starts after; the next run sweeps the "
+     "temporary folder it left (was: the child baked frames 3-12 on its own)",
+     [LREL + "test_sigkill_of_the_launcher_takes_its_bpy_child_along",
+      LCH + "test_the_child_dies_with_a_killed_launcher",
+      LCH + "test_without_prctl_or_pipe_the_child_would_be_orphaned"]),
+    ("Signals", "SIGINT or SIGTERM to the launcher's PID mid-bake",
+     "forwarded to the child's process group and waited for: exit 130 (SIGTERM too: was 143) "
+     "with the bake's one interrupted line, finished frames kept, no traceback, no temporary "
+     "folder left (was: child killed 0.25 s later, no message, a leaked folder)",
+     [LREL + "test_sigint_or_sigterm_to_the_launcher_stops_the_bake_cleanly",
+      LCH + "test_a_signal_is_forwarded_and_the_child_waited_for",
+      LCH + "test_a_signal_before_the_child_has_its_handlers_waits_for_them",
+      LCH + "test_softshadow_test_stopped_by_a_signal_exits_130_with_one_line"]),
+    ("Signals", "Ctrl-C at any moment (0-1.3 s after ./softshadow starts: launcher loading, "
+     "bpy importing, the add-on registering, the .blend opening)",
+     "one line, exit 130, never a traceback, no temporary folder left (was: up to 127 lines "
+     "of bpy start-up traceback)",
+     [LREL + "test_ctrl_c_at_any_moment_prints_one_line_and_no_traceback"]),
+    ("Signals", "Ctrl-Z and fg while the launcher runs a child (in its own process group)",
+     "the child's group stops with the launcher and goes on with it",
+     [LCH + "test_ctrl_z_stops_the_child_with_the_launcher_and_fg_resumes_both"]),
+    ("Signals", "Temporary folders of the launcher (softshadow-run-PID-*, softshadow-test-PID-*)",
+     "removed on every exit path the launcher controls (return, error, Ctrl-C, SIGTERM); those "
+     "of a killed launcher are swept by a later run once their owner PID is gone",
+     [LCH + "test_the_temp_folder_goes_on_every_exit_path",
+      LCH + "test_stale_folders_are_swept_and_live_ones_kept"]),
 )
 
 
