@@ -208,25 +208,90 @@ def _table(points, width, height, quick, naive, models):
                       flush=True)
 
 
+def numpy_pass(points: np.ndarray, repeats: int = 5) -> float:
+    """Best wall seconds of one numpy pass ``sqrt(x*x + y*y + z*z)`` over ``points`` (..., 3):
+    the yardstick of the targets' ratios (measured in the same process as what it divides)."""
+    x, y, z = points[..., 0], points[..., 1], points[..., 2]
+    best = np.inf
+    for _ in range(repeats):
+        start = time.perf_counter()
+        np.sqrt(x * x + y * y + z * z)
+        best = min(best, time.perf_counter() - start)
+    return best
+
+
+def culled_scene(count: int = 1000) -> dict:
+    """``count`` primitives whose shadows all fall outside the view (the all-culled frame)."""
+    scene = visible_scene("sphere", 1, hidden=count)
+    scene["primitives"] = scene["primitives"][1:]
+    return scene
+
+
+def _stage_line(result, unit: float) -> str:
+    """The stage breakdown of a profiled run, in numpy passes (stages.py)."""
+    seconds = result.stats["stage_seconds"]
+    return "    stages (numpy passes): " + "  ".join(
+        f"{name} {t / unit:.1f}" for name, t in seconds.items() if t > 0)
+
+
+def _profiled(repeats, scene, points, model):
+    """The best of ``repeats`` profiled, untraced runs: (result, (wall, cpu))."""
+    samples = REFERENCE_SAMPLES if model == "reference" else 64
+    best = None
+    for _ in range(repeats):
+        start, cpu = time.perf_counter(), time.process_time()
+        result = evaluate_detailed(scene, points, model=model, samples=samples, profile=True)
+        seconds = (time.perf_counter() - start, time.process_time() - cpu)
+        if best is None or seconds[0] < best[1][0]:
+            best = (result, seconds)
+    return best
+
+
 def _targets(points, width, height, quick):
+    """The targets of docs/performance.md, each as a ratio to one numpy pass over the same
+    positions measured in this process, with the stage breakdown of the best run."""
     models = _models()
-    target_model = "physical" if "physical" in models else DEFAULT_MODEL
-    if target_model not in models:
-        target_model = models[0]
-    print(f"targets ({target_model}, {width}x{height}, best of 3, untraced):")
+    target_model = DEFAULT_MODEL if DEFAULT_MODEL in models else models[0]
+    unit = numpy_pass(points)
+    print(f"targets ({width}x{height}, best of 3, untraced; one numpy pass sqrt(x*x + y*y + z*z) "
+          f"over the positions: {1e3 * unit:.1f} ms):")
     base = parse_scene(visible_scene("sphere", 100))
+    rows = {}
+    for label, scene, model in (
+            (f"100 visible spheres, {target_model}", base, target_model),
+            ("100 visible spheres, paper", base, "paper"),
+            ("1000 primitives, all culled", parse_scene(culled_scene()), target_model)):
+        result, seconds = _profiled(3, scene, points, model)
+        rows[label] = (result, seconds)
+        print(f"{_row(label, result, seconds, 0)}  = {seconds[0] / unit:5.1f} numpy passes")
+        print(_stage_line(result, unit))
     crowd = parse_scene(visible_scene("sphere", 100, hidden=1000))
-    r1, t1, p1 = _best_of(3, base, points, target_model)
-    r2, t2, p2 = _best_of(3, crowd, points, target_model)
-    print(_row("100 visible spheres", r1, t1, p1))
-    print(_row("+1000 outside the view", r2, t2, p2, _naive(crowd, points, target_model))
+    r1, t1 = rows[f"100 visible spheres, {target_model}"]
+    r2, t2 = _profiled(3, crowd, points, target_model)
+    print(_row("+1000 outside the view", r2, t2, 0, _naive(crowd, points, target_model))
           + f"  added {100 * (t2[0] - t1[0]) / t1[0]:+.1f} % (cpu "
             f"{100 * (t2[1] - t1[1]) / t1[1]:+.1f} %)  max diff "
             f"{np.abs(r1.densities - r2.densities).max():.1e}")
+    _kinds(target_model)
     if not quick:
         seconds, mib = bake_peak_rss(3840, 2160, 1000, target_model)
         print(f"3840x2160, 1000 spheres: {seconds:.2f} s, peak resident {mib:.0f} MiB "
               f"(fresh process, float32 positions in)")
+
+
+def _kinds(model: str, count: int = 100, width: int = 480, height: int = 270) -> None:
+    """Segments and triangles against spheres: the same layout and pixel count, ratio of times."""
+    points = floor_points(width, height)
+    unit = numpy_pass(points)
+    times = {}
+    for kind in ("sphere", "segment", "triangle"):
+        result, seconds = _profiled(3 if kind == "sphere" else 1,
+                                    parse_scene(visible_scene(kind, count)), points, model)
+        times[kind] = seconds[0]
+        print(f"{_row(f'{count} {kind}s {width}x{height}', result, seconds, 0)}  = "
+              f"{seconds[0] / unit:6.1f} numpy passes, {seconds[0] / times['sphere']:5.1f}x "
+              "the spheres")
+        print(_stage_line(result, unit))
 
 
 # ---- which union combine is closer to the truth ---------------------------------------------

@@ -138,6 +138,17 @@ def model_light(light: Light) -> ModelLight:
     return mapper(light)
 
 
+def reaches_everywhere(light: ModelLight) -> bool:
+    """True when ``lit_mask`` is True at every point: a sun, or a sphere light without a cone
+    (or with one of half-angle pi) that is not a one-sided emitter."""
+    if light.kind == "sun":
+        return True
+    cone = (light.cone_axis is not None and light.cone_half_angle is not None
+            and light.cone_half_angle < np.pi)
+    one_sided = light.emitter in ("rectangle", "ellipse") and light.emitter_normal is not None
+    return not (cone or one_sided)
+
+
 def lit_mask(light: ModelLight, x) -> np.ndarray:
     """(N,) bool: True where the light can reach x at all (ignoring occluders).
 
@@ -147,7 +158,7 @@ def lit_mask(light: ModelLight, x) -> np.ndarray:
     """
     x = vec.as_points(x)
     mask = np.ones(len(x), dtype=bool)
-    if light.kind == "sun":
+    if reaches_everywhere(light):
         return mask
     rel = x - light.center
     if light.cone_axis is not None and light.cone_half_angle is not None:

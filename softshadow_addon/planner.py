@@ -40,6 +40,7 @@ TILE_POINTS = 256  # points per tile of a point list
 IMAGE_BLOCK = 16  # an image's tiles are IMAGE_BLOCK x IMAGE_BLOCK pixels
 MARGIN_REL = 1e-7  # relative slack of every culling test (covers rounding)
 LIGHT_WIDEN = 1.25  # lights are widened by this factor in angle (asin(k sin a) >= k a)
+POINT_SLACK = 1e-10  # slack of the point test's cosine comparison, relative to |q| |v|
 
 
 # ---- light and primitive bounds -----------------------------------------------------------------
@@ -74,6 +75,17 @@ _LIGHT_BOUNDS = {
     "sun": lambda lt: LightBound("sun", np.zeros(3), 0.0, -np.asarray(lt.direction, float),
                                  min(0.5 * lt.angle, 0.5 * np.pi), lt.angle == 0.0),
 }
+
+
+def model_radius(model_light) -> float:
+    """The radius of the ball a mapped light (lights.ModelLight) presents to models (0 when it
+    has none, or a non-finite one): culling widens the light's ball to at least this."""
+    radius = getattr(model_light, "radius", 0.0)
+    try:
+        radius = float(radius)
+    except (TypeError, ValueError):
+        return 0.0
+    return radius if np.isfinite(radius) else 0.0
 
 
 def light_bound(light: Light, extra_radius: float = 0.0) -> LightBound:
@@ -223,8 +235,7 @@ def image_order(finite: np.ndarray, shape: tuple[int, int], block: int = IMAGE_B
     """
     height, width = shape
     hb, wb = -(-height // block), -(-width // block)
-    brow, bcol = np.divmod(np.arange(hb * wb), wb)
-    by_code = np.argsort(_spread_bits(brow, 2) | (_spread_bits(bcol, 2) << np.uint64(1)))
+    _brow, _bcol, by_code = _block_morton(height, width, block)
     grid = np.full((hb * block, wb * block), -1, dtype=np.int64)
     grid[:height, :width] = np.arange(height * width).reshape(height, width)
     tiles = grid.reshape(hb, block, wb, block).transpose(0, 2, 1, 3).reshape(hb * wb, -1)
@@ -239,20 +250,43 @@ def image_order(finite: np.ndarray, shape: tuple[int, int], block: int = IMAGE_B
 
 @dataclass(frozen=True)
 class Tiling:
-    """Finite points cut into tiles of consecutive (Morton-ordered) points.
+    """Points cut into tiles of consecutive (Morton-ordered) points.
 
-    ``order`` (n,) indexes the caller's flattened points; tile i holds
-    ``order[starts[i]:starts[i + 1]]`` and lies in the ball (``centers[i]``, ``radii[i]``).
+    Tile i holds ``starts[i + 1] - starts[i]`` points, ``points_of(i, i + 1)`` (indices into
+    the caller's flattened points), and lies in the ball (``centers[i]``, ``radii[i]``).
+    ``order`` (n,) lists the tiles' points one tile after the other; for a whole image it is
+    None and ``blocks`` (T, 2) (block row, block column) and ``shape`` (H, W) give each tile's
+    pixels on demand (no image-sized index array).
     """
 
-    order: np.ndarray
+    order: np.ndarray | None
     starts: np.ndarray
     centers: np.ndarray
     radii: np.ndarray
+    blocks: np.ndarray | None = None
+    shape: tuple[int, int] | None = None
 
     @property
     def count(self) -> int:
         return len(self.starts) - 1
+
+    def points_of(self, a: int, b: int) -> np.ndarray:
+        """Indices of the points of tiles a..b-1, tile after tile (row-major in a block)."""
+        if self.order is not None:
+            return self.order[self.starts[a]:self.starts[b]]
+        return block_pixels(self.blocks[a:b], self.shape)
+
+
+def block_pixels(blocks: np.ndarray, shape: tuple[int, int], block: int = IMAGE_BLOCK):
+    """Row-major pixel indices of the ``block`` x ``block`` tiles ``blocks`` (k, 2) of an
+    (H, W) image, tile after tile, row-major inside a tile (pixels off the image left out)."""
+    height, width = shape
+    step = np.arange(block)
+    rows = blocks[:, 0, None] * block + step                  # (k, block)
+    cols = blocks[:, 1, None] * block + step
+    idx = rows[:, :, None] * width + cols[:, None, :]         # (k, block, block)
+    inside = (rows < height)[:, :, None] & (cols < width)[:, None, :]
+    return idx[inside]
 
 
 def tile_bounds(sorted_points: np.ndarray, starts: np.ndarray):
@@ -264,14 +298,60 @@ def tile_bounds(sorted_points: np.ndarray, starts: np.ndarray):
     return 0.5 * (lo + hi), 0.5 * length(hi - lo)
 
 
-def make_tiling(points: np.ndarray, finite: np.ndarray, image_shape=None,
+def _block_morton(height: int, width: int, block: int = IMAGE_BLOCK):
+    """(block rows, block columns, their order by Morton code) of an image's tiles."""
+    hb, wb = -(-height // block), -(-width // block)
+    brow, bcol = np.divmod(np.arange(hb * wb), wb)
+    by_code = np.argsort(_spread_bits(brow, 2) | (_spread_bits(bcol, 2) << np.uint64(1)))
+    return brow, bcol, by_code
+
+
+def _block_reduce(arr: np.ndarray, ufunc, block: int, axis: int) -> np.ndarray:
+    """``ufunc`` over consecutive runs of ``block`` along ``axis`` (0 or 1) of an (H, W, 3)
+    array, the last run shorter where the size is not a multiple: whole runs by a reshape (one
+    streaming pass, unlike reduceat along a leading axis), the rest apart."""
+    size = arr.shape[axis]
+    whole = size - size % block
+    head = arr[:whole] if axis == 0 else arr[:, :whole]
+    shape = list(arr.shape)
+    shape[axis:axis + 1] = [whole // block, block]
+    parts = [ufunc.reduce(head.reshape(shape), axis=axis + 1)]
+    if whole < size:
+        tail = arr[whole:] if axis == 0 else arr[:, whole:]
+        parts.append(ufunc.reduce(tail, axis=axis, keepdims=True))
+    return np.concatenate(parts, axis=axis) if len(parts) > 1 else parts[0]
+
+
+def image_tiling(points: np.ndarray, shape: tuple[int, int], block: int = IMAGE_BLOCK) -> Tiling:
+    """The tiling of :func:`image_order` for an image whose every pixel is a receiver, without
+    gathering the points: the blocks' bounds are reduced straight from the (H, W, 3) image."""
+    height, width = shape
+    img = points.reshape(height, width, 3)
+    lo = _block_reduce(_block_reduce(img, np.minimum, block, 0), np.minimum, block, 1)
+    hi = _block_reduce(_block_reduce(img, np.maximum, block, 0), np.maximum, block, 1)
+    lo, hi = lo.reshape(-1, 3), hi.reshape(-1, 3)
+    brow, bcol, by_code = _block_morton(height, width, block)
+    lo, hi = lo[by_code], hi[by_code]
+    blocks = np.stack([brow[by_code], bcol[by_code]], axis=1)
+    counts = (np.minimum(block, height - blocks[:, 0] * block)
+              * np.minimum(block, width - blocks[:, 1] * block))
+    starts = np.concatenate([[0], np.cumsum(counts)]).astype(np.int64)
+    return Tiling(None, starts, 0.5 * (lo + hi), 0.5 * length(hi - lo), blocks, (height, width))
+
+
+def make_tiling(points: np.ndarray, finite: np.ndarray | None, image_shape=None,
                 tile_points: int = TILE_POINTS) -> Tiling:
     """Order the finite points and cut them into tiles.
 
     ``image_shape`` (H, W): the points are an image's pixels, row-major; tiles are 16 x 16
-    blocks (:func:`image_order`). Otherwise tiles are runs of ``tile_points`` points in Morton
-    order (:func:`morton_order`). Only rows with ``finite`` True are tiled.
+    blocks (:func:`image_order`; :func:`image_tiling` when every pixel counts). Otherwise tiles
+    are runs of ``tile_points`` points in Morton order (:func:`morton_order`). Only rows with
+    ``finite`` True are tiled (``finite`` None: every row).
     """
+    if image_shape is not None and finite is None:
+        return image_tiling(points, image_shape)
+    if finite is None:
+        finite = np.ones(len(points), dtype=bool)
     if image_shape is not None:
         order, starts = image_order(finite, image_shape)
     else:
@@ -318,8 +398,39 @@ def cull_chunks(tiling: Tiling, chunks, centers, radii, bound: LightBound) -> np
 
 def point_keep(points: np.ndarray, center: np.ndarray, radius: float,
                bound: LightBound) -> np.ndarray:
-    """Boolean (n,): may the ball (center, radius) shadow each point?"""
-    return support(center, radius, points, 0.0, bound)
+    """Boolean (n,): may the ball (center, radius) shadow each point? (the test of
+    :func:`support` with rho = 0, in its algebraic form: no inverse trigonometry per point).
+
+    Caps of radii alpha = asin(R / |q|) and beta (the widened light's) about q = c - x and v
+    overlap when angle(q, v) <= alpha + beta (<= pi), i.e. when cos(angle) >= cos(alpha + beta):
+    q.v + R l_r >= sqrt(|q|^2 - R^2) sqrt(|v|^2 - l_r^2) for a light ball of radius l_r at
+    distance |v| (suns: q.w >= sqrt(|q|^2 - R^2) cos beta - R sin beta). Both sides are kept
+    with a slack of POINT_SLACK |q| |v|, far above their rounding, so the test keeps every point
+    that :func:`support` keeps up to that slack.
+    """
+    x = points
+    q = [center[i] - x[:, i] for i in range(3)]
+    lc2 = q[0] * q[0] + q[1] * q[1] + q[2] * q[2]
+    big = float(radius)
+    big2 = big * big
+    if bound.kind == "sun":
+        w = bound.to_light
+        beta = min(LIGHT_WIDEN * bound.half_angle, 0.5 * np.pi)
+        lc = np.sqrt(lc2)
+        along = q[0] * w[0] + q[1] * w[1] + q[2] * w[2]
+        need = np.sqrt(np.maximum(lc2 - big2, 0.0)) * np.cos(beta) - big * np.sin(beta)
+        return (lc2 <= big2) | (along + POINT_SLACK * lc >= need)
+    s = bound.position
+    v = [s[i] - x[:, i] for i in range(3)]
+    ls2 = v[0] * v[0] + v[1] * v[1] + v[2] * v[2]
+    light_r = LIGHT_WIDEN * bound.radius
+    lr2 = light_r * light_r
+    lc, ls = np.sqrt(lc2), np.sqrt(ls2)
+    along = q[0] * v[0] + q[1] * v[1] + q[2] * v[2]
+    need = np.sqrt(np.maximum(lc2 - big2, 0.0) * np.maximum(ls2 - lr2, 0.0)) - big * light_r
+    overlap = along + POINT_SLACK * lc * ls + _tiny(lc + ls) * (lc + ls) >= need
+    near = lc - big <= ls + light_r + MARGIN_REL * (lc + ls + big + light_r)
+    return (lc2 <= big2) | (ls2 <= lr2) | (overlap & near)
 
 
 def new_stats(scene: Scene, model_name: str, planned: bool, n_points: int, non_finite: int) -> dict:

@@ -11,9 +11,10 @@ from __future__ import annotations
 
 from . import common as c
 from .contract import Model
+from .umbra import make_spec_umbra_fn
 
 SPEC = c.Spec(name="exact_tangent", sphere_borders=c.exact_sphere_borders,
               sun_borders=c.exact_sun_borders, profile=c.linear_profile, vertex_edges=True)
 
-MODEL = Model("exact_tangent", c.make_density_fn(SPEC),
+MODEL = Model("exact_tangent", c.make_density_fn(SPEC), umbra_fn=make_spec_umbra_fn(SPEC),
               description="exact common-tangent borders, linear ramp")

@@ -10,9 +10,10 @@ from __future__ import annotations
 
 from . import common as c
 from .contract import Model
+from .umbra import make_spec_umbra_fn
 
 SPEC = c.Spec(name="paper", sphere_borders=c.paper_sphere_borders,
               sun_borders=c.paper_sun_borders, profile=c.linear_profile)
 
-MODEL = Model("paper", c.make_density_fn(SPEC),
+MODEL = Model("paper", c.make_density_fn(SPEC), umbra_fn=make_spec_umbra_fn(SPEC),
               description="the paper as written: approximate tangent borders, linear ramp")

@@ -53,6 +53,7 @@ from .contract import Model
 from .hull import capsule_min, point_phi, triangle_line_candidates
 from .soft_objects import wyvill
 from .surface import surface_normals
+from .umbra import physical_sphere_umbra
 
 #: cells of the smooth quadrature for segments and triangles
 QUAD_POINTS = 32
@@ -302,6 +303,6 @@ def density(prim, light, x, *, samples: int = 0, falloff: bool = False) -> np.nd
 
 # blend_falloff=False: inside blend groups the section-5 halo measured 2.5x worse against the
 # marched soft-object isosurface than the primitives' own radii (docs/method.md)
-MODEL = Model("physical", density, blend_falloff=False,
+MODEL = Model("physical", density, blend_falloff=False, umbra_fn=physical_sphere_umbra,
               description="occluded solid-angle fraction: exact for spheres, smooth quadrature "
                           "for segments and triangles")

@@ -11,9 +11,10 @@ from __future__ import annotations
 
 from . import common as c
 from .contract import Model
+from .umbra import make_spec_umbra_fn
 
 SPEC = c.Spec(name="smooth", sphere_borders=c.exact_sphere_borders,
               sun_borders=c.exact_sun_borders, profile=c.coverage_profile, vertex_edges=True)
 
-MODEL = Model("smooth", c.make_density_fn(SPEC),
+MODEL = Model("smooth", c.make_density_fn(SPEC), umbra_fn=make_spec_umbra_fn(SPEC),
               description="exact borders, straight-edge coverage profile")

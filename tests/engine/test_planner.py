@@ -231,3 +231,130 @@ def test_plan_equals_naive_far_from_the_origin_and_for_float32(seed):
     a = evaluate_detailed(scene, points, model=MODEL)
     b = evaluate_detailed(scene, points, model=MODEL, plan=False)
     np.testing.assert_allclose(a.densities, b.densities, rtol=0, atol=1e-6)
+
+
+# ---- umbra tiles, the image fast path and the algebraic point test ----------------------------
+
+UMBRA_MODELS = [name for name, m in MODELS.items() if not m.joint]
+
+
+@pytest.mark.parametrize("model", UMBRA_MODELS)
+@pytest.mark.parametrize("seed", range(6))
+def test_umbra_balls_are_umbra_at_every_point(model, seed):
+    """Model.umbra may only say True where the density is exactly 1 all over the ball."""
+    from softshadow_addon.lights import model_light, sun_light
+    from softshadow_addon.types import Light, Primitive
+
+    rng = np.random.default_rng(seed)
+    m = MODELS[model]
+    lights = [model_light(Light("L", "sphere", position=np.array([0, 0, 12.0]),
+                                radius=float(rng.uniform(0.0, 1.5)))),
+              sun_light(rng.normal([0, 0, -1], 0.2), float(rng.uniform(0.0, 0.3)))]
+    hits = 0
+    for ml in lights:
+        for _ in range(20):
+            c = rng.uniform([-1, -1, 2], [1, 1, 6])
+            r = float(rng.uniform(0.3, 1.5))
+            prim = Primitive("sphere", c[None], np.array([r]), np.array([2 * r]))
+            t = np.column_stack([rng.uniform(-3, 3, 300), rng.uniform(-3, 3, 300),
+                                 rng.uniform(-0.5, 0.5, 300)])
+            rho = rng.uniform(0.0, 0.6, 300)
+            for falloff in (False, True):
+                sure = m.umbra(prim, ml, t, rho, falloff=falloff)
+                if sure is None or not sure.any():
+                    continue
+                hits += int(sure.sum())
+                # points spread over each sure ball, its centre and its rim included
+                d = rng.normal(size=(len(t), 8, 3))
+                d /= np.linalg.norm(d, axis=2, keepdims=True)
+                scale = np.concatenate([np.zeros((len(t), 1)), np.ones((len(t), 3)),
+                                        rng.uniform(0, 1, (len(t), 4))], axis=1)
+                x = (t[:, None, :] + d * (scale * rho[:, None])[..., None])[sure].reshape(-1, 3)
+                f = m.density(prim, ml, x, falloff=falloff)
+                assert np.all(f == 1.0), (model, falloff, f.min())
+    assert hits > 0
+
+
+@pytest.mark.parametrize("model", ["physical", "paper", "smooth", "exact_tangent"])
+@pytest.mark.parametrize("light", [
+    {"name": "Key", "type": "sphere", "position": [0.0, -4.0, 20.0], "radius": 1.0},
+    {"name": "Sun", "type": "sun", "direction": [0.2, 0.3, -1.0], "angle": 0.1},
+    {"name": "Pt", "type": "sphere", "position": [1.0, -2.0, 15.0], "radius": 0.0}])
+def test_plan_equals_naive_on_an_umbra_rich_image(model, light):
+    """The benchmark's layout (most shadow is umbra, filled per tile) on a NaN-free image, the
+    image path that tiles without gathering the points."""
+    from softshadow_addon.bench import floor_points, visible_scene
+
+    obj = visible_scene("sphere", 10)
+    obj["lights"] = [light]
+    scene = parse_scene(obj)
+    points = floor_points(400, 225)
+    a = evaluate_detailed(scene, points, model=model, chunk=4096)
+    b = evaluate_detailed(scene, points, model=model, plan=False)
+    np.testing.assert_allclose(a.densities, b.densities, rtol=0, atol=1e-6)
+    assert (a.densities == 1).mean() > 0.05
+
+
+@pytest.mark.parametrize("model", ["physical", "paper"])
+def test_umbra_tiles_are_filled_not_evaluated(model):
+    """The same model without its umbra test evaluates more points and gives the same rows."""
+    from softshadow_addon.bench import floor_points, visible_scene
+    from softshadow_addon.models import Model
+
+    scene = parse_scene(visible_scene("sphere", 10))
+    points = floor_points(960, 540)
+    m = MODELS[model]
+    blind = Model(model, m.density, blend_falloff=m.blend_falloff)
+    a = evaluate_detailed(scene, points, model=model)
+    c = evaluate_detailed(scene, points, model=blind)
+    np.testing.assert_array_equal(a.densities, c.densities)
+    assert a.stats["evaluations"] < 0.9 * c.stats["evaluations"]
+
+
+def test_image_tiling_is_the_gathered_tiling():
+    from softshadow_addon.planner import image_tiling, make_tiling
+
+    rng = np.random.default_rng(5)
+    for shape in [(37, 45), (16, 16), (5, 7), (32, 17), (135, 240)]:
+        pts = rng.normal(size=(shape[0] * shape[1], 3))
+        fast = image_tiling(pts, shape)
+        slow = make_tiling(pts, np.ones(len(pts), dtype=bool), shape)
+        np.testing.assert_array_equal(fast.starts, slow.starts)
+        np.testing.assert_array_equal(fast.centers, slow.centers)
+        np.testing.assert_array_equal(fast.radii, slow.radii)
+        np.testing.assert_array_equal(fast.points_of(0, fast.count), slow.order)
+        k = fast.count // 2
+        np.testing.assert_array_equal(fast.points_of(k, fast.count), slow.points_of(k, slow.count))
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_point_test_keeps_what_the_ball_test_keeps(seed):
+    """point_keep (algebraic) keeps every point that support(rho = 0) (angles) keeps."""
+    from softshadow_addon.planner import light_bound, support
+    from softshadow_addon.types import Light
+
+    rng = np.random.default_rng(seed)
+    for kind in ("sphere", "sun"):
+        for radius in (0.0, float(rng.uniform(0.01, 2.0))):
+            if kind == "sun":
+                d = rng.normal(size=3)
+                light = Light("S", "sun", direction=d / np.linalg.norm(d), angle=radius)
+            else:
+                light = Light("L", "sphere", position=rng.normal(size=3) * 5, radius=radius)
+            bound = light_bound(light)
+            x = rng.normal(size=(5000, 3)) * 4
+            c, r = rng.normal(size=3) * 3, float(rng.uniform(0.05, 2.0))
+            old = support(c, r, x, 0.0, bound)
+            assert not np.any(old & ~point_keep(x, c, r, bound))
+
+
+def test_profile_reports_every_stage_and_changes_nothing():
+    from softshadow_addon.stages import STAGES
+
+    scene = _scene([KEY], [BALL, FAR])
+    plain = evaluate_detailed(scene, floor_image(nan_rows=0), model=MODEL)
+    timed = evaluate_detailed(scene, floor_image(nan_rows=0), model=MODEL, profile=True)
+    assert "stage_seconds" not in plain.stats
+    assert list(timed.stats["stage_seconds"]) == list(STAGES)
+    assert all(v >= 0 for v in timed.stats["stage_seconds"].values())
+    np.testing.assert_array_equal(plain.densities, timed.densities)

@@ -1,0 +1,116 @@
+"""Umbra tests for the planner: balls of receivers where a sphere's density is exactly 1.
+
+``Model.umbra(prim, light, t, rho, falloff=...)`` -> (T,) bool is True only where the model's
+density is exactly 1 at *every* point x of the ball (t[i], rho[i]); the planner then fills
+those tiles with 1 instead of evaluating them, so it must never be True where a point would
+get less. Only sphere occluders are tested (other primitives: None). Each test bounds the
+quantities the model computes over the ball, in the directions that make umbra harder, and
+keeps a relative slack of ``SLACK`` (far above the rounding of the models' float64 arithmetic).
+
+- ``physical`` (caps.cap_fraction times the depth weight): every x outside the ball (no
+  surface reading), the light's cap inside the occluder's (c + a < b, angles seen from x) and
+  the occluder wholly nearer than the light (g = 1). Over the ball: b >= asin(r / (|p - t| +
+  rho)), a <= asin(r_s / (|s - t| - rho)), and c exceeds its value at t by at most
+  asin(rho / |p - t|) + asin(rho / |s - t|) (moving the viewpoint by rho turns the direction to
+  a point at distance L by at most asin(rho / L)). Suns: a = theta, c moves by asin(rho / L_p).
+- the paper family (``common.Spec``): lambda > 0 and d < min(d1, d2) everywhere (the profile
+  is 1 there). lambda is affine with gradient (p - s) / D^2 and d (the distance to the axis) is
+  1-Lipschitz, so over the ball lambda lies within rho / D of its value at t and d within rho;
+  the borders are affine in lambda (every Spec's are: docs/method.md), so their minimum over
+  that range is at an end. Suns: t along the travel direction, within rho.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..vectors import cross_length_of, dot, length
+
+#: relative slack of every comparison (the models' rounding is about 1e-15 relative)
+SLACK = 1e-7
+
+
+def _asin_ratio(num, den):
+    """asin(num / den) for den > num >= 0 (pi/2 elsewhere)."""
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ratio = np.where(den > num, num / den, 1.0)
+    return np.arcsin(np.clip(ratio, 0.0, 1.0))
+
+
+def _angle(q, w):
+    """Angle (T,) between the rows of q (T, 3) and w ((3,) or (T, 3)), atan2 form."""
+    qc = [q[:, 0], q[:, 1], q[:, 2]]
+    w = np.broadcast_to(w, q.shape)
+    wc = [w[:, 0], w[:, 1], w[:, 2]]
+    return np.arctan2(cross_length_of(qc, wc), dot(q, w))
+
+
+def physical_sphere_umbra(prim, light, t, rho, *, falloff: bool = False):
+    """The ``physical`` test of the module docstring for a sphere occluder (else None)."""
+    if prim.type != "sphere" or falloff:
+        return None
+    p = np.asarray(prim.points, dtype=np.float64).reshape(-1, 3)[0]
+    r = float(np.asarray(prim.radii).reshape(-1)[0])
+    t = np.asarray(t, dtype=np.float64).reshape(-1, 3)
+    rho = np.asarray(rho, dtype=np.float64).reshape(-1)
+    q = p - t
+    lp = length(q)
+    outside = lp - rho > r * (1.0 + SLACK)
+    b_min = _asin_ratio(r, lp + rho)
+    turn_p = _asin_ratio(rho, lp)
+    if light.kind == "sun":
+        a = float(light.theta)
+        c_max = _angle(q, -np.asarray(light.direction, dtype=np.float64)) + turn_p
+        return outside & (c_max + a < b_min * (1.0 - SLACK) - 1e-12)
+    s = np.asarray(light.center, dtype=np.float64)
+    rs = float(light.radius)
+    v = s - t
+    ls = length(v)
+    a_max = _asin_ratio(rs, ls - rho)
+    c_max = _angle(q, v) + turn_p + _asin_ratio(rho, ls)
+    nearer = (ls - rho) - (lp + rho) >= (rs + r) * (1.0 + SLACK)        # depth weight g1 = 1
+    away = ls - rho > rs * (1.0 + SLACK) + 1e-300                       # x outside the light
+    return outside & nearer & away & (c_max + a_max < b_min * (1.0 - SLACK) - 1e-12)
+
+
+def spec_sphere_umbra(spec, prim, light, t, rho, *, falloff: bool = False):
+    """The paper-family test of the module docstring for a sphere occluder (else None)."""
+    if prim.type != "sphere":
+        return None
+    p = np.asarray(prim.points, dtype=np.float64).reshape(-1, 3)[0]
+    r = float(np.asarray(prim.radii).reshape(-1)[0])
+    r2 = float(np.asarray(prim.falloff_radii if falloff else prim.radii).reshape(-1)[0])
+    t = np.asarray(t, dtype=np.float64).reshape(-1, 3)
+    rho = np.asarray(rho, dtype=np.float64).reshape(-1)
+    v = t - p
+    if light.kind == "sun":
+        w = np.asarray(light.direction, dtype=np.float64)
+        w = w / length(w)
+        along = dot(v, w)
+        dist = length(v - along[:, None] * w)
+        lo, hi = along - rho, along + rho
+        ends = [spec.sun_borders(e, r, r2, float(light.theta)) for e in (lo, hi)]
+        positive = lo > SLACK * (length(v) + rho + r)
+    else:
+        w = p - np.asarray(light.center, dtype=np.float64)
+        big_d = float(length(w))
+        rs = float(light.radius)
+        if not big_d > 1e-9 * (r + rs + float(np.max(length(v) + rho, initial=0.0))):
+            return np.zeros(len(t), dtype=bool)      # light at the occluder's centre
+        lam = dot(v, w) / (big_d * big_d)
+        dist = length(v - lam[:, None] * w)
+        lo, hi = lam - rho / big_d, lam + rho / big_d
+        ends = [spec.sphere_borders(e, big_d, r, r2, rs) for e in (lo, hi)]
+        positive = lo > SLACK * (length(v) + rho + r) / big_d
+    border = np.minimum.reduce([np.broadcast_to(b, dist.shape) for pair in ends for b in pair])
+    scale = length(v) + rho + r + r2
+    return positive & (dist + rho < border - SLACK * scale)
+
+
+def make_spec_umbra_fn(spec):
+    """A Model.umbra_fn for ``spec`` (see spec_sphere_umbra)."""
+
+    def umbra_fn(prim, light, t, rho, *, falloff: bool = False):
+        return spec_sphere_umbra(spec, prim, light, t, rho, falloff=falloff)
+
+    return umbra_fn

@@ -1,0 +1,173 @@
+"""The planned evaluation of one light: tiles, the three culling levels, umbra tiles, models.
+
+``planned_light`` cuts the light's receivers into tiles (planner.make_tiling), groups the tiles
+into chunks of about ``chunk`` points (the memory bound: models never see more at once), culls
+chunk x primitive, then per chunk tile x primitive and point x primitive (planner.py), and
+evaluates the survivors in file order with the early exit of accumulate.py. A model that can
+prove a tile wholly in umbra (``Model.umbra``: density exactly 1 at every point of the tile's
+ball) gets those tiles filled with 1 instead of evaluated, which is the value the model would
+give there, so planning still never changes a result.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from . import planner
+from .accumulate import Accumulator, clean, joint_rows, joint_sets, uses_falloff
+from .stages import Stages
+from .types import Scene
+
+
+@dataclass(frozen=True, eq=False)
+class LightJob:
+    """What every chunk of one planned light needs: the scene, the model and its mapped light
+    ``ml``, the light's culling ``bound``, the primitives' bounding balls (``centers`` (P, 3),
+    ``radii`` (P,)), which primitives use their falloff radii (``falloff`` (P,) bool), the light
+    samples of sampling models and the stage timer."""
+
+    scene: Scene
+    model: object
+    ml: object
+    bound: planner.LightBound
+    centers: np.ndarray
+    radii: np.ndarray
+    falloff: np.ndarray
+    samples: int
+    stages: Stages
+
+
+@dataclass(frozen=True, eq=False)
+class ChunkResult:
+    """One chunk's densities (n,), which primitives may shadow one of its tiles (P,) bool, the
+    evaluations done and the points that stopped early (their result reached 1)."""
+
+    densities: np.ndarray
+    used: np.ndarray
+    evaluations: int
+    early_exits: int
+
+
+def tile_indices(first: np.ndarray, lengths: np.ndarray) -> np.ndarray:
+    """Concatenated ``arange(first[i], first[i] + lengths[i])`` for every i (vectorised)."""
+    ends = np.cumsum(lengths)
+    return np.arange(ends[-1]) + np.repeat(first - (ends - lengths), lengths)
+
+
+def _joint_chunk(job: LightJob, xs, tile_keep, counts, used) -> ChunkResult:
+    """A joint model's chunk: one call per set of the kept primitives on the kept points."""
+    used_idx = np.flatnonzero(used)
+    pts = np.repeat(tile_keep.any(axis=1), counts)
+    used_set = set(used_idx.tolist())
+    sets = [(g, [j for j in idx if j in used_set]) for g, idx in joint_sets(job.scene)]
+    out = np.zeros(len(xs))
+    evaluations = 0
+    if used_idx.size and pts.any():
+        with job.stages("model"):
+            out[pts] = joint_rows(job.scene, job.model, job.ml, xs[pts], job.samples, sets)
+        evaluations = int(pts.sum()) * int(used_idx.size)
+    return ChunkResult(out, used, evaluations, 0)
+
+
+def _umbra_tiles(job: LightJob, j: int, tiles: np.ndarray, a: int, tiling) -> np.ndarray | None:
+    """Which of ``tiles`` (chunk-local indices) primitive j proves wholly in umbra (or None)."""
+    umbra = getattr(job.model, "umbra", None)
+    if umbra is None:
+        return None
+    with job.stages("umbra"):
+        sure = umbra(job.scene.primitives[j], job.ml, tiling.centers[a + tiles],
+                     tiling.radii[a + tiles], falloff=bool(job.falloff[j]))
+    return None if sure is None or not np.any(sure) else np.asarray(sure, dtype=bool)
+
+
+def planned_chunk(job: LightJob, xs, tiling, tiles, keep) -> ChunkResult:
+    """Densities at the points ``xs`` of tile range ``tiles`` (a, b) for the kept primitives.
+
+    ``xs`` are the chunk's points in tile order (``tiling.points_of(a, b)``); ``keep`` (P,)
+    marks the primitives that may shadow the chunk; they are culled per tile and per point,
+    evaluated in file order, and points stop once their result is 1.
+    """
+    scene, model, stages = job.scene, job.model, job.stages
+    a, b = tiles
+    counts = np.diff(tiling.starts[a:b + 1])
+    cand = np.flatnonzero(keep)
+    with stages("cull_tiles"):
+        tile_keep = planner.may_shadow(job.centers[cand], job.radii[cand], tiling.centers[a:b],
+                                       tiling.radii[a:b], job.bound)
+    used = np.zeros(len(scene.primitives), dtype=bool)
+    used[cand[tile_keep.any(axis=0)]] = True
+    if getattr(model, "joint", False):
+        return _joint_chunk(job, xs, tile_keep, counts, used)
+    acc = Accumulator(scene, len(xs))
+    first = tiling.starts[a:b] - tiling.starts[a]
+    evaluations = 0
+    # umbra first: a density of exactly 1 from any primitive makes the point's result 1 under
+    # every rule, whatever comes before or after it, so these tiles are filled before anything
+    # is evaluated and the points in them are never evaluated at all
+    pending = []
+    for col, j in enumerate(cand):
+        kept = np.flatnonzero(tile_keep[:, col])
+        if kept.size == 0:
+            continue
+        sure = _umbra_tiles(job, j, kept, a, tiling)
+        if sure is not None:
+            with stages("compose"):
+                filled = tile_indices(first[kept[sure]], counts[kept[sure]])
+                acc.fill_umbra(scene.primitives[j].group, filled[~acc.done[filled]])
+            kept = kept[~sure]
+        if kept.size:
+            pending.append((j, kept))
+    for j, kept in pending:
+        prim = scene.primitives[j]
+        with stages("cull_points"):
+            idx = tile_indices(first[kept], counts[kept])
+            idx = idx[~acc.done[idx]]
+            if idx.size:
+                idx = idx[planner.point_keep(xs[idx], job.centers[j], job.radii[j], job.bound)]
+        if idx.size == 0:
+            continue
+        with stages("model"):
+            f = model.density(prim, job.ml, xs[idx], samples=job.samples,
+                              falloff=bool(job.falloff[j]))
+        with stages("compose"):
+            acc.add(prim.group, idx, clean(f, idx.size))
+        evaluations += int(idx.size)
+    with stages("compose"):
+        return ChunkResult(acc.result(), used, evaluations, int(acc.done.sum()))
+
+
+def planned_light(scene, light, model, ml, x, receivers, image, samples, chunk, report,
+                  stages: Stages, out: np.ndarray, tiling=None) -> None:
+    """One light's densities at all points, planned, written into ``out`` (N,) (zeros where
+    nothing shadows). ``receivers``: (N,) bool, the points it lights, or None for all of them;
+    ``image``: (H, W) when the points are an image's pixels in row-major order; ``tiling``: the
+    receivers' tiling when the caller already has it (planner.make_tiling otherwise)."""
+    falloff = np.array([uses_falloff(scene, p.group, model) for p in scene.primitives], bool)
+    centers, radii = planner.primitive_balls(scene.primitives, falloff)
+    bound = planner.light_bound(light, extra_radius=planner.model_radius(ml))
+    job = LightJob(scene, model, ml, bound, centers, radii, falloff, samples, stages)
+    with stages("tiling"):
+        if tiling is None:
+            tiling = planner.make_tiling(x, receivers, image)
+        chunks = planner.chunk_ranges(tiling, chunk)
+    with stages("cull_chunks"):
+        chunk_keep = planner.cull_chunks(tiling, chunks, centers, radii, bound)
+    report["tiles"] = tiling.count
+    used_any = np.zeros(len(scene.primitives), dtype=bool)
+    for (a, b), keep in zip(chunks, chunk_keep, strict=True):
+        if not keep.any():
+            continue
+        with stages("compose"):
+            sel = tiling.points_of(a, b)
+            xs = x[sel]
+        res = planned_chunk(job, xs, tiling, (a, b), keep)
+        with stages("compose"):
+            out[sel] = res.densities
+        used_any |= res.used
+        report["evaluations"] += res.evaluations
+        report["early_exits"] += res.early_exits
+    report["primitives_culled"] = int((~used_any).sum())
+    if not used_any.any():
+        report["skipped"] = "no caster"
