@@ -20,7 +20,7 @@ FALLOFF_BLENDS = ("sum", "smooth")  # blends whose primitives use their falloff 
 def clean(f, n: int) -> np.ndarray:
     """A model's output as (n,) float64 in [0, 1] with NaN as 0 (defence in depth)."""
     f = np.asarray(f, dtype=np.float64).reshape(n)
-    return np.clip(np.nan_to_num(f, nan=0.0, posinf=1.0, neginf=0.0), 0.0, 1.0)
+    return np.minimum(np.fmax(f, 0.0), 1.0)      # fmax drops NaN (-> 0); +inf -> 1, -inf -> 0
 
 
 class Accumulator:
@@ -50,6 +50,8 @@ class Accumulator:
         self.done[idx] = True
 
     def result(self) -> np.ndarray:
+        if not self.groups:   # the union alone: every rule keeps values of [0, 1] in [0, 1]
+            return self.union
         out = self.union
         for name in self.scene.groups:
             out = compose.combine(self.scene.combine, out, self.groups[name])

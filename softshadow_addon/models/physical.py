@@ -107,6 +107,11 @@ def sphere_density(center, r, light, x):
 
     Written on coordinate columns (no (N, 3) reductions): this is the default model's hot path.
     """
+    return _sphere_density(center, r, light, x)[0]
+
+
+def _sphere_density(center, r, light, x):
+    """(sphere_density, |center - x|) (both (N,)): the distance tells the caller who is inside."""
     cx, cy, cz = (float(v) for v in np.asarray(center, dtype=np.float64).reshape(3))
     vx, vy, vz = cx - x[:, 0], cy - x[:, 1], cz - x[:, 2]      # occluder centre - x
     lp = length_of(vx, vy, vz)
@@ -131,7 +136,7 @@ def sphere_density(center, r, light, x):
         dsp = float(length(np.asarray(light.center) - np.asarray(center)))
         g2 = min(max((r - dsp) / max(rs, 1e-12 * r + 1e-300), 0.0), 1.0)
         f = f * np.maximum(g1, g2)
-    return np.where(lp <= r, 1.0, f)
+    return np.where(lp <= r, 1.0, f), lp
 
 
 def _frame(axis, hint):
@@ -255,8 +260,27 @@ def falloff_nodes(k: int = FALLOFF_NODES) -> np.ndarray:
     return 0.5 * (lo + hi)
 
 
+def _sphere_at_radii(p, r: float, light, x):
+    """``_density_at_radii`` of a sphere, with its inside test read off the distances the
+    density computes anyway (|p - x| < r is the sphere's clearance < 0, bit for bit)."""
+    f = np.empty(len(x))
+    inside = np.empty(len(x), dtype=bool)
+    for lo in range(0, len(x), CHUNK):
+        f[lo:lo + CHUNK], lp = _sphere_density(p, r, light, x[lo:lo + CHUNK])
+        inside[lo:lo + CHUNK] = lp < r
+    if np.any(inside):
+        sub = x[inside]
+        zero = np.zeros((1, 1, 3))
+        _all, normals = surface_normals(lambda y: point_phi("sphere", zero - y[None], [r]),
+                                        sub - p, r)
+        f[inside] = half_space_density(light, sub, normals)
+    return f
+
+
 def _density_at_radii(prim, r, light, x):
     pts = np.asarray(prim.points, dtype=np.float64).reshape(-1, 3)
+    if prim.type == "sphere":
+        return _sphere_at_radii(pts[0], float(r[0]), light, x)
     # a receiver inside the occluder is read on its surface (models/surface.py): the exact
     # fraction of the light behind the tangent plane there, which is what the density just
     # outside tends to (relative coordinates: nothing rounds far from the origin)
@@ -298,7 +322,7 @@ def density(prim, light, x, *, samples: int = 0, falloff: bool = False) -> np.nd
         fr = np.maximum(np.asarray(prim.falloff_radii, dtype=np.float64).reshape(-1), radii)
         f = np.mean([_density_at_radii(prim, radii + u * (fr - radii), light, x)
                      for u in falloff_nodes()], axis=0)
-    return np.clip(np.nan_to_num(f, nan=0.0), 0.0, 1.0)
+    return np.minimum(np.fmax(f, 0.0), 1.0)      # NaN -> 0 (fmax drops it), clipped to [0, 1]
 
 
 # blend_falloff=False: inside blend groups the section-5 halo measured 2.5x worse against the
