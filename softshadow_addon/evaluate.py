@@ -28,6 +28,7 @@ from . import planner
 from .accumulate import Accumulator, clean, joint_rows, joint_sets, uses_falloff
 from .planned import planned_light
 from .stages import Stages
+from .tiling import image_tiling
 from .types import MAX_MAGNITUDE, Light, Scene
 
 DEFAULT_MODEL = "physical"  # the model docs/method.md recommends
@@ -74,7 +75,7 @@ def _usable_rows(x: np.ndarray, image) -> tuple[np.ndarray | None, object]:
     if x.size == 0:
         return None, None
     if image is not None:
-        tiling = planner.image_tiling(x, image)
+        tiling = image_tiling(x, image)
         with np.errstate(invalid="ignore"):
             reach = np.abs(tiling.centers) + tiling.radii[:, None]
             if np.all(reach <= MAX_MAGNITUDE):      # False for NaN

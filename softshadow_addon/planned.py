@@ -1,6 +1,6 @@
 """The planned evaluation of one light: tiles, the three culling levels, umbra tiles, models.
 
-``planned_light`` cuts the light's receivers into tiles (planner.make_tiling), groups the tiles
+``planned_light`` cuts the light's receivers into tiles (tiling.make_tiling), groups the tiles
 into chunks of about ``chunk`` points (the memory bound: models never see more at once), culls
 chunk x primitive, then per chunk tile x primitive and point x primitive (planner.py), and
 evaluates the survivors in file order with the early exit of accumulate.py. A model that can
@@ -18,6 +18,7 @@ import numpy as np
 from . import planner
 from .accumulate import Accumulator, clean, joint_rows, joint_sets, uses_falloff
 from .stages import Stages
+from .tiling import chunk_ranges, make_tiling
 from .types import Scene
 
 
@@ -143,15 +144,15 @@ def planned_light(scene, light, model, ml, x, receivers, image, samples, chunk, 
     """One light's densities at all points, planned, written into ``out`` (N,) (zeros where
     nothing shadows). ``receivers``: (N,) bool, the points it lights, or None for all of them;
     ``image``: (H, W) when the points are an image's pixels in row-major order; ``tiling``: the
-    receivers' tiling when the caller already has it (planner.make_tiling otherwise)."""
+    receivers' tiling when the caller already has it (tiling.make_tiling otherwise)."""
     falloff = np.array([uses_falloff(scene, p.group, model) for p in scene.primitives], bool)
     centers, radii = planner.primitive_balls(scene.primitives, falloff)
     bound = planner.light_bound(light, extra_radius=planner.model_radius(ml))
     job = LightJob(scene, model, ml, bound, centers, radii, falloff, samples, stages)
     with stages("tiling"):
         if tiling is None:
-            tiling = planner.make_tiling(x, receivers, image)
-        chunks = planner.chunk_ranges(tiling, chunk)
+            tiling = make_tiling(x, receivers, image)
+        chunks = chunk_ranges(tiling, chunk)
     with stages("cull_chunks"):
         chunk_keep = planner.cull_chunks(tiling, chunks, centers, radii, bound)
     report["tiles"] = tiling.count

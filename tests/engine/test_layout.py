@@ -253,11 +253,12 @@ def test_manifest_names_the_extension():
 # Every source module of the shipped packages and the launcher, by folder. A module added,
 # renamed or removed changes this table and docs/architecture.md (which names each one).
 LAYOUT = {
-    "softshadow_addon": {"__init__", "__main__", "accuracy", "atomic", "bench", "compose",
-                         "evaluate", "lights", "planner", "scene", "types", "vectors"},
+    "softshadow_addon": {"__init__", "__main__", "accumulate", "accuracy", "atomic", "bench",
+                         "compose", "evaluate", "lights", "planned", "planner", "scene",
+                         "stages", "tiling", "types", "vectors"},
     "softshadow_addon/models": {"__init__", "caps", "common", "contract", "exact_tangent",
                                 "hull", "paper", "physical", "reference", "smooth",
-                                "soft_objects", "surface"},
+                                "soft_objects", "surface", "umbra"},
     "operators": {"__init__", "cli", "cli_commands", "compat", "compositor", "files",
                   "generated", "kinds", "primitives", "properties", "render", "ui"},
     "operators/bake": {"__init__", "frame", "manifest", "operator", "options", "passes",

@@ -5,13 +5,8 @@ import pytest
 
 from softshadow_addon import evaluate_detailed, parse_scene
 from softshadow_addon.models import MODELS
-from softshadow_addon.planner import (
-    LightBound,
-    image_order,
-    may_shadow,
-    morton_order,
-    point_keep,
-)
+from softshadow_addon.planner import LightBound, may_shadow, point_keep
+from softshadow_addon.tiling import image_order, morton_order
 from tests.engine.scenes_random import floor_image, random_scene, scattered_points
 
 ANALYTIC = sorted(name for name, m in MODELS.items() if not m.joint)
@@ -190,7 +185,7 @@ def test_morton_order_is_a_permutation_of_finite_rows():
 def test_point_list_tiles_are_compact():
     """A flattened image in (N, 3) form gets tiles about as small as the image's own blocks."""
     from softshadow_addon.bench import floor_points
-    from softshadow_addon.planner import make_tiling
+    from softshadow_addon.tiling import make_tiling
 
     pts = floor_points(240, 135)
     flat = pts.reshape(-1, 3)
@@ -312,7 +307,7 @@ def test_umbra_tiles_are_filled_not_evaluated(model):
 
 
 def test_image_tiling_is_the_gathered_tiling():
-    from softshadow_addon.planner import image_tiling, make_tiling
+    from softshadow_addon.tiling import image_tiling, make_tiling
 
     rng = np.random.default_rng(5)
     for shape in [(37, 45), (16, 16), (5, 7), (32, 17), (135, 240)]:
