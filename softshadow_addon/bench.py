@@ -14,10 +14,12 @@ primitives, nanoseconds per evaluation done, peak memory traced by tracemalloc (
 included); with ``--naive`` the same workload without planning and the ratio naive / planned.
 Naive runs of more than 4e6 evaluations use every k-th primitive on all pixels and
 their time is scaled by the primitive count ratio (marked ``est 1/k``; naive cost is linear in
-the primitives). Then the targets of docs/performance.md: 100 visible spheres with
-``physical`` (or the default model), the same plus 1000 primitives whose shadows fall outside
-the view, and the peak resident memory of a 3840 x 2160 evaluation with 1000 primitives in a
-fresh process.
+the primitives). Then the targets of docs/performance.md, each as a ratio to one numpy pass
+``sqrt(x*x + y*y + z*z)`` over the same positions measured in the same process, with the stage
+breakdown (stages.py) of the best run: 100 visible spheres with the default model and with
+``paper``, 1000 primitives whose shadows all fall outside the view, the 100 spheres plus those
+1000, segments and triangles against spheres in the same layout (480 x 270), and the peak
+resident memory of a 3840 x 2160 evaluation with 1000 primitives in a fresh process.
 """
 
 from __future__ import annotations

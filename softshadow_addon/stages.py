@@ -7,8 +7,7 @@ The stages (``STAGES``, in the order the work happens for each light):
 - ``cull_chunks``, ``cull_tiles``, ``cull_points``: the planner's three culling levels;
 - ``umbra``: tiles a model proves wholly in umbra (density 1 without evaluating);
 - ``model``: the models' own density calls;
-- ``compose``: combining densities per point (compose.py) and gathering/scattering the chunks;
-- ``finish``: the rows' final assembly.
+- ``compose``: combining densities per point (compose.py) and gathering/scattering the chunks.
 
 Seconds are wall time (time.perf_counter) and include whatever else the machine is doing; the
 timer costs about a microsecond per stage entered, and nothing when profiling is off.
@@ -20,7 +19,7 @@ import time
 from contextlib import contextmanager, nullcontext
 
 STAGES = ("prepare", "tiling", "cull_chunks", "cull_tiles", "umbra", "cull_points", "model",
-          "compose", "finish")
+          "compose")
 
 _OFF = nullcontext()
 
