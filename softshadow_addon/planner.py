@@ -21,10 +21,10 @@ t - x, is a ray from t that meets the balls grown by rho; so the tile is skipped
 fails at t for B(c, R + rho) and the light ball (s, r + rho) (:func:`may_shadow`). With r = 0
 (a point light, a sun of angle 0) the test is the exact shadow cone of B: the hard-shadow path.
 
-Points are cut into tiles (16 x 16 pixel blocks for (H, W, 3) input; for (N, 3) input, octree
-cells of the points' bounding box in Morton order, cut into runs of at most 256 points), tiles
-in Morton order are grouped into chunks; culling runs chunk against primitive, then tile
-against the surviving primitives, then point against the surviving primitives.
+Points are cut into tiles (tiling.py: 16 x 16 pixel blocks for (H, W, 3) input; for (N, 3)
+input, octree cells of the points' bounding box in Morton order, cut into runs of at most 256
+points), tiles in Morton order are grouped into chunks; culling runs chunk against primitive,
+then tile against the surviving primitives, then point against the surviving primitives.
 """
 
 from __future__ import annotations
@@ -33,13 +33,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .tiling import Tiling
 from .types import Light, Scene
 from .vectors import cross_length_of, length, length_of
 
-TILE_POINTS = 256  # points per tile of a point list
-IMAGE_BLOCK = 16  # an image's tiles are IMAGE_BLOCK x IMAGE_BLOCK pixels
 MARGIN_REL = 1e-7  # relative slack of every culling test (covers rounding)
 LIGHT_WIDEN = 1.25  # lights are widened by this factor in angle (asin(k sin a) >= k a)
+POINT_SLACK = 1e-10  # slack of the point test's cosine comparison, relative to |q| |v|
 
 
 # ---- light and primitive bounds -----------------------------------------------------------------
@@ -74,6 +74,17 @@ _LIGHT_BOUNDS = {
     "sun": lambda lt: LightBound("sun", np.zeros(3), 0.0, -np.asarray(lt.direction, float),
                                  min(0.5 * lt.angle, 0.5 * np.pi), lt.angle == 0.0),
 }
+
+
+def model_radius(model_light) -> float:
+    """The radius of the ball a mapped light (lights.ModelLight) presents to models (0 when it
+    has none, or a non-finite one): culling widens the light's ball to at least this."""
+    radius = getattr(model_light, "radius", 0.0)
+    try:
+        radius = float(radius)
+    except (TypeError, ValueError):
+        return 0.0
+    return radius if np.isfinite(radius) else 0.0
 
 
 def light_bound(light: Light, extra_radius: float = 0.0) -> LightBound:
@@ -155,140 +166,6 @@ def may_shadow(centers, radii, t, rho, bound: LightBound) -> np.ndarray:
     return support(centers[None, :, :], radii[None, :], t[:, None, :], rho[:, None], bound)
 
 
-# ---- point order and tiles ----------------------------------------------------------------------
-
-_SPREAD = {  # stride -> ((shift, mask), ...): the classic bit-interleaving steps
-    2: ((16, 0x0000FFFF0000FFFF), (8, 0x00FF00FF00FF00FF), (4, 0x0F0F0F0F0F0F0F0F),
-        (2, 0x3333333333333333), (1, 0x5555555555555555)),
-    3: ((32, 0x001F00000000FFFF), (16, 0x001F0000FF0000FF), (8, 0x100F00F00F00F00F),
-        (4, 0x10C30C30C30C30C3), (2, 0x1249249249249249)),
-}
-_SPREAD_BITS = {2: 0xFFFFFFFF, 3: 0x1FFFFF}  # how many low bits each stride keeps (32, 21)
-
-
-def _spread_bits(v: np.ndarray, stride: int) -> np.ndarray:
-    """Spread the low bits of ``v`` so that ``stride - 1`` zero bits separate them (uint64)."""
-    out = v.astype(np.uint64) & np.uint64(_SPREAD_BITS[stride])
-    for shift, mask in _SPREAD[stride]:
-        out = (out | (out << np.uint64(shift))) & np.uint64(mask)
-    return out
-
-
-def morton_order(points: np.ndarray, finite: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Indices of the finite rows of ``points`` (N, 3) in Morton order, and their sorted codes.
-
-    The code is that of the position quantised to a 1024^3 grid over the points' bounding box.
-    """
-    idx = np.flatnonzero(finite)
-    if idx.size == 0:
-        return idx, np.zeros(0, dtype=np.uint64)
-    pts = points[idx]
-    lo, hi = pts.min(axis=0), pts.max(axis=0)
-    span = np.where(hi > lo, hi - lo, 1.0)
-    cells = np.clip(((pts - lo) / span * 1023.0).astype(np.int64), 0, 1023)
-    code = (_spread_bits(cells[:, 0], 3) | (_spread_bits(cells[:, 1], 3) << np.uint64(1))
-            | (_spread_bits(cells[:, 2], 3) << np.uint64(2)))
-    order = np.argsort(code, kind="stable")
-    return idx[order], code[order]
-
-
-def morton_tiles(codes: np.ndarray, tile_points: int = TILE_POINTS) -> np.ndarray:
-    """Tile starts for points sorted by Morton ``codes``: tiles never straddle a grid cell.
-
-    A run of consecutive Morton codes can jump across the box, so tiles are the cells of the
-    finest octree level whose mean occupancy is at least tile_points / 4, each cell cut into
-    runs of at most ``tile_points``; every tile then lies inside one cell.
-    """
-    n = codes.size
-    if n == 0:
-        return np.zeros(1, dtype=np.int64)
-    for level in range(11):
-        cell = codes >> np.uint64(3 * level)
-        new = np.concatenate([[True], cell[1:] != cell[:-1]])
-        if np.count_nonzero(new) * (tile_points // 4) <= n:
-            break
-    first = np.flatnonzero(new)
-    group = np.cumsum(new) - 1
-    pos = np.arange(n) - first[group]
-    split = new | (pos % tile_points == 0)
-    return np.append(np.flatnonzero(split), n).astype(np.int64)
-
-
-def image_order(finite: np.ndarray, shape: tuple[int, int], block: int = IMAGE_BLOCK):
-    """Pixels (row-major indices) of an (H, W) image cut into ``block`` x ``block`` tiles.
-
-    Returns (order, starts): the finite pixels tile by tile, tiles in the Morton order of their
-    (block row, block column), pixels row-major inside a tile; tile i is
-    ``order[starts[i]:starts[i + 1]]`` (empty tiles left out).
-    """
-    height, width = shape
-    hb, wb = -(-height // block), -(-width // block)
-    brow, bcol = np.divmod(np.arange(hb * wb), wb)
-    by_code = np.argsort(_spread_bits(brow, 2) | (_spread_bits(bcol, 2) << np.uint64(1)))
-    grid = np.full((hb * block, wb * block), -1, dtype=np.int64)
-    grid[:height, :width] = np.arange(height * width).reshape(height, width)
-    tiles = grid.reshape(hb, block, wb, block).transpose(0, 2, 1, 3).reshape(hb * wb, -1)
-    tiles = tiles[by_code]
-    keep = tiles >= 0
-    keep[keep] = finite[tiles[keep]]
-    order = tiles[keep]
-    counts = keep.sum(axis=1)
-    starts = np.concatenate([[0], np.cumsum(counts[counts > 0])]).astype(np.int64)
-    return order, starts
-
-
-@dataclass(frozen=True)
-class Tiling:
-    """Finite points cut into tiles of consecutive (Morton-ordered) points.
-
-    ``order`` (n,) indexes the caller's flattened points; tile i holds
-    ``order[starts[i]:starts[i + 1]]`` and lies in the ball (``centers[i]``, ``radii[i]``).
-    """
-
-    order: np.ndarray
-    starts: np.ndarray
-    centers: np.ndarray
-    radii: np.ndarray
-
-    @property
-    def count(self) -> int:
-        return len(self.starts) - 1
-
-
-def tile_bounds(sorted_points: np.ndarray, starts: np.ndarray):
-    """Bounding balls (centres, radii) of the runs ``sorted_points[starts[i]:starts[i+1]]``."""
-    if len(starts) < 2:
-        return np.zeros((0, 3)), np.zeros(0)
-    lo = np.minimum.reduceat(sorted_points, starts[:-1], axis=0)
-    hi = np.maximum.reduceat(sorted_points, starts[:-1], axis=0)
-    return 0.5 * (lo + hi), 0.5 * length(hi - lo)
-
-
-def make_tiling(points: np.ndarray, finite: np.ndarray, image_shape=None,
-                tile_points: int = TILE_POINTS) -> Tiling:
-    """Order the finite points and cut them into tiles.
-
-    ``image_shape`` (H, W): the points are an image's pixels, row-major; tiles are 16 x 16
-    blocks (:func:`image_order`). Otherwise tiles are runs of ``tile_points`` points in Morton
-    order (:func:`morton_order`). Only rows with ``finite`` True are tiled.
-    """
-    if image_shape is not None:
-        order, starts = image_order(finite, image_shape)
-    else:
-        order, codes = morton_order(points, finite)
-        starts = morton_tiles(codes, tile_points)
-    if order.size == 0:
-        starts = np.zeros(1, dtype=np.int64)
-    centers, radii = tile_bounds(points[order], starts)
-    return Tiling(order, starts, centers, radii)
-
-
-def chunk_ranges(tiling: Tiling, chunk_points: int) -> list[tuple[int, int]]:
-    """Consecutive tile ranges [a, b) holding about ``chunk_points`` points each (>= 1 tile)."""
-    per = max(1, chunk_points // max(1, int(np.max(np.diff(tiling.starts), initial=1))))
-    return [(a, min(a + per, tiling.count)) for a in range(0, tiling.count, per)]
-
-
 # ---- per light decisions ------------------------------------------------------------------------
 
 def is_hard(light: Light) -> bool:
@@ -318,8 +195,39 @@ def cull_chunks(tiling: Tiling, chunks, centers, radii, bound: LightBound) -> np
 
 def point_keep(points: np.ndarray, center: np.ndarray, radius: float,
                bound: LightBound) -> np.ndarray:
-    """Boolean (n,): may the ball (center, radius) shadow each point?"""
-    return support(center, radius, points, 0.0, bound)
+    """Boolean (n,): may the ball (center, radius) shadow each point? (the test of
+    :func:`support` with rho = 0, in its algebraic form: no inverse trigonometry per point).
+
+    Caps of radii alpha = asin(R / |q|) and beta (the widened light's) about q = c - x and v
+    overlap when angle(q, v) <= alpha + beta (<= pi), i.e. when cos(angle) >= cos(alpha + beta):
+    q.v + R l_r >= sqrt(|q|^2 - R^2) sqrt(|v|^2 - l_r^2) for a light ball of radius l_r at
+    distance |v| (suns: q.w >= sqrt(|q|^2 - R^2) cos beta - R sin beta). Both sides are kept
+    with a slack of POINT_SLACK |q| |v|, far above their rounding, so the test keeps every point
+    that :func:`support` keeps up to that slack.
+    """
+    x = points
+    q = [center[i] - x[:, i] for i in range(3)]
+    lc2 = q[0] * q[0] + q[1] * q[1] + q[2] * q[2]
+    big = float(radius)
+    big2 = big * big
+    if bound.kind == "sun":
+        w = bound.to_light
+        beta = min(LIGHT_WIDEN * bound.half_angle, 0.5 * np.pi)
+        lc = np.sqrt(lc2)
+        along = q[0] * w[0] + q[1] * w[1] + q[2] * w[2]
+        need = np.sqrt(np.maximum(lc2 - big2, 0.0)) * np.cos(beta) - big * np.sin(beta)
+        return (lc2 <= big2) | (along + POINT_SLACK * lc >= need)
+    s = bound.position
+    v = [s[i] - x[:, i] for i in range(3)]
+    ls2 = v[0] * v[0] + v[1] * v[1] + v[2] * v[2]
+    light_r = LIGHT_WIDEN * bound.radius
+    lr2 = light_r * light_r
+    lc, ls = np.sqrt(lc2), np.sqrt(ls2)
+    along = q[0] * v[0] + q[1] * v[1] + q[2] * v[2]
+    need = np.sqrt(np.maximum(lc2 - big2, 0.0) * np.maximum(ls2 - lr2, 0.0)) - big * light_r
+    overlap = along + POINT_SLACK * lc * ls + _tiny(lc + ls) * (lc + ls) >= need
+    near = lc - big <= ls + light_r + MARGIN_REL * (lc + ls + big + light_r)
+    return (lc2 <= big2) | (ls2 <= lr2) | (overlap & near)
 
 
 def new_stats(scene: Scene, model_name: str, planned: bool, n_points: int, non_finite: int) -> dict:
