@@ -9,20 +9,33 @@
   benchmark of bench.py.
 - ``accuracy [--quick] [--out FILE]``: the measured accuracy and cost table of accuracy.py.
 
+Files of ``evaluate``: every output path is checked before anything is computed; only
+regular files are written (never a device, a FIFO or a folder), never over an input (also
+through another path or a link); F.npy (and STATS.json) appear whole or not at all. P.npy must
+be a regular ``.npy`` file (an ``.npz`` archive or a FIFO is refused).
+
+Limits (docs/scene_format.md): points are read and evaluated points_io.POINTS_CHUNK (2^20) at a
+time, so memory follows the chunk, not the input; a scene has at most scene.MAX_PRIMITIVES
+(100000) primitives and scene.MAX_LIGHTS (1000) lights, refused at once with the count.
+
 Exit status: 0 on success, 2 on invalid input with one line ``path: message`` on stderr.
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
+import os
 import sys
 
 import numpy as np
 
-from .atomic import write_atomic
-from .evaluate import DEFAULT_MODEL, evaluate_detailed
-from .scene import SceneError, load_scene
+from . import points_io
+from .atomic import temporary_path
+from .evaluate import DEFAULT_MODEL, evaluate_detailed, resolve_model
+from .points_io import RowsFile, check_outputs, chunk_ranges, open_points
+from .scene import MAX_LIGHTS, MAX_PRIMITIVES, SceneError, load_scene
 
 EXIT_INVALID = 2
 
@@ -38,7 +51,12 @@ class _Parser(argparse.ArgumentParser):
 def _parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="softshadow_addon", description="soft shadows by function evaluation")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
-    ev = sub.add_parser("evaluate", help="shadow densities of a scene at positions")
+    limits = (f"Limits: at most {MAX_PRIMITIVES} primitives and {MAX_LIGHTS} lights per scene; "
+              f"points are read {points_io.POINTS_CHUNK} at a time (memory follows that, not "
+              "the input). Only regular files are read and written; outputs are checked "
+              "before computing and never replace an input.")
+    ev = sub.add_parser("evaluate", help="shadow densities of a scene at positions",
+                        epilog=limits)
     ev.add_argument("--scene", required=True, help="scene JSON (docs/scene_format.md)")
     ev.add_argument("--points", required=True, help=".npy file of (N, 3) world positions")
     ev.add_argument("--out", required=True, help=".npy file to write: float32 (L, N)")
@@ -46,7 +64,7 @@ def _parser() -> argparse.ArgumentParser:
     ev.add_argument("--samples", type=int, default=64, help="light samples (reference model)")
     ev.add_argument("--no-plan", action="store_true", help="evaluate naively (no culling)")
     ev.add_argument("--stats", help="write the planner's report to this JSON file")
-    va = sub.add_parser("validate", help="check a scene file")
+    va = sub.add_parser("validate", help="check a scene file", epilog=limits)
     va.add_argument("--scene", required=True)
     be = sub.add_parser("bench", help="benchmark fixed synthetic workloads")
     be.add_argument("--naive", action="store_true", help="also run without planning, with ratio")
@@ -60,50 +78,115 @@ def _parser() -> argparse.ArgumentParser:
     return parser
 
 
-def _load_points(path: str) -> np.ndarray:
-    """(N, 3) float positions from a .npy file, or SceneError naming the file."""
-    try:
-        arr = np.load(path, allow_pickle=False)
-    except (OSError, ValueError, EOFError) as exc:
-        raise SceneError(path, f"cannot read a .npy array: {exc}") from None
-    except MemoryError as exc:  # a huge (or lying) header: a clear refusal, not a traceback
-        raise SceneError(path, f"too large for memory: {exc}") from None
-    if arr.ndim < 2 or arr.shape[-1] != 3 or not (np.issubdtype(arr.dtype, np.floating)
-                                                  or np.issubdtype(arr.dtype, np.integer)):
-        raise SceneError(path, f"must hold an (N, 3) float array, got {arr.dtype} {arr.shape}")
-    return arr.reshape(-1, 3)
+def _evaluate_chunks(args, scene, points, out):
+    """Evaluate ``points`` chunk by chunk (points_io.POINTS_CHUNK at a time) into the rows file
+    ``out``; returns (non-finite count, the merged report)."""
+    non_finite, parts = 0, []
+    for a, b in chunk_ranges(len(points), points_io.POINTS_CHUNK):
+        try:
+            result = evaluate_detailed(scene, np.asarray(points[a:b]), model=args.model,
+                                       samples=args.samples, plan=not args.no_plan)
+        except ValueError as exc:  # unknown model name
+            raise SceneError("--model", str(exc).split(": ", 1)[-1]) from None
+        except MemoryError:
+            need = 8 * (len(scene.lights) + 3) * (b - a)
+            raise SceneError(args.points, f"too large for memory: {b - a} points x "
+                                          f"{len(scene.lights)} lights need more than {need} "
+                                          "bytes of float64; evaluate fewer points per call"
+                             ) from None
+        out.write(a, result.densities.reshape(len(scene.lights), b - a))
+        non_finite += result.non_finite
+        parts.append(result.stats)
+    return non_finite, merge_stats(parts)
+
+
+# per-light report keys that are not summed over chunks: the smallest, or the same in all
+_PER_LIGHT_MIN = ("primitives_culled",)
+_CONSTANT = ("lights", "primitives")
+
+
+def merge_stats(parts: list) -> dict:
+    """One report from the reports of consecutive chunks of points (evaluate_detailed's stats).
+
+    One chunk: that report unchanged. More: counts are summed, ``skipped`` is kept where every
+    chunk skipped the light for the same reason, ``primitives_culled`` is the smallest over the
+    chunks (an upper bound of those culled for every point) and ``chunks`` is added."""
+    if len(parts) == 1:
+        return parts[0]
+    first = parts[0]
+    out = {}
+    for key, value in first.items():
+        summable = isinstance(value, int) and not isinstance(value, bool) and key not in _CONSTANT
+        out[key] = sum(part[key] for part in parts) if summable else value
+    out["per_light"] = [_merge_light([part["per_light"][i] for part in parts])
+                        for i in range(len(first["per_light"]))]
+    out["lights_skipped"] = [{"light": r["light"], "reason": r["skipped"]}
+                             for r in out["per_light"] if r.get("skipped") is not None]
+    out["chunks"] = len(parts)
+    return out
+
+
+def _merge_light(reports: list) -> dict:
+    out = dict(reports[0])
+    for key, value in reports[0].items():
+        if key in _PER_LIGHT_MIN:
+            out[key] = min(r.get(key, value) for r in reports)
+        elif isinstance(value, int) and not isinstance(value, bool):
+            out[key] = sum(r.get(key, 0) for r in reports)
+    reasons = {r.get("skipped") for r in reports}
+    out["skipped"] = reasons.pop() if len(reasons) == 1 else None
+    return out
 
 
 def _cmd_evaluate(args) -> int:
+    check_outputs((args.out, args.stats), (args.scene, args.points))
     scene = load_scene(args.scene)
-    points = _load_points(args.points)
+    points = open_points(args.points)
     if args.samples < 1:
         raise SceneError("--samples", f"must be >= 1, got {args.samples}")
+    resolve_model_arg(args.model)
+    stats_tmp = temporary_path(args.stats) if args.stats else None
     try:
-        result = evaluate_detailed(scene, points, model=args.model, samples=args.samples,
-                                   plan=not args.no_plan)
-    except ValueError as exc:  # unknown model name
-        raise SceneError("--model", str(exc).split(": ", 1)[-1]) from None
-    except MemoryError:
-        need = 8 * (len(scene.lights) + 3) * len(points)
-        raise SceneError(args.points, f"too large for memory: {len(points)} points x "
-                                      f"{len(scene.lights)} lights need more than {need} bytes "
-                                      "of float64; evaluate fewer points per call") from None
-    _write_atomic(args.out, lambda fh: np.save(fh, result.densities.astype(np.float32)))
-    if args.stats:
-        _write_atomic(args.stats, lambda fh: fh.write(json.dumps(result.stats, indent=1)
-                                                      .encode("utf-8")))
-    print(f"non-finite points: {result.non_finite}", file=sys.stderr)
+        with _writing(args.out), RowsFile(args.out, len(scene.lights), len(points)) as out:
+            non_finite, stats = _evaluate_chunks(args, scene, points, out)
+            if stats_tmp is not None:  # written before either is renamed: both or neither
+                with _writing(args.stats):
+                    _write_file(stats_tmp, json.dumps(stats, indent=1).encode("utf-8"))
+            out.commit()
+        if stats_tmp is not None:
+            with _writing(args.stats):
+                os.replace(stats_tmp, args.stats)
+    finally:
+        if stats_tmp is not None:
+            stats_tmp.unlink(missing_ok=True)
+    print(f"non-finite points: {non_finite}", file=sys.stderr)
     return 0
 
 
-def _write_atomic(path: str, write) -> None:
-    """``atomic.write_atomic``, with an OSError (a full disk, a missing folder) as the SceneError
+def resolve_model_arg(model: str) -> None:
+    """SceneError ``--model: must be one of ...`` for an unknown model, before any computing."""
+    try:
+        resolve_model(model)
+    except ValueError as exc:
+        raise SceneError("--model", str(exc).split(": ", 1)[-1]) from None
+
+
+@contextlib.contextmanager
+def _writing(path):
+    """An OSError (a full disk, a missing folder) inside as the SceneError
     ``path: cannot write: reason``."""
     try:
-        write_atomic(path, write)
+        yield
     except OSError as exc:
-        raise SceneError(path, f"cannot write: {exc.strerror or exc}") from None
+        raise SceneError(str(path), f"cannot write: {exc.strerror or exc}") from None
+
+
+def _write_file(path, data: bytes) -> None:
+    """``data`` at ``path`` (a temporary), flushed to disk."""
+    with open(path, "wb") as fh:
+        fh.write(data)
+        fh.flush()
+        os.fsync(fh.fileno())
 
 
 def _cmd_validate(args) -> int:

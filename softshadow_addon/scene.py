@@ -7,17 +7,25 @@ message is one line ``<json path>: <what is wrong>, got <value>``, e.g.
 Conventions: world units; a sun's ``direction`` is the way its light travels, a spot's or an
 area light's ``direction`` the way it emits (all normalised here); angles in radians
 (``angle`` = a sun's full angular diameter, ``spot_size`` = a spot's full cone angle).
-Extra keys anywhere are allowed and ignored.
+Extra keys anywhere are allowed and ignored; a key given twice in one object is refused.
+
+Limits (docs/scene_format.md): at most MAX_PRIMITIVES primitives and MAX_LIGHTS lights, refused
+before any item is read. Primitives are validated column-wise (numpy) when every item is well
+formed; the first problem is then found and named by the item-by-item reader, so the messages are
+the same either way.
 """
 
 from __future__ import annotations
 
 import json
 import math
+import os
+import stat
 from pathlib import Path
 
 import numpy as np
 
+from .primitive_columns import read_primitives
 from .types import (
     BLEND_MODES,
     COMBINES,
@@ -33,6 +41,10 @@ from .types import (
 FORMAT = "softshadow-scene"
 VERSION = 1
 AREA_SHAPES = ("SQUARE", "RECTANGLE", "DISK", "ELLIPSE")
+#: the budget of one scene: more is refused at once (the cost of evaluate grows with
+#: primitives x lights x points; Blender's export stops at 20000 primitives)
+MAX_PRIMITIVES = 100_000
+MAX_LIGHTS = 1_000
 
 
 class SceneError(ValueError):
@@ -286,11 +298,20 @@ def parse_scene(obj) -> Scene:
     groups = _field(obj, "groups", "", _groups, {})
     lights = _list(_field(obj, "lights", "", lambda v, p: v), "lights")
     prims = _list(_field(obj, "primitives", "", lambda v, p: v), "primitives")
+    for key, items, limit in (("lights", lights, MAX_LIGHTS),
+                              ("primitives", prims, MAX_PRIMITIVES)):
+        if len(items) > limit:
+            raise SceneError(key, f"has {len(items)} items, more than the limit of {limit} "
+                                  "(docs/scene_format.md)")
     combine = _field(obj, "combine", "", _choice(COMBINES), "max")
+    lights = tuple(_light(item, f"lights[{i}]", i) for i, item in enumerate(lights))
+    primitives = read_primitives(prims, groups)
+    if primitives is None:  # something is wrong (or unusual): the item reader names it
+        primitives = tuple(_primitive(item, f"primitives[{i}]", groups)
+                           for i, item in enumerate(prims))
     return Scene(
-        lights=tuple(_light(item, f"lights[{i}]", i) for i, item in enumerate(lights)),
-        primitives=tuple(_primitive(item, f"primitives[{i}]", groups)
-                         for i, item in enumerate(prims)),
+        lights=lights,
+        primitives=primitives,
         groups=groups,
         combine=combine,
         version=VERSION,
@@ -301,15 +322,57 @@ def _reject_constant(token: str):
     raise ValueError(f"{token} is not valid JSON")
 
 
+class _DuplicateKey(Exception):
+    """A JSON object gave ``key`` twice (raised by :func:`_unique_object`)."""
+
+    def __init__(self, key: str):
+        super().__init__(key)
+        self.key = key
+
+
+def _unique_object(pairs) -> dict:
+    """``object_pairs_hook`` of the JSON reader: a dict, or _DuplicateKey for a repeated key."""
+    obj = dict(pairs)
+    if len(obj) != len(pairs):
+        seen = set()
+        for key, _value in pairs:
+            if key in seen:
+                raise _DuplicateKey(key)
+            seen.add(key)
+    return obj
+
+
+_NOT_REGULAR = ((stat.S_ISFIFO, "a FIFO"), (stat.S_ISCHR, "a device"), (stat.S_ISBLK, "a device"),
+                (stat.S_ISSOCK, "a socket"))
+
+
+def check_regular_file(name: str) -> None:
+    """Refuse an input that is a FIFO, a device or a socket (reading it could block forever);
+    SceneError ``name: cannot read: is a FIFO; ...``. A missing file or a folder is left to the
+    reader's own message."""
+    try:
+        mode = os.stat(name).st_mode
+    except (OSError, ValueError):
+        return
+    what = next((what for test, what in _NOT_REGULAR if test(mode)), None)
+    if what is not None:
+        raise SceneError(name, f"cannot read: is {what}; only regular files are read")
+
+
 def load_scene(path) -> Scene:
-    """Read and validate a scene file. Errors name the file (and line and column for bad JSON)."""
+    """Read and validate a scene file. Errors name the file (and line and column for bad JSON,
+    the key for a key given twice in one object)."""
     name = str(path)
+    check_regular_file(name)
     try:
         text = Path(path).read_text(encoding="utf-8")
     except (OSError, UnicodeDecodeError) as exc:
         raise SceneError(name, f"cannot read: {getattr(exc, 'strerror', None) or exc}") from None
     try:
-        obj = json.loads(text, parse_constant=_reject_constant)
+        obj = json.loads(text, parse_constant=_reject_constant, object_pairs_hook=_unique_object)
+    except _DuplicateKey as exc:
+        raise SceneError(name, f"invalid JSON: key {_show(exc.key)} appears twice in one "
+                               "object") from None
     except json.JSONDecodeError as exc:
         raise SceneError(name, f"invalid JSON at line {exc.lineno} column {exc.colno}: "
                                f"{exc.msg}") from None
