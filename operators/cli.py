@@ -177,6 +177,8 @@ def check_blend_path(path: str | os.PathLike) -> Path:
         raise CliError(f"{path}: no such file")
     if path.is_dir():
         raise CliError(f"{path}: is a folder, not a .blend file")
+    if not path.is_file():  # a FIFO would block the read below forever; a device, a socket
+        raise CliError(f"{path}: is not a regular file, not a .blend file")
     try:
         with open(path, "rb") as handle:
             head = handle.read(8)

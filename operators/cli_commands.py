@@ -8,6 +8,7 @@ docstring for the exit codes.
 from __future__ import annotations
 
 import json
+import os
 import sys
 from pathlib import Path
 
@@ -183,6 +184,8 @@ def run_export_scene(args) -> int:
     """``export-scene FILE.blend -o scene.json [--frame F]``: the engine's view of the scene."""
     path = check_blend_path(args.file)
     out_path = check_output_file(args.output)
+    if out_path.exists() and os.path.samefile(out_path, path):  # never over the input
+        raise CliError(f"{out_path}: is the .blend being read; give another output file")
     scene = open_blend(path, args.scene)
     if args.frame is not None:
         scene.frame_set(args.frame)

@@ -176,6 +176,29 @@ def test_missing_corrupt_or_not_blend_files(cli, scene, tmp_path, capsys, comman
             assert _digest(path) == before, case
 
 
+@pytest.mark.parametrize("command", ["bake", "export-scene"])
+def test_fifo_as_blend_is_refused_at_once(cli, tmp_path, capsys, command):
+    """A FIFO nobody writes to would block the header read forever (issue 17)."""
+    import signal
+
+    fifo = tmp_path / "pipe.blend"
+    os.mkfifo(fifo)
+
+    def hung(*_args):
+        raise AssertionError("a FIFO as the .blend hangs")
+
+    old = signal.signal(signal.SIGALRM, hung)
+    signal.alarm(20)
+    try:
+        code = cli.main([command, str(fifo), "-o", str(tmp_path / "out" / "scene.json")])
+    finally:
+        signal.alarm(0)
+        signal.signal(signal.SIGALRM, old)
+    assert code == 2
+    assert _error_line(capsys).endswith(f"{fifo}: is not a regular file, not a .blend file")
+    assert not (tmp_path / "out").exists()
+
+
 # --------------------------------------------------------------------------- bad scenes
 
 def _no_camera(scene):

@@ -52,10 +52,12 @@ def test_chunked_evaluation_equals_one_call(tmp_path, monkeypatch, model, plan):
     assert got.dtype == np.float32 and got.shape == whole.densities.shape
     assert np.array_equal(got, whole.densities.astype(np.float32))
     report = json.loads(stats.read_text())
-    assert report["chunks"] == 5 and report["points"] == 203 and report["non_finite_points"] == whole.non_finite
+    assert report["chunks"] == 5 and report["points"] == 203
+    assert report["non_finite_points"] == whole.non_finite
     for key in ("evaluations_naive", "lights", "primitives", "model", "planned", "hard_lights"):
         assert report[key] == whole.stats[key], key
-    assert [r["light"] for r in report["per_light"]] == [r["light"] for r in whole.stats["per_light"]]
+    lights = [r["light"] for r in whole.stats["per_light"]]
+    assert [r["light"] for r in report["per_light"]] == lights
 
 
 def test_points_are_mapped_and_evaluated_a_chunk_at_a_time(tmp_path, monkeypatch):

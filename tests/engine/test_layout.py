@@ -254,7 +254,8 @@ def test_manifest_names_the_extension():
 # renamed or removed changes this table and docs/architecture.md (which names each one).
 LAYOUT = {
     "softshadow_addon": {"__init__", "__main__", "accuracy", "atomic", "bench", "compose",
-                         "evaluate", "lights", "planner", "scene", "types", "vectors"},
+                         "evaluate", "lights", "planner", "points_io", "primitive_columns",
+                         "scene", "types", "vectors"},
     "softshadow_addon/models": {"__init__", "caps", "common", "contract", "exact_tangent",
                                 "hull", "paper", "physical", "reference", "smooth",
                                 "soft_objects", "surface"},
