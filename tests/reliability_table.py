@@ -50,6 +50,8 @@ BAD = REL + "test_bad_input_is_refused_naming_it_and_changes_nothing["
 EXPORT_BAD = B + "test_export.py::test_bad_input_names_object_and_field["
 PRIM_BAD = B + "test_primitives.py::test_bad_input_reports_the_object_and_changes_nothing["
 CLI_BAD_SCENE = B + "test_cli.py::test_bake_refuses_bad_scenes_before_writing["
+CLI_FILES = E + "test_cli_files.py::"
+CLI_SIZE = E + "test_cli_size.py::"
 
 # (section, case, what must happen (what the tests assert), tests)
 ROWS = (
@@ -189,6 +191,54 @@ ROWS = (
      [REL + "test_hard_cases_sample_bakes_end_to_end",
       B + "test_samples.py::test_sample_bakes_through_the_command_line[hard_cases-cycles]",
       B + "test_samples.py::test_hard_cases_are_hard"]),
+    # issue 17, items 5 and 6: the engine CLI's files and size limits
+    ("Engine CLI files", "evaluate --out a device (/dev/full as root) or a FIFO",
+     "refused before computing, exit 2, one line; the node stays a device / FIFO (was replaced "
+     "by a regular file)",
+     [CLI_FILES + "test_out_fifo_is_refused_and_stays_a_fifo",
+      CLI_FILES + "test_out_device_is_refused_and_stays_a_device",
+      CLI_FILES + "test_out_folder_is_refused"]),
+    ("Engine CLI files", "evaluate --out equal to --points or --scene (another path, a link)",
+     "refused, naming both; the input unchanged (was overwritten)",
+     [CLI_FILES + "test_out_equal_to_points_is_refused",
+      CLI_FILES + "test_outputs_equal_to_the_scene_or_each_other_are_refused"]),
+    ("Engine CLI files", "--stats a folder, an output folder missing, a full disk",
+     "refused before computing, --out not written, no temporary left (was: --out written, "
+     "then the failure)",
+     [CLI_FILES + "test_stats_folder_fails_before_out_is_written",
+      CLI_FILES + "test_missing_output_folders_fail_before_computing",
+      CLI_FILES + "test_full_disk_fails_before_computing_and_leaves_nothing",
+      CLI_FILES + "test_unknown_model_fails_before_anything_is_written",
+      CLI_FILES + "test_stats_and_out_are_written_together"]),
+    ("Engine CLI files", "An .npz points file; a FIFO as --points or --scene",
+     "one line naming the file, exit 2 (was an AttributeError traceback; a hang)",
+     [CLI_FILES + "test_npz_points_are_refused_with_one_line",
+      CLI_FILES + "test_fifo_inputs_are_refused_at_once"]),
+    ("Engine CLI files", "A FIFO as the .blend of bake / export-scene",
+     "refused at once, exit 2, naming the file (was a hang)",
+     [B + "test_cli.py::test_fifo_as_blend_is_refused_at_once"]),
+    ("Engine CLI files", "A key given twice in a scene JSON",
+     "refused naming the file and the key (was: the last one won silently)",
+     [CLI_FILES + "test_duplicate_keys_are_refused_naming_file_and_key"]),
+    ("Engine CLI files", "export-scene over an existing file, or over its own .blend",
+     "scene.json gets the umask's permissions, whatever the old file had; the .blend (also "
+     "through a link) is never written over; a FIFO output is refused",
+     [B + "test_cli_files.py::test_export_scene_keeps_the_umasks_permissions",
+      B + "test_cli_files.py::test_export_scene_never_writes_over_the_blend",
+      B + "test_cli_files.py::test_export_scene_refuses_a_fifo_output"]),
+    ("Size", "Many points through evaluate",
+     "read through a memory map and evaluated a chunk (2^20 points) at a time, output the same "
+     "as one call (bitwise) and numpy.save's bytes (was: the whole input and output in memory)",
+     [CLI_SIZE + "test_chunked_evaluation_equals_one_call",
+      CLI_SIZE + "test_points_are_mapped_and_evaluated_a_chunk_at_a_time",
+      CLI_SIZE + "test_empty_points_and_no_lights", CLI_SIZE + "test_output_header_is_numpys"]),
+    ("Size", "More primitives or lights than the budget; a scene at the budget",
+     "over 100000 primitives or 1000 lights: refused at once naming the count and the limit; "
+     "at the limit it validates (column-wise), with the item reader's values and messages",
+     [CLI_SIZE + "test_counts_over_the_budget_are_refused_at_once",
+      CLI_SIZE + "test_the_budget_itself_validates",
+      CLI_SIZE + "test_columns_give_the_item_readers_values",
+      CLI_SIZE + "test_columns_never_accept_what_the_item_reader_refuses"]),
 )
 
 
