@@ -29,8 +29,6 @@ import json
 import os
 import sys
 
-import numpy as np
-
 from . import points_io
 from .atomic import temporary_path
 from .evaluate import DEFAULT_MODEL, evaluate_detailed, resolve_model
@@ -84,7 +82,7 @@ def _evaluate_chunks(args, scene, points, out):
     non_finite, parts = 0, []
     for a, b in chunk_ranges(len(points), points_io.POINTS_CHUNK):
         try:
-            result = evaluate_detailed(scene, np.asarray(points[a:b]), model=args.model,
+            result = evaluate_detailed(scene, points.read(a, b), model=args.model,
                                        samples=args.samples, plan=not args.no_plan)
         except ValueError as exc:  # unknown model name
             raise SceneError("--model", str(exc).split(": ", 1)[-1]) from None

@@ -1,8 +1,9 @@
 """The engine CLI's files: point files read in chunks, output rows written in place, path checks.
 
-- :func:`open_points`: an (N, 3) read-only view of a ``.npy`` file (``np.load(mmap_mode="r")``):
-  nothing is read until a chunk is sliced, so memory follows the chunk, not the file. An
-  ``.npz`` archive, a FIFO, a device or a folder is refused with one line naming the file.
+- :func:`open_points`: a checked ``.npy`` file of (N, 3) positions (``np.load(mmap_mode="r")``
+  reads only the header) as a :class:`PointsFile` read a chunk at a time, so memory follows the
+  chunk, not the file. An ``.npz`` archive, a FIFO or a device is refused with one line naming
+  the file.
 - :class:`RowsFile`: an ``.npy`` temporary of float32 (L, N) beside the target, its full size
   reserved before any computing (a full disk fails at once), filled column range by column
   range with positioned writes, then flushed, fsynced and renamed over the target
@@ -27,14 +28,46 @@ from .atomic import temporary_path
 from .scene import SceneError, check_regular_file
 
 NPZ_MAGIC = b"PK\x03\x04"  # an .npz file is a zip archive
-NPY_MAGIC = b"\x93NUMPY"
 POINTS_CHUNK = 1 << 20  # points per chunk of the CLI's evaluate: ~100 MB of temporaries
 # posix_fallocate errors meaning "this file system cannot reserve" (writes still report a full disk)
 _CANNOT_RESERVE = (errno.EINVAL, errno.EOPNOTSUPP, getattr(errno, "ENOTSUP", errno.EOPNOTSUPP))
 
 
-def open_points(path) -> np.ndarray:
-    """(N, 3) positions of a ``.npy`` file as a read-only memory map (float or integer dtype).
+class PointsFile:
+    """The (N, 3) positions of a checked ``.npy`` file, read ``read(a, b)`` rows at a time.
+
+    The file is opened with ``np.load(mmap_mode="r")`` (only its header is read); a chunk of a
+    C-ordered array is read with one positioned read into a fresh array, so no page of the file
+    stays mapped and memory follows the chunk. A Fortran-ordered array is sliced from the map."""
+
+    def __init__(self, path: str, array: np.ndarray):
+        self.path = path
+        self.array = array  # the memory map, (..., 3)
+        self.dtype = array.dtype
+        self.n = int(np.prod(array.shape[:-1], dtype=np.int64))
+
+    def __len__(self) -> int:
+        return self.n
+
+    def read(self, start: int, stop: int) -> np.ndarray:
+        """Rows ``start .. stop`` as an (stop - start, 3) array of the file's dtype."""
+        count = max(stop - start, 0)
+        if count == 0:
+            return np.zeros((0, 3), dtype=self.dtype)
+        if self.array.flags.c_contiguous:
+            offset = self.array.offset + start * 3 * self.dtype.itemsize
+            with open(self.path, "rb") as fh:
+                fh.seek(offset)
+                rows = np.fromfile(fh, dtype=self.dtype, count=3 * count)
+            if rows.size != 3 * count:
+                raise SceneError(self.path, "cannot read a .npy array: the file is shorter "
+                                            "than its header says")
+            return rows.reshape(count, 3)
+        return np.array(self.array.reshape(-1, 3)[start:stop])
+
+
+def open_points(path) -> PointsFile:
+    """The positions of a ``.npy`` file (float or integer dtype, shape (N, 3) or (..., 3)).
 
     Raises SceneError naming the file: not a regular file, an ``.npz`` archive, not ``.npy``,
     a truncated file, or not an (N, 3)/(..., 3) real array."""
@@ -42,7 +75,7 @@ def open_points(path) -> np.ndarray:
     check_regular_file(name)
     try:
         with open(name, "rb") as fh:
-            head = fh.read(len(NPY_MAGIC))
+            head = fh.read(len(NPZ_MAGIC))
         if head.startswith(NPZ_MAGIC):
             raise SceneError(name, "is an .npz archive; give one .npy array of (N, 3) "
                                    "positions (numpy.save)")
@@ -50,14 +83,13 @@ def open_points(path) -> np.ndarray:
     except (OSError, ValueError, EOFError) as exc:
         if isinstance(exc, SceneError):
             raise
-        reason = getattr(exc, "strerror", None) or exc
-        raise SceneError(name, f"cannot read a .npy array: {reason}") from None
+        raise SceneError(name, f"cannot read a .npy array: {exc}") from None
     if not isinstance(arr, np.ndarray):
         raise SceneError(name, "cannot read a .npy array: not an .npy file")
     if arr.ndim < 2 or arr.shape[-1] != 3 or not (np.issubdtype(arr.dtype, np.floating)
                                                   or np.issubdtype(arr.dtype, np.integer)):
         raise SceneError(name, f"must hold an (N, 3) float array, got {arr.dtype} {arr.shape}")
-    return arr.reshape(-1, 3)
+    return PointsFile(name, arr)
 
 
 def chunk_ranges(n: int, size: int = POINTS_CHUNK):

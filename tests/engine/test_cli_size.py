@@ -61,7 +61,8 @@ def test_chunked_evaluation_equals_one_call(tmp_path, monkeypatch, model, plan):
 
 
 def test_points_are_mapped_and_evaluated_a_chunk_at_a_time(tmp_path, monkeypatch):
-    """Memory follows the chunk: the input is a memory map and no call sees more than a chunk."""
+    """Memory follows the chunk: the input is opened as a memory map (its header only) and no
+    call sees more than a chunk."""
     scene_path, points_path = _write(tmp_path, random_scene(3), scattered_points(120, seed=1))
     seen = []
 
@@ -71,7 +72,7 @@ def test_points_are_mapped_and_evaluated_a_chunk_at_a_time(tmp_path, monkeypatch
 
     monkeypatch.setattr(cli, "evaluate_detailed", spy)
     monkeypatch.setattr(points_io, "POINTS_CHUNK", 32)
-    assert isinstance(points_io.open_points(points_path), np.memmap)
+    assert isinstance(points_io.open_points(points_path).array, np.memmap)
     assert main(["evaluate", "--scene", str(scene_path), "--points", str(points_path),
                  "--out", str(tmp_path / "f.npy")]) == 0
     assert seen == [32, 32, 32, 24]
@@ -198,3 +199,28 @@ def test_columns_never_accept_what_the_item_reader_refuses(kind):
             assert got is None, what
         elif got is not None:
             _same(got, expected)
+
+
+@pytest.mark.parametrize("layout", ["float32", "fortran", "image", "big_endian", "int32"])
+def test_every_layout_of_the_points_file_reads_the_same(tmp_path, monkeypatch, layout):
+    pts = scattered_points(120, seed=2)
+    pts = pts[np.isfinite(pts).all(axis=1)][:96]
+    arrays = {"float32": pts.astype(np.float32), "fortran": np.asfortranarray(pts),
+              "image": pts.reshape(8, 12, 3), "big_endian": pts.astype(">f8"),
+              "int32": np.round(pts).astype(np.int32)}
+    arr = arrays[layout]
+    scene_path, points_path = _write(tmp_path, random_scene(8), arr)
+    monkeypatch.setattr(points_io, "POINTS_CHUNK", 25)
+    assert main(["evaluate", "--scene", str(scene_path), "--points", str(points_path),
+                 "--out", str(tmp_path / "f.npy")]) == 0
+    whole = evaluate_detailed(parse_scene(random_scene(8)), np.load(points_path).reshape(-1, 3))
+    assert np.array_equal(np.load(tmp_path / "f.npy"), whole.densities.astype(np.float32))
+
+
+def test_a_truncated_points_file_is_refused(tmp_path, capsys):
+    scene_path, points_path = _write(tmp_path, random_scene(1), np.zeros((1000, 3)))
+    points_path.write_bytes(points_path.read_bytes()[:4000])
+    assert main(["evaluate", "--scene", str(scene_path), "--points", str(points_path),
+                 "--out", str(tmp_path / "f.npy")]) == 2
+    assert capsys.readouterr().err.startswith(f"{points_path}: cannot read a .npy array")
+    assert not (tmp_path / "f.npy").exists()
