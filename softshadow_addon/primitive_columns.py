@@ -1,125 +1,147 @@
 """Primitives of a scene description validated column-wise: the fast path of scene.parse_scene.
 
 :func:`read_primitives` turns the decoded ``primitives`` list into :class:`types.Primitive`
-objects with one pass of plain Python over the items (fetching fields) and numpy checks over
-all their numbers at once. It accepts only what the item-by-item reader of scene.py accepts and
-builds the same values (float64, world units; ``falloff_radii`` default to 2 x radii); for
-anything it does not accept it returns None and the item reader finds and names the problem, so
-the messages stay those of scene.py. The arrays of each primitive are views of one array per
-primitive type.
+objects: each field is fetched for all items at once (``map`` with ``operator`` getters, no
+Python code per item), its types are checked as a set, and all numbers are checked with numpy.
+It accepts only what the item-by-item reader of scene.py accepts and builds the same values
+(float64, world units; ``falloff_radii`` default to 2 x radii); for anything else it returns
+None and the item reader finds and names the problem, so the messages stay those of scene.py.
+The arrays of each primitive are views of one array per primitive type.
 """
 
 from __future__ import annotations
 
 import itertools
+from operator import itemgetter, methodcaller
 
 import numpy as np
 
 from .types import MAX_MAGNITUDE, Primitive
 
-_NUMBER_TYPES = frozenset((int, float))
+_MISSING = object()  # "no default" for _column
+_ABSENT = object()  # a key not given
+_NUMBERS = frozenset((int, float))
+_chain = itertools.chain.from_iterable
 
 
 class _Unusual(Exception):
-    """An item the fast path leaves to the item reader."""
+    """Items the fast path leaves to the item reader."""
 
 
-def _vec(value) -> list:
-    if type(value) is not list or len(value) != 3:
+def _column(items: list, key: str, default=_MISSING) -> list:
+    """``item[key]`` of every item (KeyError if one lacks it and no default is given)."""
+    getter = itemgetter(key) if default is _MISSING else methodcaller("get", key, default)
+    return list(map(getter, items))
+
+
+def _lists(values: list, length: int) -> list:
+    """``values`` if each is a list of ``length`` items, else _Unusual."""
+    if set(map(type, values)) - {list} or set(map(len, values)) - {length}:
         raise _Unusual
-    return value
+    return values
 
 
-def _sphere(obj: dict):
-    return _vec(obj["center"]), [obj["radius"]]
-
-
-def _segment(obj: dict):
-    return _vec(obj["p"]) + _vec(obj["q"]), [obj["radius_p"], obj["radius_q"]]
-
-
-def _triangle(obj: dict):
-    verts = obj["vertices"]
-    radii = obj["radii"]
-    if type(verts) is not list or len(verts) != 3 or type(radii) is not list or len(radii) != 3:
+def _numbers(values, shape) -> np.ndarray:
+    """float64 array of ``shape`` from a flat iterable of JSON numbers; _Unusual for a bool,
+    a string, None, a list, or a number beyond +-MAX_MAGNITUDE (or not finite)."""
+    values = list(values)
+    if set(map(type, values)) - _NUMBERS:
         raise _Unusual
-    return _vec(verts[0]) + _vec(verts[1]) + _vec(verts[2]), radii
+    out = np.array(values, dtype=np.float64).reshape(shape)
+    with np.errstate(invalid="ignore"):
+        if not np.all(np.abs(out) <= MAX_MAGNITUDE):
+            raise _Unusual
+    return out
 
 
-# type -> (vertices k, reader of (flat coordinates (3k,), radii (k,)))
+def _sphere(items: list):
+    return (_lists(_column(items, "center"), 3),), (_column(items, "radius"),)
+
+
+def _segment(items: list):
+    return ((_lists(_column(items, "p"), 3), _lists(_column(items, "q"), 3)),
+            (_column(items, "radius_p"), _column(items, "radius_q")))
+
+
+def _triangle(items: list):
+    verts = _lists(_column(items, "vertices"), 3)
+    return (_lists(list(_chain(verts)), 3),), (list(_chain(_lists(_column(items, "radii"), 3))),)
+
+
+# type -> (vertices k, reader of (coordinate columns, radius columns)): the columns are flat
+# lists of an item's vertices (lists of 3) and radii, in the order of the item's fields
 _GEOMETRY = {"sphere": (1, _sphere), "segment": (2, _segment), "triangle": (3, _triangle)}
 
 
-def _falloff(obj: dict, k: int):
-    """The given falloff radii as k numbers, or None for the default."""
-    if "falloff_radius" not in obj:
-        return None
-    value = obj["falloff_radius"]
-    if type(value) is list:
-        if len(value) != k:
-            raise _Unusual
-        return value
-    return [value] * k
+def _interleave(columns) -> list:
+    """The values of several per-item columns, item by item: [a0, b0, a1, b1, ...]."""
+    return list(_chain(zip(*columns, strict=True))) if len(columns) > 1 else list(columns[0])
 
 
-def _columns(items: list, k: int):
-    """float64 (n, 3k) coordinates, (n, k) radii and (n, k) falloff radii (default 2 x radii) of
-    the rows of one primitive type; _Unusual if a number is not a finite, small enough int or
-    float, a radius is not > 0 or a falloff radius is below its radius."""
-    coords = [row[0] for row in items]
-    radii = [row[1] for row in items]
-    given = [row[2] for row in items if row[2] is not None]
-    values = itertools.chain(itertools.chain.from_iterable(coords),
-                             itertools.chain.from_iterable(radii),
-                             itertools.chain.from_iterable(given))
-    if not set(map(type, values)) <= _NUMBER_TYPES:  # bool, str, None, lists: not numbers
+def _falloff(items: list, radii: np.ndarray, k: int) -> np.ndarray:
+    """(n, k) falloff radii: the given number or k numbers, else 2 x radii; _Unusual unless
+    each given one is > 0 and >= its radius."""
+    given = _column(items, "falloff_radius", _ABSENT)
+    out = 2.0 * radii
+    has = np.array([v is not _ABSENT for v in given], dtype=bool)
+    if not has.any():
+        return out
+    values = [v if type(v) is list else [v] * k for v in given if v is not _ABSENT]
+    got = _numbers(_chain(_lists(values, k)), (-1, k))  # a number is the same for each vertex
+    if not (np.all(got > 0.0) and np.all(got >= radii[has])):
         raise _Unusual
-    pts = np.array(coords, dtype=np.float64).reshape(len(items), 3 * k)
-    rad = np.array(radii, dtype=np.float64).reshape(len(items), k)
-    has = np.array([row[2] is not None for row in items], dtype=bool)
-    fall = 2.0 * rad
-    if given:
-        fall[has] = np.array(given, dtype=np.float64).reshape(-1, k)
-    with np.errstate(invalid="ignore"):
-        ok = (np.all(np.abs(pts) <= MAX_MAGNITUDE) and np.all(np.abs(rad) <= MAX_MAGNITUDE)
-              and np.all(rad > 0.0) and np.all(np.abs(fall[has]) <= MAX_MAGNITUDE)
-              and np.all(fall[has] > 0.0) and np.all(fall[has] >= rad[has]))
-    if not ok:
-        raise _Unusual
-    return pts.reshape(len(items), k, 3), rad, fall
+    out[has] = got
+    return out
 
 
-def _common(obj, groups: dict):
-    """(type, group, name) of one item, or _Unusual."""
-    if type(obj) is not dict:
+def _one_type(items: list, kind: str):
+    """(n, k, 3) points, (n, k) radii and (n, k) falloff radii of the items of one type."""
+    k, geometry = _GEOMETRY[kind]
+    coords, radii = geometry(items)
+    n = len(items)
+    points = _numbers(_chain(_interleave(coords)), (n, k, 3))
+    radii = _numbers(_interleave(radii), (n, k))
+    if not np.all(radii > 0.0):
         raise _Unusual
-    kind = obj["type"]
-    if type(kind) is not str or kind not in _GEOMETRY:
+    return points, radii, _falloff(items, radii, k)
+
+
+def _common(items: list, groups: dict):
+    """(types, groups, names) columns; _Unusual unless every item is an object with a known
+    type, no group or a known one, no name or a string."""
+    if set(map(type, items)) - {dict}:
         raise _Unusual
-    group = obj.get("group")
-    if ("group" in obj and type(group) is not str) or (group is not None and group not in groups):
+    kinds = _column(items, "type")
+    if set(map(type, kinds)) - {str} or set(kinds) - set(_GEOMETRY):
         raise _Unusual
-    name = obj.get("name", "")
-    if type(name) is not str:
+    given = _column(items, "group", _ABSENT)
+    if None in given:  # "group": null, refused by the item reader
         raise _Unusual
-    return kind, group, name
+    members = [None if g is _ABSENT else g for g in given]
+    if set(map(type, members)) - {str, type(None)} or set(members) - {None} - set(groups):
+        raise _Unusual  # not a string, or an unknown group
+    names = _column(items, "name", "")
+    if set(map(type, names)) - {str}:
+        raise _Unusual
+    return kinds, members, names
 
 
 def read_primitives(items: list, groups: dict) -> tuple[Primitive, ...] | None:
     """The primitives of ``items`` (decoded JSON), or None when any item needs the item reader."""
     try:
-        rows = {kind: [] for kind in _GEOMETRY}
-        where = []  # (type, row in that type's columns, group, name) in file order
-        for obj in items:
-            kind, group, name = _common(obj, groups)
-            k, geometry = _GEOMETRY[kind]
-            coords, radii = geometry(obj)
-            where.append((kind, len(rows[kind]), group, name))
-            rows[kind].append((coords, radii, _falloff(obj, k)))
-        columns = {kind: _columns(found, _GEOMETRY[kind][0])
-                   for kind, found in rows.items() if found}
+        kinds, members, names = _common(items, groups)
+        views, where = [], []
+        for kind in _GEOMETRY:
+            idx = [i for i, t in enumerate(kinds) if t == kind]
+            if not idx:
+                continue
+            arrays = _one_type([items[i] for i in idx], kind)
+            views.append(zip(*(list(a) for a in arrays), strict=True))  # per-row views, in C
+            where.append(idx)
     except (_Unusual, KeyError, TypeError, ValueError, OverflowError):
         return None
-    return tuple(Primitive(type=kind, points=columns[kind][0][i], radii=columns[kind][1][i],
-                           falloff_radii=columns[kind][2][i], group=group, name=name)
-                 for kind, i, group, name in where)
+    rows = list(_chain(views))
+    if len(where) > 1:  # back to file order
+        order = np.argsort(np.concatenate(where), kind="stable")
+        rows = [rows[j] for j in order]
+    return tuple(map(Primitive, kinds, *zip(*rows, strict=True), members, names)) if rows else ()

@@ -80,7 +80,10 @@ def _join(path: str, key) -> str:
 def _number(value, path: str) -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         raise _fail(path, "must be a number", value)
-    out = float(value)
+    try:
+        out = float(value)
+    except OverflowError:  # an integer beyond float64
+        raise _fail(path, f"must be within +-{MAX_MAGNITUDE:g}", value) from None
     if not math.isfinite(out):
         raise _fail(path, "must be finite", value)
     if abs(out) > MAX_MAGNITUDE:

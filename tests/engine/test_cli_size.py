@@ -179,15 +179,22 @@ def _mutations(prim: dict):
         copy_ = copy.deepcopy(prim)
         del copy_[key]
         yield f"no {key}", copy_
-    for extra in ({"group": "nope"}, {"group": None}, {"name": 3}, {"falloff_radius": 0.01},
-                  {"falloff_radius": [9.0] * 4}, {"falloff_radius": "2"}):
+    for extra in ({"group": "nope"}, {"group": None}, {"name": 3}, {"name": None},
+                  {"falloff_radius": 0.01}, {"falloff_radius": [9.0] * 4},
+                  {"falloff_radius": "2"}, {"falloff_radius": None}, {"falloff_radius": True},
+                  {"falloff_radius": [[9.0]] * len(prim.get("radii", [0]))}):
         yield repr(extra), {**prim, **extra}
 
 
-@pytest.mark.parametrize("kind", ["sphere", "segment", "triangle"])
-def test_columns_never_accept_what_the_item_reader_refuses(kind):
+@pytest.mark.parametrize("kind, falloff", [(kind, falloff) for kind in ("sphere", "segment",
+                                                                         "triangle")
+                                            for falloff in ("none", "number", "list")])
+def test_columns_never_accept_what_the_item_reader_refuses(kind, falloff):
     base = next(p for seed in range(50) for p in random_scene(seed)["primitives"]
                 if p["type"] == kind)
+    k = {"sphere": 1, "segment": 2, "triangle": 3}[kind]
+    base.update({"none": {}, "number": {"falloff_radius": 3.0},
+                 "list": {"falloff_radius": [3.0] * k}}[falloff])
     good = {"type": "sphere", "center": [0, 0, 1], "radius": 0.5}
     for what, bad in _mutations(base):
         try:
