@@ -142,7 +142,7 @@ def _cmd_evaluate(args) -> int:
     points = open_points(args.points)
     if args.samples < 1:
         raise SceneError("--samples", f"must be >= 1, got {args.samples}")
-    resolve_model_arg(args.model)
+    _check_model(args.model)
     stats_tmp = temporary_path(args.stats) if args.stats else None
     try:
         with _writing(args.out), RowsFile(args.out, len(scene.lights), len(points)) as out:
@@ -161,7 +161,7 @@ def _cmd_evaluate(args) -> int:
     return 0
 
 
-def resolve_model_arg(model: str) -> None:
+def _check_model(model: str) -> None:
     """SceneError ``--model: must be one of ...`` for an unknown model, before any computing."""
     try:
         resolve_model(model)

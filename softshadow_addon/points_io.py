@@ -6,7 +6,7 @@
   the file.
 - :class:`RowsFile`: an ``.npy`` temporary of float32 (L, N) beside the target, its full size
   reserved before any computing (a full disk fails at once), filled column range by column
-  range with positioned writes, then flushed, fsynced and renamed over the target
+  range (a seek and a write per row), then flushed, fsynced and renamed over the target
   (``atomic.temporary_path`` names it; it is removed on every error path).
 - :func:`check_outputs`: every output path is judged before computing: only regular files are
   written (never a device, a FIFO or a folder), never over an input (the same file through any
@@ -56,9 +56,12 @@ class PointsFile:
             return np.zeros((0, 3), dtype=self.dtype)
         if self.array.flags.c_contiguous:
             offset = self.array.offset + start * 3 * self.dtype.itemsize
-            with open(self.path, "rb") as fh:
-                fh.seek(offset)
-                rows = np.fromfile(fh, dtype=self.dtype, count=3 * count)
+            try:
+                with open(self.path, "rb") as fh:
+                    fh.seek(offset)
+                    rows = np.fromfile(fh, dtype=self.dtype, count=3 * count)
+            except OSError as exc:  # removed or unreadable since it was opened
+                raise SceneError(self.path, f"cannot read: {exc.strerror or exc}") from None
             if rows.size != 3 * count:
                 raise SceneError(self.path, "cannot read a .npy array: the file is shorter "
                                             "than its header says")
@@ -161,6 +164,8 @@ def check_outputs(outputs, inputs) -> None:
 
 def _reserve(fd: int, size: int) -> None:
     """Allocate ``size`` bytes of the file now, so a full disk fails here, before computing."""
+    if not hasattr(os, "posix_fallocate"):  # macOS, Windows: the writes report a full disk
+        return
     try:
         os.posix_fallocate(fd, 0, size)
     except OSError as exc:
@@ -205,11 +210,8 @@ class RowsFile:
         block = np.ascontiguousarray(block, dtype=self.DTYPE)
         item = self.DTYPE.itemsize
         for row in range(self.rows):
-            data = block[row].tobytes()
-            at = self._offset + (row * self.n + start) * item
-            while data:
-                done = os.pwrite(self._fh.fileno(), data, at)
-                data, at = data[done:], at + done
+            self._fh.seek(self._offset + (row * self.n + start) * item)
+            self._fh.write(block[row].tobytes())
 
     def flush(self) -> None:
         """Everything written so far to disk (fsync), before the rename."""
