@@ -61,7 +61,7 @@ BAD_FILES = [
     ("nan_literal", (HEADER + '"lights": [{"type": "sphere", "position": [0, 0, NaN], '
                      '"radius": 1}], "primitives": []}').encode(), "invalid JSON"),
     ("duplicate_key", (HEADER + '"lights": [], "primitives": [], "primitives": 5}').encode(),
-     "primitives: must be a list, got 5"),
+     'invalid JSON: key "primitives" appears twice in one object'),
     ("radius_negative", json.dumps({**SCENE, "primitives": [
         {"type": "sphere", "center": [0, 0, 1], "radius": -1}]}).encode(),
      "primitives[0].radius: must be > 0, got -1"),
