@@ -254,8 +254,8 @@ def test_manifest_names_the_extension():
 # renamed or removed changes this table and docs/architecture.md (which names each one).
 LAYOUT = {
     "softshadow_addon": {"__init__", "__main__", "accumulate", "accuracy", "atomic", "bench",
-                         "compose", "evaluate", "lights", "planned", "planner", "scene",
-                         "stages", "tiling", "types", "vectors"},
+                         "compose", "evaluate", "lights", "planned", "planner", "points_io",
+                         "primitive_columns", "scene", "stages", "tiling", "types", "vectors"},
     "softshadow_addon/models": {"__init__", "caps", "common", "contract", "exact_tangent",
                                 "hull", "paper", "physical", "reference", "smooth",
                                 "soft_objects", "surface", "umbra"},
