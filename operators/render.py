@@ -17,6 +17,8 @@ from __future__ import annotations
 
 import os
 import re
+import signal
+import threading
 from contextlib import contextmanager
 from pathlib import Path
 
@@ -134,12 +136,40 @@ def isolated_compositor(scene):
         compat.compositor_restore(scene, snap, made_nodes=made_defaults)
 
 
+STOPPING = (signal.SIGINT, signal.SIGTERM)
+
+
+@contextmanager
+def signals_after_render():
+    """Hold Ctrl-C and SIGTERM while Blender renders, then raise KeyboardInterrupt here.
+
+    A KeyboardInterrupt raised inside a render engine's Python callback is printed by Blender
+    as a traceback, and the render goes on to its end anyway: noting the signal and raising it
+    once the render has returned gives the caller's one-line handling instead. Outside the
+    main thread (no signal handlers there) it does nothing.
+    """
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    noted = []
+    previous = {sig: signal.signal(sig, lambda signum, _frame: noted.append(signum))
+                for sig in STOPPING}
+    try:
+        yield
+    finally:
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
+    if noted:
+        raise KeyboardInterrupt(signal.Signals(noted[0]).name)
+
+
 def run_compositor(scene, view_layer=None) -> None:
     """Render (or, with no unmuted Render Layers node, only composite) the current frame."""
     kwargs = {"write_still": False, "scene": scene.name}
     if view_layer is not None:
         kwargs["layer"] = view_layer.name
-    result = bpy.ops.render.render(**kwargs)
+    with signals_after_render():
+        result = bpy.ops.render.render(**kwargs)
     if "CANCELLED" in result:
         raise RuntimeError(f"Scene '{scene.name}': render was cancelled by Blender")
 

@@ -9,6 +9,7 @@ timer), with a progress callback and a cancel check.
 
 from __future__ import annotations
 
+import contextlib
 import shutil
 
 from .. import export
@@ -108,6 +109,8 @@ def bake_steps(scene, out_dir, *, engine=None, model=None, samples=None, resolut
                 write(entries)
     finally:
         shutil.rmtree(work_root(out_dir), ignore_errors=True)
+        with contextlib.suppress(OSError):  # a killed bake not yet reaped at the start is now
+            remove_stale_work(out_dir)
     return write(entries)
 
 

@@ -43,13 +43,19 @@ def work_root(out_dir: Path) -> Path:
 
 
 def _pid_alive(pid: int) -> bool:
+    """Is process ``pid`` still running? A zombie (killed, not yet reaped by its new parent:
+    seconds, on some systems) has stopped writing for good and counts as gone."""
     try:
         os.kill(pid, 0)
     except ProcessLookupError:
         return False
     except OSError:  # exists but belongs to someone else
+        pass
+    try:
+        stat = Path(f"/proc/{pid}/stat").read_text()
+    except OSError:  # no /proc (not Linux), or gone meanwhile: trust kill()
         return True
-    return True
+    return stat.rsplit(")", 1)[-1].split()[:1] != ["Z"]
 
 
 def remove_stale_work(out_dir: Path) -> list[str]:

@@ -486,3 +486,30 @@ def test_resume_bakes_again_a_done_frame_whose_file_was_damaged(mods, scene, tmp
     assert kept.stat().st_mtime_ns == stamp
     mods[4].check_complete(png)
     happened("frame 1 (a truncated PNG) baked again, frame 2 skipped; the PNG is whole again")
+
+
+def test_a_killed_bake_not_yet_reaped_counts_as_gone(mods, tmp_path):
+    """A SIGKILLed bake's process can stay a zombie for seconds (its new parent reaps it
+    later): its work folder is swept all the same, a live bake's folder is kept."""
+    import subprocess
+    import time
+
+    from softshadow.operators.bake import workdir
+
+    live = subprocess.Popen(["sleep", "30"])
+    dead = subprocess.Popen(["sleep", "30"])
+    try:
+        dead.kill()
+        deadline = time.monotonic() + 10
+        while (Path(f"/proc/{dead.pid}/stat").read_text().rsplit(")", 1)[-1].split()[0] != "Z"
+               and time.monotonic() < deadline):
+            time.sleep(0.05)
+        for pid in (live.pid, dead.pid):
+            (tmp_path / f".softshadow-tmp-{pid}").mkdir()
+        assert workdir._pid_alive(live.pid) and not workdir._pid_alive(dead.pid)
+        assert workdir.remove_stale_work(tmp_path) == [f".softshadow-tmp-{dead.pid}"]
+        assert (tmp_path / f".softshadow-tmp-{live.pid}").is_dir()
+    finally:
+        live.kill()
+        live.wait()
+        dead.wait()
