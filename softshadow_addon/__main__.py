@@ -1,9 +1,11 @@
 """Command line: ``python -m softshadow_addon evaluate|validate|bench`` (run from the repo root).
 
 - ``evaluate --scene S.json --points P.npy --out F.npy [--model M] [--samples N] [--no-plan]
-  [--stats STATS.json]``: P.npy holds (N, 3) (or (..., 3)) world positions; F.npy gets float32
-  (L, N), one row per light in file order, 0 = lit, 1 = umbra. The number of rows of P with a
-  non-finite coordinate (they get 0) is printed on stderr.
+  [--stats STATS.json] [--normals N.npy]``: P.npy holds (N, 3) (or (..., 3)) world positions;
+  F.npy gets float32 (L, N), one row per light in file order, 0 = lit, 1 = umbra. The number
+  of rows of P with a non-finite coordinate (they get 0) is printed on stderr. N.npy (the
+  points' shape) holds the receivers' world normals: models that take normals then give the
+  irradiance fraction (``evaluate.evaluate_detailed``).
 - ``validate --scene S.json``: check a scene file, print a one-line summary.
 - ``bench [--naive] [--quick] [--models M1,M2] [--only table|targets|combine]``: the
   benchmark of bench.py.
@@ -32,7 +34,7 @@ import sys
 from . import points_io
 from .atomic import temporary_path
 from .evaluate import DEFAULT_MODEL, evaluate_detailed, resolve_model
-from .points_io import RowsFile, check_outputs, chunk_ranges, open_points
+from .points_io import RowsFile, check_outputs, chunk_ranges, open_normals, open_points
 from .scene import MAX_LIGHTS, MAX_PRIMITIVES, SceneError, load_scene
 
 EXIT_INVALID = 2
@@ -62,6 +64,8 @@ def _parser() -> argparse.ArgumentParser:
     ev.add_argument("--samples", type=int, default=64, help="light samples (reference model)")
     ev.add_argument("--no-plan", action="store_true", help="evaluate naively (no culling)")
     ev.add_argument("--stats", help="write the planner's report to this JSON file")
+    ev.add_argument("--normals", help=".npy file of the receivers' world normals, the points' "
+                                      "shape (irradiance fraction instead of solid angle)")
     va = sub.add_parser("validate", help="check a scene file", epilog=limits)
     va.add_argument("--scene", required=True)
     be = sub.add_parser("bench", help="benchmark fixed synthetic workloads")
@@ -76,14 +80,16 @@ def _parser() -> argparse.ArgumentParser:
     return parser
 
 
-def _evaluate_chunks(args, scene, points, out):
-    """Evaluate ``points`` chunk by chunk (points_io.POINTS_CHUNK at a time) into the rows file
-    ``out``; returns (non-finite count, the merged report)."""
+def _evaluate_chunks(args, scene, points, out, normals=None):
+    """Evaluate ``points`` (and their ``normals``, read with the same ranges) chunk by chunk
+    (points_io.POINTS_CHUNK at a time) into the rows file ``out``; returns (non-finite count,
+    the merged report)."""
     non_finite, parts = 0, []
     for a, b in chunk_ranges(len(points), points_io.POINTS_CHUNK):
         try:
             result = evaluate_detailed(scene, points.read(a, b), model=args.model,
-                                       samples=args.samples, plan=not args.no_plan)
+                                       samples=args.samples, plan=not args.no_plan,
+                                       normals=None if normals is None else normals.read(a, b))
         except ValueError as exc:  # unknown model name
             raise SceneError("--model", str(exc).split(": ", 1)[-1]) from None
         except MemoryError:
@@ -137,16 +143,18 @@ def _merge_light(reports: list) -> dict:
 
 
 def _cmd_evaluate(args) -> int:
-    check_outputs((args.out, args.stats), (args.scene, args.points))
+    inputs = (args.scene, args.points) + ((args.normals,) if args.normals else ())
+    check_outputs((args.out, args.stats), inputs)
     scene = load_scene(args.scene)
     points = open_points(args.points)
+    normals = open_normals(args.normals, points) if args.normals else None
     if args.samples < 1:
         raise SceneError("--samples", f"must be >= 1, got {args.samples}")
     _check_model(args.model)
     stats_tmp = temporary_path(args.stats) if args.stats else None
     try:
         with _writing(args.out), RowsFile(args.out, len(scene.lights), len(points)) as out:
-            non_finite, stats = _evaluate_chunks(args, scene, points, out)
+            non_finite, stats = _evaluate_chunks(args, scene, points, out, normals)
             if stats_tmp is not None:  # written before either is renamed: both or neither
                 with _writing(args.stats):
                     _write_file(stats_tmp, json.dumps(stats, indent=1).encode("utf-8"))

@@ -72,15 +72,16 @@ def joint_sets(scene: Scene):
     return [(g, idx) for g, idx in sets if idx]
 
 
-def joint_rows(scene, model, ml, x, samples, keep_sets) -> np.ndarray:
-    """Joint-model densities at x (n, 3): one call per set; ``keep_sets`` lists the kept indices."""
+def joint_rows(scene, model, ml, x, samples, keep_sets, normals=None) -> np.ndarray:
+    """Joint-model densities at x (n, 3): one call per set; ``keep_sets`` lists the kept indices;
+    ``normals`` (n, 3) the receivers' unit (or zero) normals, or None."""
     acc = Accumulator(scene, len(x))
     for group, idx in keep_sets:
         if not idx or len(x) == 0:
             continue
         blend = None if group is None else scene.groups[group].blend
         f = model.joint_density([scene.primitives[j] for j in idx], ml, x, samples=samples,
-                                blend=blend)
+                                blend=blend, normals=normals)
         if group is None:
             acc.union = clean(f, len(x))
         else:

@@ -6,6 +6,14 @@ Rows of ``points`` with a non-finite coordinate get 0 (their count is in
 an area light: ``lights.lit_mask``) get 0 for that light; a light of energy 0 shadows nothing
 (its row is 0). These rules hold with and without planning.
 
+Normals (``normals=``, the points' shape): world-space normals of the receivers, pointing out of
+the visible side. A model with ``takes_normals`` then gives the irradiance fraction
+1 - E_occluded / E_unoccluded of a Lambertian receiver, counting only the part of the light
+above the receiver's horizon; a receiver with the whole light below its horizon gets 0
+(``lights.above_horizon``: it receives nothing). A row of zero length or with a non-finite
+component falls back to the solid-angle fraction at that point. Other models ignore normals.
+Normals are chunked, tiled and culled with their points (the same rows everywhere).
+
 Composition (see compose.py): primitives without a group form the scene's union; each blend
 group is folded with its blend rule (``sum`` and ``smooth`` evaluate their primitives with
 ``falloff=True``, paper section 5); then the union and the groups, in the order of
@@ -67,6 +75,27 @@ def _as_points(points) -> tuple[np.ndarray, tuple, tuple | None]:
     return arr.reshape(-1, 3).astype(np.float64, copy=False), lead, image
 
 
+def _as_normals(normals, lead: tuple) -> np.ndarray | None:
+    """(N, 3) float64 unit normals, zero rows where a normal is not usable (zero length, a
+    non-finite component, beyond MAX_MAGNITUDE); None for None. ValueError naming ``normals``
+    unless the shape is the points' shape."""
+    if normals is None:
+        return None
+    arr = np.asarray(normals)
+    if arr.shape != lead + (3,) or not np.issubdtype(arr.dtype, np.number) \
+            or np.iscomplexobj(arr):
+        raise ValueError(f"normals: must be a real array of the points' shape {lead + (3,)}, "
+                         f"got {arr.dtype} {arr.shape}")
+    n = arr.reshape(-1, 3).astype(np.float64)
+    with np.errstate(invalid="ignore", over="ignore"):
+        ok = np.all(np.isfinite(n) & (np.abs(n) <= MAX_MAGNITUDE), axis=1)
+        n[~ok] = 0.0
+        scale = np.max(np.abs(n), axis=1)
+        n = n / np.where(scale > 0, scale, 1.0)[:, None]
+        size = np.sqrt(np.sum(n * n, axis=1))
+    return n / np.where(size > 0, size, 1.0)[:, None]
+
+
 def _usable_rows(x: np.ndarray, image) -> tuple[np.ndarray | None, object]:
     """(rows, tiling): ``rows`` (N,) bool marks the rows with every coordinate finite and within
     +-MAX_MAGNITUDE, None when all are. Decided from bounds first, with no (N, 3) temporaries:
@@ -88,20 +117,21 @@ def _usable_rows(x: np.ndarray, image) -> tuple[np.ndarray | None, object]:
         return np.all(np.abs(x) <= MAX_MAGNITUDE, axis=1), None
 
 
-def _naive_light(scene, model, ml, x, samples, chunk, stats) -> np.ndarray:
+def _naive_light(scene, model, ml, x, samples, chunk, stats, normals=None) -> np.ndarray:
     """Every primitive on every point, in chunks; no culling, no early exit."""
     out = np.zeros(len(x))
     for a in range(0, len(x), chunk):
         xc = x[a:a + chunk]
+        nc = None if normals is None else normals[a:a + chunk]
         if getattr(model, "joint", False):
-            out[a:a + chunk] = joint_rows(scene, model, ml, xc, samples, joint_sets(scene))
+            out[a:a + chunk] = joint_rows(scene, model, ml, xc, samples, joint_sets(scene), nc)
             stats["evaluations"] += len(xc) * len(scene.primitives)
             continue
         acc = Accumulator(scene, len(xc))
         every = np.arange(len(xc))
         for prim in scene.primitives:
             fo = uses_falloff(scene, prim.group, model)
-            f = model.density(prim, ml, xc, samples=samples, falloff=fo)
+            f = model.density(prim, ml, xc, samples=samples, falloff=fo, normals=nc)
             acc.add(prim.group, every, clean(f, len(xc)))
             stats["evaluations"] += len(xc)
         out[a:a + chunk] = acc.result()
@@ -110,7 +140,7 @@ def _naive_light(scene, model, ml, x, samples, chunk, stats) -> np.ndarray:
 
 def evaluate_detailed(scene: Scene, points, *, model=DEFAULT_MODEL, samples: int = 64,
                       plan: bool = True, chunk: int = DEFAULT_CHUNK,
-                      profile: bool = False) -> Evaluation:
+                      profile: bool = False, normals=None) -> Evaluation:
     """Shadow densities of every light of ``scene`` at ``points``, with counts and the report.
 
     ``points``: (N, 3) or (H, W, 3) world positions, any real dtype (float32 is converted to
@@ -118,6 +148,7 @@ def evaluate_detailed(scene: Scene, points, *, model=DEFAULT_MODEL, samples: int
     samples of sampling models. ``chunk``: points per chunk (memory bound). Points with a
     non-finite coordinate, or one beyond +-MAX_MAGNITUDE (1e12), get 0 and are counted as
     ``non_finite``. ``profile``: also report the seconds per stage (``stage_seconds``).
+    ``normals``: None, or the receivers' normals in the points' shape (module docstring).
     """
     if isinstance(samples, bool) or not isinstance(samples, (int, np.integer)) or samples < 1:
         raise ValueError(f"samples: must be an integer >= 1, got {samples!r}")
@@ -126,7 +157,10 @@ def evaluate_detailed(scene: Scene, points, *, model=DEFAULT_MODEL, samples: int
     stages = Stages(profile)
     with stages("prepare"):
         x, lead, image = _as_points(points)
+        n = _as_normals(normals, lead)
         model_obj = resolve_model(model)
+        if not getattr(model_obj, "takes_normals", False):
+            n = None                     # the paper's family keeps its definitions
         name = model if isinstance(model, str) else getattr(model_obj, "name",
                                                             type(model_obj).__name__)
     with stages("tiling" if image is not None else "prepare"):
@@ -139,7 +173,7 @@ def evaluate_detailed(scene: Scene, points, *, model=DEFAULT_MODEL, samples: int
             x = np.where(finite[:, None], x, 0.0)
     stats = planner.new_stats(scene, name, plan, len(x), non_finite)
     stats["evaluations_naive"] = len(scene.lights) * usable * len(scene.primitives)
-    from .lights import lit_mask, model_light, reaches_everywhere
+    from .lights import above_horizon, lit_mask, model_light, reaches_everywhere
 
     rows = np.zeros((len(scene.lights), len(x)))
     for i, light in enumerate(scene.lights):
@@ -149,22 +183,26 @@ def evaluate_detailed(scene: Scene, points, *, model=DEFAULT_MODEL, samples: int
             if not reaches_everywhere(ml):
                 lit = lit_mask(ml, x)
                 receivers = lit if finite is None else finite & lit
+            if n is not None:
+                up = above_horizon(ml, x, n)
+                if not np.all(up):
+                    receivers = up if receivers is None else receivers & up
         _light_row(scene, light, model_obj, ml, x, receivers, image, samples, chunk, plan,
-                   stats, stages, rows[i], tiling if receivers is None else None)
+                   stats, stages, rows[i], tiling if receivers is None else None, n)
     if profile:
         stats["stage_seconds"] = stages.report()
     return Evaluation(rows.reshape((len(scene.lights),) + lead), non_finite, stats)
 
 
 def _light_row(scene, light: Light, model, ml, x, receivers, image, samples, chunk, plan, stats,
-               stages, out, tiling=None):
+               stages, out, tiling=None, normals=None):
     """One light's row, written into ``out`` (N,, zeros on entry): the rules of the module
     docstring, planned or naive.
 
     ``ml`` is the mapped light (lights.model_light); ``receivers`` (N,) the finite points it
     reaches at all (lights.lit_mask: inside a spot's cone, in front of an area light), or None
-    for every point; ``tiling``: the image's tiling when it is already made. Non-receivers are
-    never evaluated, so they keep their 0."""
+    for every point; ``tiling``: the image's tiling when it is already made; ``normals``: (N, 3)
+    unit or zero rows, or None. Non-receivers are never evaluated, so they keep their 0."""
     report = {"light": light.name, "skipped": None, "hard": planner.is_hard(light),
               "evaluations": 0, "early_exits": 0}
     stats["per_light"].append(report)
@@ -176,10 +214,11 @@ def _light_row(scene, light: Light, model, ml, x, receivers, image, samples, chu
     if report["skipped"] is None:
         if plan:
             planned_light(scene, light, model, ml, x, receivers, image, samples, chunk, report,
-                          stages, out, tiling)
+                          stages, out, tiling, normals)
         else:
             idx = np.arange(len(x)) if receivers is None else np.flatnonzero(receivers)
-            out[idx] = _naive_light(scene, model, ml, x[idx], samples, chunk, report)
+            out[idx] = _naive_light(scene, model, ml, x[idx], samples, chunk, report,
+                                    None if normals is None else normals[idx])
     if report["skipped"] is not None:
         stats["lights_skipped"].append({"light": light.name, "reason": report["skipped"]})
     if report["hard"]:
@@ -189,7 +228,7 @@ def _light_row(scene, light: Light, model, ml, x, receivers, image, samples, chu
 
 
 def evaluate(scene: Scene, points, *, model=DEFAULT_MODEL, samples: int = 64, plan: bool = True,
-             chunk: int = DEFAULT_CHUNK) -> np.ndarray:
+             chunk: int = DEFAULT_CHUNK, normals=None) -> np.ndarray:
     """Shadow densities ((L,) + points.shape[:-1], float64 in [0, 1]); see evaluate_detailed."""
     return evaluate_detailed(scene, points, model=model, samples=samples, plan=plan,
-                             chunk=chunk).densities
+                             chunk=chunk, normals=normals).densities

@@ -22,13 +22,12 @@ Blender's light types map as follows (``model_light``):
   ``emitter_normal``) for the ``reference`` model to sample; ``lit_mask`` removes the points
   behind an area light (it emits only to its front).
 
-An area light's rotation about its normal: the scene format (docs/scene_format.md, and so
-``types.Light``) carries the emitter's position, normal (``direction``), shape and sizes, not
-its rotation about the normal (the exporter writes none). The equal-area sphere the models see
-is round, so for them that rotation changes nothing; only ``reference`` sampling the true
-rectangle or ellipse would see it, and it gets the deterministic in-plane axes
-``vectors.perpendicular_basis(normal)``: ``size`` lies along the first, ``size_y`` along the
-second. The mapping depends on the light's orientation only through its normal.
+An area light's rotation about its normal: scene format version 2 carries it as ``tangent``
+(``types.Light.tangent``, unit, perpendicular to the normal: the emitter's local +X axis, along
+``size``); ``emitter_axes`` are (tangent, normal x tangent), ``size_y`` along the second. A
+light without one (version 1 files) gets ``vectors.perpendicular_basis(normal)[0]``, the axes
+earlier versions used. Both emitter shapes are symmetric about both axes, so the sign of the
+second axis changes nothing.
 """
 
 from __future__ import annotations
@@ -114,7 +113,9 @@ def _map_sun(light: Light) -> ModelLight:
 def _map_area(light: Light) -> ModelLight:
     shape = light.shape
     normal = vec.safe_normalize(_vec(light.direction), fallback=(0.0, 0.0, -1.0))
-    u, v = vec.perpendicular_basis(normal)     # the rotation about the normal is not carried
+    u = (vec.perpendicular_basis(normal)[0] if light.tangent is None
+         else vec.safe_normalize(_vec(light.tangent)))
+    v = np.cross(normal, u)                    # (u, v, normal) right-handed, as perpendicular_basis
     a = float(light.size)
     b = float(light.size_y) if shape in ("RECTANGLE", "ELLIPSE") else a
     emitter = "ellipse" if shape in ("DISK", "ELLIPSE") else "rectangle"
@@ -169,3 +170,33 @@ def lit_mask(light: ModelLight, x) -> np.ndarray:
     if light.emitter in ("rectangle", "ellipse") and light.emitter_normal is not None:
         mask &= vec.dot(rel, light.emitter_normal) > 0
     return mask
+
+
+def above_horizon(light: ModelLight, x, normals) -> np.ndarray:
+    """(N,) bool: True where some part of the light lies above the horizon of a receiver at x
+    (N, 3) with unit normal ``normals`` (N, 3) (the open half-space n . (y - x) > 0), and where
+    the normal row is zero (no usable normal: the solid-angle fraction, the whole light counts).
+
+    Sphere light (centre s, radius r): n . (s - x) + r > 0. Sun (travel d, half-angle theta):
+    n . (-d) > -sin(theta). Area light (the true emitter, centre c, half sizes h along axes
+    e1, e2): n . (c - x) + |h1 n.e1| + |h2 n.e2| > 0 (rectangle), n . (c - x) +
+    sqrt((h1 n.e1)^2 + (h2 n.e2)^2) > 0 (ellipse). Where it is False the receiver gets none of
+    the light's irradiance: E_unoccluded = 0, and its density is 0 (``evaluate`` never
+    evaluates it, like a point outside a spot's cone).
+    """
+    x = vec.as_points(x)
+    n = np.asarray(normals, dtype=np.float64).reshape(-1, 3)
+    none = ~np.any(n != 0.0, axis=1)
+    if light.kind == "sun":
+        up = vec.dot(n, -np.asarray(light.direction, dtype=np.float64))
+        return none | (up > -np.sin(min(float(light.theta), 0.5 * np.pi)))
+    height = vec.dot(n, np.asarray(light.center, dtype=np.float64) - x)
+    if light.emitter in ("rectangle", "ellipse") and light.emitter_axes is not None:
+        h = np.asarray(light.emitter_half_sizes, dtype=np.float64)
+        ax = np.asarray(light.emitter_axes, dtype=np.float64)
+        s1, s2 = h[0] * vec.dot(n, ax[0]), h[1] * vec.dot(n, ax[1])
+        reach = (np.abs(s1) + np.abs(s2) if light.emitter == "rectangle"
+                 else np.sqrt(s1 * s1 + s2 * s2))
+    else:
+        reach = float(light.radius)
+    return none | (height + reach > 0.0)

@@ -57,7 +57,7 @@ def tile_indices(first: np.ndarray, lengths: np.ndarray) -> np.ndarray:
     return np.arange(ends[-1]) + np.repeat(first - (ends - lengths), lengths)
 
 
-def _joint_chunk(job: LightJob, xs, tile_keep, counts, used) -> ChunkResult:
+def _joint_chunk(job: LightJob, xs, tile_keep, counts, used, ns=None) -> ChunkResult:
     """A joint model's chunk: one call per set of the kept primitives on the kept points."""
     used_idx = np.flatnonzero(used)
     pts = np.repeat(tile_keep.any(axis=1), counts)
@@ -67,7 +67,8 @@ def _joint_chunk(job: LightJob, xs, tile_keep, counts, used) -> ChunkResult:
     evaluations = 0
     if used_idx.size and pts.any():
         with job.stages("model"):
-            out[pts] = joint_rows(job.scene, job.model, job.ml, xs[pts], job.samples, sets)
+            out[pts] = joint_rows(job.scene, job.model, job.ml, xs[pts], job.samples, sets,
+                                  None if ns is None else ns[pts])
         evaluations = int(pts.sum()) * int(used_idx.size)
     return ChunkResult(out, used, evaluations, 0)
 
@@ -83,10 +84,11 @@ def _umbra_tiles(job: LightJob, j: int, tiles: np.ndarray, a: int, tiling) -> np
     return None if sure is None or not np.any(sure) else np.asarray(sure, dtype=bool)
 
 
-def planned_chunk(job: LightJob, xs, tiling, tiles, keep) -> ChunkResult:
+def planned_chunk(job: LightJob, xs, tiling, tiles, keep, ns=None) -> ChunkResult:
     """Densities at the points ``xs`` of tile range ``tiles`` (a, b) for the kept primitives.
 
-    ``xs`` are the chunk's points in tile order (``tiling.points_of(a, b)``); ``keep`` (P,)
+    ``xs`` are the chunk's points in tile order (``tiling.points_of(a, b)``), ``ns`` their
+    normals in the same order (or None); ``keep`` (P,)
     marks the primitives that may shadow the chunk; they are culled per tile and per point,
     evaluated in file order, and points stop once their result is 1.
     """
@@ -100,7 +102,7 @@ def planned_chunk(job: LightJob, xs, tiling, tiles, keep) -> ChunkResult:
     used = np.zeros(len(scene.primitives), dtype=bool)
     used[cand[tile_keep.any(axis=0)]] = True
     if getattr(model, "joint", False):
-        return _joint_chunk(job, xs, tile_keep, counts, used)
+        return _joint_chunk(job, xs, tile_keep, counts, used, ns)
     acc = Accumulator(scene, len(xs))
     first = tiling.starts[a:b] - tiling.starts[a]
     evaluations = 0
@@ -131,7 +133,8 @@ def planned_chunk(job: LightJob, xs, tiling, tiles, keep) -> ChunkResult:
             continue
         with stages("model"):
             f = model.density(prim, job.ml, xs[idx], samples=job.samples,
-                              falloff=bool(job.falloff[j]))
+                              falloff=bool(job.falloff[j]),
+                              normals=None if ns is None else ns[idx])
         with stages("compose"):
             acc.add(prim.group, idx, clean(f, idx.size))
         evaluations += int(idx.size)
@@ -140,11 +143,12 @@ def planned_chunk(job: LightJob, xs, tiling, tiles, keep) -> ChunkResult:
 
 
 def planned_light(scene, light, model, ml, x, receivers, image, samples, chunk, report,
-                  stages: Stages, out: np.ndarray, tiling=None) -> None:
+                  stages: Stages, out: np.ndarray, tiling=None, normals=None) -> None:
     """One light's densities at all points, planned, written into ``out`` (N,) (zeros where
     nothing shadows). ``receivers``: (N,) bool, the points it lights, or None for all of them;
     ``image``: (H, W) when the points are an image's pixels in row-major order; ``tiling``: the
-    receivers' tiling when the caller already has it (tiling.make_tiling otherwise)."""
+    receivers' tiling when the caller already has it (tiling.make_tiling otherwise);
+    ``normals``: (N, 3) unit or zero rows beside ``x`` (gathered with the same rows), or None."""
     falloff = np.array([uses_falloff(scene, p.group, model) for p in scene.primitives], bool)
     centers, radii = planner.primitive_balls(scene.primitives, falloff)
     bound = planner.light_bound(light, extra_radius=planner.model_radius(ml))
@@ -163,7 +167,8 @@ def planned_light(scene, light, model, ml, x, receivers, image, samples, chunk, 
         with stages("compose"):
             sel = tiling.points_of(a, b)
             xs = x[sel]
-        res = planned_chunk(job, xs, tiling, (a, b), keep)
+            ns = None if normals is None else normals[sel]
+        res = planned_chunk(job, xs, tiling, (a, b), keep, ns)
         with stages("compose"):
             out[sel] = res.densities
         used_any |= res.used

@@ -4,6 +4,8 @@
   reads only the header) as a :class:`PointsFile` read a chunk at a time, so memory follows the
   chunk, not the file. An ``.npz`` archive, a FIFO or a device is refused with one line naming
   the file.
+- :func:`open_normals`: the receivers' normals (``--normals``), a ``.npy`` file checked like the
+  points and of exactly the points' shape, read with the same chunk ranges.
 - :class:`RowsFile`: an ``.npy`` temporary of float32 (L, N) beside the target, its full size
   reserved before any computing (a full disk fails at once), filled column range by column
   range (a seek and a write per row), then flushed, fsynced and renamed over the target
@@ -93,6 +95,18 @@ def open_points(path) -> PointsFile:
                                                   or np.issubdtype(arr.dtype, np.integer)):
         raise SceneError(name, f"must hold an (N, 3) float array, got {arr.dtype} {arr.shape}")
     return PointsFile(name, arr)
+
+
+def open_normals(path, points: PointsFile) -> PointsFile:
+    """The receivers' normals of a ``.npy`` file (``--normals``): checked as ``open_points``
+    does, and of exactly the shape of ``points``' array (the same rows, the same layout of
+    pixels). Raises SceneError naming the file otherwise."""
+    normals = open_points(path)
+    if normals.array.shape != points.array.shape:
+        raise SceneError(str(path), f"must hold one normal per point, the points' shape "
+                                    f"{tuple(points.array.shape)}, got "
+                                    f"{tuple(normals.array.shape)}")
+    return normals
 
 
 def chunk_ranges(n: int, size: int = POINTS_CHUNK):

@@ -1,4 +1,7 @@
-"""Read, validate and write scene descriptions (format ``softshadow-scene``, version 1).
+"""Read, validate and write scene descriptions (format ``softshadow-scene``, version 2).
+
+The reader accepts versions 1 and 2 (READ_VERSIONS); writers write VERSION (2). Version 2 adds
+the optional area-light keys ``tangent`` and ``spread``; a version-1 file reads as before.
 
 The format is documented in docs/scene_format.md. Every error is a :class:`SceneError` whose
 message is one line ``<json path>: <what is wrong>, got <value>``, e.g.
@@ -26,159 +29,46 @@ from pathlib import Path
 import numpy as np
 
 from .primitive_columns import read_primitives
+from .scene_values import (  # noqa: F401  (SceneError and AREA_SHAPES are this module's API too)
+    AREA_SHAPES,
+    SceneError,
+    _angle,
+    _choice,
+    _cone_angle,
+    _direction,
+    _fail,
+    _field,
+    _join,
+    _list,
+    _non_negative,
+    _number,
+    _object,
+    _positive,
+    _shape,
+    _show,
+    _string,
+    _vec3,
+)
 from .types import (
     BLEND_MODES,
     COMBINES,
     LIGHT_TYPES,
-    MAX_MAGNITUDE,
     PRIMITIVE_TYPES,
     Group,
     Light,
     Primitive,
     Scene,
 )
+from .vectors import perpendicular_basis
 
 FORMAT = "softshadow-scene"
-VERSION = 1
-AREA_SHAPES = ("SQUARE", "RECTANGLE", "DISK", "ELLIPSE")
+VERSION = 2
+#: the versions this reader accepts (1: no area-light tangent or spread; they take defaults)
+READ_VERSIONS = (1, 2)
 #: the budget of one scene: more is refused at once (the cost of evaluate grows with
 #: primitives x lights x points; Blender's export stops at 20000 primitives)
 MAX_PRIMITIVES = 100_000
 MAX_LIGHTS = 1_000
-
-
-class SceneError(ValueError):
-    """An invalid scene: ``path`` is the JSON path (or the file name), ``str()`` is one line."""
-
-    def __init__(self, path: str, message: str):
-        self.path = path or "scene"
-        self.message = message
-        super().__init__(f"{self.path}: {message}")
-
-
-def _show(value) -> str:
-    """A short JSON-like rendering of an offending value for messages."""
-    try:
-        text = json.dumps(value, allow_nan=True)
-    except (TypeError, ValueError):
-        text = repr(value)
-    return text if len(text) <= 60 else text[:57] + "..."
-
-
-def _fail(path: str, what: str, value) -> SceneError:
-    return SceneError(path, f"{what}, got {_show(value)}")
-
-
-def _join(path: str, key) -> str:
-    if isinstance(key, int):
-        return f"{path}[{key}]"
-    return f"{path}.{key}" if path else str(key)
-
-
-# ---- value readers: (value, path) -> converted value, or raise SceneError ----------------------
-
-def _number(value, path: str) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise _fail(path, "must be a number", value)
-    try:
-        out = float(value)
-    except OverflowError:  # an integer beyond float64
-        raise _fail(path, f"must be within +-{MAX_MAGNITUDE:g}", value) from None
-    if not math.isfinite(out):
-        raise _fail(path, "must be finite", value)
-    if abs(out) > MAX_MAGNITUDE:
-        raise _fail(path, f"must be within +-{MAX_MAGNITUDE:g}", value)
-    return out
-
-
-def _positive(value, path: str) -> float:
-    if isinstance(value, float) and math.isnan(value):
-        raise _fail(path, "must be > 0", value)
-    out = _number(value, path)
-    if out <= 0.0:
-        raise _fail(path, "must be > 0", value)
-    return out
-
-
-def _non_negative(value, path: str) -> float:
-    if isinstance(value, float) and math.isnan(value):
-        raise _fail(path, "must be >= 0", value)
-    out = _number(value, path)
-    if out < 0.0:
-        raise _fail(path, "must be >= 0", value)
-    return out
-
-
-def _angle(value, path: str) -> float:
-    out = _non_negative(value, path)
-    if out > math.pi:
-        raise _fail(path, "must be <= pi (radians)", value)
-    return out
-
-
-def _cone_angle(value, path: str) -> float:
-    out = _positive(value, path)
-    if out > math.pi:
-        raise _fail(path, "must be <= pi (radians)", value)
-    return out
-
-
-def _list(value, path: str, length: int | None = None) -> list:
-    if not isinstance(value, list):
-        raise _fail(path, "must be a list", value)
-    if length is not None and len(value) != length:
-        raise _fail(path, f"must have {length} items, has {len(value)}", value)
-    return value
-
-
-def _vec3(value, path: str) -> np.ndarray:
-    items = _list(value, path, 3)
-    return np.array([_number(v, _join(path, i)) for i, v in enumerate(items)], dtype=np.float64)
-
-
-def _direction(value, path: str) -> np.ndarray:
-    vec = _vec3(value, path)
-    norm = float(np.sqrt(np.sum(vec * vec)))
-    if not (norm > 0.0 and math.isfinite(norm)):
-        raise _fail(path, "must be a non-zero vector", value)
-    # a vector that is already unit (to rounding) is kept bit for bit, so files round-trip
-    return vec if abs(norm - 1.0) <= 1e-15 else vec / norm
-
-
-def _string(value, path: str) -> str:
-    if not isinstance(value, str):
-        raise _fail(path, "must be a string", value)
-    return value
-
-
-def _choice(choices):
-    def read(value, path: str) -> str:
-        if not isinstance(value, str) or value not in choices:
-            raise _fail(path, f"must be one of {', '.join(choices)}", value)
-        return value
-
-    return read
-
-
-def _shape(value, path: str) -> str:
-    if isinstance(value, str) and value.upper() in AREA_SHAPES:
-        return value.upper()
-    raise _fail(path, f"must be one of {', '.join(AREA_SHAPES)}", value)
-
-
-def _object(value, path: str) -> dict:
-    if not isinstance(value, dict):
-        raise _fail(path, "must be an object", value)
-    return value
-
-
-def _field(obj: dict, key: str, path: str, reader, default=...):
-    """Read ``obj[key]`` with ``reader``; a missing key is an error unless a default is given."""
-    if key not in obj:
-        if default is ...:
-            raise SceneError(_join(path, key), "missing")
-        return default
-    return reader(obj[key], _join(path, key))
 
 
 # ---- lights -------------------------------------------------------------------------------------
@@ -191,18 +81,62 @@ _LIGHT_FIELDS = {
              ("direction", _direction, ...), ("spot_size", _cone_angle, ...)),
     "area": (("position", _vec3, ...), ("direction", _direction, ...),
              ("shape", _shape, "SQUARE"), ("size", _non_negative, ...),
-             ("size_y", _non_negative, None)),
+             ("size_y", _non_negative, None), ("tangent", _vec3, None),
+             ("spread", _positive, math.pi)),
 }
+#: the smallest tangent, relative to its length, left after removing its part along direction
+TANGENT_MIN = 1e-6
+#: a spread within this of pi (radians) is pi: Blender stores 180 degrees as float32
+SPREAD_TOL = 1e-6
 
 
-def _light(obj, path: str, index: int) -> Light:
+def _tangent(values: dict, path: str, raw) -> np.ndarray:
+    """An area light's tangent made unit and perpendicular to its direction (Gram-Schmidt);
+    the default ``vectors.perpendicular_basis(direction)[0]`` where none is given."""
+    d = values["direction"]
+    t = values["tangent"]
+    if t is None:
+        return perpendicular_basis(d)[0]
+    norm = float(np.sqrt(np.sum(t * t)))
+    along = float(np.dot(t, d))
+    if abs(norm - 1.0) <= 1e-15 and abs(along) <= 1e-15:
+        return t          # already unit and perpendicular (to rounding): kept bit for bit
+    perp = t - along * d
+    left = float(np.sqrt(np.sum(perp * perp)))
+    if not (norm > 0.0 and left > TANGENT_MIN * norm):
+        raise _fail(_join(path, "tangent"), "must be a non-zero vector not parallel to "
+                                            "direction", raw)
+    return perp / left
+
+
+def _spread(values: dict, path: str, name: str, raw) -> float:
+    """pi (a Lambertian emitter), the only spread the engine models (within SPREAD_TOL, read
+    as pi); more than pi is refused, and so is less, naming the light."""
+    spread = values["spread"]
+    if spread > math.pi + SPREAD_TOL:
+        raise _fail(_join(path, "spread"), "must be <= pi (radians)", raw)
+    if spread < math.pi - SPREAD_TOL:
+        raise _fail(_join(path, "spread"), f"light {name!r}: a spread below pi (180 degrees) "
+                                           "is not modelled by the engine; use pi", raw)
+    return math.pi
+
+
+#: keys a light reads only from files of version 2 on (version 1 ignores them, as extra keys)
+_SINCE_V2 = ("tangent", "spread")
+
+
+def _light(obj, path: str, index: int, version: int = VERSION) -> Light:
     obj = _object(obj, path)
     kind = _field(obj, "type", path, _choice(LIGHT_TYPES))
     name = _field(obj, "name", path, _string, f"Light.{index:03d}")
-    values = {key: _field(obj, key, path, reader, default)
+    values = {key: _field(obj if version >= 2 or key not in _SINCE_V2 else {}, key, path,
+                          reader, default)
               for key, reader, default in _LIGHT_FIELDS[kind]}
-    if kind == "area" and values["size_y"] is None:
-        values["size_y"] = values["size"]
+    if kind == "area":
+        if values["size_y"] is None:
+            values["size_y"] = values["size"]
+        values["tangent"] = _tangent(values, path, obj.get("tangent"))
+        values["spread"] = _spread(values, path, name, obj.get("spread"))
     energy = _field(obj, "energy", path, _non_negative, 1.0)
     return Light(name=name, type=kind, energy=energy, **values)
 
@@ -296,8 +230,8 @@ def parse_scene(obj) -> Scene:
     if fmt != FORMAT:
         raise _fail("format", f'must be "{FORMAT}"', fmt)
     version = _field(obj, "version", "", lambda v, p: v)
-    if isinstance(version, bool) or version != VERSION:
-        raise _fail("version", f"must be {VERSION} (the only version this engine reads)", version)
+    if isinstance(version, bool) or version not in READ_VERSIONS:
+        raise _fail("version", "must be 1 or 2 (the versions this engine reads)", version)
     groups = _field(obj, "groups", "", _groups, {})
     lights = _list(_field(obj, "lights", "", lambda v, p: v), "lights")
     prims = _list(_field(obj, "primitives", "", lambda v, p: v), "primitives")
@@ -307,7 +241,8 @@ def parse_scene(obj) -> Scene:
             raise SceneError(key, f"has {len(items)} items, more than the limit of {limit} "
                                   "(docs/scene_format.md)")
     combine = _field(obj, "combine", "", _choice(COMBINES), "max")
-    lights = tuple(_light(item, f"lights[{i}]", i) for i, item in enumerate(lights))
+    lights = tuple(_light(item, f"lights[{i}]", i, int(version))
+                   for i, item in enumerate(lights))
     primitives = read_primitives(prims, groups)
     if primitives is None:  # something is wrong (or unusual): the item reader names it
         primitives = tuple(_primitive(item, f"primitives[{i}]", groups)
@@ -394,6 +329,8 @@ def _light_dict(light: Light) -> dict:
     out = {"name": light.name, "type": light.type}
     for key, _reader, _default in _LIGHT_FIELDS[light.type]:
         value = getattr(light, key)
+        if value is None:       # an area light made in code without a tangent: the default
+            continue
         out[key] = _floats(value) if isinstance(value, np.ndarray) else value
     out["energy"] = float(light.energy)
     return out

@@ -31,7 +31,10 @@ class Light:
     sphere/spot: ``position`` and ``radius`` (0 = hard point light). spot adds ``direction``
     (unit, the way the cone points) and ``spot_size`` (full cone angle). sun: ``direction``
     (unit, travel) and ``angle`` (full angular diameter, 0 = hard). area: ``position``,
-    ``direction`` (unit, the way it emits), ``shape`` and ``size``/``size_y``.
+    ``direction`` (unit, the way it emits), ``shape`` and ``size``/``size_y``, ``tangent``
+    (unit, perpendicular to ``direction``: the emitter's local +X axis, along ``size``; None
+    means ``vectors.perpendicular_basis(direction)[0]``) and ``spread`` (radians; pi, the only
+    value the engine models: a Lambertian emitter).
     ``energy`` is informational (0 lets the planner skip the light).
     """
 
@@ -45,6 +48,8 @@ class Light:
     shape: str = "SQUARE"
     size: float = 0.0
     size_y: float = 0.0
+    tangent: np.ndarray | None = None
+    spread: float = np.pi
     energy: float = 1.0
 
 
@@ -82,4 +87,4 @@ class Scene:
     primitives: tuple[Primitive, ...]
     groups: dict[str, Group] = field(default_factory=dict)
     combine: str = "max"
-    version: int = 1
+    version: int = 2

@@ -5,6 +5,15 @@
 gives the same for a whole set at once. An optional ``umbra_fn(prim, light, t, rho, *,
 falloff)`` lets the planner skip tiles: (T,) bool, True only where ``density_fn`` gives exactly 1
 at every point of the ball (t[i] (3,), rho[i]) (None: it cannot tell; False is always safe).
+
+Normals. A model with ``takes_normals`` also takes ``normals=`` (n, 3) float64 world-space unit
+normals of the receivers (pointing out of the receiver's visible side) in ``density_fn`` and
+``joint_fn``; it then gives the irradiance fraction 1 - E_occluded / E_unoccluded of a
+Lambertian receiver (only the part of the light above the receiver's horizon counts). Rows of
+zero length mark receivers without a usable normal: ``Model.density`` hands those rows to the
+model without normals (the solid-angle fraction), so ``density_fn`` only ever sees unit
+normals. Models without ``takes_normals`` (the paper's family) ignore normals: ``Model.density``
+never passes them on. ``quantity(with_normals)`` names what a model computes, for manifests.
 """
 
 from __future__ import annotations
@@ -23,23 +32,57 @@ class Model:
     ``joint_fn(prims, light, x, *, samples, blend)`` do the work; ``description`` is one line
     for command-line help. ``blend_falloff``: evaluate inside "sum"/"smooth" blend groups with
     ``falloff=True`` (the paper's section-5 remedy); False where that measured worse.
-    ``umbra_fn``: the optional umbra test of the module docstring.
+    ``umbra_fn``: the optional umbra test of the module docstring. ``takes_normals``: the
+    model weighs the light by the receiver's cosine when given normals; ``quantity`` and
+    ``normals_quantity``: what it computes without and with normals (short phrases).
     """
 
     def __init__(self, name: str, density_fn: DensityFn, *, joint: bool = False,
                  joint_fn: DensityFn | None = None, description: str = "",
-                 blend_falloff: bool = True, umbra_fn: Callable | None = None):
+                 blend_falloff: bool = True, umbra_fn: Callable | None = None,
+                 takes_normals: bool = False, quantity: str = "solid-angle fraction",
+                 normals_quantity: str | None = None):
         self.name = name
         self.joint = bool(joint)
         self.blend_falloff = bool(blend_falloff)
         self.description = description
+        self.takes_normals = bool(takes_normals)
+        self._quantity = quantity
+        self._normals_quantity = normals_quantity or (
+            "irradiance fraction" if takes_normals else f"{quantity} (normals ignored)")
         self._density_fn = density_fn
         self._joint_fn = joint_fn
         self._umbra_fn = umbra_fn
 
-    def density(self, prim, light, x, *, samples: int = 64, falloff: bool = False) -> np.ndarray:
-        """(N,) shadow density of one primitive under one ModelLight at points x (N, 3)."""
-        return self._density_fn(prim, light, x, samples=samples, falloff=falloff)
+    def quantity(self, with_normals: bool) -> str:
+        """What the densities are, with or without receiver normals (e.g. "irradiance
+        fraction", "solid-angle fraction"): one short phrase for the bake's manifest."""
+        return self._normals_quantity if with_normals else self._quantity
+
+    def _split(self, fn, x, normals, **kwargs) -> np.ndarray:
+        """``fn`` on the rows with a unit normal (given ``normals=``) and on the rows of zero
+        normal without (the solid-angle fraction); one call when all rows are alike."""
+        if normals is None or not self.takes_normals:
+            return fn(x=x, **kwargs)
+        normals = np.asarray(normals, dtype=np.float64).reshape(-1, 3)
+        has = np.any(normals != 0.0, axis=1)
+        if np.all(has):
+            return fn(x=x, normals=normals, **kwargs)
+        if not np.any(has):
+            return fn(x=x, **kwargs)
+        x = np.asarray(x)
+        out = np.zeros(len(x))
+        out[~has] = fn(x=x[~has], **kwargs)
+        out[has] = fn(x=x[has], normals=normals[has], **kwargs)
+        return out
+
+    def density(self, prim, light, x, *, samples: int = 64, falloff: bool = False,
+                normals=None) -> np.ndarray:
+        """(N,) shadow density of one primitive under one ModelLight at points x (N, 3);
+        ``normals`` (N, 3) unit or zero rows (module docstring), or None."""
+        def fn(x, **kw):
+            return self._density_fn(prim, light, x, samples=samples, falloff=falloff, **kw)
+        return self._split(fn, x, normals)
 
     def umbra(self, prim, light, t, rho, *, falloff: bool = False) -> np.ndarray | None:
         """(T,) bool: the balls (t (T, 3), rho (T,)) where the density is exactly 1 at every
@@ -49,11 +92,14 @@ class Model:
         return self._umbra_fn(prim, light, t, rho, falloff=falloff)
 
     def joint_density(self, prims: Sequence, light, x, *, samples: int = 64,
-                      blend: str | None = None) -> np.ndarray:
+                      blend: str | None = None, normals=None) -> np.ndarray:
         """(N,) density of a whole set of primitives at once (joint models only)."""
         if not self.joint or self._joint_fn is None:
             raise TypeError(f"model {self.name!r} has no joint_density")
-        return self._joint_fn(prims, light, x, samples=samples, blend=blend)
+
+        def fn(x, **kw):
+            return self._joint_fn(prims, light, x, samples=samples, blend=blend, **kw)
+        return self._split(fn, x, normals)
 
     def __repr__(self) -> str:
         return f"Model({self.name!r}, joint={self.joint})"

@@ -11,6 +11,11 @@ rays from x are blocked before they reach the light:
   area, weighted by cos(emitter angle) / distance^2 (the solid angle each point stands for);
   the emitter emits to its ``emitter_normal`` side only (no light behind it: 0).
 
+With receiver normals n (``normals=``), each sample's weight is also multiplied by
+max(0, n . dir) and the weights renormalised: the cosine-weighted (irradiance) fraction
+1 - E_occluded / E_unoccluded of a Lambertian receiver, the light below the horizon left out
+(all of it below: 0). Without normals: the solid-angle fraction.
+
 Samples: a stratified, jittered sqrt(N) x sqrt(N) grid (n = max(1, round(sqrt(samples))), so
 n^2 samples) mapped to the light by an area-preserving map; the jitter comes from a fixed seed
 (``SEED``), the same pattern for every point, so results are deterministic and chunk-independent.
@@ -184,9 +189,21 @@ def _out_of_union(prims, light, xs):
     return xs
 
 
-def _union_chunk(prims, light, xs, u):
+def cosine_weights(w, dirs, normals):
+    """The samples' weights (n, S) times max(0, n . dir), renormalised per point to sum 1 (the
+    cosine-weighted fraction of a Lambertian receiver); rows with nothing above the horizon get
+    0 weights. ``normals`` None: ``w`` unchanged."""
+    if normals is None:
+        return w
+    cw = w * np.maximum(vec.dot(dirs, np.asarray(normals)[:, None, :]), 0.0)
+    tot = cw.sum(axis=1, keepdims=True)
+    return np.where(tot > 0, cw / np.where(tot > 0, tot, 1.0), 0.0)
+
+
+def _union_chunk(prims, light, xs, u, normals=None):
     xs = _out_of_union(prims, light, xs)
     dirs, tl, w = light_samples(light, xs, u)
+    w = cosine_weights(w, dirs, normals)
     blocked = np.zeros(dirs.shape[:2], dtype=bool)
     inside = np.zeros(len(xs), dtype=bool)
     for prim in prims:
@@ -225,13 +242,14 @@ def _blend_field(prims, blend, y):
     return compose.fold(blend, [field(p, y) for p in prims])
 
 
-def _blend_chunk(prims, light, xs, u, blend):
+def _blend_chunk(prims, light, xs, u, blend, normals=None):
     scale = max(float(np.max(p.falloff_radii)) for p in prims)
     if scale > 0:  # receivers inside the blended surface are read on it (models/surface.py)
         o = np.asarray(prims[0].points, dtype=np.float64).reshape(-1, 3)[0]
         xs = o + to_surface(lambda y: ISO - _blend_field(prims, blend, y + o), xs - o, scale,
                             _toward_light(light, xs))
     dirs, tl, w = light_samples(light, xs, u)
+    w = cosine_weights(w, dirs, normals)
     lo = np.full(dirs.shape[:2], np.inf)
     hi = np.full(dirs.shape[:2], -np.inf)
     for prim in prims:
@@ -278,8 +296,10 @@ def _blend_chunk(prims, light, xs, u, blend):
 
 # ---- the Model -------------------------------------------------------------------------------
 
-def joint_density(prims, light, x, *, samples: int = 256, blend: str | None = None):
-    """(N,) density of the set ``prims`` at x (module docstring for ``blend``)."""
+def joint_density(prims, light, x, *, samples: int = 256, blend: str | None = None,
+                  normals=None):
+    """(N,) density of the set ``prims`` at x (module docstring for ``blend``); with ``normals``
+    (N, 3) unit, the cosine-weighted fraction (module docstring)."""
     x = vec.as_points(x)
     prims = list(prims)
     out = np.zeros(len(x))
@@ -289,19 +309,22 @@ def joint_density(prims, light, x, *, samples: int = 256, blend: str | None = No
     march = blend in ("sum", "smooth")
     per_point = len(u) * (MARCH_STEPS * len(prims) if march else 4)
     for sl in _chunks(len(x), per_point):
+        ns = None if normals is None else np.asarray(normals, dtype=np.float64)[sl]
         if march:
-            out[sl] = _blend_chunk(prims, light, x[sl], u, blend)
+            out[sl] = _blend_chunk(prims, light, x[sl], u, blend, ns)
         else:
-            out[sl] = _union_chunk(prims, light, x[sl], u)
+            out[sl] = _union_chunk(prims, light, x[sl], u, ns)
     return np.clip(np.nan_to_num(out, nan=0.0), 0.0, 1.0)
 
 
-def density(prim, light, x, *, samples: int = 256, falloff: bool = False) -> np.ndarray:
+def density(prim, light, x, *, samples: int = 256, falloff: bool = False,
+            normals=None) -> np.ndarray:
     """Model.density_fn of ``reference``: one primitive's exact shape (``falloff=True``: the
     primitive's own soft-object isosurface, which is its shape when R = 2 x radius)."""
-    return joint_density([prim], light, x, samples=samples, blend="sum" if falloff else None)
+    return joint_density([prim], light, x, samples=samples, blend="sum" if falloff else None,
+                         normals=normals)
 
 
-MODEL = Model("reference", density, joint=True, joint_fn=joint_density,
+MODEL = Model("reference", density, joint=True, joint_fn=joint_density, takes_normals=True,
               description="numerical integration over the light with exact ray tests "
                           "(--samples N)")

@@ -81,3 +81,19 @@ def scattered_points(n: int = 400, seed: int = 0) -> np.ndarray:
     pts = rng.uniform([-8, -8, -1], [8, 8, 6], size=(n, 3))
     pts[0] = [np.inf, 0, 0]
     return pts
+
+
+def random_normals(shape, seed: int = 0) -> np.ndarray:
+    """Receiver normals of ``shape`` (..., 3): mostly the floor's +z tilted at random, some
+    facing away (-z), some unusable (zero, NaN, inf) and some not of unit length."""
+    rng = np.random.default_rng(seed + 7919)
+    n = rng.normal(size=shape) * 0.6
+    n[..., 2] += 1.0
+    flat = n.reshape(-1, 3)
+    pick = rng.choice(len(flat), size=min(len(flat), 12), replace=False)
+    kinds = ([0.0, 0.0, 0.0], [np.nan, 0.0, 1.0], [0.0, np.inf, 1.0], [0.0, 0.0, -1.0],
+             [0.0, 0.0, 1e-200], [1e30, 0.0, 1e30])
+    for i, row in enumerate(pick):
+        flat[row] = kinds[i % len(kinds)]
+    flat *= rng.uniform(0.5, 3.0, size=(len(flat), 1))
+    return flat.reshape(shape)

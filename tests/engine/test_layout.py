@@ -255,7 +255,8 @@ def test_manifest_names_the_extension():
 LAYOUT = {
     "softshadow_addon": {"__init__", "__main__", "accumulate", "accuracy", "atomic", "bench",
                          "compose", "evaluate", "lights", "planned", "planner", "points_io",
-                         "primitive_columns", "scene", "stages", "tiling", "types", "vectors"},
+                         "primitive_columns", "scene", "scene_values", "stages", "tiling", "types",
+                         "vectors"},
     "softshadow_addon/models": {"__init__", "caps", "common", "contract", "exact_tangent",
                                 "hull", "paper", "physical", "reference", "smooth",
                                 "soft_objects", "surface", "umbra"},

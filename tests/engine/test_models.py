@@ -370,28 +370,38 @@ def test_rotated_rectangular_area_light_mapping_follows_its_rotation():
     assert np.max(np.abs(f1 - f0)) > 0.05
 
 
-def test_area_light_rotation_about_its_normal_is_not_carried():
-    """The scene format has no rotation about the normal (docs/scene_format.md): the Light has
-    no such field, the emitter's in-plane axes are ``vectors.perpendicular_basis(normal)``, and
-    the equal-area sphere the analytic models see is round, so turning the rectangle by 90
-    degrees about its normal (size and size_y swapped) changes nothing for them."""
+def test_area_light_rotation_about_its_normal_is_carried_by_its_tangent():
+    """Scene format 2 carries the rotation about the normal (``Light.tangent``, the emitter's
+    +X axis): without one the in-plane axes are ``vectors.perpendicular_basis(normal)`` (as in
+    version 1); a rectangle turned by 90 degrees through its tangent is the same emitter as the
+    one with size and size_y swapped, for ``reference`` sampling it; the paper's models see the
+    round equal-area sphere, so for them the rotation changes nothing."""
     from dataclasses import fields
 
     assert {f.name for f in fields(Light)} == {"name", "type", "position", "radius",
                                                "direction", "angle", "spot_size", "shape",
-                                               "size", "size_y", "energy"}
+                                               "size", "size_y", "tangent", "spread", "energy"}
     n = np.array([0.2, -0.3, -1.0]) / np.linalg.norm([0.2, -0.3, -1.0])
-    wide = model_light(Light("A", "area", position=np.array([0, 0, 8.0]), direction=n,
-                             shape="RECTANGLE", size=3.0, size_y=1.0))
-    tall = model_light(Light("A", "area", position=np.array([0, 0, 8.0]), direction=n,
-                             shape="RECTANGLE", size=1.0, size_y=3.0))
-    np.testing.assert_allclose(wide.emitter_axes, np.stack(vec.perpendicular_basis(n)))
-    assert wide.radius == tall.radius
+    u, v = vec.perpendicular_basis(n)
+    pos = np.array([0, 0, 8.0])
+    wide = model_light(Light("A", "area", position=pos, direction=n, shape="RECTANGLE",
+                             size=3.0, size_y=1.0))
+    tall = model_light(Light("A", "area", position=pos, direction=n, shape="RECTANGLE",
+                             size=1.0, size_y=3.0))
+    turned = model_light(Light("A", "area", position=pos, direction=n, shape="RECTANGLE",
+                               size=3.0, size_y=1.0, tangent=v))
+    np.testing.assert_allclose(wide.emitter_axes, np.stack([u, v]))
+    assert wide.radius == tall.radius == turned.radius
     ball = prim("segment", [[-1, 0, 4], [1, 0.5, 4]], [0.4, 0.3])
     x = np.stack([np.linspace(-3, 3, 25), np.linspace(-1, 1, 25), np.zeros(25)], axis=1)
-    for name in ("paper", "exact_tangent", "smooth", "physical"):
+    ref = MODELS["reference"]
+    f_turned, f_tall, f_wide = (ref.density(ball, m, x, samples=4096)
+                                for m in (turned, tall, wide))
+    np.testing.assert_allclose(f_turned, f_tall, atol=0.01)   # two sample patterns, one emitter
+    assert np.abs(f_turned - f_wide).max() > 0.1
+    for name in ("paper", "exact_tangent", "smooth"):
         np.testing.assert_array_equal(MODELS[name].density(ball, wide, x),
-                                      MODELS[name].density(ball, tall, x))
+                                      MODELS[name].density(ball, turned, x))
 
 
 @pytest.mark.parametrize("shape, size, size_y, radius", [

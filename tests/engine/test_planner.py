@@ -7,7 +7,7 @@ from softshadow_addon import evaluate_detailed, parse_scene
 from softshadow_addon.models import MODELS
 from softshadow_addon.planner import LightBound, may_shadow, point_keep
 from softshadow_addon.tiling import image_order, morton_order
-from tests.engine.scenes_random import floor_image, random_scene, scattered_points
+from tests.engine.scenes_random import floor_image, random_normals, random_scene, scattered_points
 
 ANALYTIC = sorted(name for name, m in MODELS.items() if not m.joint)
 JOINT = sorted(name for name, m in MODELS.items() if m.joint)
@@ -28,6 +28,26 @@ def test_plan_equals_naive_on_random_scenes(model, seed):
         np.testing.assert_allclose(a.densities, b.densities, rtol=0, atol=1e-6)
         assert a.stats["evaluations"] <= b.stats["evaluations"]
         assert np.isfinite(a.densities).all()
+
+
+@pytest.mark.parametrize("model", ANALYTIC + JOINT)
+@pytest.mark.parametrize("seed", range(8))
+def test_plan_equals_naive_with_normals(model, seed):
+    """With receiver normals (some unusable, some facing away) planned still equals naive, and
+    chunks of any size pick the same rows of normals as of points."""
+    scene = parse_scene(random_scene(seed))
+    for points in (floor_image(seed=seed), scattered_points(seed=seed)):
+        normals = random_normals(points.shape, seed)
+        a = evaluate_detailed(scene, points, model=model, samples=_samples(model), chunk=300,
+                              normals=normals)
+        b = evaluate_detailed(scene, points, model=model, samples=_samples(model), plan=False,
+                              chunk=300, normals=normals)
+        c = evaluate_detailed(scene, points, model=model, samples=_samples(model), chunk=77,
+                              normals=normals)
+        np.testing.assert_allclose(a.densities, b.densities, rtol=0, atol=1e-6)
+        np.testing.assert_allclose(a.densities, c.densities, rtol=0, atol=1e-12)
+        assert np.isfinite(a.densities).all()
+        assert a.densities.min() >= 0.0 and a.densities.max() <= 1.0
 
 
 def _scene(lights, prims, **extra):

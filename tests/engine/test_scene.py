@@ -91,8 +91,8 @@ CASES = [
     (("groups", "blob"), 1, "groups.blob: must be an object, got 1"),
     (("format",), "other", 'format: must be "softshadow-scene", got "other"'),
     (("format",), ..., "format: missing"),
-    (("version",), 2, "version: must be 1 (the only version this engine reads), got 2"),
-    (("version",), True, "version: must be 1 (the only version this engine reads), got true"),
+    (("version",), 3, "version: must be 1 or 2 (the versions this engine reads), got 3"),
+    (("version",), True, "version: must be 1 or 2 (the versions this engine reads), got true"),
     (("combine",), "min", 'combine: must be one of max, multiply, got "min"'),
 ]
 
