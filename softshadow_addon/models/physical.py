@@ -47,10 +47,12 @@ from __future__ import annotations
 import numpy as np
 
 from .. import vectors as vec
+from ..lights import above_horizon
 from ..vectors import cross, dot, length, length_of
 from .caps import cap_fraction, edge_fraction, one_minus_cos
 from .contract import Model
 from .hull import capsule_min, point_phi, triangle_line_candidates
+from .irradiance import cap, cosine_fraction, light_above
 from .soft_objects import wyvill
 from .surface import surface_normals
 from .umbra import physical_sphere_umbra
@@ -63,6 +65,9 @@ FALLOFF_NODES = 4
 #: 2e6 points); hulls work on CHUNK x QUAD_POINTS arrays, so use smaller chunks there
 CHUNK = 16384
 HULL_CHUNK = 1024
+#: sin of a light's angular radius below which, wholly above the horizon, the solid-angle
+#: fraction stands for the cosine-weighted one (they differ by O(a) < 1e-5 there)
+TINY_LIGHT = 1e-5
 _GOLDEN = np.pi * (3.0 - np.sqrt(5.0))
 
 
@@ -102,15 +107,33 @@ def depth_weight(sx, rs, ball_c, ball_r):
     return np.maximum(g1, g2)
 
 
-def sphere_density(center, r, light, x):
-    """Exact occluded solid-angle fraction (N,) of a ball (centre (3,), radius r > 0) at x.
+def sphere_density(center, r, light, x, normals=None):
+    """Exact occluded solid-angle fraction (N,) of a ball (centre (3,), radius r > 0) at x; with
+    unit ``normals`` (N, 3), the exact cosine-weighted fraction (module docstring).
 
     Written on coordinate columns (no (N, 3) reductions): this is the default model's hot path.
     """
-    return _sphere_density(center, r, light, x)[0]
+    return _sphere_density(center, r, light, x, normals)[0]
 
 
-def _sphere_density(center, r, light, x):
+def _cosine_partial(f, light_axis, ka, omc_a, occ_axis, kb, omc_b, normals):
+    """``f`` (N,), the cap-cap fraction, with its partial values (0 < f < 1) replaced by the
+    exact cosine-weighted fraction (irradiance.cosine_fraction: light, horizon, occluder caps).
+    0 and 1 stay as they are (no overlap; the light wholly hidden, horizon or not), and so does
+    a light below TINY_LIGHT radians wholly above the horizon (there the two fractions differ
+    by O(a) and the boundary integral would cancel digits)."""
+    part = (f > 0.0) & (f < 1.0)
+    small = (ka < TINY_LIGHT) & light_above(normals, light_axis, ka)
+    sel = np.flatnonzero(part & ~small)
+    if sel.size == 0:
+        return f
+    out = f.copy()
+    light = cap(light_axis[sel], ka[sel], omc_a[sel])
+    out[sel] = cosine_fraction(normals[sel], light, [cap(occ_axis[sel], kb[sel], omc_b[sel])])
+    return out
+
+
+def _sphere_density(center, r, light, x, normals=None):
     """(sphere_density, |center - x|) (both (N,)): the distance tells the caller who is inside."""
     cx, cy, cz = (float(v) for v in np.asarray(center, dtype=np.float64).reshape(3))
     vx, vy, vz = cx - x[:, 0], cy - x[:, 1], cz - x[:, 2]      # occluder centre - x
@@ -130,7 +153,18 @@ def _sphere_density(center, r, light, x):
     crx, cry, crz = vy * az - vz * ay, vz * ax - vx * az, vx * ay - vy * ax
     c = np.arctan2(length_of(crx, cry, crz), vx * ax + vy * ay + vz * az)
     kb = np.minimum(r / np.where(lp > 0, lp, 1.0), 1.0)
-    f = cap_fraction(a, np.arcsin(kb), c, omc_a, one_minus_cos(kb))
+    omc_b = one_minus_cos(kb)
+    f = cap_fraction(a, np.arcsin(kb), c, omc_a, omc_b)
+    if normals is not None:
+        n = len(x)
+        if light.kind == "sun":
+            l_axis = np.broadcast_to([ax, ay, az], (n, 3))
+            ka = np.full(n, np.sin(a))
+            omc_a = np.full(n, omc_a)
+        else:
+            l_axis = np.stack([ax, ay, az], axis=1) / np.where(ls > 0, ls, 1.0)[:, None]
+        o_axis = np.stack([vx, vy, vz], axis=1) / np.where(lp > 0, lp, 1.0)[:, None]
+        f = _cosine_partial(f, l_axis, ka, omc_a, o_axis, kb, omc_b, normals)
     if light.kind != "sun":
         g1 = np.clip(((ls + rs) - (lp - r)) / max(2.0 * (rs + r), 1e-300), 0.0, 1.0)
         dsp = float(length(np.asarray(light.center) - np.asarray(center)))
@@ -217,9 +251,21 @@ def _triangle_cells(crm, r, dirs, hh, sx, rs):
     return np.clip(_edge(near, hh) - _edge(far, hh), 0.0, 1.0) * g
 
 
-def hull_density(kind, c, r, light, x):
+def cell_cosine(e, h):
+    """The mean of max(0, n . w) over a cell disk of angular radius h whose centre has
+    n . dir = e (flat disk, the cosine linear across it): e F(u0) + 2 h / (3 pi) (1 - u0^2)^1.5,
+    u0 = clip(-e / h, -1, 1), F the straight-edge coverage. It is e for e >= h, 0 for e <= -h,
+    smooth in between, so cells the horizon cuts weigh by the part of them above it."""
+    hs = np.maximum(h, 1e-300)
+    u0 = np.clip(-e / hs, -1.0, 1.0)
+    soft = e * edge_fraction(u0) + (2.0 / (3.0 * np.pi)) * hs * (1.0 - u0 * u0) ** 1.5
+    return np.where(h > 0, np.maximum(soft, 0.0), np.maximum(e, 0.0))
+
+
+def hull_density(kind, c, r, light, x, normals=None):
     """Smooth-quadrature density (N,) of a segment (c (2, 3)) or triangle (c (3, 3)) with radii
-    r at x (N, 3) (module docstring)."""
+    r at x (N, 3) (module docstring); with unit ``normals`` (N, 3) each cell weighs by the mean
+    of max(0, n . w) over it (``cell_cosine``; no cell above the horizon: 0)."""
     out = np.empty(len(x))
     for lo in range(0, len(x), HULL_CHUNK):
         xs = x[lo:lo + HULL_CHUNK]
@@ -236,7 +282,12 @@ def hull_density(kind, c, r, light, x):
             cov = _strip(theta, b, hh) * g
         else:
             cov = _triangle_cells(crm, r, dirs, hh, sx, rs)
-        f = cov.mean(axis=1)
+        if normals is None:
+            f = cov.mean(axis=1)
+        else:
+            w = cell_cosine(dot(dirs, normals[lo:lo + HULL_CHUNK, None, :]), hh)
+            tot = w.sum(axis=1)
+            f = np.where(tot > 0, (cov * w).sum(axis=1) / np.where(tot > 0, tot, 1.0), 0.0)
         inside_x = point_phi(kind, cr, r) <= 0
         out[lo:lo + HULL_CHUNK] = np.where(inside_x, 1.0, f)
     return out
@@ -260,67 +311,87 @@ def falloff_nodes(k: int = FALLOFF_NODES) -> np.ndarray:
     return 0.5 * (lo + hi)
 
 
-def _sphere_at_radii(p, r: float, light, x):
+def _sphere_at_radii(p, r: float, light, x, normals=None):
     """``_density_at_radii`` of a sphere, with its inside test read off the distances the
     density computes anyway (|p - x| < r is the sphere's clearance < 0, bit for bit)."""
     f = np.empty(len(x))
     inside = np.empty(len(x), dtype=bool)
     for lo in range(0, len(x), CHUNK):
-        f[lo:lo + CHUNK], lp = _sphere_density(p, r, light, x[lo:lo + CHUNK])
+        f[lo:lo + CHUNK], lp = _sphere_density(p, r, light, x[lo:lo + CHUNK],
+                                               None if normals is None else normals[lo:lo + CHUNK])
         inside[lo:lo + CHUNK] = lp < r
     if np.any(inside):
         sub = x[inside]
         zero = np.zeros((1, 1, 3))
-        _all, normals = surface_normals(lambda y: point_phi("sphere", zero - y[None], [r]),
+        _all, surface = surface_normals(lambda y: point_phi("sphere", zero - y[None], [r]),
                                         sub - p, r)
-        f[inside] = half_space_density(light, sub, normals)
+        f[inside] = half_space_density(light, sub, surface,
+                                       None if normals is None else normals[inside])
     return f
 
 
-def _density_at_radii(prim, r, light, x):
+def _density_at_radii(prim, r, light, x, normals=None):
     pts = np.asarray(prim.points, dtype=np.float64).reshape(-1, 3)
     if prim.type == "sphere":
-        return _sphere_at_radii(pts[0], float(r[0]), light, x)
+        return _sphere_at_radii(pts[0], float(r[0]), light, x, normals)
     # a receiver inside the occluder is read on its surface (models/surface.py): the exact
     # fraction of the light behind the tangent plane there, which is what the density just
     # outside tends to (relative coordinates: nothing rounds far from the origin)
     rel = pts - pts[0]
-    inside, normals = surface_normals(lambda y: point_phi(prim.type, rel[:, None, :] - y[None], r),
+    inside, surface = surface_normals(lambda y: point_phi(prim.type, rel[:, None, :] - y[None], r),
                                       x - pts[0], float(np.max(r)))
-    f = _density_outside(prim, pts, r, light, x)
+    f = _density_outside(prim, pts, r, light, x, normals)
     if np.any(inside):
-        f[inside] = half_space_density(light, x[inside], normals[inside])
+        f[inside] = half_space_density(light, x[inside], surface[inside],
+                                       None if normals is None else normals[inside])
     return f
 
 
-def half_space_density(light, x, normals):
+def half_space_density(light, x, surface, normals=None):
     """Occluded fraction (N,) of the light at x (N, 3) by the half-space behind the plane
-    through x with outward unit normal ``normals``: the cap-cap fraction with a hemisphere."""
+    through x with outward unit normal ``surface``: the cap-cap fraction with a hemisphere;
+    with the receivers' unit ``normals``, the cosine-weighted fraction (the half-space is one
+    more cap of radius pi/2, about -surface)."""
     axis, a, omc_a, _sx, _rs = light_cap(light, x)
-    c = _angle(axis, -normals)
-    return cap_fraction(a, np.full(len(x), 0.5 * np.pi), c, omc_a, np.ones(len(x)))
+    c = _angle(axis, -surface)
+    f = cap_fraction(a, np.full(len(x), 0.5 * np.pi), c, omc_a, np.ones(len(x)))
+    if normals is None or len(x) == 0:
+        return f
+    return _cosine_partial(f, axis, np.sin(a), omc_a, -surface, np.ones(len(x)),
+                           np.ones(len(x)), normals)
 
 
-def _density_outside(prim, pts, r, light, x):
+def _density_outside(prim, pts, r, light, x, normals=None):
     if prim.type == "sphere":
-        return np.concatenate([sphere_density(pts[0], float(r[0]), light, x[lo:lo + CHUNK])
+        return np.concatenate([sphere_density(pts[0], float(r[0]), light, x[lo:lo + CHUNK],
+                                              None if normals is None else normals[lo:lo + CHUNK])
                                for lo in range(0, len(x), CHUNK)])
     if prim.type in ("segment", "triangle"):
-        return hull_density(prim.type, pts, np.asarray(r, dtype=np.float64), light, x)
+        return hull_density(prim.type, pts, np.asarray(r, dtype=np.float64), light, x, normals)
     raise ValueError(f"primitive {prim.name!r}: unknown type {prim.type!r}")
 
 
-def density(prim, light, x, *, samples: int = 0, falloff: bool = False) -> np.ndarray:
-    """Model.density_fn of ``physical`` (``samples`` is unused: the quadrature is fixed)."""
+def density(prim, light, x, *, samples: int = 0, falloff: bool = False,
+            normals=None) -> np.ndarray:
+    """Model.density_fn of ``physical`` (``samples`` is unused: the quadrature is fixed);
+    ``normals`` (N, 3) unit: the irradiance fraction (module docstring)."""
     x = vec.as_points(x)
     if len(x) == 0:
         return np.zeros(0)
+    if normals is not None:
+        normals = vec.as_points(normals)
+        up = above_horizon(light, x, normals)       # nothing above the horizon: E = 0, lit
+        if not np.all(up):
+            out = np.zeros(len(x))
+            if np.any(up):
+                out[up] = density(prim, light, x[up], falloff=falloff, normals=normals[up])
+            return out
     radii = np.asarray(prim.radii, dtype=np.float64).reshape(-1)
     if not falloff:
-        f = _density_at_radii(prim, radii, light, x)
+        f = _density_at_radii(prim, radii, light, x, normals)
     else:
         fr = np.maximum(np.asarray(prim.falloff_radii, dtype=np.float64).reshape(-1), radii)
-        f = np.mean([_density_at_radii(prim, radii + u * (fr - radii), light, x)
+        f = np.mean([_density_at_radii(prim, radii + u * (fr - radii), light, x, normals)
                      for u in falloff_nodes()], axis=0)
     return np.minimum(np.fmax(f, 0.0), 1.0)      # NaN -> 0 (fmax drops it), clipped to [0, 1]
 
@@ -328,5 +399,6 @@ def density(prim, light, x, *, samples: int = 0, falloff: bool = False) -> np.nd
 # blend_falloff=False: inside blend groups the section-5 halo measured 2.5x worse against the
 # marched soft-object isosurface than the primitives' own radii (docs/method.md)
 MODEL = Model("physical", density, blend_falloff=False, umbra_fn=physical_sphere_umbra,
-              description="occluded solid-angle fraction: exact for spheres, smooth quadrature "
-                          "for segments and triangles")
+              takes_normals=True,
+              description="occluded solid-angle fraction (irradiance fraction with normals): "
+                          "exact for spheres, smooth quadrature for segments and triangles")

@@ -257,7 +257,7 @@ LAYOUT = {
                          "compose", "evaluate", "lights", "planned", "planner", "points_io",
                          "primitive_columns", "scene", "scene_values", "stages", "tiling", "types",
                          "vectors"},
-    "softshadow_addon/models": {"__init__", "caps", "common", "contract", "exact_tangent",
+    "softshadow_addon/models": {"__init__", "caps", "common", "contract", "exact_tangent", "irradiance",
                                 "hull", "paper", "physical", "reference", "smooth",
                                 "soft_objects", "surface", "umbra"},
     "operators": {"__init__", "cli", "cli_commands", "compat", "compositor", "files",

@@ -25,12 +25,13 @@ def _floor():
 
 
 def test_which_models_take_normals_and_what_they_compute():
-    assert MODELS["reference"].takes_normals
+    assert sorted(n for n, m in MODELS.items() if m.takes_normals) == ["physical", "reference"]
     for name in PAPER_FAMILY:
         assert not MODELS[name].takes_normals
         assert "normals ignored" in MODELS[name].quantity(True)
-    assert MODELS["reference"].quantity(True) == "irradiance fraction"
-    assert MODELS["reference"].quantity(False) == "solid-angle fraction"
+    for name in ("physical", "reference"):
+        assert MODELS[name].quantity(True) == "irradiance fraction"
+        assert MODELS[name].quantity(False) == "solid-angle fraction"
 
 
 @pytest.mark.parametrize("model", PAPER_FAMILY)
