@@ -227,6 +227,27 @@ def remove_lightgroup(scene, view_layer, name: str) -> None:
         bpy.ops.scene.view_layer_remove_lightgroup()
 
 
+#: The space and side of the Normal render pass, per bake engine (the one place they are named;
+#: ``render.world_normals`` converts). Measured on 4.2.23, 4.5.15 and 5.0.1 with a floor, a tilted
+#: plane and a tilted plane whose faces point away from the camera, seen by a camera not along any
+#: axis (``tests/blender/test_normals.py``): on all three versions and both engines the pass holds
+#: world-space normals of the side the camera sees (a back face's normal comes flipped), and
+#: (0, 0, 0) on the background. Cycles' are unit length and, unlike Position, averaged over the
+#: render samples (a pixel on an edge holds the mean of what it covers); EEVEE's are encoded with
+#: |n| = 0.9996. 'CAMERA' would mean camera-space normals (rotated by the camera's world matrix).
+NORMAL_PASS_SPACE = {
+    (engine, version): "WORLD"
+    for engine in ("CYCLES", "EEVEE") for version in SUPPORTED_VERSIONS
+}
+
+
+def normal_pass_space(engine: str) -> str:
+    """'WORLD' or 'CAMERA': the space of the Normal pass of ``engine`` ('CYCLES' | 'EEVEE') on
+    the running version (see NORMAL_PASS_SPACE); a newer version is taken as 5.0."""
+    known = [v for v in SUPPORTED_VERSIONS if v <= VERSION] or [SUPPORTED_VERSIONS[0]]
+    return NORMAL_PASS_SPACE[(engine, known[-1])]
+
+
 def eevee_samples_attr() -> str:
     """The ``scene.eevee`` attribute holding EEVEE's render samples (same on 4.2 to 5.0)."""
     return "taa_render_samples"

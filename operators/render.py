@@ -31,6 +31,7 @@ from . import compat, files
 POSITION = ("position", "VECTOR", "Position")
 DEPTH = ("depth", "FLOAT", "Depth")
 IMAGE = ("image", "RGBA", "Image")
+NORMAL = ("normal", "VECTOR", "Normal")
 ALPHA = ("alpha", "FLOAT", "Alpha")
 
 
@@ -199,12 +200,41 @@ def render_passes(scene, directory, slots, *, view_layer=None) -> dict[str, Path
     return {name: written_file(directory, name) for name, _k, _s in slots}
 
 
-def enable_passes(view_layer, *, position=False, depth=False) -> None:
-    """Switch on the Position and/or Depth pass of ``view_layer`` (never switches any off)."""
+def enable_passes(view_layer, *, position=False, depth=False, normal=False) -> None:
+    """Switch on the Position, Depth and/or Normal pass of ``view_layer`` (never switches any
+    off)."""
     if position:
         view_layer.use_pass_position = True
     if depth:
         view_layer.use_pass_z = True
+    if normal:
+        view_layer.use_pass_normal = True
+
+
+#: a Normal pass pixel shorter than this is no normal (background holds 0; an edge pixel whose
+#: samples point every way averages to about 0)
+MIN_NORMAL_LENGTH = 1e-3
+
+
+def world_normals(normal_pass: np.ndarray, space: str, camera_obj, mask=None) -> np.ndarray:
+    """Unit world-space normals (H, W, 3) float64 of the side the camera sees, from a Normal
+    pass ((H, W, >=3)) in ``space`` ('WORLD' or 'CAMERA', ``compat.normal_pass_space``).
+
+    Each normal is divided by its length (EEVEE's are 0.9996 long, Cycles' edge pixels are means).
+    Zero where ``mask`` (when given) is False, where the pass is not finite, and where it is
+    shorter than MIN_NORMAL_LENGTH: the engine reads a zero normal as "none" (solid angle)."""
+    n = np.asarray(normal_pass, dtype=np.float64)[..., :3]
+    if space == "CAMERA":
+        n = n @ np.array(camera_obj.matrix_world, dtype=np.float64)[:3, :3].T
+    elif space != "WORLD":
+        raise ValueError(f"normal pass space must be 'WORLD' or 'CAMERA', got {space!r}")
+    with np.errstate(invalid="ignore", over="ignore"):
+        length = np.sqrt(np.sum(n * n, axis=-1))
+        ok = np.isfinite(length) & (length >= MIN_NORMAL_LENGTH)
+        if mask is not None:
+            ok &= np.asarray(mask, dtype=bool)
+        out = np.where(ok[..., None], n / np.where(ok, length, 1.0)[..., None], 0.0)
+    return out
 
 
 def image_from_array(name: str, arr: np.ndarray):

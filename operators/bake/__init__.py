@@ -13,6 +13,9 @@ Per frame F (``####`` = F, 4 digits) the output folder DIR gets
 - ``position_####.exr``: RGB = the world positions the densities were evaluated at (the Position
   pass, or positions rebuilt from Depth for EEVEE; at k x resolution with anti-aliasing k > 1),
   A = 1 where a pixel shows geometry (evaluated) and 0 for background (f_sd = 0 there);
+- ``normal_####.exr`` (when the bake hands normals to the engine): RGB = the unit world normals
+  of the receivers' visible side the densities were evaluated with (same pixels as
+  ``position``), A = 1 where a pixel has one, 0 where the engine took the solid-angle fraction;
 - ``combined_####.exr`` (the render) and ``light_<light>_####.exr`` (that light's contribution);
 - ``bake.json``: see ``manifest`` and docs/bake.md.
 
@@ -30,11 +33,13 @@ from .frame import BakeJob, bake_frame
 from .manifest import (
     MANIFEST_FORMAT,
     MANIFEST_VERSION,
+    READABLE_VERSIONS,
     SourceMismatchError,
     build_manifest,
     check_source,
     done_entries,
     kept_frames,
+    light_density,
     read_manifest,
     source_of,
     write_manifest,
@@ -66,12 +71,14 @@ from .workdir import MANIFEST_NAME, check_output_dir, remove_stale_work, work_ro
 
 __all__ = [
     "ENGINES", "LIGHTGROUP_PREFIX", "MANIFEST_FORMAT", "MANIFEST_NAME", "MANIFEST_VERSION",
-    "MAX_AA", "MAX_POINTS", "MAX_RESOLUTION", "STEPS_PER_FRAME", "BakeCancelled",
+    "MAX_AA", "MAX_POINTS", "MAX_RESOLUTION", "READABLE_VERSIONS", "STEPS_PER_FRAME",
+    "BakeCancelled",
     "BakeInputError", "BakeJob", "MissingInputError", "SOFTSHADOW_OT_bake",
     "SourceMismatchError", "bake_frame", "bake_scene", "bake_steps", "build_manifest",
     "check_missing", "check_output_dir", "check_scene", "check_source", "classes",
     "done_entries", "drive",
-    "has_emission", "kept_frames", "minus_emission", "read_manifest", "remove_stale_work",
+    "has_emission", "kept_frames", "light_density", "minus_emission", "read_manifest",
+    "remove_stale_work",
     "resolve_options", "safe_name", "scene_state", "source_of", "state_signature",
     "unique_names",
     "work_root", "write_manifest",

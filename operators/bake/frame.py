@@ -19,7 +19,7 @@ import numpy as np
 
 from .. import compositor, export, files, render
 from . import passes
-from .options import BakeInputError, unique_names
+from .options import BakeInputError, engine_model, unique_names
 
 
 @dataclass(frozen=True)
@@ -59,26 +59,34 @@ def _light_objects(scene, desc):
     return objs
 
 
-def _evaluate(desc, points, model, samples):
-    """(L, N) densities and the engine's report for world points (N, 3)."""
+def _evaluate(desc, points, normals, model, samples):
+    """(L, N) densities and the engine's report for world points (N, 3) and their normals
+    ((N, 3), or None: the solid-angle fraction)."""
     from ... import softshadow_addon as engine
 
+    extra = {} if normals is None else {"normals": normals}
     result = engine.evaluate_detailed(engine.parse_scene(desc), points, model=model,
-                                      samples=samples)
+                                      samples=samples, **extra)
     return np.asarray(result.densities), dict(result.stats)
 
 
-def _densities(desc, options, pos, mask, n_lights, k):
+def _densities(desc, options, pos, normals, mask, n_lights, k):
     """Per light the density image (H, W) float32 in [0, 1] (k x k box-filtered), and the
-    engine's report."""
+    engine's report. ``normals``: (H, W, 3) at the positions' pixels, or None."""
     points = pos[mask]
-    dens_pts, report = _evaluate(desc, points, options["model"], options["samples"])
+    dens_pts, report = _evaluate(desc, points, None if normals is None else normals[mask],
+                                 options["model"], options["samples"])
     densities = []
     for i in range(n_lights):
         full = np.zeros(mask.shape, dtype=np.float64)
         full[mask] = dens_pts[i] if len(points) else 0.0
         densities.append(np.clip(render.box_filter(full, k), 0.0, 1.0).astype(np.float32))
     return densities, report
+
+
+def density_quantity(options) -> str:
+    """What a density of this bake is (``Model.quantity``), e.g. 'irradiance fraction'."""
+    return str(engine_model(options["model"]).quantity(bool(options["normals"])))
 
 
 def _strength(light_obj) -> float:
@@ -124,8 +132,12 @@ def bake_frame(job: BakeJob, frame: int, tick):
 
     t0 = time.perf_counter()
     pos, mask, non_finite = passes.positions(scene, options, pos_files)
-    densities, report = _densities(desc, options, pos, mask, len(lights), k)
+    normals = passes.normals(scene, options, pos_files, mask)
+    densities, report = _densities(desc, options, pos, normals, mask, len(lights), k)
     arrays = {"position": np.concatenate([pos, mask[..., None].astype(np.float64)], axis=-1)}
+    if normals is not None:
+        valid = np.any(normals != 0.0, axis=-1)
+        arrays["normal"] = np.concatenate([normals, valid[..., None].astype(np.float64)], axis=-1)
     arrays.update((f"density{i}", dens) for i, dens in enumerate(densities))
     written = render.write_exrs(scene, work / "out", arrays)
     t_bake = time.perf_counter() - t0
@@ -143,14 +155,17 @@ def bake_frame(job: BakeJob, frame: int, tick):
              "composite_png": (png, f"composite_{tag}.png"),
              "position": (written["position"], f"position_{tag}.exr"),
              "combined": (main["image"], f"combined_{tag}.exr")}
+    if normals is not None:
+        final["normal"] = (written["normal"], f"normal_{tag}.exr")
     for i, safe in enumerate(job.light_files(names)):
         final[f"density{i}"] = (written[f"density{i}"], f"shadow_density_{safe}_{tag}.exr")
         final[f"light{i}"] = (contrib[i], f"light_{safe}_{tag}.exr")
     _move_into_place(final, job.out_dir)
     shutil.rmtree(work, ignore_errors=True)
     stats = _stats(options, desc, mask, len(lights), report, non_finite)
+    quantity = density_quantity(options)
     yield tick("done")
-    return {
+    entry = {
         "frame": frame,
         "status": "done",
         "composite": {"exr": final["composite_exr"][1], "png": final["composite_png"][1]},
@@ -158,9 +173,13 @@ def bake_frame(job: BakeJob, frame: int, tick):
         "combined": final["combined"][1],
         "lights": {names[i]: {"shadow_density": final[f"density{i}"][1],
                               "contribution": final[f"light{i}"][1],
-                              "strength": comp_lights[i]["strength"]}
+                              "strength": comp_lights[i]["strength"],
+                              "quantity": quantity, "normals": bool(options["normals"])}
                    for i in range(len(lights))},
         "timings_s": {"render": round(t_render, 4), "bake": round(t_bake, 4),
                       "composite": round(t_comp, 4)},
         "stats": stats,
     }
+    if normals is not None:
+        entry["normal"] = final["normal"][1]
+    return entry

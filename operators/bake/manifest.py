@@ -6,8 +6,13 @@ come from), "settings" (the options without frames), "frame_range": [first, last
 [entry, ...] sorted by frame, "timings_s" (seconds, summed over done frames), "stats",
 "dropped" (``export.missing_inputs``' items a bake with ``allow_missing`` went on without)}``.
 A frame entry has ``frame`` and ``status`` ('done' or 'failed' with ``error``); a done entry
-names its files relative to DIR (``composite.exr`` / ``.png``, ``position``, ``combined``, per
-light ``shadow_density``, ``contribution``, ``strength``) and has ``timings_s`` and ``stats``.
+names its files relative to DIR (``composite.exr`` / ``.png``, ``position``, ``combined``,
+``normal`` when normals were used, per light ``shadow_density``, ``contribution``, ``strength``)
+and has ``timings_s`` and ``stats``. Version 2 adds per light ``quantity`` (what the density is:
+the model's ``Model.quantity``, e.g. 'irradiance fraction') and ``normals`` (were the receivers'
+normals handed to the engine), the frame's ``normal`` file, and ``normals`` in ``settings``;
+``light_density`` reads both versions (a version 1 file's densities are solid-angle fractions,
+made without normals).
 
 A bake folder belongs to one source: ``check_source`` refuses (``SourceMismatchError``) to
 resume into a folder whose bake.json names another .blend, another scene, or the same .blend
@@ -29,7 +34,11 @@ from .options import BakeInputError
 from .workdir import MANIFEST_NAME
 
 MANIFEST_FORMAT = "softshadow-bake"
-MANIFEST_VERSION = 1
+MANIFEST_VERSION = 2
+#: the versions ``read_manifest`` accepts (1: before normals)
+READABLE_VERSIONS = (1, 2)
+#: what a version 1 bake.json's densities are (no ``quantity`` key then)
+LEGACY_QUANTITY = "solid-angle fraction"
 
 
 class SourceMismatchError(BakeInputError):
@@ -94,13 +103,25 @@ def check_source(manifest, source: dict, out_dir: Path) -> None:
 
 
 def read_manifest(out_dir) -> dict | None:
-    """DIR/bake.json as a dict, or None when missing, unreadable or not a bake's manifest."""
+    """DIR/bake.json as a dict, or None when missing, unreadable, not a bake's manifest or of a
+    version this reader does not know (READABLE_VERSIONS)."""
     try:
         with open(Path(out_dir) / MANIFEST_NAME, encoding="utf-8") as fh:
             data = json.load(fh)
     except (OSError, ValueError):
         return None
-    return data if isinstance(data, dict) and data.get("format") == MANIFEST_FORMAT else None
+    if not isinstance(data, dict) or data.get("format") != MANIFEST_FORMAT:
+        return None
+    version = data.get("version", 1)
+    return data if not isinstance(version, bool) and version in READABLE_VERSIONS else None
+
+
+def light_density(light: dict) -> tuple[str, bool]:
+    """(quantity, normals) of a frame entry's light: what its density is and whether normals
+    were used; a version 1 entry (no such keys) gives (LEGACY_QUANTITY, False)."""
+    quantity = light.get("quantity", LEGACY_QUANTITY)
+    return (quantity if isinstance(quantity, str) else LEGACY_QUANTITY,
+            light.get("normals") is True)
 
 
 def done_entries(manifest) -> list[dict]:
@@ -114,6 +135,8 @@ def _frame_files(entry: dict):
     yield entry["composite"]["exr"]
     yield entry["composite"]["png"]
     yield entry["position"]
+    if "normal" in entry:
+        yield entry["normal"]
     for light in entry["lights"].values():
         yield light["shadow_density"]
 

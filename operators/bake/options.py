@@ -56,13 +56,29 @@ def _int_option(value, field, low, high=None):
     return int(value)
 
 
-def _check_model(model) -> None:
+def engine_model(model):
+    """The engine's model object for the name ``model``; BakeInputError for an unknown name."""
     from ...softshadow_addon.evaluate import resolve_model
 
     try:
-        resolve_model(model)
+        return resolve_model(model)
     except ValueError as exc:
         raise BakeInputError(str(exc)) from None
+
+
+def _normals(model: str, normals) -> bool:
+    """Whether the bake renders the Normal pass and hands normals to the engine: by default
+    when the model takes them (``Model.takes_normals``); False turns them off; True for a model
+    that does not take them is refused."""
+    takes = bool(engine_model(model).takes_normals)
+    if normals is None:
+        return takes
+    if not isinstance(normals, bool):
+        raise BakeInputError(f"normals: must be True, False or None, got {normals!r}")
+    if normals and not takes:
+        raise BakeInputError(f"normals: model {model!r} does not take normals (its density is "
+                             "the same with or without them)")
+    return normals
 
 
 def _resolution(scene, resolution, aa) -> list[int]:
@@ -95,27 +111,28 @@ def _frames(scene, frames) -> list[int]:
 
 
 def resolve_options(scene, *, engine=None, model=None, samples=None, resolution=None,
-                    frames=None, aa=None, render_samples=None) -> dict:
+                    frames=None, aa=None, render_samples=None, normals=None) -> dict:
     """The bake's options, defaults from ``scene.softshadow`` and the render settings; raises
     BakeInputError naming the field for bad values.
 
     Returns {engine: 'CYCLES' | 'EEVEE', model, samples, render_samples, resolution: [W, H]
-    pixels, aa: k, frames: [first, last] inclusive}: what bake.json's ``settings`` records
-    (without ``frames``).
+    pixels, aa: k, frames: [first, last] inclusive, normals: bool (the Normal pass rendered and
+    handed to the engine; default: when the model takes normals)}: what bake.json's
+    ``settings`` records (without ``frames``).
     """
     settings = getattr(scene, "softshadow", None)
     engine = engine or (settings.engine if settings else "CYCLES")
     if str(engine).upper() not in ENGINES:
         raise BakeInputError(f"engine: must be one of {', '.join(ENGINES)}, got {engine!r}")
     model = model or (settings.model if settings else "physical")
-    _check_model(model)
+    normals = _normals(model, normals)
     samples = _int_option(samples if samples is not None else settings.samples, "samples", 1)
     render_samples = _int_option(render_samples if render_samples is not None
                                  else settings.render_samples, "render_samples", 1)
     aa = _int_option(aa if aa is not None else settings.aa, "aa", 1, MAX_AA)
     return {"engine": str(engine).upper(), "model": model, "samples": samples,
             "render_samples": render_samples, "resolution": _resolution(scene, resolution, aa),
-            "aa": aa, "frames": _frames(scene, frames)}
+            "aa": aa, "frames": _frames(scene, frames), "normals": normals}
 
 
 def check_scene(scene) -> None:

@@ -2,13 +2,15 @@
 
 ``render_frame(scene, options, lights, work, view_layer)`` renders into the folder ``work``:
 
-- the main render (Image, Depth, Position) at the output resolution;
+- the main render (Image, Depth, Position, and Normal when the bake hands normals to the
+  engine) at the output resolution;
 - each soft-shadowed light's own contribution: Cycles gives it in the same render, one light
   group per light (``render.add_light_groups``); EEVEE has no light groups, so each light is
   rendered alone without the world, and when a material emits, the emission-only render is
   subtracted from each (emission is in every light-alone render);
-- with anti-aliasing k > 1 (or EEVEE with more than one sample), Depth and Position again at
-  k x resolution with one sample.
+- with anti-aliasing k > 1 (or EEVEE with more than one sample), Depth and Position (and
+  Normal) again at k x resolution with one sample: the normals always come from the render the
+  positions come from, so they are supersampled exactly like them.
 
 Scene settings are changed freely here: the pipeline restores them (``state.scene_state``).
 """
@@ -51,16 +53,21 @@ def _prepare(scene, options, view_layer, casters):
     r.resolution_x, r.resolution_y, r.resolution_percentage = w, h, 100
     r.use_border = False
     view_layer.use = True
-    render.enable_passes(view_layer, position=True, depth=True)
+    render.enable_passes(view_layer, position=True, depth=True, normal=options["normals"])
     for obj in casters:
         obj.visible_shadow = False
     _set_samples(scene, options, options["render_samples"])
 
 
-def _cycles_main(scene, lights, work, view_layer):
+def _data_slots(options) -> list:
+    """The data passes the densities are taken from: Depth, Position (and Normal)."""
+    return [render.DEPTH, render.POSITION] + ([render.NORMAL] if options["normals"] else [])
+
+
+def _cycles_main(scene, options, lights, work, view_layer):
     """One render with a light group per light: (main files, {light index: its pass})."""
     groups = render.add_light_groups(view_layer, lights, LIGHTGROUP_PREFIX)
-    slots = [render.DEPTH, render.IMAGE, render.POSITION]
+    slots = [render.IMAGE] + _data_slots(options)
     slots += [render.light_pass(f"light{i}", g) for i, g in enumerate(groups)]
     main = render.render_passes(scene, work / "main", slots, view_layer=view_layer)
     return main, {i: main[f"light{i}"] for i in range(len(lights))}
@@ -70,11 +77,11 @@ def _render_image(scene, work, view_layer):
     return render.render_passes(scene, work, [render.IMAGE], view_layer=view_layer)["image"]
 
 
-def _eevee_main(scene, lights, work, view_layer):
+def _eevee_main(scene, options, lights, work, view_layer):
     """The main render, then each light alone with no world (emission taken out): (main files,
     {light index: its contribution})."""
-    main = render.render_passes(scene, work / "main", [render.DEPTH, render.IMAGE,
-                                                       render.POSITION], view_layer=view_layer)
+    main = render.render_passes(scene, work / "main", [render.IMAGE] + _data_slots(options),
+                                view_layer=view_layer)
     all_lights = [o for o in scene.objects if o.type == "LIGHT" and not o.hide_render]
     world, scene.world = scene.world, None
     contrib = {}
@@ -94,14 +101,13 @@ def _eevee_main(scene, lights, work, view_layer):
 
 
 def _position_render(scene, options, work, view_layer):
-    """Depth and Position only, at aa x resolution, one sample: Cycles' come from sample 0
-    anyway; EEVEE's from its (jittered) TAA sample, centred with one sample."""
+    """Depth and Position (and Normal) only, at aa x resolution, one sample: Cycles' come from
+    sample 0 anyway; EEVEE's from its (jittered) TAA sample, centred with one sample."""
     w, h = options["resolution"]
     aa, r = options["aa"], scene.render
     r.resolution_x, r.resolution_y = w * aa, h * aa
     _set_samples(scene, options, 1)
-    render.enable_passes(view_layer, position=True, depth=True)
-    files = render.render_passes(scene, work / "positions", [render.DEPTH, render.POSITION],
+    files = render.render_passes(scene, work / "positions", _data_slots(options),
                                  view_layer=view_layer)
     r.resolution_x, r.resolution_y = w, h
     _set_samples(scene, options, options["render_samples"])
@@ -110,13 +116,13 @@ def _position_render(scene, options, work, view_layer):
 
 def render_frame(scene, options, lights, work, view_layer, casters):
     """Render the passes of the current frame into ``work``; ``casters``: the objects whose
-    own shadows the baked ones replace. Returns (main files {image, depth, position},
-    {light index: contribution EXR}, position files {depth, position}, k of the position
-    render)."""
+    own shadows the baked ones replace. Returns (main files {image, depth, position[, normal]},
+    {light index: contribution EXR}, position files {depth, position[, normal]}, k of the
+    position render)."""
     eevee = options["engine"] == "EEVEE"
     _prepare(scene, options, view_layer, casters)
     engine_main = _eevee_main if eevee else _cycles_main
-    main, contrib = engine_main(scene, lights, work, view_layer)
+    main, contrib = engine_main(scene, options, lights, work, view_layer)
     if options["aa"] > 1 or (eevee and options["render_samples"] > 1):
         return main, contrib, _position_render(scene, options, work, view_layer), options["aa"]
     return main, contrib, main, 1
@@ -139,6 +145,18 @@ def positions(scene, options, files):
     non_finite = int((render.foreground_mask(depth, scene.camera) & ~mask).sum())
     pos = np.where(mask[..., None], pos, 0.0)
     return pos, mask, non_finite
+
+
+def normals(scene, options, files, mask):
+    """Unit world normals (H, W, 3) float64 of the receivers' visible side at the positions'
+    pixels (``files``: the same render as the positions), zero where ``mask`` is False or the
+    pass holds no normal (the engine then takes the solid-angle fraction there); None when the
+    bake renders no Normal pass. The pass's space per engine and version:
+    ``compat.normal_pass_space``."""
+    if not options["normals"]:
+        return None
+    space = compat.normal_pass_space(options["engine"])
+    return render.world_normals(render.read_exr(files["normal"]), space, scene.camera, mask)
 
 
 # ------------------------------------------------------------------------------ emission

@@ -24,7 +24,7 @@ SCENE_SETTINGS = (
     ("eevee", lambda scene: scene.eevee, (compat.eevee_samples_attr(),)),
 )
 #: per view layer: its passes and whether it renders (its light groups are kept by name too)
-VIEW_LAYER_SETTINGS = ("use_pass_position", "use_pass_z", "use")
+VIEW_LAYER_SETTINGS = ("use_pass_position", "use_pass_z", "use_pass_normal", "use")
 #: per object (``lightgroup`` where the object has one)
 OBJECT_SETTINGS = ("hide_render", "visible_shadow", "lightgroup")
 

@@ -1,5 +1,10 @@
 """Light objects as scene-format light entries (world coordinates; a direction is -Z of the
 light's world matrix, normalised: the way its light travels; angles in radians).
+
+Area lights (scene format 2) also carry ``tangent``, the light's world +X axis (normalised: the
+axis along ``size``, so a rotation about the light's normal is kept), and ``spread`` (Cycles'
+``light.spread``, radians; pi is a Lambertian emitter). The engine's reader refuses a spread
+below pi unless it models it; the export passes that refusal on naming the light.
 """
 
 import math
@@ -8,13 +13,35 @@ from mathutils import Vector
 
 from .checks import ExportError, evaluated, finite_vec
 
+#: a spread this close to pi is pi (Blender stores radians(180) as the float32 3.1415927)
+SPREAD_TOLERANCE = 1e-6
+
+
+def _axis(obj, m, local, what):
+    d = m.to_3x3() @ Vector(local)
+    if not all(math.isfinite(c) for c in d) or d.length <= 1e-12:
+        raise ExportError(f"Light '{obj.name}': {what} is zero or not finite (zero scale?)")
+    return list(d.normalized())
+
 
 def _direction(obj, m):
-    d = m.to_3x3() @ Vector((0.0, 0.0, -1.0))
-    if not all(math.isfinite(c) for c in d) or d.length <= 1e-12:
-        raise ExportError(f"Light '{obj.name}': direction (-Z of its world matrix) is zero or "
-                          "not finite (zero scale?)")
-    return list(d.normalized())
+    return _axis(obj, m, (0.0, 0.0, -1.0), "direction (-Z of its world matrix)")
+
+
+def _tangent(m):
+    """The world +X axis, normalised, or None when the matrix flattens it (a zero X scale: the
+    light then has no size along it; the reader's default tangent stands in)."""
+    t = m.to_3x3() @ Vector((1.0, 0.0, 0.0))
+    if not all(math.isfinite(c) for c in t) or t.length <= 1e-12:
+        return None
+    return list(t.normalized())
+
+
+def _spread(obj):
+    spread = float(obj.data.spread)
+    if not math.isfinite(spread):
+        raise ExportError(f"Light '{obj.name}': spread is not finite: {spread}")
+    return math.pi if abs(spread - math.pi) <= SPREAD_TOLERANCE else spread
 
 
 def _light_point(obj, m):
@@ -43,9 +70,14 @@ def _light_sun(obj, m):
 def _light_area(obj, m):
     sx, sy, _ = (abs(float(s)) for s in m.to_scale())
     data = obj.data
-    return {"type": "area", "position": finite_vec(m.translation, obj, "location"),
-            "direction": _direction(obj, m), "shape": data.shape,
-            "size": float(data.size) * sx, "size_y": float(data.size_y) * sy}
+    e = {"type": "area", "position": finite_vec(m.translation, obj, "location"),
+         "direction": _direction(obj, m), "shape": data.shape,
+         "size": float(data.size) * sx, "size_y": float(data.size_y) * sy,
+         "spread": _spread(obj)}
+    tangent = _tangent(m)
+    if tangent is not None:
+        e["tangent"] = tangent
+    return e
 
 
 _LIGHT_BUILDERS = {

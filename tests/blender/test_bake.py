@@ -84,7 +84,8 @@ def test_bake_two_lights_densities_and_composite(mods, scene, tmp_path):
 
     on_disk = json.loads((tmp_path / "bake.json").read_text())
     assert on_disk == manifest
-    assert manifest["format"] == "softshadow-bake" and manifest["version"] == 1
+    assert manifest["format"] == "softshadow-bake"
+    assert manifest["version"] == bake.MANIFEST_VERSION
     assert set(manifest["timings_s"]) == {"render", "bake", "composite"}
     assert {"pixels", "evaluations", "primitives", "lights", "skipped"} <= set(manifest["stats"])
     assert manifest["stats"]["pixels"] == sb.WIDTH * sb.HEIGHT

@@ -68,7 +68,7 @@ def test_sphere_and_point_light(export, scene):
     lamp.data.shadow_soft_size = 0.25
     light(scene, "Fill", "POINT", enabled=False)  # not a soft-shadow light: left out
     d = describe(export, scene)
-    assert d["format"] == "softshadow-scene" and d["version"] == 1
+    assert d["format"] == "softshadow-scene" and d["version"] == export.VERSION
     assert d["combine"] == "max" and d["groups"] == {}
     assert len(d["lights"]) == 1
     lt = d["lights"][0]
