@@ -4,7 +4,8 @@ The file (``DIR/bake.json``, docs/bake.md) is ``{"format": MANIFEST_FORMAT, "ver
 MANIFEST_VERSION, "blender", "blend_file", "scene", "source" (``source_of``: where the frames
 come from), "settings" (the options without frames), "frame_range": [first, last], "frames":
 [entry, ...] sorted by frame, "timings_s" (seconds, summed over done frames), "stats",
-"dropped" (``export.missing_inputs``' items a bake with ``allow_missing`` went on without)}``.
+"dropped" (``export.missing_inputs``' items a bake with ``allow_missing`` went on without),
+"warnings" (version 2: ``export.light_warnings``' lines)}``.
 A frame entry has ``frame`` and ``status`` ('done' or 'failed' with ``error``); a done entry
 names its files relative to DIR (``composite.exr`` / ``.png``, ``position``, ``combined``,
 ``normal`` when normals were used, per light ``shadow_density``, ``contribution``, ``strength``)
@@ -178,9 +179,11 @@ def _totals(frames) -> tuple[dict, dict]:
     return {k: round(v, 4) for k, v in timings.items()}, stats
 
 
-def build_manifest(scene, options: dict, frames, dropped=()) -> dict:
+def build_manifest(scene, options: dict, frames, dropped=(), warnings=()) -> dict:
     """The bake.json dict for ``frames`` (entries in any order); ``dropped``: the missing
-    inputs (``export.missing_inputs``) the bake went on without."""
+    inputs (``export.missing_inputs``) the bake went on without; ``warnings``: lines naming
+    what a light does in the render that the engine does not model
+    (``export.light_warnings``)."""
     frames = sorted(frames, key=lambda e: e["frame"])
     timings, stats = _totals(frames)
     return {
@@ -196,6 +199,7 @@ def build_manifest(scene, options: dict, frames, dropped=()) -> dict:
         "timings_s": timings,
         "stats": stats,
         "dropped": list(dropped),
+        "warnings": list(warnings),
     }
 
 

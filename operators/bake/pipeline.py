@@ -64,6 +64,8 @@ def bake_steps(scene, out_dir, *, engine=None, model=None, samples=None, resolut
                               resolution=resolution, frames=frames, aa=aa,
                               render_samples=render_samples, normals=normals)
     describe(scene)  # bad primitive or light data: refuse before making or writing anything
+    warnings = [line for obj in export.light_objects(scene, view_layer_of(scene))
+                for line in export.light_warnings(obj)]
     out_dir = check_output_dir(out_dir)
     first, last = options["frames"]
     todo = list(range(first, last + 1))
@@ -77,11 +79,12 @@ def bake_steps(scene, out_dir, *, engine=None, model=None, samples=None, resolut
     total = len(todo) * STEPS_PER_FRAME
     remove_stale_work(out_dir)
     yield 0.0, f"bake {len(todo)} frame(s) of '{scene.name}' with {options['engine']} into " \
-               f"{out_dir}"
+               f"{out_dir}" + "".join(f"; warning: {line}" for line in warnings)
 
     def write(entries):
         return bake_json.write_manifest(
-            out_dir, bake_json.build_manifest(scene, options, entries.values(), dropped))
+            out_dir, bake_json.build_manifest(scene, options, entries.values(), dropped,
+                                              warnings))
 
     try:
         with scene_state(scene):

@@ -33,7 +33,7 @@ returned; this package never changes the scene.
 """
 
 from .checks import ExportError, world_scale
-from .lights import light_entry
+from .lights import light_entry, light_warnings
 from .missing import missing_inputs, missing_line
 from .primitives import (
     MAX_MESH_TRIANGLES,
@@ -56,6 +56,7 @@ from .scene import (
 __all__ = [
     "FORMAT", "MAX_MESH_TRIANGLES", "MAX_PRIMITIVES", "RENDERED_TYPES", "VERSION",
     "ExportError", "curve_polylines", "is_generated", "light_entry", "light_objects",
+    "light_warnings",
     "metaball_radii", "missing_inputs", "missing_line", "primitive_entries",
     "primitive_objects", "scene_description", "shadow_casters_to_hide", "world_scale",
 ]

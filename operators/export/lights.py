@@ -5,6 +5,13 @@ Area lights (scene format 2) also carry ``tangent``, the light's world +X axis (
 axis along ``size``, so a rotation about the light's normal is kept), and ``spread`` (Cycles'
 ``light.spread``, radians; pi is a Lambertian emitter). The engine's reader refuses a spread
 below pi unless it models it; the export passes that refusal on naming the light.
+
+``light_warnings(obj)``: what a light does in Cycles that the engine does not model, as lines
+naming the light (the bake lists them in bake.json's ``warnings``). A point or spot light with
+a radius and Cycles' Soft Falloff on is not a true sphere light: measured with Cycles (48 x 48,
+2 x 1024 samples, a ball of radius 0.6 under a light of radius 0.8 about 4 radii away), its
+shadow densities differ from the same light's with Soft Falloff off by an RMSE of 0.0063 in the
+penumbra beyond the truth's noise, up to 0.03 at a pixel (docs/bake.md).
 """
 
 import math
@@ -78,6 +85,22 @@ def _light_area(obj, m):
     if tangent is not None:
         e["tangent"] = tangent
     return e
+
+
+SOFT_FALLOFF_WARNING = (
+    "Light '{name}': Soft Falloff is on, so Cycles does not render it as a true sphere light; "
+    "its penumbrae differ from the baked ones by up to about 0.03 (turn Soft Falloff off in "
+    "the light's settings for shadows that match Cycles)")
+
+
+def light_warnings(obj) -> list[str]:
+    """Lines naming what light ``obj`` does in Cycles that the engine does not model: Soft
+    Falloff on a point or spot light with a radius (see the module docstring)."""
+    data = obj.data
+    if (data.type in ("POINT", "SPOT") and getattr(data, "use_soft_falloff", False)
+            and float(data.shadow_soft_size) > 0.0):
+        return [SOFT_FALLOFF_WARNING.format(name=obj.name)]
+    return []
 
 
 _LIGHT_BUILDERS = {

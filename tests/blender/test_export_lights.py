@@ -136,3 +136,17 @@ def test_the_command_line_refuses_a_spread_light_with_exit_2(addon, make_samples
     err = [ln for ln in capsys.readouterr().err.splitlines() if ln.startswith("softshadow")]
     assert len(err) == 1 and "'Narrow'" in err[0] and "spread" in err[0], err
     assert not out.exists()
+
+
+def test_soft_falloff_is_warned_about_naming_the_light(export, scene):
+    warn = {}
+    for name, kind, soft, radius in (("Soft", "POINT", True, 0.5), ("SoftSpot", "SPOT", True, 0.2),
+                                     ("True", "POINT", False, 0.5), ("Hard", "POINT", True, 0.0),
+                                     ("Sun", "SUN", True, 0.0), ("Panel", "AREA", True, 0.0)):
+        data = bpy.data.lights.new(name, kind)
+        if hasattr(data, "use_soft_falloff"):
+            data.use_soft_falloff = soft
+        data.shadow_soft_size = radius
+        warn[name] = export.light_warnings(_link(scene, name, data))
+    assert [k for k, v in warn.items() if v] == ["Soft", "SoftSpot"]
+    assert "'Soft'" in warn["Soft"][0] and "Soft Falloff" in warn["Soft"][0]

@@ -160,6 +160,9 @@ def test_a_bake_with_normals_is_not_the_same_as_one_without(mods, scene, tmp_pat
                                aa=1, resume=True, progress=lambda f, t: lines.append(t), **kw)
 
     plain = run(normals=False)
+    (warning,) = plain["warnings"]                               # Soft Falloff is on (default)
+    assert "'Lamp'" in warning and "Soft Falloff" in warning
+    assert f"warning: {warning}" in lines[0]
     (entry,) = plain["frames"]
     assert plain["settings"]["normals"] is False and "normal" not in entry
     assert not list(tmp_path.glob("normal_*.exr"))
@@ -173,8 +176,10 @@ def test_a_bake_with_normals_is_not_the_same_as_one_without(mods, scene, tmp_pat
     (entry,) = with_normals["frames"]
     assert with_normals["settings"]["normals"] is True
     assert (tmp_path / entry["normal"]).is_file()
-    run()
+    scene.objects["Lamp"].data.use_soft_falloff = False         # a true sphere light
+    kept = run()
     assert any("done before, skipped" in t for t in lines)      # the same way: kept
+    assert kept["warnings"] == [] and "warning" not in lines[0]
     run(normals=False)
     assert not any("done before" in t for t in lines)
     assert bake.state_signature(scene) == before
