@@ -298,6 +298,42 @@ ROWS = (
       CLI_SIZE + "test_the_budget_itself_validates",
       CLI_SIZE + "test_columns_give_the_item_readers_values",
       CLI_SIZE + "test_columns_never_accept_what_the_item_reader_refuses"]),
+    # issue 11, the bake's normals and the area lights' export (branch bake-normals)
+    ("Normals", "The receivers' normals, Cycles and EEVEE",
+     "the Normal pass is world space, the side the camera sees, zero on the background on every "
+     "version: a baked floor's normals are (0, 0, 1), a tilted plane's and a back face's the "
+     "plane's (within 2e-3), normal_####.exr has the positions' pixels (also at aa 2), and the "
+     "densities are the engine's with exactly those normals",
+     [B + "test_normals.py::test_baked_normals_are_the_visible_side_in_world_space"]),
+    ("Normals", "A Normal pass pixel of zero length, NaN, too short, or in camera space",
+     "zero normal (the engine falls back to the solid angle there); others divided by their "
+     "length; camera space rotated by the camera; an unknown space refused",
+     [B + "test_normals.py::test_world_normals_unit_zero_or_rotated"]),
+    ("Normals", "--resume over frames baked without normals, or with them into a bake without",
+     "baked again, never mixed (settings.normals differs); the same way: kept; the Normal pass "
+     "switched off again afterwards",
+     [B + "test_normals.py::test_a_bake_with_normals_is_not_the_same_as_one_without"]),
+    ("Normals", "A version 1 bake.json; an unknown version; normals asked of a model that "
+     "ignores them",
+     "read, its lights 'solid-angle fraction' without normals, its frames baked again; an "
+     "unknown version reads as no manifest; refused naming normals",
+     [B + "test_normals.py::test_version_1_manifests_are_read_and_their_frames_baked_again"]),
+    ("Area lights", "A rotated, tilted, parented rectangle light",
+     "tangent = its world +X (along size), perpendicular to its direction, kept by the reader; "
+     "spread pi; scene format version the engine's",
+     [B + "test_export_lights.py::test_rotated_rectangle_light_exports_its_tangent_and_spread",
+      B + "test_export_lights.py::test_every_area_shape_exports_a_tangent"]),
+    ("Area lights", "An area light with a spread below 180 degrees",
+     "refused naming the light and spread: by the export, by the bake before any render "
+     "(settings unchanged, no folder), by the command line with exit 2",
+     [B + "test_export_lights.py::test_a_spread_light_is_refused_naming_it",
+      B + "test_export_lights.py::test_the_bake_refuses_a_spread_light_before_rendering",
+      B + "test_export_lights.py::test_the_command_line_refuses_a_spread_light_with_exit_2"]),
+    ("Area lights", "A point or spot light with Cycles' Soft Falloff on",
+     "warned about naming the light (bake.json warnings, first progress line): measured to "
+     "differ from a true sphere light by about the accuracy target; off, or radius 0: no warning",
+     [B + "test_export_lights.py::test_soft_falloff_is_warned_about_naming_the_light",
+      B + "test_normals.py::test_a_bake_with_normals_is_not_the_same_as_one_without"]),
 )
 
 
