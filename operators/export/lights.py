@@ -11,7 +11,7 @@ naming the light (the bake lists them in bake.json's ``warnings``). A point or s
 a radius and Cycles' Soft Falloff on is not a true sphere light: measured with Cycles (48 x 48,
 2 x 1024 samples, a ball of radius 0.6 under a light of radius 0.8 about 4 radii away), its
 shadow densities differ from the same light's with Soft Falloff off by an RMSE of 0.0063 in the
-penumbra beyond the truth's noise, up to 0.03 at a pixel (docs/bake.md).
+penumbra beyond the truth's noise, up to 0.03 at a pixel; 0.0038 at 5 radii (docs/bake.md).
 """
 
 import math

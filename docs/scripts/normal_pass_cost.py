@@ -1,0 +1,69 @@
+"""What the bake's Normal pass costs: bakes with and without normals in one process
+(docs/performance.md).
+
+Run with a bpy environment from the repository root:
+    .venv/bin/python docs/scripts/normal_pass_cost.py [--resolution 320x240] [--engine CYCLES]
+                                                      [--repeats 3]
+Builds sample_blends' "spheres" scene (make_samples.py) and bakes frame 1 with the scene's
+settings (model physical, its render samples, aa 1), alternating normals=False and
+normals=True, and prints each bake's seconds (wall, bake.json's render and bake) and the
+medians. Nothing is written outside temporary folders.
+"""
+
+import argparse
+import importlib.util
+import os
+import statistics
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parents[2]
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--resolution", default="320x240")
+    ap.add_argument("--engine", default="CYCLES")
+    ap.add_argument("--repeats", type=int, default=3)
+    args = ap.parse_args()
+    w, h = (int(v) for v in args.resolution.split("x"))
+    user = Path(tempfile.mkdtemp(prefix="softshadow-normals-"))
+    for var in ("BLENDER_USER_CONFIG", "BLENDER_USER_SCRIPTS", "BLENDER_USER_EXTENSIONS"):
+        os.environ[var] = str(user / var)
+    import bpy  # noqa: E402
+
+    (user / "pkg").mkdir()
+    (user / "pkg" / "softshadow").symlink_to(REPO, target_is_directory=True)
+    sys.path.insert(0, str(user / "pkg"))
+    import softshadow  # noqa: E402
+
+    softshadow.register()
+    bake = softshadow.operators.bake
+    spec = importlib.util.spec_from_file_location("make_samples",
+                                                  REPO / "sample_blends" / "make_samples.py")
+    samples = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(samples)
+    samples.build("spheres")
+    scene = bpy.context.scene
+    rows = {False: [], True: []}
+    for _ in range(args.repeats):
+        for normals in (False, True):
+            t0 = time.perf_counter()
+            m = bake.bake_scene(scene, tempfile.mkdtemp(dir=user), engine=args.engine,
+                                resolution=(w, h), frames=(1, 1), aa=1, normals=normals)
+            wall = time.perf_counter() - t0
+            rows[normals].append((wall, m["timings_s"]["render"], m["timings_s"]["bake"]))
+            print(f"normals={normals}: wall {wall:.2f} s, render {rows[normals][-1][1]:.2f} s, "
+                  f"bake {rows[normals][-1][2]:.2f} s", flush=True)
+    for normals, r in rows.items():
+        med = [statistics.median(col) for col in zip(*r, strict=True)]
+        print(f"median {args.engine} {w}x{h} normals={normals}: wall {med[0]:.2f} s, render "
+              f"{med[1]:.2f} s, bake {med[2]:.2f} s (render samples "
+              f"{scene.softshadow.render_samples}, model {scene.softshadow.model})", flush=True)
+    os._exit(0)
+
+
+if __name__ == "__main__":
+    main()
