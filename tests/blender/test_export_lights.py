@@ -74,11 +74,11 @@ def test_rotated_rectangle_light_exports_its_tangent_and_spread(export, scene):
     world = Matrix.Rotation(math.radians(15), 3, "Z") @ Euler(rot).to_matrix()
     want_x, want_dir = world @ Vector((1, 0, 0)), world @ Vector((0, 0, -1))
     assert _close(a["tangent"], want_x) and _close(a["direction"], want_dir)
-    assert abs(Vector(a["tangent"]).dot(Vector(a["direction"]))) < 1e-9
+    assert abs(Vector(a["tangent"]).dot(Vector(a["direction"]))) < 1e-6   # float32 matrices
     assert a["size"] == pytest.approx(4.0) and a["size_y"] == pytest.approx(1.0)  # scale 2
     assert a["spread"] == math.pi                             # Blender's float32 180 degrees
     light = parse_scene(desc).lights[0]                       # the reader keeps the turn
-    assert _close(light.tangent, want_x, 1e-9)
+    assert _close(light.tangent, want_x, 1e-6)
     # a light turned 90 degrees about its normal gives another tangent, the same direction
     scene.objects["Strip"].rotation_euler = (0, 0, math.radians(90))
     scene.objects["Strip"].parent = None
