@@ -3,14 +3,17 @@
 ``render_frame(scene, options, lights, work, view_layer)`` renders into the folder ``work``:
 
 - the main render (Image, Depth, Position, and Normal when the bake hands normals to the
-  engine) at the output resolution;
+  engine and no positions render follows) at the output resolution;
 - each soft-shadowed light's own contribution: Cycles gives it in the same render, one light
   group per light (``render.add_light_groups``); EEVEE has no light groups, so each light is
   rendered alone without the world, and when a material emits, the emission-only render is
   subtracted from each (emission is in every light-alone render);
-- with anti-aliasing k > 1 (or EEVEE with more than one sample), Depth and Position (and
-  Normal) again at k x resolution with one sample: the normals always come from the render the
-  positions come from, so they are supersampled exactly like them.
+- with anti-aliasing k > 1, or more than one render sample with EEVEE or with normals, a
+  positions render: Depth and Position (and Normal) again at k x resolution with one sample.
+  The normals always come from the render the positions come from, one sample per position, so
+  they are supersampled exactly like them (Cycles' Normal pass is a mean over the samples while
+  its Position pass is sample 0's: with more samples a pixel on an edge would hold the mean
+  normal of two surfaces at the position of one).
 
 Scene settings are changed freely here: the pipeline restores them (``state.scene_state``).
 """
@@ -53,21 +56,32 @@ def _prepare(scene, options, view_layer, casters):
     r.resolution_x, r.resolution_y, r.resolution_percentage = w, h, 100
     r.use_border = False
     view_layer.use = True
-    render.enable_passes(view_layer, position=True, depth=True, normal=options["normals"])
+    render.enable_passes(view_layer, position=True, depth=True,
+                         normal=options["normals"] and not positions_render_needed(options))
     for obj in casters:
         obj.visible_shadow = False
     _set_samples(scene, options, options["render_samples"])
 
 
-def _data_slots(options) -> list:
-    """The data passes the densities are taken from: Depth, Position (and Normal)."""
-    return [render.DEPTH, render.POSITION] + ([render.NORMAL] if options["normals"] else [])
+def _data_slots(options, normal=True) -> list:
+    """The data passes the densities are taken from: Depth, Position (and Normal, when the bake
+    uses normals and ``normal``)."""
+    return [render.DEPTH, render.POSITION] + (
+        [render.NORMAL] if options["normals"] and normal else [])
+
+
+def positions_render_needed(options) -> bool:
+    """Do the positions (and normals) come from a render of their own (one sample, aa x the
+    resolution)? With aa > 1; with EEVEE or normals and more than one render sample (EEVEE's
+    data passes are jittered, Cycles' Normal pass is averaged)."""
+    one_sample_only = options["engine"] == "EEVEE" or options["normals"]
+    return options["aa"] > 1 or (one_sample_only and options["render_samples"] > 1)
 
 
 def _cycles_main(scene, options, lights, work, view_layer):
     """One render with a light group per light: (main files, {light index: its pass})."""
     groups = render.add_light_groups(view_layer, lights, LIGHTGROUP_PREFIX)
-    slots = [render.IMAGE] + _data_slots(options)
+    slots = [render.IMAGE] + _data_slots(options, not positions_render_needed(options))
     slots += [render.light_pass(f"light{i}", g) for i, g in enumerate(groups)]
     main = render.render_passes(scene, work / "main", slots, view_layer=view_layer)
     return main, {i: main[f"light{i}"] for i in range(len(lights))}
@@ -80,8 +94,10 @@ def _render_image(scene, work, view_layer):
 def _eevee_main(scene, options, lights, work, view_layer):
     """The main render, then each light alone with no world (emission taken out): (main files,
     {light index: its contribution})."""
-    main = render.render_passes(scene, work / "main", [render.IMAGE] + _data_slots(options),
-                                view_layer=view_layer)
+    main = render.render_passes(
+        scene, work / "main",
+        [render.IMAGE] + _data_slots(options, not positions_render_needed(options)),
+        view_layer=view_layer)
     all_lights = [o for o in scene.objects if o.type == "LIGHT" and not o.hide_render]
     world, scene.world = scene.world, None
     contrib = {}
@@ -107,6 +123,7 @@ def _position_render(scene, options, work, view_layer):
     aa, r = options["aa"], scene.render
     r.resolution_x, r.resolution_y = w * aa, h * aa
     _set_samples(scene, options, 1)
+    render.enable_passes(view_layer, normal=options["normals"])  # (only here when it is used)
     files = render.render_passes(scene, work / "positions", _data_slots(options),
                                  view_layer=view_layer)
     r.resolution_x, r.resolution_y = w, h
@@ -123,7 +140,7 @@ def render_frame(scene, options, lights, work, view_layer, casters):
     _prepare(scene, options, view_layer, casters)
     engine_main = _eevee_main if eevee else _cycles_main
     main, contrib = engine_main(scene, options, lights, work, view_layer)
-    if options["aa"] > 1 or (eevee and options["render_samples"] > 1):
+    if positions_render_needed(options):
         return main, contrib, _position_render(scene, options, work, view_layer), options["aa"]
     return main, contrib, main, 1
 
