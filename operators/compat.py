@@ -258,3 +258,21 @@ def object_index_socket() -> str:
     """The Render Layers output of the Object Index pass: 'IndexOB' in 4.x, 'Object Index' in
     5.0 (checked on 4.2.23, 4.5.15 and 5.0.1)."""
     return "Object Index" if VERSION >= (5, 0) else "IndexOB"
+
+
+def curves_have_end_caps() -> bool:
+    """Whether Cycles renders a POLY hair curve as a round linear segment *with* its end caps
+    (the whole hull of its two end balls): yes on 5.0.1; 4.2.23 and 4.5.15 render the cone part
+    only, so compare's truth adds the two end balls as points there."""
+    return VERSION >= (5, 0)
+
+
+def set_curves_poly(curves) -> None:
+    """Make every curve of a hair ``Curves`` datablock a POLY curve where Python can: with
+    ``set_types`` on 4.5 and 5.0. 4.2 has no such method, and writing the built-in
+    ``curve_type`` attribute directly corrupts memory there (Blender aborts in a later render);
+    its curves stay CATMULL_ROM, which for two points is the same straight segment with the
+    radius linear along it (position and radius share the basis) and, like POLY on 4.2, no end
+    caps."""
+    if hasattr(curves, "set_types"):
+        curves.set_types(type="POLY")

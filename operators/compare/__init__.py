@@ -16,6 +16,8 @@ saved) and measures, at one frame and resolution:
 | module          | what it holds                                                           |
 | --------------- | ----------------------------------------------------------------------- |
 | ``options``     | defaults, option checks, :class:`CompareError`                          |
+| ``exact``       | exact Cycles geometry of the primitives (points, curves, tangent solids)|
+| ``coverage``    | the truth's geometric bias: Cycles' coverage against the exact hulls    |
 | ``scene``       | the scene arranged for the renders; one Cycles render read as arrays    |
 | ``truth``       | the ground truth per light, its receiver mask and noise                 |
 | ``contenders``  | Cycles and bake contenders (frozen objects) and their rows              |
@@ -27,6 +29,7 @@ Settings carry the bake's names: ``samples`` (light samples of the reference mod
 ``render_samples`` (samples of the bake's own Cycles render).
 """
 
+from . import coverage, exact
 from .commands import CLI_COMMANDS, DEMO, DEMO_SAMPLE, cli_commands
 from .contenders import (
     CONTENDER_SEED,
@@ -65,6 +68,7 @@ __all__ = [
     "DEFAULT_REFERENCE_SPP", "DEFAULT_RENDER_SAMPLES", "DEFAULT_SPP", "DEMO", "DEMO_SAMPLE",
     "REFERENCE_SEEDS", "BakeContender", "Bench", "CompareError", "CyclesContender", "Frame",
     "Setup", "Truth", "bake_contenders", "blender_output_hidden", "check_options",
-    "cli_commands", "compare_scene", "cycles_contenders", "dilate", "ground_truth",
+    "cli_commands", "compare_scene", "coverage", "cycles_contenders", "dilate", "exact",
+    "ground_truth",
     "measured_row", "prepare_scene", "render_frame", "set_shadows", "write_pictures",
 ]

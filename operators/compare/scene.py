@@ -1,7 +1,9 @@
 """The scene arranged for the comparison renders, and one Cycles render read back as arrays.
 
-:func:`prepare_scene` changes an opened file that is never saved: generated geometry for the
-primitives (``generated.py``; metaball primitives are their own geometry), sphere lights as true
+:func:`prepare_scene` changes an opened file that is never saved: exact Cycles geometry for the
+union primitives (``exact.py``: point clouds, hair curves, tangent-plane solids), generated
+metaballs for blend groups (``generated.py``; metaball primitives are their own geometry),
+sphere lights as true
 spheres (``use_soft_falloff`` off), Cycles CPU with no denoising, no adaptive sampling, direct
 light only (``max_bounces = 0``) and a 1-pixel box pixel filter (the bake's ``--aa`` is a box
 filter too), one light group per soft-shadowed light, the casters marked with an object pass
@@ -28,6 +30,7 @@ import bpy
 import numpy as np
 
 from .. import compat, export, generated, render
+from . import exact
 from .options import CompareError
 
 CASTER_INDEX = 7301            # Object pass index given to the casters (to mask their pixels)
@@ -47,6 +50,7 @@ class Setup:
     hidden: list[str]
     resolution: tuple[int, int]
     description: dict = field(default_factory=dict)
+    geometry: dict = field(default_factory=dict)   # kind -> the truth's objects (exact.py)
     quiet: bool = False          # hide Blender's own lines ("Saved: ...") while rendering
 
 
@@ -95,10 +99,12 @@ def prepare_scene(scene, resolution=None) -> Setup:
         raise CompareError(str(exc)) from None
     if not desc["primitives"]:
         raise CompareError(f"scene {scene.name!r} has no soft-shadow primitive")
+    scene.softshadow.auto_geometry = False   # no handler rebuilds hulls behind our back
     built = generated.update_geometry(scene, bpy.context.evaluated_depsgraph_get())
     if built["errors"]:
         name, msg = next(iter(built["errors"].items()))
         raise CompareError(f"Object '{name}': no geometry can be made for it: {msg}")
+    geometry = exact.build_exact_geometry(scene, desc)
 
     r = scene.render
     if resolution is None:
@@ -133,6 +139,9 @@ def prepare_scene(scene, resolution=None) -> Setup:
     made = [o for o in scene.objects if export.is_generated(o)]
     metaballs = [o for o in export.primitive_objects(scene) if o.type == "META"]
     casters = made + metaballs
+    groups = [o.name for o in casters if o.type == "META"]
+    if groups:
+        geometry["group"] = groups
     keep = {o.name for o in casters}
     hidden = [o for o in export.shadow_casters_to_hide(scene) if o.name not in keep]
     for obj in hidden:
@@ -144,7 +153,8 @@ def prepare_scene(scene, resolution=None) -> Setup:
         obj.pass_index = CASTER_INDEX
     return Setup(lights=[o.name for o in light_objs], lightgroups=lightgroups,
                  casters=[o.name for o in casters], hidden=[o.name for o in hidden],
-                 resolution=(r.resolution_x, r.resolution_y), description=desc)
+                 resolution=(r.resolution_x, r.resolution_y), description=desc,
+                 geometry=geometry)
 
 
 def set_shadows(scene, setup: Setup, on: bool) -> None:

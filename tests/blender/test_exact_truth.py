@@ -1,0 +1,122 @@
+"""compare's truth with exact geometry (issue 11 item 4): what Cycles covers of each primitive kind
+against the exact hull, on every version; the truth and the bake show the same casters.
+
+Coverage: the caster alone under an orthographic camera looking straight down (96 x 72 pixels,
+12 x 9 world units), Cycles Alpha at 64 spp against 8 x 8 stratified exact rays per pixel
+(``compare.coverage``). The bounds are stated per kind below; the old 96-point hulls fail them.
+"""
+
+import math
+
+import pytest
+
+W, H = 96, 72
+SCALE = 12.0           # the ortho camera shows x in [-6, 6], y in [-4.5, 4.5]
+PIXEL = SCALE / W      # world units per pixel
+
+
+def _ortho_scene(scene):
+    import bpy
+
+    cam = bpy.data.objects.new("Camera", bpy.data.cameras.new("Camera"))
+    cam.data.type = "ORTHO"
+    cam.data.ortho_scale = SCALE
+    cam.location = (0.0, 0.0, 10.0)
+    scene.collection.objects.link(cam)
+    scene.camera = cam
+    data = bpy.data.lights.new("Lamp", "POINT")
+    data.energy = 1000.0
+    data.shadow_soft_size = 0.3
+    data.softshadow.enabled = True
+    lamp = bpy.data.objects.new("Lamp", data)
+    lamp.location = (3.0, 0.0, 6.0)
+    scene.collection.objects.link(lamp)
+    scene.render.resolution_x, scene.render.resolution_y = W, H
+    scene.render.resolution_percentage = 100
+    return scene
+
+
+def _sphere(scene, center, radius):
+    import bpy
+
+    ball = bpy.data.objects.new("Ball", None)
+    ball.empty_display_type = "SPHERE"
+    ball.empty_display_size = radius
+    ball.location = center
+    ball.softshadow.kind = "SPHERE"
+    scene.collection.objects.link(ball)
+
+
+def _curve(scene, name, points, kind, cyclic=False):
+    """A poly curve primitive: ``points`` [(x, y, z, radius)], bevel 1 (radius = point radius)."""
+    import bpy
+
+    curve = bpy.data.curves.new(name, "CURVE")
+    curve.dimensions = "3D"
+    curve.bevel_depth = 1.0
+    spline = curve.splines.new("POLY")
+    spline.points.add(len(points) - 1)
+    for point, (x, y, z, r) in zip(spline.points, points, strict=True):
+        point.co = (x, y, z, 1.0)
+        point.radius = r
+    spline.use_cyclic_u = cyclic
+    obj = bpy.data.objects.new(name, curve)
+    obj.softshadow.kind = kind
+    scene.collection.objects.link(obj)
+
+
+def _build(scene, kind):
+    if kind == "sphere":
+        _sphere(scene, (0.3, -0.2, 1.0), 2.0)
+    elif kind == "segment":
+        _curve(scene, "Rod", [(-3.0, -1.0, 1.0, 1.2), (3.0, 1.5, 1.5, 0.5)], "SEGMENTS")
+    else:
+        _curve(scene, "Leaf", [(-3.5, -2.5, 1.0, 0.4), (3.0, -1.5, 1.4, 0.8),
+                                (-0.5, 3.0, 0.8, 0.6)], "TRIANGLES", cyclic=True)
+
+
+# Largest coverage difference allowed (sum |alpha - exact| in pixels): the edge pixels' own
+# Monte-Carlo noise at 64 spp and the rasterisation of the exact shape, about 0.1 px per edge
+# pixel. Measured on 4.2.23 / 4.5.15 / 5.0.1 (see docs/accuracy.md); the 96-point hulls are
+# off by more (their flat facets cut into the discs).
+ABS_DIFF_PX = {"sphere": 0.05, "segment": 0.05, "triangle": 0.05}  # per edge pixel
+
+
+@pytest.mark.parametrize("kind", ["sphere", "segment", "triangle"])
+def test_exact_geometry_covers_the_exact_hull(addon, scene, tmp_path, kind):
+    compare = addon.operators.compare
+    _build(_ortho_scene(scene), kind)
+    setup = compare.prepare_scene(scene)
+    assert set(setup.geometry) == {kind}
+    bias = compare.coverage.geometry_bias(scene, setup, tmp_path, setup.geometry,
+                                          log=lambda _t: None)[kind]
+    c = bias["coverage"]
+    edge_px = max(1.0, 2.0 * math.sqrt(math.pi * c["area_px"]))   # a perimeter's pixels, roughly
+    print(kind, c, edge_px)
+    assert c["area_px"] > 500
+    assert abs(c["area_bias_px"]) < ABS_DIFF_PX[kind] * edge_px
+    assert c["abs_diff_px"] < 2 * ABS_DIFF_PX[kind] * edge_px
+    assert "made_with" in bias and bias["primitives"] >= 1
+
+
+def test_the_old_96_point_hull_fails_the_sphere_bound(addon, scene, tmp_path):
+    """The bound above discriminates: the generated 96-point hull mesh of the same ball (what
+    the truth rendered before) covers too little."""
+    compare = addon.operators.compare
+    _build(_ortho_scene(scene), "sphere")
+    setup = compare.prepare_scene(scene)
+    generated = addon.operators.generated
+    for name in setup.geometry["sphere"]:
+        scene.objects[name].hide_render = True
+    hull = generated.build_hull_mesh("Hull", setup.description["primitives"])
+    import bpy
+
+    obj = bpy.data.objects.new("Hull", hull)
+    scene.collection.objects.link(obj)
+    prims = compare.coverage.kind_primitives(setup.description)["sphere"]
+    origins, dirs = compare.coverage.camera_rays(scene, W, H)
+    exact = compare.coverage.exact_coverage(prims, origins, dirs, (H, W))
+    c = compare.coverage.bias(compare.coverage.render_alpha(scene, ["Hull"], tmp_path), exact)
+    edge_px = 2.0 * math.sqrt(math.pi * c["area_px"])
+    print("hull", c)
+    assert abs(c["area_bias_px"]) > ABS_DIFF_PX["sphere"] * edge_px
