@@ -50,12 +50,18 @@ class Bench:
 
 
 def measured_row(method, setting, seconds, truth: Truth, density, image, **extra) -> dict:
-    """A compare.json row: errors of ``density`` ((L, H, W)) and ``image`` against ``truth``."""
+    """A compare.json row: errors of ``density`` ((L, H, W)) and ``image`` against ``truth``;
+    ``lights``: per light its penumbra RMSE, mean penumbra bias and penumbra pixels."""
     m = report.density_metrics(truth.density, density, truth.valid)
+    per_light = report.light_metrics(truth.density, density, truth.valid)
+    names = [n["light"] for n in truth.noise.get("lights", [])] or list(range(len(per_light)))
     row = {"method": method, "setting": setting, "seconds": float(seconds),
            "bake_seconds": None, **m,
+           "lights": [{"light": name, **x} for name, x in zip(names, per_light, strict=True)],
            "image_rmse": report.image_rmse(truth.image, image),
-           "image_rmse_receivers": report.image_rmse(truth.image, image, truth.receiver)}
+           "image_rmse_receivers": report.image_rmse(truth.image, image, truth.receiver),
+           "image_rmse_casters": (report.image_rmse(truth.image, image, truth.casters)
+                                  if truth.casters is not None and truth.casters.any() else None)}
     row.update(extra)
     return row
 

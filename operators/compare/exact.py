@@ -9,8 +9,9 @@ the report's words):
 |            | Geometry Nodes modifier Mesh to Points (Radius = Named Attribute ``r``)       |
 |            | then Set Material: Cycles intersects each point as a true sphere              |
 | segment    | a hair Curves object of POLY curves (``position``, ``radius``): a round       |
-|            | linear segment, the hull of its two end balls; where Cycles draws no end caps |
-|            | (``compat.curves_have_end_caps``: 4.2, 4.5) the two end balls as points too   |
+|            | linear segment, the hull of its two end balls; and the two end balls as       |
+|            | points (no end caps on 4.2, 4.5: ``compat.curves_have_end_caps``; a ray along |
+|            | the axis misses the curve on every version)                                   |
 | triangle   | the union of its three edge capsules (as segments) and the solid between the  |
 |            | two planes tangent to its three balls (a 6-vertex mesh, flat faces)           |
 | blend group| the generated metaball (``generated.py``): no exact geometry; bias measured   |
@@ -38,9 +39,10 @@ KINDS = ("sphere", "segment", "triangle")
 #: How the truth renders each kind (the report's words); "segment" depends on the version.
 MADE_WITH = {
     "sphere": "point cloud (Geometry Nodes Mesh to Points, radius attribute): exact spheres",
-    "segment": {True: "Cycles POLY hair curve: a round linear segment with its end caps",
-                False: "Cycles POLY hair curve (no end caps in this version) and its two end "
-                       "balls as points"},
+    "segment": {True: "Cycles POLY hair curve (a round linear segment with its end caps) and its "
+                      "two end balls as points (a ray along the axis misses the curve)",
+                False: "Cycles hair curve (no end caps in this version) and its two end balls "
+                       "as points"},
     "triangle": "its three edge capsules (as segments) and the 6-vertex solid between the two "
                 "planes tangent to its balls",
     "group": "the generated metaball of the blend group (no exact Cycles geometry)",
@@ -58,13 +60,14 @@ def made_with(kind: str) -> str:
 
 def segment_parts(p, rp, q, rq):
     """What renders a cone-sphere: ``(balls, curves)``; balls [(c, r)], curves [(p, rp, q, rq)].
-    A segment whose bigger ball holds the smaller is one ball; otherwise one curve, plus its two
-    end balls where Cycles draws no end caps."""
+    A segment whose bigger ball holds the smaller is one ball; otherwise one curve and its two
+    end balls: 4.2 and 4.5 draw no end caps, and on every version a ray exactly along the
+    curve's axis misses it (an orthographic view down a capsule's axis showed nothing on 5.0.1),
+    where the balls show the hull's exact outline (the bigger end's disc)."""
     p, q = np.asarray(p, float), np.asarray(q, float)
     if float(np.linalg.norm(q - p)) <= abs(rp - rq) + 1e-12:
         return ([(p, rp)] if rp >= rq else [(q, rq)]), []
-    balls = [] if compat.curves_have_end_caps() else [(p, rp), (q, rq)]
-    return balls, [(p, float(rp), q, float(rq))]
+    return [(p, rp), (q, rq)], [(p, float(rp), q, float(rq))]
 
 
 def triangle_slab(vertices, radii):

@@ -19,6 +19,7 @@ from pathlib import Path
 import bpy
 
 from .. import report
+from . import coverage
 from .contenders import Bench, bake_contenders, cycles_contenders
 from .options import (
     DEFAULT_AA,
@@ -37,7 +38,8 @@ from .truth import ground_truth
 def compare_scene(blend_path, out_dir, *, spp=DEFAULT_SPP, models=DEFAULT_MODELS,
                   reference_spp=DEFAULT_REFERENCE_SPP, resolution=None, aa=DEFAULT_AA,
                   render_samples=DEFAULT_RENDER_SAMPLES, samples=None, scene_name=None,
-                  repeat: int = 1, quiet: bool = False, log=print) -> dict:
+                  repeat: int = 1, quiet: bool = False, reference_per_render=None,
+                  log=print) -> dict:
     """Compare the bake with Cycles on ``blend_path``; write the outputs into ``out_dir``.
 
     ``spp``: Cycles contender sample counts; ``models``: engine model names; ``aa``: the bake's
@@ -45,7 +47,9 @@ def compare_scene(blend_path, out_dir, *, spp=DEFAULT_SPP, models=DEFAULT_MODELS
     ``resolution``: (W, H) pixels (default: the file's); ``render_samples``: samples of the
     bake's own Cycles render; ``samples``: light samples of the engine's reference model
     (default: the scene's setting); ``repeat``: timed runs per contender, the fastest kept (a
-    shared machine only adds time); ``quiet``: hide Blender's own stdout lines while rendering.
+    shared machine only adds time); ``quiet``: hide Blender's own stdout lines while rendering;
+    ``reference_per_render``: at most this many samples per truth render (each half is then the
+    mean of several renders with their own seeds; default: one render per half).
     Returns the content of compare.json. Raises CompareError for bad input.
     """
     blend_path = Path(blend_path).resolve()
@@ -67,7 +71,9 @@ def compare_scene(blend_path, out_dir, *, spp=DEFAULT_SPP, models=DEFAULT_MODELS
     try:
         # warm-up: Cycles loads its kernels and builds the scene once, outside every timing
         render_frame(scene, setup, work, spp=1, seed=1, shadows=True)
-        truth = ground_truth(scene, setup, work, reference_spp, log)
+        geometry = coverage.geometry_bias(scene, setup, work, setup.geometry, log)
+        truth = ground_truth(scene, setup, work, reference_spp, log,
+                             per_render=reference_per_render)
         if not truth.valid.any():
             raise CompareError(f"{blend_path}: no receiver pixel is lit by a soft-shadowed light "
                                "in the camera's view")
@@ -95,6 +101,7 @@ def compare_scene(blend_path, out_dir, *, spp=DEFAULT_SPP, models=DEFAULT_MODELS
             "reference_noise": truth.noise, "receiver_pixels": int(truth.valid.any(0).sum()),
             "penumbra_pixels": int(report.penumbra_mask(truth.density, truth.valid).sum()),
             "lights": setup.lights, "casters": setup.casters, "hidden": setup.hidden,
+            "truth_geometry": geometry,
             "render_samples": int(render_samples), "repeat": int(repeat),
             "blender": bpy.app.version_string, "cpus": os.cpu_count(),
             "machine": platform.machine(), "python": sys.version.split()[0],

@@ -4,7 +4,8 @@ One module per job; the names below are this package's interface (``report.true_
 
 | module        | what it holds                                                          |
 | ------------- | ---------------------------------------------------------------------- |
-| ``metrics``   | true density from light passes, penumbra mask, density and image errors |
+| ``metrics``   | true density from light passes, penumbra mask, density and image errors, |
+|               | per light penumbra RMSE / bias and the reference's own noise            |
 | ``png``       | an 8-bit RGB PNG writer and reader (zlib only)                         |
 | ``font``      | the 5x7 bitmap font: text masks, drawing, wrapping                     |
 | ``pictures``  | sRGB images, density greys, error heatmaps, labels, grids              |
@@ -22,6 +23,8 @@ from .metrics import (
     PENUMBRA,
     density_metrics,
     image_rmse,
+    light_metrics,
+    light_noise,
     luminance,
     penumbra_mask,
     reference_noise,
@@ -35,7 +38,8 @@ from .writer import equal_error_ratios, markdown_table, ratio_table, write_json,
 __all__ = [
     "HEAT_MAX", "LIGHT_FLOOR", "LUMA", "PENUMBRA", "colour_bar", "density_image",
     "density_metrics", "draw_text", "equal_error_ratios", "grid", "heatmap", "image_rmse",
-    "label", "loggable", "luminance", "markdown_table", "penumbra_mask", "plot_accuracy_vs_time",
+    "label", "light_metrics", "light_noise", "loggable", "luminance", "markdown_table",
+    "penumbra_mask", "plot_accuracy_vs_time",
     "ratio_table", "read_png", "reference_noise", "text_mask", "to_srgb8", "true_density", "wrap",
     "write_json", "write_png", "write_report",
 ]

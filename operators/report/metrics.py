@@ -122,3 +122,39 @@ def reference_noise(density_a, density_b, valid, penumbra=None) -> dict:
     d = 0.5 * (a - b)
     return {"rms": _rms(d[v]), "penumbra_rms": _rms(d[p]),
             "max": float(np.abs(d[v]).max()) if v.any() else 0.0}
+
+
+def light_metrics(truth, estimate, valid, penumbra=None) -> list[dict]:
+    """Per light (first axis of (L, H, W) arrays): ``penumbra_rmse``, ``penumbra_bias`` (the mean
+    signed error estimate - truth over the light's penumbra pixels: > 0 means too dark) and
+    ``penumbra_pixels``. Empty penumbrae give 0."""
+    t = np.nan_to_num(np.asarray(truth, dtype=np.float64))
+    e = np.nan_to_num(np.asarray(estimate, dtype=np.float64))
+    v = np.asarray(valid, bool)
+    p = penumbra_mask(t, v) if penumbra is None else (np.asarray(penumbra, bool) & v)
+    out = []
+    for i in range(t.shape[0]):
+        err = (e[i] - t[i])[p[i]]
+        out.append({"penumbra_rmse": _rms(err),
+                    "penumbra_bias": float(err.mean()) if err.size else 0.0,
+                    "penumbra_pixels": int(err.size)})
+    return out
+
+
+def light_noise(density_a, density_b, valid, penumbra=None) -> list[dict]:
+    """Per light, the noise of a reference made of two halves a and b (see
+    :func:`reference_noise`): ``rms``, ``penumbra_rms`` and ``penumbra_mean_se``, the standard
+    error of the reference's own mean over the penumbra pixels, penumbra_rms / sqrt(pixels)
+    (pixels' noise is independent: each pixel has its own samples)."""
+    a = np.asarray(density_a, dtype=np.float64)
+    b = np.asarray(density_b, dtype=np.float64)
+    v = np.asarray(valid, bool)
+    p = penumbra_mask(0.5 * (a + b), v) if penumbra is None else (np.asarray(penumbra, bool) & v)
+    out = []
+    for i in range(a.shape[0]):
+        n = reference_noise(a[i], b[i], v[i], p[i])
+        count = int(p[i].sum())
+        out.append({"rms": n["rms"], "penumbra_rms": n["penumbra_rms"],
+                    "penumbra_pixels": count,
+                    "penumbra_mean_se": n["penumbra_rms"] / np.sqrt(count) if count else 0.0})
+    return out

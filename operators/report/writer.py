@@ -19,7 +19,8 @@ _COLUMNS = (("method", "method", "{}"), ("setting", "setting", "{}"),
             ("seconds", "seconds", "{:.3f}"), ("bake_seconds", "bake s", "{:.3f}"),
             ("shadow_rmse", "shadow RMSE", "{:.4f}"), ("max_error", "max error", "{:.3f}"),
             ("penumbra_rmse", "penumbra RMSE", "{:.4f}"), ("image_rmse", "image RMSE", "{:.4f}"),
-            ("image_rmse_receivers", "image RMSE receivers", "{:.4f}"))
+            ("image_rmse_receivers", "image RMSE receivers", "{:.4f}"),
+            ("image_rmse_casters", "image RMSE casters", "{:.4f}"))
 
 
 def markdown_table(rows) -> str:
@@ -78,6 +79,48 @@ def ratio_table(ratios, header, *, digits=3) -> list[str]:
                      f"{cs} | {ratio} |")
     return lines + [""]
 
+def truth_lines(meta: dict) -> list[str]:
+    """Markdown lines (ending with a blank): how the truth renders each primitive kind and its
+    coverage bias against the exact hulls (``meta["truth_geometry"]``, see compare/coverage)."""
+    geometry = meta.get("truth_geometry") or {}
+    if not geometry:
+        return []
+    lines = ["## How the truth was made", "",
+             "Coverage of each kind's casters alone (Cycles Alpha) against the exact hulls, in "
+             "pixels of this resolution: area bias (> 0: the truth's casters too big), summed "
+             "|difference| and that as a fraction of the exact area.", "",
+             "| kind | primitives | truth geometry | exact area px | area bias px | |diff| px "
+             "| fraction |", "| --- | --- | --- | --- | --- | --- | --- |"]
+    for kind, g in geometry.items():
+        c = g.get("coverage")
+        cells = (["-"] * 4 if c is None else
+                 [f"{c['area_px']:.0f}", f"{c['area_bias_px']:+.1f}", f"{c['abs_diff_px']:.1f}",
+                  f"{c['fraction']:.4f}"])
+        lines.append(f"| {kind} | {g.get('primitives')} | {g.get('made_with')} | "
+                     + " | ".join(cells) + " |")
+    return lines + [""]
+
+
+def light_lines(meta: dict, rows) -> list[str]:
+    """Markdown lines (ending with a blank): per light and row, the penumbra RMSE and mean
+    penumbra bias, with the truth's penumbra noise and the standard error of its mean."""
+    noise = {n["light"]: n for n in (meta.get("reference_noise") or {}).get("lights", [])}
+    if not noise:
+        return []
+    lines = ["## Per light: penumbra errors against the truth's own noise", "",
+             "| light | method | setting | penumbra RMSE | mean penumbra bias | truth penumbra "
+             "noise | truth mean SE | penumbra px |",
+             "| --- | --- | --- | --- | --- | --- | --- | --- |"]
+    for r in rows:
+        for x in r.get("lights") or []:
+            n = noise.get(x["light"], {})
+            lines.append(f"| {x['light']} | {r['method']} | {r['setting']} | "
+                         f"{x['penumbra_rmse']:.4f} | {x['penumbra_bias']:+.4f} | "
+                         f"{n.get('penumbra_rms', 0.0):.4f} | {n.get('penumbra_mean_se', 0.0):.4f}"
+                         f" | {x['penumbra_pixels']} |")
+    return lines + [""]
+
+
 def write_report(out_dir, meta: dict, rows, images: dict) -> Path:
     """Write ``DIR/report.md``: what was measured, the table, equal-error time ratios and the
     pictures (``images``: caption -> path relative to DIR). Returns the path."""
@@ -92,9 +135,11 @@ def write_report(out_dir, meta: dict, rows, images: dict) -> Path:
         f"{meta.get('cpus')} CPU threads. Every row is a measurement of this run.")
     lines += ["", "Errors are in shadow density (0 lit .. 1 umbra) on receiver pixels; image RMSE "
               "is relative to the mean pixel value, over the whole frame and over the receiver "
-              "pixels only (without the casters' own surfaces). Bake seconds: `seconds` is "
-              "the total (its shadowless render, density evaluation and composite), "
+              "pixels only (without the casters' own surfaces) and over the casters' own pixels "
+              "(the truth and the bake show the same exact geometry there). Bake seconds: "
+              "`seconds` is the total (its shadowless render, density evaluation and composite), "
               "`bake s` the density evaluation alone.", "", markdown_table(rows), ""]
+    lines += truth_lines(meta) + light_lines(meta, rows)
     ratios = equal_error_ratios(rows)
     if ratios:
         lines += ["## Equal shadow error: Cycles time against bake time", ""]

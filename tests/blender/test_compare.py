@@ -348,7 +348,11 @@ def test_compare_on_primitives_made_by_the_operators(addon, scene, tmp_path):
     result = compare.compare_scene(blend, out, spp=(2,), models=("paper",), reference_spp=4,
                                    aa=(1,), render_samples=1, log=lambda _t: None)
     assert mesh in result["hidden"]                            # its own shadow is replaced
-    assert len(result["casters"]) >= 3                         # generated geometry per object
+    # exact geometry per primitive kind (compare/exact.py), its coverage bias measured
+    assert {"sphere", "segment"} <= set(result["truth_geometry"])
+    assert all(result["truth_geometry"][k]["coverage"]["fraction"] < 0.05
+               for k in ("sphere", "segment"))
+    assert len(result["casters"]) >= 2
     assert [r["setting"] for r in result["rows"]] == ["spp=2", "paper aa=1"]
     assert result["penumbra_pixels"] > 0
     assert all(r["seconds"] > 0 and r["pixels"] > 0 for r in result["rows"])

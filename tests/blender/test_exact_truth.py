@@ -70,30 +70,38 @@ def _build(scene, kind):
         _sphere(scene, (0.3, -0.2, 1.0), 2.0)
     elif kind == "segment":
         _curve(scene, "Rod", [(-3.0, -1.0, 1.0, 1.2), (3.0, 1.5, 1.5, 0.5)], "SEGMENTS")
+    elif kind == "segment end-on":    # seen along its axis: the curve alone renders nothing
+        _curve(scene, "Post", [(0.5, 0.5, 0.5, 1.5), (0.5, 0.5, 3.0, 1.1)], "SEGMENTS")
     else:
         _curve(scene, "Leaf", [(-3.5, -2.5, 1.0, 0.4), (3.0, -1.5, 1.4, 0.8),
                                 (-0.5, 3.0, 0.8, 0.6)], "TRIANGLES", cyclic=True)
 
 
-# Largest coverage difference allowed (sum |alpha - exact| in pixels): the edge pixels' own
-# Monte-Carlo noise at 64 spp and the rasterisation of the exact shape, about 0.1 px per edge
-# pixel. Measured on 4.2.23 / 4.5.15 / 5.0.1 (see docs/accuracy.md); the 96-point hulls are
-# off by more (their flat facets cut into the discs).
+# Largest coverage difference allowed, per edge pixel (a perimeter's pixels, roughly): the
+# area bias |sum(alpha - exact)| below 0.05 px per edge pixel and sum |alpha - exact| below 0.1
+# (the edge pixels' own Monte-Carlo noise at 64 spp). Measured (area bias px / |diff| px):
+#   case            5.0.1          4.5.15 and 4.2.23 (the same)
+#   sphere          -0.13 / 1.97   -0.11 / 1.61     (area 804 px, ~100 edge px)
+#   segment         -0.14 / 2.17   -4.00 / 4.72     (area 881 px; 4.x: no end caps, balls added)
+#   segment end-on  -0.33 / 1.20   -0.09 / 1.03     (area 453 px; the curve alone: -453 on 5.0)
+#   triangle        +0.13 / 2.63   -0.97 / 2.94     (area 1834 px)
+# The 96-point hull of the same ball (the old truth): -25.4 px (below).
 ABS_DIFF_PX = {"sphere": 0.05, "segment": 0.05, "triangle": 0.05}  # per edge pixel
 
 
-@pytest.mark.parametrize("kind", ["sphere", "segment", "triangle"])
-def test_exact_geometry_covers_the_exact_hull(addon, scene, tmp_path, kind):
+@pytest.mark.parametrize("case", ["sphere", "segment", "segment end-on", "triangle"])
+def test_exact_geometry_covers_the_exact_hull(addon, scene, tmp_path, case):
     compare = addon.operators.compare
-    _build(_ortho_scene(scene), kind)
+    kind = case.split()[0]
+    _build(_ortho_scene(scene), case)
     setup = compare.prepare_scene(scene)
     assert set(setup.geometry) == {kind}
     bias = compare.coverage.geometry_bias(scene, setup, tmp_path, setup.geometry,
                                           log=lambda _t: None)[kind]
     c = bias["coverage"]
     edge_px = max(1.0, 2.0 * math.sqrt(math.pi * c["area_px"]))   # a perimeter's pixels, roughly
-    print(kind, c, edge_px)
-    assert c["area_px"] > 500
+    print(case, c, edge_px)
+    assert c["area_px"] > 400
     assert abs(c["area_bias_px"]) < ABS_DIFF_PX[kind] * edge_px
     assert c["abs_diff_px"] < 2 * ABS_DIFF_PX[kind] * edge_px
     assert "made_with" in bias and bias["primitives"] >= 1
