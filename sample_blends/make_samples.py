@@ -2,8 +2,9 @@
 
     .venvs/blender-4.2/bin/python sample_blends/make_samples.py [--out DIR] [NAME ...]
 
-writes ``DIR/<NAME>.blend`` (default: this folder, every sample). Files saved by 4.2 open in
-4.2, 4.5 and 5.0, so the committed files are made with 4.2.
+writes ``DIR/<NAME>.blend`` (default: this folder, every sample; the accuracy scenes of
+``accuracy_samples.py`` go to ``DIR/accuracy/``). Files saved by 4.2 open in 4.2, 4.5 and 5.0,
+so the committed files are made with 4.2.
 
 Every sample has a camera, a floor (a plain mesh: a receiver, not a primitive), a dim world and
 tiny render settings (64x48 px, Cycles CPU 4 samples, no denoising, no adaptive sampling, EEVEE
@@ -48,6 +49,7 @@ REPO = HERE.parent
 if str(HERE) not in sys.path:  # imported by file path (tests/blender/conftest.py)
     sys.path.insert(0, str(HERE))
 
+from accuracy_samples import ACCURACY, make_accuracy  # noqa: E402
 from sample_builders import (  # noqa: E402  (this folder is on sys.path from here on)
     PROXY_INSET,
     bpy_module,
@@ -244,9 +246,19 @@ DEFAULT_SAMPLE = "spheres"
 
 
 def build(name):
-    """Replace the current file by sample ``name`` (the add-on must be registered); the scene."""
-    SAMPLES[name]()
+    """Replace the current file by sample ``name`` (a key of SAMPLES or of the accuracy scenes'
+    ACCURACY; the add-on must be registered); the scene."""
+    if name in ACCURACY:
+        make_accuracy(name)
+    else:
+        SAMPLES[name]()
     return bpy_module().context.scene
+
+
+def sample_path(folder, name) -> Path:
+    """Where sample ``name`` is saved under ``folder`` (accuracy scenes in its accuracy/)."""
+    folder = Path(folder)
+    return folder / "accuracy" / f"{name}.blend" if name in ACCURACY else folder / f"{name}.blend"
 
 
 def save(path):
@@ -288,21 +300,23 @@ def load_addon():
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("names", nargs="*", metavar="NAME",
-                        help=f"samples to make (default: all of {', '.join(SAMPLES)})")
+                        help=f"samples to make (default: all of {', '.join(SAMPLES)} and the "
+                             f"accuracy scenes {', '.join(ACCURACY)})")
     parser.add_argument("--out", default=str(HERE), help="folder to write (default: here)")
     args = parser.parse_args(argv)
-    unknown = [name for name in args.names if name not in SAMPLES]
+    known = {**SAMPLES, **ACCURACY}
+    unknown = [name for name in args.names if name not in known]
     if unknown:
-        parser.error(f"unknown sample(s) {', '.join(unknown)}; known: {', '.join(SAMPLES)}")
+        parser.error(f"unknown sample(s) {', '.join(unknown)}; known: {', '.join(known)}")
     load_addon()
     import bpy
 
     if bpy.app.version[:2] != (4, 2):
         print(f"note: saving from Blender {bpy.app.version_string}; commit files saved by 4.2 "
               "so that 4.2 opens them", file=sys.stderr)
-    for name in args.names or SAMPLES:
+    for name in args.names or known:
         build(name)
-        path = save(Path(args.out) / f"{name}.blend")
+        path = save(sample_path(args.out, name))
         print(f"wrote {path} ({path.stat().st_size // 1024} KiB)")
     return 0
 

@@ -89,7 +89,7 @@ def truth_lines(meta: dict) -> list[str]:
              "Coverage of each kind's casters alone (Cycles Alpha) against the exact hulls, in "
              "pixels of this resolution: area bias (> 0: the truth's casters too big), summed "
              "|difference| and that as a fraction of the exact area.", "",
-             "| kind | primitives | truth geometry | exact area px | area bias px | |diff| px "
+             "| kind | primitives | truth geometry | exact area px | area bias px | abs diff px "
              "| fraction |", "| --- | --- | --- | --- | --- | --- | --- |"]
     for kind, g in geometry.items():
         c = g.get("coverage")
