@@ -298,8 +298,32 @@ ROWS = (
       CLI_SIZE + "test_the_budget_itself_validates",
       CLI_SIZE + "test_columns_give_the_item_readers_values",
       CLI_SIZE + "test_columns_never_accept_what_the_item_reader_refuses"]),
+    # issue 11 item 4 (exact-truth): compare's truth with exact geometry
+    ("Exact truth", "compare's truth renders a sphere, a capsule (also seen along its axis) "
+     "and a rounded triangle",
+     "as a point cloud, hair curves plus end balls, edge capsules plus the tangent-plane solid: "
+     "Cycles' coverage within 0.05 px per edge pixel of the exact hull on 4.2, 4.5 and 5.0 "
+     "(the old 96-point hull: 25 px short on one ball)",
+     [B + "test_exact_truth.py::test_exact_geometry_covers_the_exact_hull",
+      B + "test_exact_truth.py::test_the_old_96_point_hull_fails_the_sphere_bound"]),
+    ("Exact truth", "A comparison's report",
+     "compare.json and report.md state per primitive kind how the truth was made and its "
+     "coverage bias, per light the penumbra RMSE and mean bias beside the truth's penumbra "
+     "noise and standard error, and the image error on the casters' pixels",
+     [B + "test_compare.py::test_compare_on_primitives_made_by_the_operators",
+      B + "test_accuracy_scenes.py::test_the_truth_and_the_bake_show_the_same_casters"]),
+    ("Exact truth", "The accuracy scenes of issue 11",
+     "sample_blends/accuracy/ holds the seven scenes the generator makes, direct light only, "
+     "true sphere lights, the issue's light shapes",
+     [B + "test_accuracy_scenes.py::test_generator_lists_every_committed_accuracy_scene",
+      B + "test_accuracy_scenes.py::test_accuracy_scene_is_what_the_generator_makes",
+      B + "test_accuracy_scenes.py::test_the_accuracy_lights_are_the_issues"]),
+    ("Exact truth", "Issue 11's Done-when at tiny size (sphere light, rectangle light)",
+     "the default model's penumbra RMSE <= max(0.006, 1.5 x truth noise) and |mean penumbra "
+     "bias| <= 0.003 + the truth's standard error (an expected failure until the engine "
+     "takes normals)",
+     [B + "test_accuracy_scenes.py::test_done_when_criterion_at_tiny_size"]),
 )
-
 
 # ------------------------------------------------------------------------------ junit reading
 
