@@ -10,7 +10,7 @@ at 16 spp for scale (the command each runs is printed first). ``write`` reads
 OUT/<scene>/compare.json and prints, per light, the bake's penumbra RMSE and mean penumbra
 bias, the truth's penumbra noise and the standard error of its mean, whether issue 11's
 "Done when" holds, and how the truth was made with its coverage bias; then the pictures
-(side by side, the bake's error map). Standard library only (numpy is not needed).
+(side by side, the bake's fine error map, |error| 0 .. 0.05). Standard library only.
 """
 
 from __future__ import annotations
@@ -88,7 +88,8 @@ def write(out: Path) -> int:
                 f"{x['penumbra_bias']:+.4f} | {n['penumbra_rms']:.4f} | "
                 f"{n['penumbra_mean_se']:.4f} | {ok} | {geometry} |")
         short = name.removeprefix("accuracy_")
-        for key, rel in (("side", "side_by_side.png"), ("error", bake["heatmap"])):
+        for key, rel in (("side", "side_by_side.png"),
+                         ("error", bake.get("heatmap_fine") or bake["heatmap"])):
             shutil.copyfile(out / name / rel, img / f"accuracy_scene_{short}_{key}.png")
         pictures += [f"#### {short}: {bake['setting']}, Blender {data['blender']}", "",
                      f"![{short} side by side](img/accuracy_scene_{short}_side.png)",

@@ -1,6 +1,8 @@
 """The comparison's pictures: side_by_side.png (final images and per-light densities of the
 truth, some Cycles rows and the bake rows at the largest ``aa``) and heatmaps/<row>.png (|error|
-of each row per light, with a colour bar). Drawn with ``report`` (numpy only).
+of each row per light, with a colour bar, 0 .. ``report.HEAT_MAX``); for bake rows also
+heatmaps/<row>_fine.png on 0 .. ``FINE_HEAT_MAX`` (penumbra errors of a few thousandths show).
+Drawn with ``report`` (numpy only).
 """
 
 from __future__ import annotations
@@ -12,6 +14,8 @@ import numpy as np
 from .. import report
 from .scene import Setup
 from .truth import Truth
+
+FINE_HEAT_MAX = 0.05   # the fine error maps' |error| at full colour
 
 
 def _slug(setting: str) -> str:
@@ -47,16 +51,23 @@ def write_pictures(out_dir: Path, setup: Setup, truth: Truth, rows, pictures) ->
     images = {"side by side (top: final images; below: shadow density per light, white = lit, "
               "black = umbra, blue-grey = not a receiver)": "side_by_side.png"}
     for r in rows:
-        dens = pictures[r["setting"]][0]
-        tiles = [report.label(report.heatmap(dens[i] - truth.density[i], truth.valid[i]),
-                              f"{name[:18]}") for i, name in enumerate(setup.lights)]
-        tiles.append(report.colour_bar(max(120, tiles[0].shape[1])))
-        rel = f"heatmaps/{_slug(r['setting'])}.png"
-        report.write_png(out_dir / rel, report.label(report.grid(tiles, cols=len(tiles)),
-                                                     f"{r['method']} {r['setting']} "
-                                                     f"RMSE {r['shadow_rmse']:.4f}"))
-        r["heatmap"] = rel
+        scales = [("heatmap", "", report.HEAT_MAX)]
+        if r["method"] == "bake":
+            scales.append(("heatmap_fine", "_fine", FINE_HEAT_MAX))
+        for key, suffix, vmax in scales:
+            r[key] = _heatmap(out_dir, setup, truth, r, pictures[r["setting"]][0], suffix, vmax)
     return images
+
+
+def _heatmap(out_dir, setup, truth, row, dens, suffix, vmax) -> str:
+    tiles = [report.label(report.heatmap(dens[i] - truth.density[i], truth.valid[i], vmax=vmax),
+                          f"{name[:18]}") for i, name in enumerate(setup.lights)]
+    tiles.append(report.colour_bar(max(120, tiles[0].shape[1]), vmax=vmax))
+    rel = f"heatmaps/{_slug(row['setting'])}{suffix}.png"
+    report.write_png(out_dir / rel, report.label(report.grid(tiles, cols=len(tiles)),
+                                                 f"{row['method']} {row['setting']} "
+                                                 f"RMSE {row['shadow_rmse']:.4f}"))
+    return rel
 
 
 def _short(row) -> str:
