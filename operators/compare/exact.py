@@ -196,7 +196,8 @@ def slab_object(name, slabs, material=None):
     # outward faces: each solid is convex, so a face must point away from its centroid
     co = np.array(verts)
     for poly in mesh.polygons:
-        centre = co[(poly.index // 5) * 6:(poly.index // 5) * 6 + 6].mean(axis=0)
+        first = (poly.vertices[0] // 6) * 6         # the solid this face belongs to
+        centre = co[first:first + 6].mean(axis=0)
         if np.dot(np.array(poly.normal), np.array(poly.center) - centre) < 0:
             poly.flip()
     mesh.update()

@@ -128,3 +128,28 @@ def test_the_old_96_point_hull_fails_the_sphere_bound(addon, scene, tmp_path):
     edge_px = 2.0 * math.sqrt(math.pi * c["area_px"])
     print("hull", c)
     assert abs(c["area_bias_px"]) > ABS_DIFF_PX["sphere"] * edge_px
+
+
+def test_tangent_solid_touches_the_three_balls(addon):
+    """The 6 points lie on their balls, and each triple spans a plane tangent to all three
+    balls with every ball on the same side (so flat faces there are the hull's own)."""
+    import numpy as np
+
+    exact = addon.operators.compare.exact
+    c = np.array([(-3.5, -2.5, 1.0), (3.0, -1.5, 1.4), (-0.5, 3.0, 0.8)])
+    r = np.array([0.4, 0.8, 0.6])
+    pts = exact.triangle_slab(c, r)
+    assert pts.shape == (6, 3)
+    for side in (pts[:3], pts[3:]):
+        np.testing.assert_allclose(np.linalg.norm(side - c, axis=1), r, atol=1e-12)
+        n = np.cross(side[1] - side[0], side[2] - side[0])
+        n /= np.linalg.norm(n)
+        d = (c - side[0]) @ n            # signed distances of the centres to the plane
+        assert np.all(d > 0) or np.all(d < 0)
+        np.testing.assert_allclose(np.abs(d), r, atol=1e-12)
+    # no tangent planes when the radii change faster than the triangle: its edge capsules only
+    assert exact.triangle_slab(c, np.array([0.1, 9.0, 0.1])) is None
+    assert exact.triangle_slab(np.zeros((3, 3)), r) is None
+    # a segment whose bigger ball holds the smaller is that ball alone
+    balls, curves = exact.segment_parts((0, 0, 0), 1.0, (0.2, 0, 0), 0.5)
+    assert curves == [] and len(balls) == 1 and balls[0][1] == 1.0
