@@ -305,7 +305,8 @@ ROWS = (
      "Cycles' coverage within 0.05 px per edge pixel of the exact hull on 4.2, 4.5 and 5.0 "
      "(the old 96-point hull: 25 px short on one ball)",
      [B + "test_exact_truth.py::test_exact_geometry_covers_the_exact_hull",
-      B + "test_exact_truth.py::test_the_old_96_point_hull_fails_the_sphere_bound"]),
+      B + "test_exact_truth.py::test_the_old_96_point_hull_fails_the_sphere_bound",
+      B + "test_exact_truth.py::test_tangent_solid_touches_the_three_balls"]),
     ("Exact truth", "A comparison's report",
      "compare.json and report.md state per primitive kind how the truth was made and its "
      "coverage bias, per light the penumbra RMSE and mean bias beside the truth's penumbra "
