@@ -258,3 +258,15 @@ def object_index_socket() -> str:
     """The Render Layers output of the Object Index pass: 'IndexOB' in 4.x, 'Object Index' in
     5.0 (checked on 4.2.23, 4.5.15 and 5.0.1)."""
     return "Object Index" if VERSION >= (5, 0) else "IndexOB"
+
+
+# =========================================================================== operators (poll)
+
+def poll_refused(cls, message: str) -> bool:
+    """False, after telling Blender why the operator ``cls`` is greyed out: the message shows in
+    its tooltip and in the RuntimeError of a refused ``bpy.ops`` call. ``poll_message_set``
+    exists on 4.2, 4.5 and 5.0; this one place would absorb a version without it."""
+    setter = getattr(cls, "poll_message_set", None)
+    if setter is not None:
+        setter(message)
+    return False

@@ -32,9 +32,10 @@ import bmesh
 import bpy
 import numpy as np
 from bpy.app.handlers import persistent
+from bpy.app.translations import pgettext_tip as tip_
 from mathutils import Vector
 
-from . import kinds
+from . import compat, kinds
 from .export import ExportError, primitive_entries, primitive_objects
 
 COLLECTION = "SoftShadow Geometry"
@@ -157,8 +158,8 @@ def wanted_geometry(scene, depsgraph=None):
     Objects whose export fails are left out and their message is returned instead."""
     want, errors, groups = {}, {}, {}
     for obj in primitive_objects(scene):
-        if obj.softshadow.kind == "METABALL":
-            continue
+        if obj.softshadow.kind == "METABALL" and obj.type == "META":
+            continue  # its own isosurface (any other object type: the export's message)
         try:
             entries = primitive_entries(obj, depsgraph)
         except ExportError as exc:
@@ -265,8 +266,7 @@ def on_depsgraph_update(scene, depsgraph):
 
 
 class SOFTSHADOW_OT_generate_geometry(bpy.types.Operator):
-    """Make meshes for the shadow primitives and metaballs for their blend groups (in the
-    collection "SoftShadow Geometry"), so that Cycles renders and shadows them"""
+    """Make meshes and metaballs of the shadow primitives, so that Cycles renders them"""
 
     bl_idname = "softshadow.generate_geometry"
     bl_label = "Generate Geometry"
@@ -274,7 +274,9 @@ class SOFTSHADOW_OT_generate_geometry(bpy.types.Operator):
 
     @classmethod
     def poll(cls, context):
-        return context.scene is not None
+        if context.scene is not None:
+            return True
+        return compat.poll_refused(cls, tip_("Needs a scene"))
 
     def execute(self, context):
         res = update_geometry(context.scene, context.evaluated_depsgraph_get())
@@ -294,7 +296,9 @@ class SOFTSHADOW_OT_remove_geometry(bpy.types.Operator):
 
     @classmethod
     def poll(cls, context):
-        return context.scene is not None and geometry_collection(context.scene) is not None
+        if context.scene is not None and geometry_collection(context.scene) is not None:
+            return True
+        return compat.poll_refused(cls, tip_("The scene has no generated geometry"))
 
     def execute(self, context):
         n = remove_geometry(context.scene)

@@ -54,6 +54,36 @@ ENUM_ITEMS = tuple((k.value, k.label, k.description) for k in KINDS)
 OBJECT_TYPES = {k.value: k.object_types for k in KINDS if k.value != NONE}
 #: kind -> the icon of the primitives list.
 ICONS = {k.value: k.icon for k in KINDS}
+#: kind -> its label, for messages ("Segments").
+LABELS = {k.value: k.label for k in KINDS}
+
+#: Blender object types an artist can meet, for the sidebar and the guard-rail tests (the 8
+#: of the 4 x 8 = 32 type/object pairs; any other type offers only None too).
+OBJECT_TYPE_NAMES = {"EMPTY": "empty", "MESH": "mesh", "CURVE": "curve", "META": "metaball",
+                     "LIGHT": "light", "CAMERA": "camera", "ARMATURE": "armature",
+                     "FONT": "text"}
+
+
+def kinds_for(object_type: str) -> tuple[str, ...]:
+    """The kinds an object of Blender type ``object_type`` may have, NONE first (table order)."""
+    return tuple(k.value for k in KINDS if k.value == NONE or object_type in k.object_types)
+
+
+def mismatch(kind: str, object_type: str) -> str | None:
+    """Why ``kind`` cannot apply to an object of type ``object_type`` (a phrase to follow the
+    object's name), or None when it can."""
+    if kind not in BY_VALUE:
+        return f"has the unknown primitive kind {kind!r}"
+    if kind == NONE or object_type in BY_VALUE[kind].object_types:
+        return None
+    need = " or ".join(_a(OBJECT_TYPE_NAMES.get(t, t.lower())) for t in BY_VALUE[kind].object_types)
+    have = _a(OBJECT_TYPE_NAMES.get(object_type, object_type.lower()))
+    return (f"primitive kind {BY_VALUE[kind].label} needs {need}, and this is {have}; "
+            f"choose one of {', '.join(LABELS[k] for k in kinds_for(object_type))}")
+
+
+def _a(word: str) -> str:
+    return ("an " if word[:1].lower() in "aeiou" else "a ") + word
 
 
 @dataclass(frozen=True)

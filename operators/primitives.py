@@ -1,26 +1,44 @@
-"""Operators that make shadow primitives from what a scene already has.
+"""Operators that make shadow primitives from what a scene already has, add new ones, and fit
+shadow proxies to meshes (the objects themselves: ``standins.py``).
 
-Every conversion is all-or-nothing: the plain functions (``convert``, ``add_primitive``,
-``make_proxies``, ``clear``) check every object first, through the same code as the export
-(:func:`export.primitive_entries`), and raise :class:`export.ExportError` naming the first bad
-object and field before they change anything. Operators are thin wrappers that turn that error
-into an ERROR report and CANCELLED.
+Conversions check each object through the same code as the export
+(:func:`export.primitive_entries`): an object that would not export is skipped with a warning
+naming it and the field, the others are converted (``convert`` returns both). Only when no
+object converts is it an error (:class:`export.ExportError`), and then nothing has changed.
 
 Conversions (``KIND_OF``): empties -> SPHERE, curves -> SEGMENTS, curves (three-point splines)
 or low-poly meshes -> TRIANGLES, metaballs -> METABALL. Radii come from the objects themselves:
-see ``export`` (for metaballs, :func:`export.metaball_radii`).
+see ``export`` (for metaballs, :func:`export.metaball_radii`). A mesh made TRIANGLES shadows
+its own lit side where its triangles' rounded radius reaches past the faces: the conversion
+warns (docs/primitives.md); proxies (shadow_of) avoid it.
+
+Every operator that can be greyed out says why (``compat.poll_refused``).
 """
 
 import bpy
 import numpy as np
+from bpy.app.translations import pgettext_tip as tip_
 from bpy.props import BoolProperty, EnumProperty, FloatProperty, IntProperty
 from mathutils import Vector
 
-from . import kinds
-from .export import ExportError, primitive_entries, world_scale
+from . import compat, kinds
+from .export import ExportError, primitive_entries
+from .export.checks import MIN_LENGTH
+from .standins import (  # noqa: F401  (fit_proxies: part of this module's API)
+    fit_proxies,
+    make_proxies,
+    new_poly_curve,
+    new_sphere,
+    proxies_of,
+    remove_proxies,
+)
 
 # target kind -> object types it applies to (from the table of kinds)
 KIND_OF = kinds.OBJECT_TYPES
+#: the bevel depth the dialog offers for curves that have none (world units)
+SUGGESTED_BEVEL = 0.05
+SELF_SHADOW_WARNING = ("its own triangles also shadow its lit side where their radius reaches "
+                       "past the faces; keep Mesh Radius small, or use Make Shadow Proxies")
 
 
 def candidates(objects, kind, use_meshes=False):
@@ -31,35 +49,52 @@ def candidates(objects, kind, use_meshes=False):
     return [o for o in objects if o.type in types]
 
 
-def convert(objects, kind, depsgraph=None, use_meshes=False, default_bevel=0.0):
-    """Make every applicable object in ``objects`` a primitive of ``kind``; all or nothing.
+def unbevelled(objects):
+    """The curves among ``objects`` with no bevel (bevel depth 0: no radius)."""
+    return [o for o in objects if o.type == "CURVE" and o.data.bevel_depth == 0.0]
 
-    ``default_bevel`` > 0 gives curves without a bevel (bevel depth 0) that bevel depth first,
-    so that they have a radius. Returns the converted objects. Raises ExportError (naming the
-    object and field) when one object would not export, or when none applies; then nothing has
-    changed (bevels set here are put back).
+
+def _try(obj, kind, depsgraph, bevel):
+    """The export's message for ``obj`` as ``kind`` (None when it exports); a bevel given to
+    a curve without one is kept only when it exports."""
+    given = bevel > 0 and obj.type == "CURVE" and obj.data.bevel_depth == 0.0
+    if given:
+        obj.data.bevel_depth = bevel
+        if depsgraph is not None:
+            depsgraph.update()  # the export reads the evaluated curve
+    try:
+        primitive_entries(obj, depsgraph, kind=kind)
+    except ExportError as exc:
+        if given:
+            obj.data.bevel_depth = 0.0
+        return str(exc)
+    return None
+
+
+def convert(objects, kind, depsgraph=None, use_meshes=False, default_bevel=0.0):
+    """Make every applicable object in ``objects`` that exports a primitive of ``kind``.
+
+    ``default_bevel`` > 0 gives curves without a bevel that bevel depth first, so that they
+    have a radius. Returns (converted objects, {skipped object name: the export's message});
+    skipped objects are left as they were. Raises ExportError (naming the objects and fields)
+    when none applies or none converts; then nothing has changed.
     """
     targets = candidates(objects, kind, use_meshes)
     if not targets:
         types = " or ".join(t.lower() for t in KIND_OF[kind] if use_meshes or t != "MESH")
         raise ExportError(f"No {types} object selected to make {kind} primitives of")
-    bevelled = []
-    if default_bevel > 0:
-        bevelled = list({o.data for o in targets
-                         if o.type == "CURVE" and o.data.bevel_depth == 0.0})
-    for data in bevelled:
-        data.bevel_depth = default_bevel
-    try:
-        for obj in targets:
-            primitive_entries(obj, depsgraph, kind=kind)  # raises for bad input
-    except ExportError:
-        for data in bevelled:
-            data.bevel_depth = 0.0
-        raise
+    skipped = {}
     for obj in targets:
+        why = _try(obj, kind, depsgraph, default_bevel)
+        if why:
+            skipped[obj.name] = why
+    done = [o for o in targets if o.name not in skipped]
+    if not done:
+        raise ExportError("; ".join(skipped.values()))
+    for obj in done:
         obj.softshadow.kind = kind
         obj.softshadow.enabled = True
-    return targets
+    return done, skipped
 
 
 def clear(objects):
@@ -72,41 +107,6 @@ def clear(objects):
 
 
 # --------------------------------------------------------------------------- new objects
-
-
-def _link(obj, collection):
-    collection.objects.link(obj)
-    return obj
-
-
-def new_sphere(name, center, radius, collection):
-    """An empty of display type Sphere of world radius ``radius`` at ``center``, kind SPHERE."""
-    if not radius > 0:
-        raise ExportError(f"Object '{name}': radius must be > 0, got {radius}")
-    obj = bpy.data.objects.new(name, None)
-    obj.empty_display_type = "SPHERE"
-    obj.empty_display_size = float(radius)
-    obj.location = Vector(center)
-    obj.softshadow.kind = "SPHERE"
-    return _link(obj, collection)
-
-
-def new_poly_curve(name, points, radius, collection, cyclic=False, kind="SEGMENTS"):
-    """A poly curve through ``points`` (world), bevel depth ``radius``, of primitive ``kind``."""
-    if not radius > 0:
-        raise ExportError(f"Object '{name}': radius must be > 0, got {radius}")
-    data = bpy.data.curves.new(name, "CURVE")
-    data.dimensions = "3D"
-    data.bevel_depth = float(radius)
-    data.use_fill_caps = True
-    spline = data.splines.new("POLY")
-    spline.points.add(len(points) - 1)
-    for p, co in zip(spline.points, points, strict=True):
-        p.co = (*co, 1.0)
-    spline.use_cyclic_u = cyclic
-    obj = bpy.data.objects.new(name, data)
-    obj.softshadow.kind = kind
-    return _link(obj, collection)
 
 
 ADD_ITEMS = kinds.ADD_ITEMS  # (value, label, description); kinds.ADD_KIND: its kind
@@ -142,78 +142,6 @@ def _add_triangle(loc, radius, size, collection):
 _ADDERS = {"SPHERE": _add_sphere, "SEGMENT": _add_capsule, "TRIANGLE": _add_triangle}
 
 
-# --------------------------------------------------------------------------- proxies
-
-
-def fit_proxies(points, spheres=0, quantile=0.9):
-    """Fit a capsule (and optionally spheres) to a point cloud (n, 3) in world units.
-
-    The capsule lies on the first principal axis; its radius is the ``quantile`` of the
-    points' distances to that axis; its ends are the extreme projections pulled in by the
-    radius (a capsule shorter than that becomes a zero-length segment at the centre).
-    ``spheres`` > 0 adds that many spheres, one per equal slice along the axis, centred on the
-    slice's centroid, radius the ``quantile`` of its points' distances to that centroid.
-    Returns (capsule (p, q, radius), [(centre, radius), ...]), all plain floats.
-    """
-    pts = np.asarray(points, dtype=np.float64)
-    centre = pts.mean(axis=0)
-    rel = pts - centre
-    _, _, vt = np.linalg.svd(rel, full_matrices=False)
-    axis = vt[0]
-    t = rel @ axis
-    perp = np.linalg.norm(rel - np.outer(t, axis), axis=1)
-    r = float(max(np.quantile(perp, quantile), 1e-6 * max(1.0, float(np.ptp(t)))))
-    lo, hi = float(t.min()) + r, float(t.max()) - r
-    if lo > hi:
-        lo = hi = 0.5 * (lo + hi)
-    capsule = (centre + lo * axis, centre + hi * axis, r)
-    out = []
-    if spheres > 0:
-        edges = np.linspace(t.min(), t.max(), spheres + 1)
-        for k in range(spheres):
-            sel = (t >= edges[k]) & (t <= edges[k + 1])
-            if not sel.any():
-                continue
-            c = pts[sel].mean(axis=0)
-            rr = float(np.quantile(np.linalg.norm(pts[sel] - c, axis=1), quantile))
-            out.append((c, max(rr, r * 0.25)))
-    return capsule, out
-
-
-def make_proxies(mesh_obj, spheres=0, collection=None, depsgraph=None):
-    """Fit a capsule (plus ``spheres`` spheres) to ``mesh_obj``'s evaluated vertices and add
-    them as primitives whose ``shadow_of`` is the mesh, parented to it (they follow it).
-    Raises ExportError for a non-mesh, a zero-scale mesh or fewer than two distinct vertices.
-    Returns the new objects."""
-    if mesh_obj.type != "MESH":
-        raise ExportError(f"Object '{mesh_obj.name}': proxies are fitted to meshes, and this "
-                          f"is a {mesh_obj.type.lower()} object")
-    world_scale(mesh_obj)
-    ev = mesh_obj.evaluated_get(depsgraph) if depsgraph is not None else mesh_obj
-    mesh = ev.to_mesh()
-    try:
-        co = np.empty(len(mesh.vertices) * 3, dtype=np.float64)
-        mesh.vertices.foreach_get("co", co)
-    finally:
-        ev.to_mesh_clear()
-    co = co.reshape(-1, 3)
-    m = np.array(ev.matrix_world, dtype=np.float64)
-    pts = co @ m[:3, :3].T + m[:3, 3]
-    if len(pts) < 2 or not np.isfinite(pts).all() or np.ptp(pts, axis=0).max() <= 1e-9:
-        raise ExportError(f"Mesh '{mesh_obj.name}': needs at least two distinct, finite "
-                          "vertices to fit proxies to")
-    (p, q, r), balls = fit_proxies(pts, spheres)
-    collection = collection or mesh_obj.users_collection[0]
-    made = [new_poly_curve(f"{mesh_obj.name} Capsule Proxy", [p, q], r, collection)]
-    made += [new_sphere(f"{mesh_obj.name} Sphere Proxy", c, rr, collection) for c, rr in balls]
-    inv = ev.matrix_world.inverted()
-    for o in made:
-        o.softshadow.shadow_of = mesh_obj
-        o.parent = mesh_obj
-        o.matrix_parent_inverse = inv
-    return made
-
-
 # --------------------------------------------------------------------------- operators
 
 
@@ -227,14 +155,22 @@ def _report_error(op, exc):
     return {"CANCELLED"}
 
 
+def _type_words(types):
+    return " or ".join(kinds.OBJECT_TYPE_NAMES.get(t, t.lower()) for t in types)
+
+
 class _Convert:
     bl_options = {"REGISTER", "UNDO"}
     kind = ""
+    types: tuple = ()  # what the selection needs (default: the kind's object types)
 
     @classmethod
     def poll(cls, context):
-        types = KIND_OF[cls.kind]
-        return any(o.type in types for o in _selected(context))
+        types = cls.types or KIND_OF[cls.kind]
+        if any(o.type in types for o in _selected(context)):
+            return True
+        return compat.poll_refused(cls, tip_("Select at least one {} object").format(
+            _type_words(types)))
 
     def _use_meshes(self):
         return False
@@ -244,70 +180,74 @@ class _Convert:
 
     def execute(self, context):
         try:
-            done = convert(_selected(context), self.kind, context.evaluated_depsgraph_get(),
-                           self._use_meshes(), self._default_bevel())
+            done, skipped = convert(_selected(context), self.kind,
+                                    context.evaluated_depsgraph_get(), self._use_meshes(),
+                                    self._default_bevel())
         except ExportError as exc:
             return _report_error(self, exc)
+        for name, why in skipped.items():
+            self.report({"WARNING"}, tip_("Skipped '{}': {}").format(name, why))
+        for obj in done:
+            if obj.type == "MESH":
+                self.report({"WARNING"}, f"Mesh '{obj.name}': {tip_(SELF_SHADOW_WARNING)}")
         names = ", ".join(o.name for o in done)
-        self.report({"INFO"}, f"{len(done)} object(s) now {self.kind} primitives: {names}")
+        self.report({"INFO"}, tip_("{} object(s) now {} primitives: {}").format(
+            len(done), kinds.LABELS[self.kind], names))
         return {"FINISHED"}
 
 
+class _Bevelled(_Convert):
+    """Curve conversions: a dialog asks for a bevel depth when a selected curve has none."""
+
+    bevel: FloatProperty(name="Bevel Depth", default=0.0, min=0.0, unit="LENGTH",
+                         subtype="DISTANCE",
+                         description="Bevel depth given to curves that have none (0: such "
+                                     "curves are skipped, having no radius)")
+
+    def _default_bevel(self):
+        return self.bevel if self.bevel == 0.0 else max(self.bevel, MIN_LENGTH)
+
+    def invoke(self, context, _event):
+        if self.bevel == 0.0 and unbevelled(_selected(context)) and context.window is not None:
+            self.bevel = SUGGESTED_BEVEL
+            return context.window_manager.invoke_props_dialog(self)
+        return self.execute(context)
+
+
 class SOFTSHADOW_OT_empties_to_spheres(_Convert, bpy.types.Operator):
-    """Make the selected Sphere empties spherical shadow primitives (radius = display size x
-    largest world scale)"""
+    """Make the selected Sphere empties sphere shadow primitives"""
 
     bl_idname = "softshadow.empties_to_spheres"
     bl_label = "Empties to Spheres"
     kind = "SPHERE"
 
 
-class SOFTSHADOW_OT_curves_to_segments(_Convert, bpy.types.Operator):
-    """Make the selected curves chains of capsule shadow primitives, one per pair of
-    consecutive points (radius = point radius x bevel depth x largest world scale)"""
+class SOFTSHADOW_OT_curves_to_segments(_Bevelled, bpy.types.Operator):
+    """Make the selected curves chains of capsule shadow primitives"""
 
     bl_idname = "softshadow.curves_to_segments"
     bl_label = "Curves to Segments"
     kind = "SEGMENTS"
 
-    bevel: FloatProperty(name="Bevel Depth", default=0.0, min=0.0, unit="LENGTH",
-                         description="Bevel depth given to curves that have none (0: such "
-                                     "curves are refused, having no radius)")
 
-    def _default_bevel(self):
-        return self.bevel
-
-
-class SOFTSHADOW_OT_curves_to_triangles(_Convert, bpy.types.Operator):
-    """Make the selected curves of three-point splines (and, as an option, low-poly meshes'
-    faces) rounded-triangle shadow primitives"""
+class SOFTSHADOW_OT_curves_to_triangles(_Bevelled, bpy.types.Operator):
+    """Make the selected three-point curves, or low-poly meshes' faces, triangle primitives"""
 
     bl_idname = "softshadow.curves_to_triangles"
     bl_label = "Curves to Triangles"
     kind = "TRIANGLES"
+    types = ("CURVE", "MESH")
 
-    use_meshes: BoolProperty(name="Mesh Faces", default=False,
-                             description="Also make the faces (triangulated) of selected "
-                                         "low-poly meshes triangles")
-
-    @classmethod
-    def poll(cls, context):
-        return any(o.type in ("CURVE", "MESH") for o in _selected(context))
-
-    bevel: FloatProperty(name="Bevel Depth", default=0.0, min=0.0, unit="LENGTH",
-                         description="Bevel depth given to curves that have none (0: such "
-                                     "curves are refused, having no radius)")
+    use_meshes: BoolProperty(name="Mesh Faces", default=False, options=set(),
+                             description="Also make the faces of selected low-poly meshes "
+                                         "triangles")
 
     def _use_meshes(self):
         return self.use_meshes
 
-    def _default_bevel(self):
-        return self.bevel
-
 
 class SOFTSHADOW_OT_metaballs_to_primitives(_Convert, bpy.types.Operator):
-    """Make the selected metaballs' BALL and CAPSULE elements sphere and segment shadow
-    primitives, one blend group per metaball object"""
+    """Make the selected metaballs' elements shadow primitives, one blend group per metaball"""
 
     bl_idname = "softshadow.metaballs_to_primitives"
     bl_label = "Metaballs to Primitives"
@@ -321,15 +261,18 @@ class SOFTSHADOW_OT_add_primitive(bpy.types.Operator):
     bl_label = "Add Shadow Primitive"
     bl_options = {"REGISTER", "UNDO"}
 
-    kind: EnumProperty(name="Kind", items=ADD_ITEMS, default="SPHERE")
-    radius: FloatProperty(name="Radius", default=0.5, min=0.0, soft_min=0.001, unit="LENGTH",
-                          description="World radius of the primitive")
-    size: FloatProperty(name="Size", default=1.0, min=0.0, unit="LENGTH",
-                        description="Capsule length / triangle side")
+    kind: EnumProperty(name="Kind", items=ADD_ITEMS, default="SPHERE",
+                       description="Which shadow primitive to add")
+    radius: FloatProperty(name="Radius", default=0.5, min=MIN_LENGTH, unit="LENGTH",
+                          subtype="DISTANCE", description="World radius of the primitive")
+    size: FloatProperty(name="Size", default=1.0, min=MIN_LENGTH, unit="LENGTH",
+                        subtype="DISTANCE", description="Capsule length, or triangle side")
 
     @classmethod
     def poll(cls, context):
-        return context.scene is not None and context.collection is not None
+        if context.scene is not None and context.collection is not None:
+            return True
+        return compat.poll_refused(cls, tip_("Needs a scene and an active collection"))
 
     def execute(self, context):
         try:
@@ -341,12 +284,19 @@ class SOFTSHADOW_OT_add_primitive(bpy.types.Operator):
             o.select_set(False)
         obj.select_set(True)
         context.view_layer.objects.active = obj
-        self.report({"INFO"}, f"Added '{obj.name}'")
+        self.report({"INFO"}, tip_("Added '{}'").format(obj.name))
         return {"FINISHED"}
 
 
+def _active_mesh(cls, context):
+    obj = context.active_object
+    if obj is not None and obj.type == "MESH":
+        return True
+    return compat.poll_refused(cls, tip_("Make a mesh the active object"))
+
+
 class SOFTSHADOW_OT_make_proxies(bpy.types.Operator):
-    """Fit a capsule (and optionally spheres) to the active mesh; they replace its shadow"""
+    """Fit a capsule (and optionally spheres) to the active mesh to replace its shadow"""
 
     bl_idname = "softshadow.make_proxies"
     bl_label = "Make Shadow Proxies"
@@ -357,7 +307,7 @@ class SOFTSHADOW_OT_make_proxies(bpy.types.Operator):
 
     @classmethod
     def poll(cls, context):
-        return context.active_object is not None and context.active_object.type == "MESH"
+        return _active_mesh(cls, context)
 
     def execute(self, context):
         try:
@@ -365,8 +315,30 @@ class SOFTSHADOW_OT_make_proxies(bpy.types.Operator):
                                 depsgraph=context.evaluated_depsgraph_get())
         except ExportError as exc:
             return _report_error(self, exc)
-        self.report({"INFO"}, f"{len(made)} proxy primitive(s) for "
-                              f"'{context.active_object.name}'")
+        self.report({"INFO"}, tip_("{} proxy primitive(s) for '{}' in '{}'").format(
+            len(made), context.active_object.name, made[0].users_collection[0].name))
+        return {"FINISHED"}
+
+
+class SOFTSHADOW_OT_remove_proxies(bpy.types.Operator):
+    """Remove the shadow proxies made for the active mesh"""
+
+    bl_idname = "softshadow.remove_proxies"
+    bl_label = "Remove Shadow Proxies"
+    bl_options = {"REGISTER", "UNDO"}
+
+    @classmethod
+    def poll(cls, context):
+        if not _active_mesh(cls, context):
+            return False
+        if proxies_of(context.active_object):
+            return True
+        return compat.poll_refused(cls, tip_("The active mesh has no shadow proxies"))
+
+    def execute(self, context):
+        n = remove_proxies(context.active_object)
+        self.report({"INFO"}, tip_("Removed {} proxy primitive(s) of '{}'").format(
+            n, context.active_object.name))
         return {"FINISHED"}
 
 
@@ -379,11 +351,13 @@ class SOFTSHADOW_OT_clear(bpy.types.Operator):
 
     @classmethod
     def poll(cls, context):
-        return any(o.softshadow.kind != "NONE" for o in _selected(context))
+        if any(o.softshadow.kind != "NONE" for o in _selected(context)):
+            return True
+        return compat.poll_refused(cls, tip_("Select at least one shadow primitive"))
 
     def execute(self, context):
         done = clear(_selected(context))
-        self.report({"INFO"}, f"Cleared {len(done)} object(s)")
+        self.report({"INFO"}, tip_("Cleared {} object(s)").format(len(done)))
         return {"FINISHED"}
 
 
@@ -394,5 +368,6 @@ classes = (
     SOFTSHADOW_OT_metaballs_to_primitives,
     SOFTSHADOW_OT_add_primitive,
     SOFTSHADOW_OT_make_proxies,
+    SOFTSHADOW_OT_remove_proxies,
     SOFTSHADOW_OT_clear,
 )

@@ -27,12 +27,15 @@ from bpy.props import (
 from . import kinds
 from .bake.options import MAX_AA
 from .compat import blend_relative_path_options
+from .export.checks import MIN_FALLOFF_SCALE, MIN_LENGTH, MIN_RADIUS_SCALE
 
 KIND_ITEMS = kinds.ENUM_ITEMS  # the table of kinds lives in kinds.py
+#: what a library override may change: every per-object and per-light setting
+OVERRIDE = {"LIBRARY_OVERRIDABLE"}
 
 MODEL_ITEMS = (
     ("paper", "Paper", "The 1999 paper's formulas as written (with the errata fixed)"),
-    ("exact_tangent", "Exact tangent", "Exact common-tangent penumbra borders, linear ramp"),
+    ("exact_tangent", "Exact Tangent", "Exact common-tangent penumbra borders, linear ramp"),
     ("smooth", "Smooth", "Exact borders with a physically shaped profile"),
     ("physical", "Physical", "Occluded fraction of the light's solid angle (recommended)"),
     ("reference", "Reference", "Numerical integration over the light (slow; the yardstick)"),
@@ -82,31 +85,39 @@ class SOFTSHADOW_PG_group(bpy.types.PropertyGroup):
 
 
 class SOFTSHADOW_PG_object(bpy.types.PropertyGroup):
-    """Per-object primitive settings. Units: world units; scales are plain factors."""
+    """Per-object primitive settings. Units: world units; scales are plain factors. Minimums
+    are the export's own (``export.checks``): every value the UI allows exports."""
 
-    enabled: BoolProperty(name="Enabled", default=True,
+    enabled: BoolProperty(name="Enabled", default=True, override=OVERRIDE,
                           description="Cast primitive soft shadows from this object")
-    kind: EnumProperty(name="Primitive", items=KIND_ITEMS, default="NONE",
+    kind: EnumProperty(name="Primitive", items=KIND_ITEMS, default="NONE", override=OVERRIDE,
                        description="Which kind of shadow primitive this object stands for")
     radius_scale: FloatProperty(
-        name="Radius Scale", default=1.0, min=0.0, soft_max=10.0,
-        description="Multiplies the radii derived from the object (0 is refused at export)")
+        name="Radius Scale", default=1.0, min=MIN_RADIUS_SCALE, soft_max=10.0, override=OVERRIDE,
+        description="Multiplies the radii derived from the object")
     falloff_scale: FloatProperty(
-        name="Falloff Scale", default=2.0, min=0.0, soft_max=10.0,
-        description="Falloff radius (the paper's r_ss, used inside blend groups) = "
-                    "falloff scale x radius")
+        name="Falloff Scale", default=2.0, min=MIN_FALLOFF_SCALE, soft_max=10.0,
+        override=OVERRIDE,
+        description="Falloff radius (the paper's r_ss, used inside blend groups) = falloff "
+                    "scale x radius")
     mesh_radius: FloatProperty(
-        name="Mesh Radius", default=0.05, min=0.0, soft_max=1.0, unit="LENGTH",
+        name="Mesh Radius", default=0.05, min=MIN_LENGTH, soft_max=1.0, unit="LENGTH",
+        subtype="DISTANCE", override=OVERRIDE,
         description="Radius (world units, before Radius Scale) of the rounded triangles made "
                     "from a mesh's faces")
     group: StringProperty(
-        name="Group", default="",
-        description="Blend group name; empty = the scene's union. A metaball's elements always "
-                    "form one group named after the object")
+        name="Group", default="", override=OVERRIDE, options=set(),
+        description="Blend group name; empty = the scene's union (a metaball's elements always "
+                    "form one group named after the object)")
     shadow_of: PointerProperty(
-        name="Shadow Of", type=bpy.types.Object, poll=_poll_mesh,
+        name="Shadow Of", type=bpy.types.Object, poll=_poll_mesh, override=OVERRIDE,
+        options=set(),
         description="A mesh whose own shadow this primitive replaces: the bake turns that mesh's "
                     "engine shadow off")
+    show_in_bake: BoolProperty(
+        name="Show in Bake", default=False, override=OVERRIDE, options=set(),
+        description="Let the camera see this stand-in during bakes (off: the bake hides "
+                    "primitives, proxies and generated geometry from the camera)")
     generated: BoolProperty(
         name="Generated", default=False, options={"HIDDEN"},
         description="Made by Soft Shadows' geometry generator; ignored by export")
@@ -124,9 +135,10 @@ class SOFTSHADOW_PG_object(bpy.types.PropertyGroup):
 class SOFTSHADOW_PG_light(bpy.types.PropertyGroup):
     """Per-light settings (stored on the light data, shared by its instances)."""
 
-    enabled: BoolProperty(name="Casts Primitive Soft Shadows", default=False,
+    enabled: BoolProperty(name="Casts Primitive Soft Shadows", default=False, override=OVERRIDE,
                           description="This light casts primitive soft shadows")
     strength: FloatProperty(name="Strength", default=1.0, min=0.0, max=1.0, subtype="FACTOR",
+                            override=OVERRIDE,
                             description="Scales this light's shadow density: 0 = none, 1 = full")
 
 
@@ -146,7 +158,18 @@ class SOFTSHADOW_PG_scene(bpy.types.PropertyGroup):
     engine: EnumProperty(name="Engine", items=ENGINE_ITEMS, default="CYCLES",
                          description="Render engine of the position and lighting passes")
     render_samples: IntProperty(name="Render Samples", default=16, min=1, soft_max=4096,
-                                description="Samples of the pass renders")
+                                description="Samples of the pass renders (command line, and "
+                                            "the UI bake when Scene Samples is off)")
+    use_scene_samples: BoolProperty(
+        name="Scene Samples", default=True, options=set(),
+        description="The UI bake renders its passes with the scene's own render samples")
+    use_scene_frames: BoolProperty(
+        name="Scene Frame Range", default=True, options=set(),
+        description="The UI bake bakes the scene's frame range (off: Frame Start to Frame End)")
+    frame_start: IntProperty(name="Frame Start", default=1, options=set(),
+                             description="First frame the UI bake bakes (Scene Frame Range off)")
+    frame_end: IntProperty(name="Frame End", default=1, options=set(),
+                           description="Last frame the UI bake bakes (Scene Frame Range off)")
     combine: EnumProperty(name="Combine", items=COMBINE_ITEMS, default="max",
                           description="How densities of separate occluders combine")
     groups: CollectionProperty(type=SOFTSHADOW_PG_group, name="Groups",
@@ -168,8 +191,8 @@ classes = (
 
 
 def register():
-    bpy.types.Object.softshadow = PointerProperty(type=SOFTSHADOW_PG_object)
-    bpy.types.Light.softshadow = PointerProperty(type=SOFTSHADOW_PG_light)
+    bpy.types.Object.softshadow = PointerProperty(type=SOFTSHADOW_PG_object, override=OVERRIDE)
+    bpy.types.Light.softshadow = PointerProperty(type=SOFTSHADOW_PG_light, override=OVERRIDE)
     bpy.types.Scene.softshadow = PointerProperty(type=SOFTSHADOW_PG_scene)
 
 

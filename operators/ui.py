@@ -7,13 +7,20 @@ Render properties and one in a light's Object Data properties.
 - Render properties: the scene settings (model, samples, output folder, anti-aliasing, engine)
   and the bake button.
 
+- Menus: Add (Shift+A) > Shadow Primitive (Sphere / Capsule / Triangle), and the Object menu's
+  Soft Shadows submenu (converters, proxies, clear).
+
 Drawing only reads properties: no export, no evaluation, no data changes in ``draw()``. The bake
-button calls ``softshadow.bake`` (operators/bake.py).
+button calls ``softshadow.bake`` (operators/bake/operator.py). Labels drawn here go through
+``iface_`` (property names and tooltips are translated by Blender itself). The object's kind is
+offered only among the kinds valid for its type (``kinds.kinds_for``); animatable settings show
+keyframe decorators.
 """
 
 import bpy
+from bpy.app.translations import pgettext_iface as iface_
 
-from . import kinds
+from . import compat, kinds
 from .export import is_generated
 
 CATEGORY = "Soft Shadows"
@@ -31,9 +38,21 @@ def is_listed_primitive(obj):
     return obj.softshadow.kind != "NONE" and not is_generated(obj)
 
 
-def primitive_filter_flags(objects, flag):
-    """UIList filter flags: ``flag`` for each listed primitive, 0 for the others."""
-    return [flag if is_listed_primitive(o) else 0 for o in objects]
+def primitive_filter_flags(objects, flag, name_filter="", invert=False):
+    """UIList filter flags: ``flag`` for each listed primitive whose name matches the search
+    field ``name_filter`` (``fnmatch`` pattern, case-insensitive, ``*`` around it as Blender's
+    own lists do; ``invert`` inverts the match), 0 for the others."""
+    import fnmatch
+
+    pattern = f"*{name_filter.lower()}*" if name_filter else ""
+
+    def shown(o):
+        if not is_listed_primitive(o):
+            return False
+        if not pattern:
+            return True
+        return fnmatch.fnmatchcase(o.name.lower(), pattern) != invert
+    return [flag if shown(o) else 0 for o in objects]
 
 
 # --------------------------------------------------------------------------- lists
@@ -57,7 +76,8 @@ class SOFTSHADOW_UL_primitives(bpy.types.UIList):
 
     def filter_items(self, _context, data, propname):
         objects = getattr(data, propname)
-        flags = primitive_filter_flags(objects, self.bitflag_filter_item)
+        flags = primitive_filter_flags(objects, self.bitflag_filter_item, self.filter_name,
+                                       self.use_filter_invert)
         return flags, []
 
 
@@ -107,7 +127,9 @@ class SOFTSHADOW_OT_groups_sync(bpy.types.Operator):
 
     @classmethod
     def poll(cls, context):
-        return context.scene is not None
+        if context.scene is not None:
+            return True
+        return compat.poll_refused(cls, iface_("Needs a scene"))
 
     def execute(self, context):
         added = sync_groups(context.scene)
@@ -126,7 +148,9 @@ class SOFTSHADOW_OT_group_remove(bpy.types.Operator):
     @classmethod
     def poll(cls, context):
         sc = context.scene.softshadow if context.scene else None
-        return sc is not None and 0 <= sc.groups_index < len(sc.groups)
+        if sc is not None and 0 <= sc.groups_index < len(sc.groups):
+            return True
+        return compat.poll_refused(cls, iface_("No blend group is active in the list"))
 
     def execute(self, context):
         sc = context.scene.softshadow
@@ -149,23 +173,43 @@ def draw_scene_settings(layout, scene):
     sub.prop(sc, "samples")
     col.prop(sc, "combine")
     col.prop(sc, "engine")
-    col.prop(sc, "render_samples")
+    col.prop(sc, "use_scene_samples")
+    sub = col.column()
+    sub.active = not sc.use_scene_samples
+    sub.prop(sc, "render_samples")
     col.prop(sc, "aa")
+    col.prop(sc, "use_scene_frames")
+    sub = col.column(align=True)
+    sub.active = not sc.use_scene_frames
+    sub.prop(sc, "frame_start")
+    sub.prop(sc, "frame_end")
     col.prop(sc, "output_dir")
 
 
 def draw_actions(layout):
     row = layout.row(align=True)
     row.scale_y = 1.3
-    row.operator("softshadow.bake", text="Bake Soft Shadows", icon="RENDER_STILL")
+    row.operator("softshadow.bake", text=iface_("Bake Soft Shadows"), icon="RENDER_STILL")
+
+
+def draw_kind_choice(layout, obj):
+    """The kinds valid for ``obj``'s type, as one row of buttons (only those are offered); a
+    kind set otherwise (by a script) is named with a warning."""
+    ss = obj.softshadow
+    row = layout.row(align=True)
+    for value in kinds.kinds_for(obj.type):
+        row.prop_enum(ss, "kind", value)
+    why = kinds.mismatch(ss.kind, obj.type)
+    if why:
+        layout.label(text=iface_("'{}' {}").format(obj.name, why), icon="ERROR")
 
 
 def draw_object_settings(layout, obj):
     ss = obj.softshadow
+    draw_kind_choice(layout, obj)
     col = layout.column()
     col.use_property_split = True
-    col.use_property_decorate = False
-    col.prop(ss, "kind")
+    col.use_property_decorate = True  # keyframe decorators on the animatable settings
     if ss.kind == "NONE":
         return
     col.prop(ss, "enabled")
@@ -174,17 +218,18 @@ def draw_object_settings(layout, obj):
     if obj.type == "MESH" and ss.kind == "TRIANGLES":
         col.prop(ss, "mesh_radius")
     if ss.kind == "METABALL":
-        col.label(text=f"Blend group: {obj.name}", icon="MOD_SMOOTH")
+        col.label(text=iface_("Blend Group: {}").format(obj.name), icon="MOD_SMOOTH")
     else:
         col.prop(ss, "group")
     col.prop(ss, "shadow_of")
+    col.prop(ss, "show_in_bake")
 
 
 def draw_light_settings(layout, light):
     ls = light.softshadow
     col = layout.column()
     col.use_property_split = True
-    col.use_property_decorate = False
+    col.use_property_decorate = True
     col.prop(ls, "enabled")
     sub = col.column()
     sub.active = ls.enabled
@@ -203,16 +248,18 @@ class SOFTSHADOW_PT_view3d(bpy.types.Panel):
     def draw(self, context):
         layout = self.layout
         scene = context.scene
-        layout.label(text="Primitives")
+        layout.label(text=iface_("Primitives"))
         layout.template_list("SOFTSHADOW_UL_primitives", "", scene, "objects",
                              scene.softshadow, "primitives_index", rows=4)
         col = layout.column(align=True)
         for idname, icon in CONVERTERS:
             col.operator(idname, icon=icon)
         row = layout.row(align=True)
-        row.operator("softshadow.add_primitive", text="Add", icon="ADD")
-        row.operator("softshadow.make_proxies", text="Proxies", icon="GHOST_ENABLED")
-        row.operator("softshadow.clear", text="Clear", icon="X")
+        row.operator_menu_enum("softshadow.add_primitive", "kind", text=iface_("Add"),
+                               icon="ADD")
+        row.operator("softshadow.make_proxies", text=iface_("Proxies"), icon="GHOST_ENABLED")
+        row.operator("softshadow.remove_proxies", text="", icon="GHOST_DISABLED")
+        row.operator("softshadow.clear", text=iface_("Clear"), icon="X")
         draw_actions(layout)
 
 
@@ -313,7 +360,55 @@ class SOFTSHADOW_PT_light(bpy.types.Panel):
         draw_light_settings(self.layout, context.light)
 
 
+# --------------------------------------------------------------------------- menus
+
+
+class SOFTSHADOW_MT_add(bpy.types.Menu):
+    """Add a shadow primitive at the 3D cursor"""
+
+    bl_idname = "SOFTSHADOW_MT_add"
+    bl_label = "Shadow Primitive"
+
+    def draw(self, _context):
+        for addable, icon in zip(kinds.ADDABLE, ("MESH_UVSPHERE", "MESH_CAPSULE", "MESH_CONE"),
+                                 strict=True):
+            self.layout.operator("softshadow.add_primitive", text=iface_(addable.label),
+                                 icon=icon).kind = addable.value
+
+
+class SOFTSHADOW_MT_object(bpy.types.Menu):
+    """Soft Shadows operators on the selected objects"""
+
+    bl_idname = "SOFTSHADOW_MT_object"
+    bl_label = "Soft Shadows"
+
+    def draw(self, _context):
+        layout = self.layout
+        for idname, icon in CONVERTERS:
+            layout.operator(idname, icon=icon)
+        layout.separator()
+        layout.operator("softshadow.make_proxies", icon="GHOST_ENABLED")
+        layout.operator("softshadow.remove_proxies", icon="GHOST_DISABLED")
+        layout.operator("softshadow.clear", icon="X")
+
+
+def draw_add_menu(self, _context):
+    """Appended to Add (Shift+A): the Shadow Primitive submenu."""
+    self.layout.menu(SOFTSHADOW_MT_add.bl_idname, icon="MESH_UVSPHERE")
+
+
+def draw_object_menu(self, _context):
+    """Appended to the Object menu: the Soft Shadows submenu."""
+    self.layout.menu(SOFTSHADOW_MT_object.bl_idname, icon="LIGHT_SUN")
+
+
+#: (menu type name, draw function appended to it)
+MENU_ENTRIES = (("VIEW3D_MT_add", draw_add_menu), ("VIEW3D_MT_object", draw_object_menu))
+
+
 classes = (
+    SOFTSHADOW_MT_add,
+    SOFTSHADOW_MT_object,
     SOFTSHADOW_UL_primitives,
     SOFTSHADOW_UL_groups,
     SOFTSHADOW_OT_groups_sync,
@@ -326,3 +421,13 @@ classes = (
     SOFTSHADOW_PT_render,
     SOFTSHADOW_PT_light,
 )
+
+
+def register():
+    for menu, draw in MENU_ENTRIES:
+        getattr(bpy.types, menu).append(draw)
+
+
+def unregister():
+    for menu, draw in MENU_ENTRIES:
+        getattr(bpy.types, menu).remove(draw)

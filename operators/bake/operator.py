@@ -9,6 +9,12 @@ composite and densities are loaded as images.
 Missing libraries, missing linked data and failed (blocked Python) drivers
 (``export.missing_inputs``) do not stop a bake from the UI: a WARNING report names them, the
 bake goes on without them and bake.json lists them under ``dropped``.
+
+From the UI the bake takes the scene's frame range (``Scene.softshadow.use_scene_frames``; off:
+its Frame Start to Frame End) and the scene's own render samples (``use_scene_samples``; off:
+Render Samples); ``ui_bake_options`` gives both. The button is greyed out, saying why, while
+``export.bake_blockers`` finds no camera, no casting light or no primitive. The finish report
+names the output folder.
 """
 
 from __future__ import annotations
@@ -16,10 +22,27 @@ from __future__ import annotations
 from pathlib import Path
 
 import bpy
+from bpy.app.translations import pgettext_tip as tip_
 
-from .. import export
+from .. import compat, export
 from .options import BakeInputError
 from .pipeline import bake_scene, bake_steps, drive
+
+
+def scene_render_samples(scene) -> int:
+    """The scene's own render samples for the bake's engine (Cycles or EEVEE)."""
+    if scene.softshadow.engine == "EEVEE":
+        return int(getattr(scene.eevee, compat.eevee_samples_attr()))
+    return int(scene.cycles.samples)
+
+
+def ui_bake_options(scene) -> dict:
+    """The UI bake's ``frames`` and ``render_samples`` (keywords of ``bake_steps``)."""
+    sc = scene.softshadow
+    frames = ((scene.frame_start, scene.frame_end) if sc.use_scene_frames
+              else (sc.frame_start, sc.frame_end))
+    samples = scene_render_samples(scene) if sc.use_scene_samples else sc.render_samples
+    return {"frames": frames, "render_samples": samples}
 
 
 class SOFTSHADOW_OT_bake(bpy.types.Operator):
@@ -31,6 +54,11 @@ class SOFTSHADOW_OT_bake(bpy.types.Operator):
 
     _timer = None
     _steps = None
+
+    @classmethod
+    def poll(cls, context):
+        why = export.bake_blockers(context.scene)
+        return True if why is None else compat.poll_refused(cls, tip_(why))
 
     def _out_dir(self, context):
         return bpy.path.abspath(context.scene.softshadow.output_dir or "//softshadow/")
@@ -61,7 +89,8 @@ class SOFTSHADOW_OT_bake(bpy.types.Operator):
             return self.execute(context)
         try:
             self._warn_missing(context)
-            self._steps = bake_steps(context.scene, self._out_dir(context), allow_missing=True)
+            self._steps = bake_steps(context.scene, self._out_dir(context), allow_missing=True,
+                                     **ui_bake_options(context.scene))
             drive(self._steps, count=1)  # validates the input before anything changes
         except BakeInputError as exc:
             self.report({"ERROR"}, str(exc))
@@ -105,7 +134,8 @@ class SOFTSHADOW_OT_bake(bpy.types.Operator):
             return {"RUNNING_MODAL"}
         self._finish(context)
         self._load_results(context, manifest)
-        self.report({"INFO"}, "Soft Shadows bake finished")
+        self.report({"INFO"}, tip_("Soft Shadows bake finished: {} frame(s) in {}").format(
+            sum(e["status"] == "done" for e in manifest["frames"]), self._out_dir(context)))
         return {"FINISHED"}
 
     def _load_results(self, context, manifest):

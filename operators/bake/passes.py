@@ -18,7 +18,7 @@ from __future__ import annotations
 import bpy
 import numpy as np
 
-from .. import compat, render
+from .. import compat, export, render
 
 LIGHTGROUP_PREFIX = "softshadow_"
 #: node types that emit, with their (strength, colour) input names; a linked input counts as
@@ -44,7 +44,8 @@ def _set_samples(scene, options, samples):
 
 def _prepare(scene, options, view_layer, casters):
     """Engine, resolution (percentage 100, no border), passes, samples; casters cast no
-    shadow of their own (the baked shadow replaces it)."""
+    shadow of their own (the baked shadow replaces it); stand-ins are hidden from the camera
+    (``export.stand_ins_to_hide``)."""
     w, h = options["resolution"]
     r = scene.render
     r.engine = compat.render_engine_id(options["engine"])
@@ -54,6 +55,8 @@ def _prepare(scene, options, view_layer, casters):
     render.enable_passes(view_layer, position=True, depth=True)
     for obj in casters:
         obj.visible_shadow = False
+    for obj in export.stand_ins_to_hide(scene):
+        obj.visible_camera = False
     _set_samples(scene, options, options["render_samples"])
 
 

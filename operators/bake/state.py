@@ -26,7 +26,7 @@ SCENE_SETTINGS = (
 #: per view layer: its passes and whether it renders (its light groups are kept by name too)
 VIEW_LAYER_SETTINGS = ("use_pass_position", "use_pass_z", "use")
 #: per object (``lightgroup`` where the object has one)
-OBJECT_SETTINGS = ("hide_render", "visible_shadow", "lightgroup")
+OBJECT_SETTINGS = ("hide_render", "visible_shadow", "visible_camera", "lightgroup")
 
 
 def snapshot(scene) -> dict:

@@ -28,7 +28,8 @@ returned; this package never changes the scene.
 | ``checks``       | :class:`ExportError`, finite vectors, positive radii, world scale       |
 | ``primitives``   | one builder per kind: an object's primitive entries                     |
 | ``lights``       | one builder per light type: a light's entry                             |
-| ``scene``        | which objects export, :func:`scene_description`, the casters to hide    |
+| ``scene``        | what the render sees (objects, instances), :func:`scene_description`,   |
+|                  | the bake's pre-check, the casters and stand-ins the bake hides          |
 | ``missing``      | missing libraries, missing linked data, failed (blocked) drivers        |
 """
 
@@ -38,6 +39,7 @@ from .missing import missing_inputs, missing_line
 from .primitives import (
     MAX_MESH_TRIANGLES,
     MAX_PRIMITIVES,
+    Seen,
     curve_polylines,
     metaball_radii,
     primitive_entries,
@@ -46,16 +48,22 @@ from .scene import (
     FORMAT,
     RENDERED_TYPES,
     VERSION,
+    bake_blockers,
     is_generated,
     light_objects,
+    primitive_instances,
     primitive_objects,
+    rendered_collections,
     scene_description,
+    seen_primitives,
     shadow_casters_to_hide,
+    stand_ins_to_hide,
 )
 
 __all__ = [
     "FORMAT", "MAX_MESH_TRIANGLES", "MAX_PRIMITIVES", "RENDERED_TYPES", "VERSION",
-    "ExportError", "curve_polylines", "is_generated", "light_entry", "light_objects",
-    "metaball_radii", "missing_inputs", "missing_line", "primitive_entries",
-    "primitive_objects", "scene_description", "shadow_casters_to_hide", "world_scale",
+    "ExportError", "Seen", "bake_blockers", "curve_polylines", "is_generated", "light_entry",
+    "light_objects", "metaball_radii", "missing_inputs", "missing_line", "primitive_entries",
+    "primitive_instances", "primitive_objects", "rendered_collections", "scene_description",
+    "seen_primitives", "shadow_casters_to_hide", "stand_ins_to_hide", "world_scale",
 ]

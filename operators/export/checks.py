@@ -5,6 +5,18 @@ and the field; world units.
 
 import math
 
+#: The smallest values the export accepts; properties.py and the operators take them as their
+#: minimums, so that every value the UI allows exports (one source for both).
+MIN_RADIUS_SCALE = 1e-3   # Object.softshadow.radius_scale (a factor)
+MIN_FALLOFF_SCALE = 1.0   # Object.softshadow.falloff_scale: the falloff radius is >= the radius
+MIN_LENGTH = 1e-4         # world units: radii, mesh radius, bevel depth, sizes of new primitives
+
+
+def at_least(value, minimum) -> bool:
+    """``value >= minimum`` as Blender stores it: a float property holds 32 bits, so its own
+    minimum reads back up to one part in 10^7 below (NaN: False)."""
+    return float(value) >= minimum * (1.0 - 1e-6)
+
 
 class ExportError(ValueError):
     """Bad input in the Blender scene; the message names the object and the field."""

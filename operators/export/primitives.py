@@ -6,15 +6,66 @@ falloff radius is ``falloff_scale x radius`` except for metaballs (:func:`metaba
 """
 
 import math
+from contextlib import contextmanager
+from dataclasses import dataclass
 
 from mathutils import Vector
 from mathutils.geometry import interpolate_bezier
 
 from .. import kinds
-from .checks import ExportError, a_word, check_radius, evaluated, finite_vec, world_scale
+from .checks import (
+    MIN_FALLOFF_SCALE,
+    MIN_RADIUS_SCALE,
+    ExportError,
+    a_word,
+    at_least,
+    check_radius,
+    evaluated,
+    finite_vec,
+    world_scale,
+)
 
 MAX_MESH_TRIANGLES = 2000  # a "low-poly" mesh: more faces than this is refused with a message
 MAX_PRIMITIVES = 20000  # a scene description with more primitives is refused with a message
+
+
+@dataclass(frozen=True)
+class Seen:
+    """One primitive object as the render sees it: ``obj`` the original object (its settings),
+    ``ev`` the evaluated object (its geometry: modifiers, hooks, armatures, shape keys),
+    ``matrix`` its world matrix (an instance's own), ``name`` the object's name or, for an
+    instance, "<instancer>/<object>"; ``depsgraph`` the one it was evaluated in (or None)."""
+
+    obj: object
+    ev: object
+    matrix: object
+    name: str
+    depsgraph: object = None
+
+
+def seen_object(obj, depsgraph=None):
+    """``obj`` itself (not an instance) as ``depsgraph`` evaluates it."""
+    ev = evaluated(obj, depsgraph)
+    return Seen(obj, ev, ev.matrix_world.copy(), obj.name, depsgraph)
+
+
+@contextmanager
+def curve_data(seen):
+    """The curve data the render sees: the evaluated curve with its deform modifiers (hooks,
+    armatures) and shape keys applied (``Object.to_curve``), in object space; the original
+    data without a depsgraph."""
+    if seen.depsgraph is None or seen.ev is seen.obj:
+        yield seen.obj.data
+        return
+    try:
+        data = seen.ev.to_curve(seen.depsgraph, apply_modifiers=True)
+    except RuntimeError:  # not a curve the depsgraph can give (e.g. no geometry)
+        yield seen.ev.data
+        return
+    try:
+        yield data
+    finally:
+        seen.ev.to_curve_clear()
 
 
 def metaball_radii(element_radius, stiffness, threshold):
@@ -35,24 +86,26 @@ def metaball_radii(element_radius, stiffness, threshold):
 # --------------------------------------------------------------------------- curves
 
 
-def curve_polylines(obj, matrix=None):
+def curve_polylines(obj, matrix=None, data=None):
     """Per spline: a list of (world point, radius factor) with Bezier spans sampled at the
     curve's ``resolution_u`` and cyclic splines closed (first point repeated at the end).
 
     The radius factor is the point's ``radius`` (not yet times bevel depth and scale). NURBS
     splines are taken as their control polygon. Raises ExportError for a spline with fewer than
-    two points, or for more than MAX_PRIMITIVES segments (checked before sampling).
+    two points, or for more than MAX_PRIMITIVES segments (checked before sampling). ``data``:
+    the curve data to read (default ``obj.data``; see :func:`curve_data`).
     """
     m = obj.matrix_world if matrix is None else matrix
-    res_u = max(1, int(obj.data.resolution_u))
+    data = obj.data if data is None else data
+    res_u = max(1, int(data.resolution_u))
     estimate = sum((len(s.bezier_points) * res_u if s.type == "BEZIER" else len(s.points))
-                   for s in obj.data.splines)
+                   for s in data.splines)
     if estimate > MAX_PRIMITIVES:
         raise ExportError(f"Curve '{obj.name}': about {estimate} segments is more than the "
                           f"limit of {MAX_PRIMITIVES} primitives (lower the curve's resolution "
                           "or use fewer points)")
     out = []
-    for i, spline in enumerate(obj.data.splines):
+    for i, spline in enumerate(data.splines):
         if spline.type == "BEZIER":
             pts = list(spline.bezier_points)
             knots = [(p.co.copy(), p.handle_left.copy(), p.handle_right.copy(), p.radius)
@@ -80,19 +133,21 @@ def curve_polylines(obj, matrix=None):
     return out
 
 
-def _curve_radius(obj, scale):
+def _curve_radius(obj, data, scale):
     ss = obj.softshadow
-    bevel = float(obj.data.bevel_depth)
+    bevel = float(data.bevel_depth)
     return bevel * scale * ss.radius_scale, (
         f"point radius x bevel depth {bevel:g} x scale {scale:g} x radius scale "
         f"{ss.radius_scale:g}")
 
 
-def _segments(obj, ev):
-    scale = world_scale(obj, ev.matrix_world)
-    factor, how = _curve_radius(obj, scale)
+def _segments(obj, seen):
+    scale = world_scale(obj, seen.matrix)
+    with curve_data(seen) as data:
+        factor, how = _curve_radius(obj, data, scale)
+        lines = curve_polylines(obj, seen.matrix, data)
     out = []
-    for i, line in enumerate(curve_polylines(obj, ev.matrix_world)):
+    for i, line in enumerate(lines):
         for j, ((p, rp), (q, rq)) in enumerate(zip(line[:-1], line[1:], strict=True)):
             field = f"spline {i} point {j} radius ({how})"
             radius_p = check_radius(rp * factor, obj, field)
@@ -108,16 +163,15 @@ def _segments(obj, ev):
     return out
 
 
-def _curve_triangles(obj, ev):
-    scale = world_scale(obj, ev.matrix_world)
-    factor, how = _curve_radius(obj, scale)
-    m = ev.matrix_world
+def _curve_triangles(obj, seen):
+    scale = world_scale(obj, seen.matrix)
+    m = seen.matrix
+    with curve_data(seen) as data:
+        factor, how = _curve_radius(obj, data, scale)
+        splines = [[(p.co.copy(), p.radius) for p in s.bezier_points] if s.type == "BEZIER"
+                   else [(Vector(p.co[:3]), p.radius) for p in s.points] for s in data.splines]
     out = []
-    for i, spline in enumerate(obj.data.splines):
-        if spline.type == "BEZIER":
-            pts = [(p.co, p.radius) for p in spline.bezier_points]
-        else:
-            pts = [(Vector(p.co[:3]), p.radius) for p in spline.points]
+    for i, pts in enumerate(splines):
         if len(pts) != 3:
             raise ExportError(f"Curve '{obj.name}': spline {i} has {len(pts)} point(s); "
                               "a triangle needs a spline of exactly three")
@@ -131,8 +185,9 @@ def _curve_triangles(obj, ev):
     return out
 
 
-def _mesh_triangles(obj, ev):
-    world_scale(obj, ev.matrix_world)
+def _mesh_triangles(obj, seen):
+    ev = seen.ev
+    world_scale(obj, seen.matrix)
     ss = obj.softshadow
     r = check_radius(ss.mesh_radius * ss.radius_scale, obj,
                       f"mesh radius ({ss.mesh_radius:g} x radius scale {ss.radius_scale:g})")
@@ -146,7 +201,7 @@ def _mesh_triangles(obj, ev):
             raise ExportError(f"Mesh '{obj.name}': {len(tris)} triangles is more than the "
                               f"limit of {MAX_MESH_TRIANGLES} for primitive triangles; "
                               "use a low-poly proxy")
-        m = ev.matrix_world
+        m = seen.matrix
         verts = [m @ v.co for v in mesh.vertices]
         return [{"type": "triangle",
                  "vertices": [finite_vec(verts[k], obj, "vertex") for k in t.vertices],
@@ -155,37 +210,37 @@ def _mesh_triangles(obj, ev):
         ev.to_mesh_clear()
 
 
-def _triangles(obj, ev):
+def _triangles(obj, seen):
     if obj.type == "CURVE":
-        return _curve_triangles(obj, ev)
+        return _curve_triangles(obj, seen)
     if obj.type == "MESH":
-        return _mesh_triangles(obj, ev)
+        return _mesh_triangles(obj, seen)
     raise ExportError(f"Object '{obj.name}': kind TRIANGLES needs a curve or a mesh, "
                       f"and this is {a_word(obj.type.lower())}")
 
 
-def _sphere(obj, ev):
+def _sphere(obj, seen):
     if obj.type != "EMPTY" or obj.empty_display_type != "SPHERE":
         what = obj.type.lower() if obj.type != "EMPTY" else (
             f"empty of display type {obj.empty_display_type}")
         raise ExportError(f"Object '{obj.name}': kind SPHERE needs an empty of display type "
                           f"Sphere, and this is {a_word(what)}")
-    scale = world_scale(obj, ev.matrix_world)
+    scale = world_scale(obj, seen.matrix)
     ss = obj.softshadow
     size = float(obj.empty_display_size)
     r = check_radius(size * scale * ss.radius_scale, obj,
                       f"radius (display size {size:g} x scale {scale:g} x radius scale "
                       f"{ss.radius_scale:g})")
     return [{"type": "sphere",
-             "center": finite_vec(ev.matrix_world.translation, obj, "location"),
+             "center": finite_vec(seen.matrix.translation, obj, "location"),
              "radius": r}]
 
 
-def _metaball(obj, ev):
-    scale = world_scale(obj, ev.matrix_world)
+def _metaball(obj, seen):
+    scale = world_scale(obj, seen.matrix)
     mb = obj.data
     ss = obj.softshadow
-    m = ev.matrix_world
+    m = seen.matrix
     out = []
     for i, el in enumerate(mb.elements):
         if el.hide:
@@ -219,7 +274,7 @@ def _metaball(obj, ev):
     if not out:
         raise ExportError(f"Metaball '{obj.name}': has no visible elements")
     for e in out:
-        e["group"] = obj.name
+        e["group"] = seen.name
     return out
 
 
@@ -235,24 +290,36 @@ def _radii_of(entry):
     return [r for _, r in kinds.entry_balls(entry)]
 
 
-def primitive_entries(obj, depsgraph=None, kind=None):
+def primitive_entries(obj, depsgraph=None, kind=None, seen=None):
     """The scene-format primitive entries of one object (kind != NONE), world coordinates.
 
     Each entry has its type's keys, ``"falloff_radius"`` (a number for a sphere, one per point
     otherwise), ``"group"`` (absent for the scene's
     union) and ``"object"``. ``kind`` overrides ``obj.softshadow.kind`` (to check an object
-    before converting it). Raises ExportError naming the object and field for bad input.
+    before converting it); ``seen`` (a :class:`Seen`) gives an instance's matrix and name
+    (default: the object itself, :func:`seen_object`). Raises ExportError naming the object
+    and field for bad input.
     """
     ss = obj.softshadow
     kind = ss.kind if kind is None else kind
     build = _PRIMITIVE_BUILDERS.get(kind)
     if build is None:
         raise ExportError(f"Object '{obj.name}': kind {kind} is not a primitive")
+    why = kinds.mismatch(kind, obj.type)
+    if why:
+        raise ExportError(f"Object '{obj.name}': {why}")
+    if not at_least(ss.radius_scale, MIN_RADIUS_SCALE):
+        raise ExportError(f"Object '{obj.name}': radius scale must be at least "
+                          f"{MIN_RADIUS_SCALE:g}, got {ss.radius_scale:g}")
+    if not at_least(ss.falloff_scale, MIN_FALLOFF_SCALE):
+        raise ExportError(f"Object '{obj.name}': falloff scale must be at least "
+                          f"{MIN_FALLOFF_SCALE:g}, got {ss.falloff_scale:g}")
     target = ss.shadow_of
     if target is not None and target.type != "MESH":
         raise ExportError(f"Object '{obj.name}': shadow_of '{target.name}' is "
                           f"{a_word(target.type.lower())}, not a mesh")
-    entries = build(obj, evaluated(obj, depsgraph))
+    seen = seen_object(obj, depsgraph) if seen is None else seen
+    entries = build(obj, seen)
     group = ss.group.strip()
     for e in entries:
         radii = _radii_of(e)
@@ -268,6 +335,6 @@ def primitive_entries(obj, depsgraph=None, kind=None):
                                   f"{ss.falloff_scale:g} must be >= 1)")
         if "group" not in e and group:
             e["group"] = group
-        e["object"] = obj.name
-        e["name"] = obj.name
+        e["object"] = seen.name
+        e["name"] = seen.name
     return entries

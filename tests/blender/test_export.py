@@ -237,14 +237,12 @@ def test_shadow_casters_to_hide(export, scene):
 @pytest.mark.parametrize("case, match", [
     ("no_light", r"Scene '.*': no light casts"),
     ("zero_scale", r"'Ball': scale is zero"),
-    ("zero_radius", r"'Ball': radius .*must be > 0, got 0"),
-    ("nan_radius", r"'Ball': radius .*must be > 0, got nan"),
+    ("nan_radius", r"'Ball': radius scale must be at least 0.001, got nan"),
     ("cube_empty", r"'Ball': kind SPHERE needs an empty of display type Sphere"),
     ("one_point_curve", r"Curve 'Rope': spline 0 has 1 point"),
     ("no_bevel", r"Object 'Rope': spline 0 point 0 radius .*bevel depth 0"),
     ("four_point_triangle", r"Curve 'Rope': spline 0 has 4 point\(s\); a triangle needs"),
     ("plane_element", r"Metaball 'Blob': element 0 is PLANE"),
-    ("falloff_below_radius", r"'Ball': falloff radius .* must be at least the radius"),
     ("nan_location", r"'Ball': location is not finite"),
     ("portal", r"Light 'Portal': a light portal emits no light"),
     ("too_many", r"Curve 'Rope': about 25600 segments is more than the limit of 20000"),
@@ -256,8 +254,6 @@ def test_bad_input_names_object_and_field(export, scene, case, match):
     ball = sphere_empty(scene, "Ball")
     if case == "zero_scale":
         ball.scale = (0, 0, 0)
-    elif case == "zero_radius":
-        ball.softshadow.radius_scale = 0.0
     elif case == "nan_radius":
         ball.softshadow.radius_scale = float("nan")
     elif case == "cube_empty":
@@ -273,8 +269,6 @@ def test_bad_input_names_object_and_field(export, scene, case, match):
         mb = bpy.data.metaballs.new("Blob")
         mb.elements.new(type="PLANE")
         link(scene, "Blob", mb).softshadow.kind = "METABALL"
-    elif case == "falloff_below_radius":
-        ball.softshadow.falloff_scale = 0.5
     elif case == "nan_location":
         ball.location = (float("nan"), 0, 0)
     elif case == "portal":

@@ -119,9 +119,11 @@ def test_default_bevel_is_put_back_when_a_curve_fails(scene):
     dot = curve(scene, "Dot", [(0, 0, 0)], bevel=0.0)
     select(wire, dot)
     before = snapshot()
-    with pytest.raises(RuntimeError, match="'Dot'"):
-        bpy.ops.softshadow.curves_to_segments(bevel=0.05)
-    assert snapshot() == before and wire.data.bevel_depth == 0.0
+    assert bpy.ops.softshadow.curves_to_segments(bevel=0.05) == {"FINISHED"}  # Dot skipped
+    assert dot.data.bevel_depth == 0.0 and dot.softshadow.kind == "NONE"
+    assert wire.data.bevel_depth == pytest.approx(0.05) and wire.softshadow.kind == "SEGMENTS"
+    objs, _, curves = snapshot()
+    assert objs["Dot"] == before[0]["Dot"] and curves["Dot"] == before[2]["Dot"]
 
 
 def test_curves_to_triangles_and_mesh_faces(scene, export):
@@ -210,10 +212,6 @@ def _bad_scene(scene, case):
         return [good, empty(scene, "Boxy", display="CUBE")], "empties_to_spheres", {}, "Boxy"
     if case == "zero_scale_empty":
         return [good, empty(scene, "Flat", scale=(0, 0, 0))], "empties_to_spheres", {}, "Flat"
-    if case == "zero_radius_empty":
-        bad = empty(scene, "Tiny")
-        bad.softshadow.radius_scale = 0.0
-        return [good, bad], "empties_to_spheres", {}, "Tiny"
     rope = curve(scene, "Rope", [(0, 0, 0), (1, 0, 0)])
     if case == "one_point_curve":
         return [rope, curve(scene, "Dot", [(0, 0, 0)])], "curves_to_segments", {}, "Dot"
@@ -234,8 +232,6 @@ def _bad_scene(scene, case):
         m = metaball(scene, "Mushy")
         m.data.elements[0].stiffness = 0.5  # below the threshold 0.6: no surface
         return [m], "metaballs_to_primitives", {}, "Mushy"
-    if case == "zero_radius_add":
-        return [good], "add_primitive", {"kind": "SPHERE", "radius": 0.0}, "Shadow Sphere"
     if case == "proxy_zero_scale_mesh":
         bpy.ops.mesh.primitive_cube_add()
         cube = bpy.context.active_object
@@ -249,12 +245,17 @@ def _bad_scene(scene, case):
     raise AssertionError(case)
 
 
-BAD_CASES = ["cube_empty", "zero_scale_empty", "zero_radius_empty", "one_point_curve",
+BAD_CASES = ["cube_empty", "zero_scale_empty", "one_point_curve",
              "zero_bevel_curve", "zero_scale_curve", "four_point_triangle", "plane_metaball",
-             "soft_metaball", "zero_radius_add", "proxy_zero_scale_mesh", "proxy_one_vertex"]
+             "soft_metaball", "proxy_zero_scale_mesh", "proxy_one_vertex"]
 
 
-@pytest.mark.parametrize("case", BAD_CASES)
+#: cases with a good object beside the bad one: the converter skips the bad one, converts the rest
+MIXED_CASES = ["cube_empty", "zero_scale_empty", "one_point_curve", "zero_bevel_curve",
+               "zero_scale_curve", "plane_metaball"]
+
+
+@pytest.mark.parametrize("case", [c for c in BAD_CASES if c not in MIXED_CASES])
 def test_bad_input_reports_the_object_and_changes_nothing(scene, case):
     objs, op, kwargs, name = _bad_scene(scene, case)
     select(*objs)
@@ -262,6 +263,51 @@ def test_bad_input_reports_the_object_and_changes_nothing(scene, case):
     with pytest.raises(RuntimeError, match=f"'{name}'"):
         getattr(bpy.ops.softshadow, op)(**kwargs)
     assert snapshot() == before
+
+
+@pytest.mark.parametrize("case", MIXED_CASES)
+def test_converters_skip_a_bad_object_and_convert_the_rest(prims, scene, case):
+    """Issue 16: one bad object in a selection no longer cancels the conversion of all."""
+    objs, op, kwargs, name = _bad_scene(scene, case)
+    bad = bpy.data.objects[name]
+    good = [o for o in objs if o is not bad]
+    select(*objs)
+    before = snapshot()[0][name]
+    assert getattr(bpy.ops.softshadow, op)(**kwargs) == {"FINISHED"}
+    assert all(o.softshadow.kind != "NONE" for o in good)
+    assert snapshot()[0][name] == before and bad.softshadow.kind == "NONE"
+    for o in good:  # the plain function says what it skipped and why, naming the object
+        o.softshadow.kind = "NONE"
+    done, skipped = prims.convert(objs, getattr(bpy.types, _OP_CLASS[op]).kind,
+                                  bpy.context.evaluated_depsgraph_get())
+    assert done == good and list(skipped) == [name] and f"'{name}'" in skipped[name]
+
+
+_OP_CLASS = {"empties_to_spheres": "SOFTSHADOW_OT_empties_to_spheres",
+             "curves_to_segments": "SOFTSHADOW_OT_curves_to_segments",
+             "metaballs_to_primitives": "SOFTSHADOW_OT_metaballs_to_primitives"}
+
+
+def test_ui_ranges_are_what_the_export_accepts(prims, export, scene):
+    """Issue 16: every value the UI allows exports; radius scale 0, falloff scale below 1 and a
+    zero radius of a new primitive cannot be entered (one source: export.checks)."""
+    checks = export.checks
+    ball = empty(scene, "Ball")
+    ball.softshadow.kind = "SPHERE"
+    ball.softshadow.radius_scale = 0.0
+    ball.softshadow.falloff_scale = 0.5
+    assert ball.softshadow.radius_scale == pytest.approx(checks.MIN_RADIUS_SCALE)
+    assert ball.softshadow.falloff_scale == pytest.approx(checks.MIN_FALLOFF_SCALE)
+    (e,) = entries(export, ball)
+    assert e["radius"] > 0 and e["falloff_radius"] >= e["radius"]
+    props = bpy.ops.softshadow.add_primitive.get_rna_type().properties
+    assert props["radius"].hard_min == pytest.approx(checks.MIN_LENGTH)
+    assert props["size"].hard_min == pytest.approx(checks.MIN_LENGTH)
+    assert bpy.ops.softshadow.add_primitive(kind="SPHERE", radius=0.0) == {"FINISHED"}
+    (e,) = entries(export, bpy.context.active_object)
+    assert e["radius"] == pytest.approx(checks.MIN_LENGTH)
+    obj_props = ball.softshadow.bl_rna.properties
+    assert obj_props["mesh_radius"].hard_min == pytest.approx(checks.MIN_LENGTH)
 
 
 def test_negative_radius_is_refused(prims, scene):

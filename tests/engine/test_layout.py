@@ -260,7 +260,8 @@ LAYOUT = {
                                 "hull", "paper", "physical", "reference", "smooth",
                                 "soft_objects", "surface", "umbra"},
     "operators": {"__init__", "cli", "cli_commands", "compat", "compositor", "files",
-                  "generated", "kinds", "primitives", "properties", "render", "ui"},
+                  "generated", "kinds", "primitives", "properties", "render", "standins",
+                  "ui"},
     "operators/bake": {"__init__", "frame", "manifest", "operator", "options", "passes",
                        "pipeline", "state", "workdir"},
     "operators/compare": {"__init__", "commands", "contenders", "options", "pictures",
@@ -277,7 +278,7 @@ LAYOUT = {
 OPERATOR_LAYERS = (
     {"compat", "kinds", "files", "report"},      # no Blender state: shims, tables, files, metrics
     {"render", "export"},                        # passes and EXRs; the scene as the engine's JSON
-    {"compositor", "generated"},                 # node groups; generated meshes
+    {"compositor", "generated", "standins"},     # node groups; generated meshes; stand-ins
     {"bake"},                                    # the bake pipeline and its operator
     {"properties", "primitives", "ui"},          # what the artist sees
     {"cli"},                                     # the batch command line's parser and checks
