@@ -23,6 +23,7 @@ from mathutils import Vector
 
 from . import compat, kinds
 from .export import ExportError, primitive_entries
+from .export.primitives import deformers_off_spline
 from .export.checks import MIN_LENGTH
 from .standins import (  # noqa: F401  (fit_proxies: part of this module's API)
     fit_proxies,
@@ -58,15 +59,20 @@ def _try(obj, kind, depsgraph, bevel):
     """The export's message for ``obj`` as ``kind`` (None when it exports); a bevel given to
     a curve without one is kept only when it exports."""
     given = bevel > 0 and obj.type == "CURVE" and obj.data.bevel_depth == 0.0
+    deformers = deformers_off_spline(obj) if obj.type == "CURVE" else []
     if given:
         obj.data.bevel_depth = bevel
-        if depsgraph is not None:
-            depsgraph.update()  # the export reads the evaluated curve
+    for m in deformers:  # the shadow follows what deforms the curve (docs/primitives.md)
+        m.use_apply_on_spline = True
+    if (given or deformers) and depsgraph is not None:
+        depsgraph.update()  # the export reads the evaluated curve
     try:
         primitive_entries(obj, depsgraph, kind=kind)
     except ExportError as exc:
         if given:
             obj.data.bevel_depth = 0.0
+        for m in deformers:
+            m.use_apply_on_spline = False
         return str(exc)
     return None
 
@@ -75,7 +81,8 @@ def convert(objects, kind, depsgraph=None, use_meshes=False, default_bevel=0.0):
     """Make every applicable object in ``objects`` that exports a primitive of ``kind``.
 
     ``default_bevel`` > 0 gives curves without a bevel that bevel depth first, so that they
-    have a radius. Returns (converted objects, {skipped object name: the export's message});
+    have a radius; a curve's deform modifiers (armature, lattice, ...) get "Apply on Spline",
+    so that the shadow follows them (``export.primitives.deformers_off_spline``). Returns (converted objects, {skipped object name: the export's message});
     skipped objects are left as they were. Raises ExportError (naming the objects and fields)
     when none applies or none converts; then nothing has changed.
     """

@@ -49,6 +49,29 @@ def seen_object(obj, depsgraph=None):
     return Seen(obj, ev, ev.matrix_world.copy(), obj.name, depsgraph)
 
 
+#: modifiers that move a curve's points; Blender applies them to the spline points (what the
+#: export reads) only with "Apply on Spline" on, except hooks (and soft bodies, mesh deform)
+#: which always are
+SPLINE_DEFORMERS = ("ARMATURE", "LATTICE", "CURVE", "CAST", "SIMPLE_DEFORM", "WARP", "WAVE",
+                    "SHRINKWRAP", "SMOOTH", "DISPLACE")
+
+
+def deformers_off_spline(obj):
+    """The render-enabled modifiers of curve ``obj`` that deform its surface but not its spline
+    points (``use_apply_on_spline`` off): the shadow would not follow them."""
+    return [m for m in getattr(obj, "modifiers", ())
+            if m.type in SPLINE_DEFORMERS and m.show_render and not m.use_apply_on_spline]
+
+
+def _check_deformers(obj):
+    off = deformers_off_spline(obj)
+    if off:
+        names = ", ".join(f"'{m.name}'" for m in off)
+        raise ExportError(f"Curve '{obj.name}': modifier {names} deforms the surface but not "
+                          "the spline points the shadow is read from; turn on its Apply on "
+                          "Spline, or convert the curve again (the converters do)")
+
+
 @contextmanager
 def curve_data(seen):
     """The curve data the render sees: the evaluated curve with its deform modifiers (hooks,
@@ -142,6 +165,7 @@ def _curve_radius(obj, data, scale):
 
 
 def _segments(obj, seen):
+    _check_deformers(obj)
     scale = world_scale(obj, seen.matrix)
     with curve_data(seen) as data:
         factor, how = _curve_radius(obj, data, scale)
@@ -164,6 +188,7 @@ def _segments(obj, seen):
 
 
 def _curve_triangles(obj, seen):
+    _check_deformers(obj)
     scale = world_scale(obj, seen.matrix)
     m = seen.matrix
     with curve_data(seen) as data:

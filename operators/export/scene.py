@@ -78,8 +78,8 @@ def primitive_instances(scene, depsgraph, view_layer=None):
             continue
         orig = inst.object.original
         parent = inst.parent.original
-        if orig == parent:  # an object's own evaluated geometry (a curve's), not an instance
-            continue
+        if orig == parent or inst.object.type != orig.type:
+            continue  # an object's own evaluated geometry (a curve's mesh), not an instance
         if not _is_primitive(orig) or orig.hide_render or not renders(parent):
             continue
         name = f"{parent.name}/{orig.name}"
