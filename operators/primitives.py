@@ -23,8 +23,8 @@ from mathutils import Vector
 
 from . import compat, kinds
 from .export import ExportError, primitive_entries
-from .export.primitives import deformers_off_spline
 from .export.checks import MIN_LENGTH
+from .export.primitives import deformers_off_spline
 from .standins import (  # noqa: F401  (fit_proxies: part of this module's API)
     fit_proxies,
     make_proxies,
@@ -82,7 +82,8 @@ def convert(objects, kind, depsgraph=None, use_meshes=False, default_bevel=0.0):
 
     ``default_bevel`` > 0 gives curves without a bevel that bevel depth first, so that they
     have a radius; a curve's deform modifiers (armature, lattice, ...) get "Apply on Spline",
-    so that the shadow follows them (``export.primitives.deformers_off_spline``). Returns (converted objects, {skipped object name: the export's message});
+    so that the shadow follows them (``export.primitives.deformers_off_spline``). Returns
+    (converted objects, {skipped object name: the export's message});
     skipped objects are left as they were. Raises ExportError (naming the objects and fields)
     when none applies or none converts; then nothing has changed.
     """
