@@ -402,8 +402,10 @@ def draw_object_menu(self, _context):
     self.layout.menu(SOFTSHADOW_MT_object.bl_idname, icon="LIGHT_SUN")
 
 
-#: (menu type name, draw function appended to it)
-MENU_ENTRIES = (("VIEW3D_MT_add", draw_add_menu), ("VIEW3D_MT_object", draw_object_menu))
+#: (menu type name, draw function appended to it): Add (Shift+A), the Object menu and the
+#: object right-click menu
+MENU_ENTRIES = (("VIEW3D_MT_add", draw_add_menu), ("VIEW3D_MT_object", draw_object_menu),
+                ("VIEW3D_MT_object_context_menu", draw_object_menu))
 
 
 classes = (
