@@ -50,6 +50,7 @@ BAD = REL + "test_bad_input_is_refused_naming_it_and_changes_nothing["
 EXPORT_BAD = B + "test_export.py::test_bad_input_names_object_and_field["
 HARD = B + "test_hardening_bake.py::"
 PRIM_BAD = B + "test_primitives.py::test_bad_input_reports_the_object_and_changes_nothing["
+PRIM_SKIP = B + "test_primitives.py::test_converters_skip_a_bad_object_and_convert_the_rest["
 CLI_BAD_SCENE = B + "test_cli.py::test_bake_refuses_bad_scenes_before_writing["
 LREL = B + "test_reliability_launcher.py::"
 LCH = E + "test_launcher_children.py::"
@@ -74,12 +75,14 @@ ROWS = (
      "refused naming the light (was silently a hard light: fixed in operators/export/)",
      [BAD + "light_radius_nan]"]),
     ("Bad input", "Primitive radius zero",
-     "refused naming the object and how the radius is made",
-     [BAD + "radius_zero]", EXPORT_BAD + "zero_radius", PRIM_BAD + "zero_radius_empty]",
-      PRIM_BAD + "zero_radius_add]", CLI_BAD_SCENE + "_zero_radius"]),
+     "a curve point of radius 0 is refused naming the object and how the radius is made; "
+     "radius scale and a new primitive's radius cannot be entered below the export's minimum "
+     "(issue 16)",
+     [BAD + "radius_zero]", CLI_BAD_SCENE + "_zero_size",
+      B + "test_primitives.py::test_ui_ranges_are_what_the_export_accepts"]),
     ("Bad input", "Primitive radius negative",
-     "Blender clamps radius scale to 0 (refused as zero); the operators and the scene reader "
-     "refuse a negative radius naming it",
+     "Blender clamps a point radius to 0 (refused as zero) and radius scale to its minimum; "
+     "the operators and the scene reader refuse a negative radius naming it",
      [BAD + "radius_negative]", B + "test_primitives.py::test_negative_radius_is_refused",
       E + "test_scene.py::test_error_names_path_and_value[primitives[3].radius:-1"]),
     ("Bad input", "Primitive radius NaN",
@@ -90,11 +93,11 @@ ROWS = (
      "refused naming the curve and the spline (no splines at all: fixed in operators/export/, "
      "was skipped silently)",
      [BAD + "curve_one_point]", BAD + "curve_no_points]", EXPORT_BAD + "one_point_curve",
-      PRIM_BAD + "one_point_curve]", EXPORT_BAD + "four_point_triangle"]),
+      PRIM_SKIP + "one_point_curve]", EXPORT_BAD + "four_point_triangle"]),
     ("Bad input", "Zero-scale object (all axes, one axis, a zero-scale parent)",
      "refused naming the object and its scale",
      [BAD + "zero_scale]", BAD + "zero_scale_one_axis]", BAD + "zero_scale_parent]",
-      EXPORT_BAD + "zero_scale", PRIM_BAD + "zero_scale_empty]", PRIM_BAD + "zero_scale_curve]"]),
+      EXPORT_BAD + "zero_scale", PRIM_SKIP + "zero_scale_empty]", PRIM_SKIP + "zero_scale_curve]"]),
     ("Bad input", "Location NaN", "refused naming the object",
      [BAD + "location_nan]", EXPORT_BAD + "nan_location"]),
     ("Bad input", "Resolution 0 (option, scene setting, command line)",
@@ -298,6 +301,39 @@ ROWS = (
       CLI_SIZE + "test_the_budget_itself_validates",
       CLI_SIZE + "test_columns_give_the_item_readers_values",
       CLI_SIZE + "test_columns_never_accept_what_the_item_reader_refuses"]),
+    # issue 16: artists in the UI (operators/kinds.py, export/, primitives.py, standins.py, ui.py)
+    ("Artists", "Every primitive kind on every object type (4 x 8 pairs)",
+     "the sidebar offers only the kinds valid for the type; any other pair is one message naming "
+     "the object through the bake and Generate Geometry (13 pairs were Python tracebacks)",
+     [B + "test_guard_rails.py::test_every_type_and_kind_pair_gives_a_result_or_a_clear_error",
+      B + "test_guard_rails.py::test_the_sidebar_offers_only_valid_kinds"]),
+    ("Artists", "One bad object in a converter's selection",
+     "skipped with a warning naming it, the others converted (was: all cancelled)",
+     [PRIM_SKIP[:-1], B + "test_primitives.py::test_default_bevel_is_put_back_when_a_curve_fails"]),
+    ("Artists", "A greyed-out operator; a bake with no camera, casting light or caster",
+     "every poll that can fail says why (poll_message_set); the bake button is greyed out by a "
+     "cheap pre-check naming what is missing",
+     [B + "test_guard_rails.py::test_every_operator_that_can_be_greyed_out_says_why",
+      B + "test_guard_rails.py::test_a_refused_call_gives_the_reason",
+      B + "test_guard_rails.py::test_the_bake_pre_check_names_what_is_missing"]),
+    ("Artists", "Stand-ins in the bake's camera view",
+     "primitives, proxies and generated geometry hidden from the camera during the bake and "
+     "restored after it (Show in Bake per object); proxies replaced, not duplicated",
+     [B + "test_stand_ins.py::test_a_bake_camera_sees_no_stand_in",
+      B + "test_stand_ins.py::test_make_proxies_replaces_earlier_ones_in_their_collection"]),
+    ("Artists", "Deformed curves, linked character instances, render-disabled collections",
+     "the shadow follows hooks and armatures over frames; instanced primitives bake with their "
+     "matrices; disabled collections are not exported; an override keeps its settings",
+     [B + "test_render_sees.py::test_a_hooked_curve_shadow_follows_over_three_frames",
+      B + "test_render_sees.py::test_an_armature_deformed_curve_shadow_follows_over_three_frames",
+      B + "test_render_sees.py::test_a_linked_character_instance_bakes_its_primitives",
+      B + "test_render_sees.py::test_a_render_disabled_collection_is_not_exported",
+      B + "test_render_sees.py::test_an_override_keeps_its_settings_after_save_and_reload"]),
+    ("Artists", "The UI bake of 1000 primitives",
+     "the evaluation runs in a thread polled in steps under 0.2 s, Esc cancels at once; the "
+     "render and the composite are still one step each",
+     [B + "test_ui_bake_steps.py::test_the_ui_bake_polls_the_evaluation_in_short_steps",
+      B + "test_ui_bake_steps.py::test_esc_during_the_evaluation_cancels_at_once"]),
 )
 
 

@@ -19,6 +19,7 @@ import numpy as np
 
 from .. import compositor, export, files, render
 from . import passes
+from .background import in_background
 from .options import BakeInputError, unique_names
 
 
@@ -31,6 +32,7 @@ class BakeJob:
     out_dir: Path          # the checked output folder
     work_root: Path        # this process's work folder in out_dir
     view_layer: object
+    evaluate_in_steps: bool = False  # the UI bake: the evaluation polled in short steps
     _names: dict = field(default_factory=dict, compare=False)
 
     def light_files(self, names) -> list[str]:
@@ -68,11 +70,19 @@ def _evaluate(desc, points, model, samples):
     return np.asarray(result.densities), dict(result.stats)
 
 
-def _densities(desc, options, pos, mask, n_lights, k):
-    """Per light the density image (H, W) float32 in [0, 1] (k x k box-filtered), and the
-    engine's report."""
+def _densities(job, desc, pos, mask, n_lights, k, step):
+    """Generator returning per light the density image (H, W) float32 in [0, 1] (k x k
+    box-filtered), and the engine's report; with ``job.evaluate_in_steps`` it yields ``step``
+    while the engine runs in a thread (``background.in_background``), else nothing."""
+    options = job.options
     points = pos[mask]
-    dens_pts, report = _evaluate(desc, points, options["model"], options["samples"])
+
+    def run():
+        return _evaluate(desc, points, options["model"], options["samples"])
+    if job.evaluate_in_steps:
+        dens_pts, report = yield from in_background(run, step)
+    else:
+        dens_pts, report = run()
     densities = []
     for i in range(n_lights):
         full = np.zeros(mask.shape, dtype=np.float64)
@@ -124,7 +134,8 @@ def bake_frame(job: BakeJob, frame: int, tick):
 
     t0 = time.perf_counter()
     pos, mask, non_finite = passes.positions(scene, options, pos_files)
-    densities, report = _densities(desc, options, pos, mask, len(lights), k)
+    densities, report = yield from _densities(job, desc, pos, mask, len(lights), k,
+                                              tick("evaluate"))
     arrays = {"position": np.concatenate([pos, mask[..., None].astype(np.float64)], axis=-1)}
     arrays.update((f"density{i}", dens) for i, dens in enumerate(densities))
     written = render.write_exrs(scene, work / "out", arrays)

@@ -90,7 +90,7 @@ class SOFTSHADOW_OT_bake(bpy.types.Operator):
         try:
             self._warn_missing(context)
             self._steps = bake_steps(context.scene, self._out_dir(context), allow_missing=True,
-                                     **ui_bake_options(context.scene))
+                                     evaluate_in_steps=True, **ui_bake_options(context.scene))
             drive(self._steps, count=1)  # validates the input before anything changes
         except BakeInputError as exc:
             self.report({"ERROR"}, str(exc))

@@ -226,8 +226,8 @@ def _no_caster(scene):
         obj.softshadow.kind = "NONE"
 
 
-def _zero_radius(scene):
-    scene.objects["Ball.prim"].softshadow.radius_scale = 0.0
+def _zero_size(scene):  # radius scale 0 can no longer be entered (issue 16): zero scale
+    scene.objects["Ball.prim"].scale = (0.0, 0.0, 0.0)
 
 
 def _camera_is_empty(scene):
@@ -243,7 +243,7 @@ def _camera_is_empty(scene):
     (_soft_light_not_rendered, ["scene 'spheres'", "no soft-shadowed light"]),
     (_no_caster, ["scene 'spheres'", "no soft-shadow caster"]),
     (_caster_not_rendered, ["scene 'spheres'", "no soft-shadow caster"]),
-    (_zero_radius, ["'Ball.prim'", "radius"]),
+    (_zero_size, ["'Ball.prim'", "scale is zero"]),
 ])
 def test_bake_refuses_bad_scenes_before_writing(cli, sample_file, tmp_path, capsys, edit,
                                                 needles):
@@ -393,7 +393,7 @@ def test_export_scene_replaces_an_existing_file(cli, sample_file, tmp_path):
 
 
 def test_export_scene_bad_primitive_names_the_object(cli, sample_file, tmp_path, capsys):
-    blend = sample_file(_zero_radius)
+    blend = sample_file(_zero_size)
     out = tmp_path / "scene.json"
     assert cli.main(["export-scene", str(blend), "-o", str(out)]) == 2
     line = _error_line(capsys)
@@ -489,11 +489,11 @@ def constant_keys():
 
 def test_failure_mid_range_keeps_finished_frames_and_resume_skips_them(
         cli, sample_file, tmp_path, capsys, constant_keys):
-    def bad_at_frame_2(scene):  # radius 0 from frame 2 on: frame 1 bakes, frame 2 fails
+    def bad_at_frame_2(scene):  # scale 0 from frame 2 on: frame 1 bakes, frame 2 fails
         ball = scene.objects["Ball.prim"]
-        ball.keyframe_insert("softshadow.radius_scale", frame=1)
-        ball.softshadow.radius_scale = 0.0
-        ball.keyframe_insert("softshadow.radius_scale", frame=2)
+        ball.keyframe_insert("scale", frame=1)
+        ball.scale = (0.0, 0.0, 0.0)
+        ball.keyframe_insert("scale", frame=2)
         scene.frame_set(1)
 
     bad = sample_file(bad_at_frame_2, name="bad.blend")

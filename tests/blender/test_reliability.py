@@ -100,6 +100,15 @@ def _set(path, value):
     return edit
 
 
+def _point_radius(value):
+    """A capsule curve whose first point has radius ``value`` (Blender clamps it to >= 0); the
+    radius scale can no longer be set below the export's minimum (issue 16)."""
+    def edit(scene):
+        rope = _poly_curve(scene, "Rope", [(0, 0, 1), (1, 0, 1)])
+        rope.data.splines[0].points[0].radius = value
+    return edit
+
+
 def _no_camera(scene):
     scene.camera = None
 
@@ -116,10 +125,10 @@ BAD_INPUT = [
     ("unsupported_light_portal", _portal, {}, ["Light 'Portal'", "portal"]),
     ("light_radius_nan", _set("Lamp.data.shadow_soft_size", NAN), {},
      ["Light 'Lamp'", "radius", "not finite"]),
-    ("radius_zero", _set("Ball.softshadow.radius_scale", 0.0), {},
-     ["Object 'Ball'", "radius", "must be > 0, got 0"]),
-    ("radius_negative", _set("Ball.softshadow.radius_scale", -1.0), {},
-     ["Object 'Ball'", "radius", "must be > 0"]),
+    ("radius_zero", _point_radius(0.0), {},
+     ["Object 'Rope'", "radius", "must be > 0, got 0"]),
+    ("radius_negative", _point_radius(-1.0), {},
+     ["Object 'Rope'", "radius", "must be > 0"]),
     ("radius_nan", _set("Ball.softshadow.radius_scale", NAN), {},
      ["Object 'Ball'", "radius", "got nan"]),
     ("curve_one_point", lambda s: _poly_curve(s, "Rope", [(0, 0, 1)]), {},
