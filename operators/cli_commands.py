@@ -128,7 +128,7 @@ def check_bake_scene(scene, path: Path, missing=()) -> None:
     if not export.light_objects(scene):  # the export's own choice: enabled and rendered
         raise CliError(f"{where} has no soft-shadowed light (enable Light > Soft Shadows > "
                        f"Casts Primitive Soft Shadows on at least one light){why}")
-    if not export.primitive_objects(scene):
+    if not export.primitive_objects(scene) and not export.has_instanced_primitive(scene):
         raise CliError(f"{where} has no soft-shadow caster (no object with Soft Shadows "
                        f"Primitive other than None){why}")
     width, height = render.effective_resolution(scene)

@@ -49,6 +49,7 @@ from .scene import (
     RENDERED_TYPES,
     VERSION,
     bake_blockers,
+    has_instanced_primitive,
     is_generated,
     light_objects,
     primitive_instances,
@@ -62,7 +63,8 @@ from .scene import (
 
 __all__ = [
     "FORMAT", "MAX_MESH_TRIANGLES", "MAX_PRIMITIVES", "RENDERED_TYPES", "VERSION",
-    "ExportError", "Seen", "bake_blockers", "curve_polylines", "is_generated", "light_entry",
+    "ExportError", "Seen", "bake_blockers", "curve_polylines", "has_instanced_primitive",
+    "is_generated", "light_entry",
     "light_objects", "metaball_radii", "missing_inputs", "missing_line", "primitive_entries",
     "primitive_instances", "primitive_objects", "rendered_collections", "scene_description",
     "seen_primitives", "shadow_casters_to_hide", "stand_ins_to_hide", "world_scale",

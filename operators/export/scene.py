@@ -107,7 +107,9 @@ def light_objects(scene, view_layer=None):
                   key=lambda o: o.name)
 
 
-def _has_instanced_primitive(scene):
+def has_instanced_primitive(scene):
+    """True when a collection instance in ``scene`` holds a primitive object (cheap: no
+    depsgraph; an instance's own render visibility is not checked)."""
     for o in scene.objects:
         coll = o.instance_collection if o.instance_type == "COLLECTION" else None
         if coll is not None and any(_is_primitive(c) for c in coll.all_objects):
@@ -127,7 +129,7 @@ def bake_blockers(scene):
     if not light_objects(scene):
         return (f"Scene '{scene.name}' has no light that casts primitive soft shadows: enable "
                 "Casts Primitive Soft Shadows on a light (Light properties)")
-    if not primitive_objects(scene) and not _has_instanced_primitive(scene):
+    if not primitive_objects(scene) and not has_instanced_primitive(scene):
         return (f"Scene '{scene.name}' has no shadow primitive: make one (Add > Shadow "
                 "Primitive, or the Soft Shadows tab's converters)")
     return None

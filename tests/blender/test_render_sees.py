@@ -222,3 +222,21 @@ def test_a_render_disabled_collection_is_not_exported(mods, scene):
     layer = bpy.context.view_layer.layer_collection.children["Props"].children["Inner"]
     layer.exclude = True  # excluded from the view layer
     assert names() == (["Hidden", "Seen"], ["Lamp", "Lamp2"])
+
+
+def test_the_command_line_bakes_a_scene_whose_casters_are_instanced(addon, scene, tmp_path):
+    """The command line's pre-check counts instanced casters too (was: 'no soft-shadow
+    caster' for a scene whose only primitives are in a linked character)."""
+    import json
+
+    _write_character(tmp_path / "character.blend")
+    scene = sb.base_scene(16, 12)
+    sb.add_point_light(scene, "Lamp", (0, 0, 5))
+    _instance(scene, _link_character(tmp_path / "character.blend"), "Hero", (0, 0, 0))
+    blend = tmp_path / "shot.blend"
+    bpy.ops.wm.save_as_mainfile(filepath=str(blend))
+    out = tmp_path / "bake"
+    tiny = ["--resolution", "16x12", "--samples", "4", "--render-samples", "1"]
+    assert addon.operators.cli.main(["bake", str(blend), "-o", str(out), *tiny]) == 0
+    (entry,) = json.loads((out / "bake.json").read_text())["frames"]
+    assert entry["status"] == "done" and entry["stats"]["primitives"] == 2
