@@ -141,6 +141,7 @@ def prepare_scene(scene, resolution=None) -> Setup:
     for obj in casters:
         obj.hide_render = False
         obj.visible_camera = True
+        obj.softshadow.show_in_bake = True  # the bake contender sees them too (issue 16)
         obj.pass_index = CASTER_INDEX
     return Setup(lights=[o.name for o in light_objs], lightgroups=lightgroups,
                  casters=[o.name for o in casters], hidden=[o.name for o in hidden],
