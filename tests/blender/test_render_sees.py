@@ -240,3 +240,30 @@ def test_the_command_line_bakes_a_scene_whose_casters_are_instanced(addon, scene
     assert addon.operators.cli.main(["bake", str(blend), "-o", str(out), *tiny]) == 0
     (entry,) = json.loads((out / "bake.json").read_text())["frames"]
     assert entry["status"] == "done" and entry["stats"]["primitives"] == 2
+
+
+def test_geometry_nodes_instances_of_a_primitive_are_exported(mods, scene):
+    """Instance on Points of a capsule curve (Object Info, As Instance): one primitive per
+    instance, each with its own matrix; the curve's own evaluated mesh is not an instance."""
+    export = mods[0]
+    rope = _rope(scene)
+    rope.softshadow.kind = "SEGMENTS"
+    host = bpy.data.objects.new("Host", bpy.data.meshes.new("Host"))
+    scene.collection.objects.link(host)
+    tree = bpy.data.node_groups.new("Scatter", "GeometryNodeTree")
+    tree.interface.new_socket(name="Geometry", in_out="OUTPUT", socket_type="NodeSocketGeometry")
+    line = tree.nodes.new("GeometryNodeMeshLine")
+    line.inputs["Count"].default_value = 3
+    line.inputs["Offset"].default_value = (0, 2, 0)
+    info = tree.nodes.new("GeometryNodeObjectInfo")
+    info.inputs["As Instance"].default_value = True
+    info.inputs["Object"].default_value = rope
+    scatter = tree.nodes.new("GeometryNodeInstanceOnPoints")
+    tree.links.new(line.outputs["Mesh"], scatter.inputs["Points"])
+    tree.links.new(info.outputs["Geometry"], scatter.inputs["Instance"])
+    tree.links.new(scatter.outputs["Instances"], tree.nodes.new("NodeGroupOutput").inputs[0])
+    host.modifiers.new("Scatter", "NODES").node_group = tree
+    desc = export.scene_description(scene, require_lights=False)
+    got = sorted((e["object"], round(e["p"][1], 4)) for e in desc["primitives"])
+    assert [y for name, y in got if name != "Rope"] == [0.0, 2.0, 4.0]
+    assert sorted(n for n, _ in got) == ["Host/Rope", "Host/Rope #2", "Host/Rope #3", "Rope"]
