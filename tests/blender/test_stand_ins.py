@@ -49,9 +49,11 @@ def _heights(mods, out, manifest):
     return pos[..., 2][pos[..., 3] > 0.5]
 
 
-def test_a_bake_camera_sees_no_stand_in(mods, scene, tmp_path):
+@pytest.mark.parametrize("engine", ["CYCLES", "EEVEE"])
+def test_a_bake_camera_sees_no_stand_in(mods, scene, tmp_path, engine):
     prims, export, bake, _ = mods
     scene, stand_ins = _stand_in_scene(prims)
+    scene.softshadow.engine = engine
     hidden = export.stand_ins_to_hide(scene)
     generated = [o for o in scene.objects if o.softshadow.generated]
     assert generated and set(stand_ins + generated) <= set(hidden)
@@ -62,6 +64,8 @@ def test_a_bake_camera_sees_no_stand_in(mods, scene, tmp_path):
     assert z.size and np.abs(z).max() < 1e-3  # the camera saw the floor only
     assert bake.state_signature(scene) == before  # visible_camera restored by the state table
     assert all(o.visible_camera for o in hidden)
+    if engine == "EEVEE":  # (EEVEE bakes are slow on a CPU: the option once, with Cycles)
+        return
 
     stand_ins[0].softshadow.show_in_bake = True  # the per-object option: the capsule is seen
     assert stand_ins[0] not in export.stand_ins_to_hide(scene)
