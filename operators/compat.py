@@ -297,3 +297,15 @@ def set_curves_poly(curves) -> None:
     caps."""
     if hasattr(curves, "set_types"):
         curves.set_types(type="POLY")
+
+
+# =========================================================================== operators (poll)
+
+def poll_refused(cls, message: str) -> bool:
+    """False, after telling Blender why the operator ``cls`` is greyed out: the message shows in
+    its tooltip and in the RuntimeError of a refused ``bpy.ops`` call. ``poll_message_set``
+    exists on 4.2, 4.5 and 5.0; this one place would absorb a version without it."""
+    setter = getattr(cls, "poll_message_set", None)
+    if setter is not None:
+        setter(message)
+    return False

@@ -261,9 +261,10 @@ LAYOUT = {
                                 "irradiance", "hull", "paper", "physical", "reference", "smooth",
                                 "soft_objects", "surface", "umbra"},
     "operators": {"__init__", "cli", "cli_commands", "compat", "compositor", "files",
-                  "generated", "kinds", "primitives", "properties", "render", "ui"},
-    "operators/bake": {"__init__", "frame", "manifest", "operator", "options", "passes",
-                       "pipeline", "state", "workdir"},
+                  "generated", "kinds", "primitives", "properties", "render", "standins",
+                  "ui"},
+    "operators/bake": {"__init__", "background", "frame", "manifest", "operator", "options",
+                       "passes", "pipeline", "state", "workdir"},
     "operators/compare": {"__init__", "commands", "contenders", "coverage", "exact", "options",
                           "pictures", "pipeline", "scene", "truth"},
     "operators/export": {"__init__", "checks", "lights", "missing", "primitives", "scene"},
@@ -278,7 +279,7 @@ LAYOUT = {
 OPERATOR_LAYERS = (
     {"compat", "kinds", "files", "report"},      # no Blender state: shims, tables, files, metrics
     {"render", "export"},                        # passes and EXRs; the scene as the engine's JSON
-    {"compositor", "generated"},                 # node groups; generated meshes
+    {"compositor", "generated", "standins"},     # node groups; generated meshes; stand-ins
     {"bake"},                                    # the bake pipeline and its operator
     {"properties", "primitives", "ui"},          # what the artist sees
     {"cli"},                                     # the batch command line's parser and checks
