@@ -126,10 +126,13 @@ def bake_blockers(scene):
     if scene.camera is None:
         return (f"Scene '{scene.name}' has no camera: add one and make it the scene's camera "
                 "(Scene properties > Camera)")
-    if not light_objects(scene):
+    renders = _render_test(scene, None)  # (it runs at every redraw of the button: no sorting)
+    if not any(o.type == "LIGHT" and o.data.softshadow.enabled and renders(o)
+               for o in scene.objects):
         return (f"Scene '{scene.name}' has no light that casts primitive soft shadows: enable "
                 "Casts Primitive Soft Shadows on a light (Light properties)")
-    if not primitive_objects(scene) and not has_instanced_primitive(scene):
+    if (not any(_is_primitive(o) and renders(o) for o in scene.objects)
+            and not has_instanced_primitive(scene)):
         return (f"Scene '{scene.name}' has no shadow primitive: make one (Add > Shadow "
                 "Primitive, or the Soft Shadows tab's converters)")
     return None
