@@ -43,13 +43,25 @@ def _view_layer_of(scene, view_layer):
         bpy.context.view_layer if bpy.context.scene == scene else scene.view_layers[0])
 
 
+def _rendered_objects(view_layer):
+    """Pointers of the objects linked to a collection of :func:`rendered_collections` (one
+    walk over the collections: ``Object.users_collection`` scans them all for each object)."""
+    out, todo = set(), [view_layer.layer_collection]
+    while todo:
+        lc = todo.pop()
+        if lc.exclude or lc.collection.hide_render:
+            continue
+        out.update(o.as_pointer() for o in lc.collection.objects)
+        todo.extend(lc.children)
+    return out
+
+
 def _render_test(scene, view_layer):
     """A function telling whether an object of ``scene`` renders in the view layer."""
-    shown = rendered_collections(_view_layer_of(scene, view_layer))
+    shown = _rendered_objects(_view_layer_of(scene, view_layer))
 
     def renders(obj):
-        return not obj.hide_render and any(
-            c.as_pointer() in shown for c in obj.users_collection)
+        return not obj.hide_render and obj.as_pointer() in shown
     return renders
 
 
