@@ -43,13 +43,25 @@ def _view_layer_of(scene, view_layer):
         bpy.context.view_layer if bpy.context.scene == scene else scene.view_layers[0])
 
 
+def _rendered_objects(view_layer):
+    """Pointers of the objects linked to a collection of :func:`rendered_collections` (one
+    walk over the collections: ``Object.users_collection`` scans them all for each object)."""
+    out, todo = set(), [view_layer.layer_collection]
+    while todo:
+        lc = todo.pop()
+        if lc.exclude or lc.collection.hide_render:
+            continue
+        out.update(o.as_pointer() for o in lc.collection.objects)
+        todo.extend(lc.children)
+    return out
+
+
 def _render_test(scene, view_layer):
     """A function telling whether an object of ``scene`` renders in the view layer."""
-    shown = rendered_collections(_view_layer_of(scene, view_layer))
+    shown = _rendered_objects(_view_layer_of(scene, view_layer))
 
     def renders(obj):
-        return not obj.hide_render and any(
-            c.as_pointer() in shown for c in obj.users_collection)
+        return not obj.hide_render and obj.as_pointer() in shown
     return renders
 
 
@@ -126,10 +138,13 @@ def bake_blockers(scene):
     if scene.camera is None:
         return (f"Scene '{scene.name}' has no camera: add one and make it the scene's camera "
                 "(Scene properties > Camera)")
-    if not light_objects(scene):
+    renders = _render_test(scene, None)  # (it runs at every redraw of the button: no sorting)
+    if not any(o.type == "LIGHT" and o.data.softshadow.enabled and renders(o)
+               for o in scene.objects):
         return (f"Scene '{scene.name}' has no light that casts primitive soft shadows: enable "
                 "Casts Primitive Soft Shadows on a light (Light properties)")
-    if not primitive_objects(scene) and not has_instanced_primitive(scene):
+    if (not any(_is_primitive(o) and renders(o) for o in scene.objects)
+            and not has_instanced_primitive(scene)):
         return (f"Scene '{scene.name}' has no shadow primitive: make one (Add > Shadow "
                 "Primitive, or the Soft Shadows tab's converters)")
     return None
