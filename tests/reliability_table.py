@@ -55,6 +55,7 @@ LREL = B + "test_reliability_launcher.py::"
 LCH = E + "test_launcher_children.py::"
 CLI_FILES = E + "test_cli_files.py::"
 CLI_SIZE = E + "test_cli_size.py::"
+NH = E + "test_normals_hard.py::"
 
 # (section, case, what must happen (what the tests assert), tests)
 ROWS = (
@@ -298,6 +299,40 @@ ROWS = (
       CLI_SIZE + "test_the_budget_itself_validates",
       CLI_SIZE + "test_columns_give_the_item_readers_values",
       CLI_SIZE + "test_columns_never_accept_what_the_item_reader_refuses"]),
+    ("Normals", "Receiver normals of zero length, NaN or infinite",
+     "that receiver falls back to the solid-angle fraction (the same values as without "
+     "normals), on every model that takes normals, for spheres, segments, triangles under "
+     "sphere, sun, rectangle and disk lights",
+     [NH + "test_unusable_normals_give_the_solid_angle_fraction",
+      E + "test_normals.py::test_unusable_normals_give_the_solid_angle_fraction"]),
+    ("Normals", "Normals facing away from the light",
+     "density 0 (the receiver gets none of that light), finite, no numpy warning",
+     [NH + "test_normals_facing_away_from_the_light_give_0",
+      E + "test_irradiance.py::test_light_wholly_below_the_horizon_is_lit_and_wholly_hidden_"
+          "is_umbra"]),
+    ("Normals", "A light half below the receiver's horizon; a normal perpendicular to the "
+     "light direction",
+     "only the part above the horizon counts, cosine-weighted: exact for spheres against an "
+     "independent integral (1e-4), finite and in [0, 1] on every model, continuous in the "
+     "normal",
+     [NH + "test_light_half_below_and_normal_perpendicular_to_it",
+      NH + "test_physical_half_below_matches_the_converged_reference",
+      E + "test_irradiance.py::test_physical_is_exact_against_the_semi_analytic_integral"]),
+    ("Normals", "An area light seen edge-on",
+     "receivers in the emitter's plane get 0; just in front of it, finite and in [0, 1]",
+     [NH + "test_area_light_seen_edge_on"]),
+    ("Normals", "A receiver behind an area light",
+     "density 0 on every model that takes normals",
+     [NH + "test_receiver_behind_an_area_light_gets_0"]),
+    ("Normals", "Normals of another shape than the points (Python and --normals)",
+     "refused: ValueError naming normals; the CLI exits 2 naming the file and both shapes",
+     [E + "test_normals.py::test_normals_of_another_shape_are_refused",
+      E + "test_normals.py::test_cli_normals_of_another_shape_name_the_file"]),
+    ("Scene format", "An area light's spread below 180 degrees, or a tangent along its normal",
+     "refused naming the light and the field (scene format 2); 180 degrees stored in float32 "
+     "reads as pi",
+     [E + "test_scene_v2.py::test_bad_tangent_or_spread_names_the_light_and_field",
+      E + "test_scene_v2.py::test_spread_of_180_degrees_in_float32_is_pi"]),
 )
 
 
