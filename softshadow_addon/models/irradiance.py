@@ -55,76 +55,111 @@ def cap(axis, sin_a, omc_a):
         np.broadcast_to(np.asarray(omc_a, dtype=np.float64), (n,))
 
 
-def weighted_area(n, caps) -> np.ndarray:
+def _crossings(ck, sk, ok, u, v, cj, omc_j):
+    """Where circle k (axis ck, sin sk, 1 - cos ok, frame u, v) meets the circle of cap j:
+    (t-, t+) (N,) each, NaN where they do not cross, and whether they are one circle."""
+    p, q = dot(cj, u), dot(cj, v)
+    rho = np.hypot(p, q)
+    diff = cj - ck
+    one_minus_d = 0.5 * dot(diff, diff)
+    d = 1.0 - one_minus_d
+    same = (one_minus_d <= SAME_TOL) & (np.abs(omc_j - ok) <= SAME_TOL)
+    num = one_minus_d - omc_j + ok * d              # cos a_j - cos a_k d
+    den = sk * rho
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ratio = num / den
+    cross = (den > 0) & (np.abs(ratio) < 1.0)
+    phi = np.arctan2(q, p)
+    half = np.arccos(np.clip(ratio, -1.0, 1.0))
+    return np.where(cross, phi - half, np.nan), np.where(cross, phi + half, np.nan), same
+
+
+def _arcs(n, circle, others, live, span=None):
+    """The contribution (N,) to n . Phi of the pieces of one circle inside every cap of
+    ``others``. ``circle``: (axis, sin, 1 - cos, u, v); ``span``: None for the whole circle,
+    else (N,) lengths: only t in [0, span] (a polygon's edge from its first vertex)."""
+    ck, sk, ok, u, v = circle
+    cosk = 1.0 - ok
+    breaks = []
+    for cj, _sj, omc_j in others:
+        lo, hi, _same = _crossings(ck, sk, ok, u, v, cj, omc_j)
+        breaks += [lo, hi]
+    if not breaks:
+        breaks = [np.full(len(n), np.nan)]
+    ts = np.mod(np.stack(breaks, axis=1), 2.0 * np.pi)
+    if span is not None:
+        ts = np.where(ts < span[:, None], ts, np.nan)
+    ts = np.sort(ts, axis=1)                                # NaN last
+    valid = np.isfinite(ts)
+    m = valid.sum(axis=1)
+    if span is None:
+        start = np.where(m > 0, ts[:, 0], 0.0)
+        end = start + 2.0 * np.pi
+    else:
+        start, end = np.zeros(len(n)), span
+    cols = ts.shape[1]
+    idx = np.arange(cols)[None, :]
+    body = np.where(idx < m[:, None], np.where(valid, ts, 0.0), end[:, None])
+    if span is None:
+        ext = np.concatenate([body, end[:, None]], axis=1)
+        ext[:, 0] = start                            # no crossing: the whole circle from 0
+    else:
+        ext = np.concatenate([start[:, None], body, end[:, None]], axis=1)
+    t0, t1 = ext[:, :-1], ext[:, 1:]
+    mid = 0.5 * (t0 + t1)
+    half_span = 0.5 * (t1 - t0)
+    cm, sm = np.cos(mid), np.sin(mid)
+    # the midpoints w = cos a c + sin a (cos t u + sin t v), tested against every other cap
+    keep = (half_span > 0) & live[:, None]
+    for cj, _sj, omc_j in others:
+        along = (cosk * dot(cj, ck))[:, None] + sk[:, None] * (
+            cm * dot(cj, u)[:, None] + sm * dot(cj, v)[:, None])
+        keep &= along >= (1.0 - omc_j)[:, None] - INSIDE_TOL
+    nc, nu, nv = dot(n, ck), dot(n, u), dot(n, v)
+    two_sin = 2.0 * np.sin(half_span)
+    d_sin = cm * two_sin                            # sin t1 - sin t0
+    d_cos = -sm * two_sin                           # cos t1 - cos t0
+    arc = (sk * sk)[:, None] * (t1 - t0) * nc[:, None] - (cosk * sk)[:, None] * (
+        d_sin * nu[:, None] - d_cos * nv[:, None])
+    return 0.5 * np.sum(np.where(keep, arc, 0.0), axis=1)
+
+
+def polygon_edges(verts):
+    """The great-circle caps (one per edge) whose intersection is the convex spherical polygon
+    of unit vertex directions ``verts`` (N, M, 3), counter-clockwise about the polygon seen from
+    outside the sphere: axis unit(v_i x v_i+1), radius pi/2. Also each edge's frame (u = v_i,
+    v = axis x v_i) and length (the angle from v_i to v_i+1), as (caps, frames, lengths)."""
+    nxt = np.roll(verts, -1, axis=1)
+    cr = np.cross(verts, nxt)
+    size = np.sqrt(dot(cr, cr))
+    axes = cr / np.where(size > 0, size, 1.0)[..., None]
+    lengths = np.arctan2(size, dot(verts, nxt))
+    ones = np.ones(verts.shape[:2])
+    caps = [(axes[:, i], ones[:, i], ones[:, i]) for i in range(verts.shape[1])]
+    frames = [(verts[:, i], np.cross(axes[:, i], verts[:, i])) for i in range(verts.shape[1])]
+    return caps, frames, lengths
+
+
+def weighted_area(n, caps, polygon=None) -> np.ndarray:
     """n . Phi(intersection of ``caps``) (N,): the cosine-weighted solid angle of the region
     common to every cap, for unit normals n (N, 3). ``caps``: a list of (axis (N, 3), sin a
-    (N,), 1 - cos a (N,)) (``cap``). Not clipped: it is >= 0 only where the region lies above
-    n's horizon (callers put the horizon among the caps when it cuts the region)."""
-    k_count = len(caps)
-    axes = [c[0] for c in caps]
-    sins = [c[1] for c in caps]
-    omcs = [c[2] for c in caps]
-    coss = [1.0 - o for o in omcs]
+    (N,), 1 - cos a (N,)) (``cap``). ``polygon``: optional (N, M, 3) unit vertex directions of
+    a convex spherical polygon (counter-clockwise seen from outside) that the region is also cut
+    to; its edges are arcs of great circles between its vertices (``polygon_edges``). Not
+    clipped: it is >= 0 only where the region lies above n's horizon (callers put the horizon
+    among the caps when it cuts the region)."""
+    edge_caps, frames, lengths = ([], [], None) if polygon is None else polygon_edges(polygon)
     total = np.zeros(len(n))
-    for k in range(k_count):
-        ck, sk, ok, cosk = axes[k], sins[k], omcs[k], coss[k]
+    for k, (ck, sk, ok) in enumerate(caps):
         u, v = _frame(ck)
         live = sk > 0.0
-        breaks = []
-        for j in range(k_count):
-            if j == k:
-                continue
-            cj = axes[j]
-            p, q = dot(cj, u), dot(cj, v)
-            rho = np.hypot(p, q)
-            diff = cj - ck
-            one_minus_d = 0.5 * dot(diff, diff)
-            d = 1.0 - one_minus_d
-            same = (one_minus_d <= SAME_TOL) & (np.abs(omcs[j] - ok) <= SAME_TOL)
-            if j < k:
-                live &= ~same                       # the same cap twice: counted once
-            num = one_minus_d - omcs[j] + ok * d    # cos a_j - cos a_k d
-            den = sk * rho
-            with np.errstate(divide="ignore", invalid="ignore"):
-                ratio = num / den
-            cross = (den > 0) & (np.abs(ratio) < 1.0)
-            phi = np.arctan2(q, p)
-            half = np.arccos(np.clip(ratio, -1.0, 1.0))
-            breaks.append(np.where(cross, phi - half, np.nan))
-            breaks.append(np.where(cross, phi + half, np.nan))
-        if not breaks:
-            breaks = [np.full(len(n), np.nan)]
-        ts = np.sort(np.mod(np.stack(breaks, axis=1), 2.0 * np.pi), axis=1)  # NaN last
-        valid = np.isfinite(ts)
-        m = valid.sum(axis=1)
-        start = np.where(m > 0, ts[:, 0], 0.0)
-        cols = ts.shape[1]
-        ext = np.empty((len(n), cols + 1))
-        idx = np.arange(cols)[None, :]
-        ext[:, :cols] = np.where(idx < m[:, None], np.where(valid, ts, 0.0),
-                                 (start + 2.0 * np.pi)[:, None])
-        ext[:, 0] = start                           # no crossing: the whole circle from 0
-        ext[:, cols] = start + 2.0 * np.pi
-        t0, t1 = ext[:, :-1], ext[:, 1:]
-        mid = 0.5 * (t0 + t1)
-        half_span = 0.5 * (t1 - t0)
-        cm, sm = np.cos(mid), np.sin(mid)
-        # the midpoints w = cos a c + sin a (cos t u + sin t v), tested against every other cap
-        keep = (half_span > 0) & live[:, None]
-        for j in range(k_count):
-            if j == k:
-                continue
-            cj = axes[j]
-            along = (cosk * dot(cj, ck))[:, None] + sk[:, None] * (
-                cm * dot(cj, u)[:, None] + sm * dot(cj, v)[:, None])
-            keep &= along >= coss[j][:, None] - INSIDE_TOL
-        nc, nu, nv = dot(n, ck), dot(n, u), dot(n, v)
-        two_sin = 2.0 * np.sin(half_span)
-        d_sin = cm * two_sin                        # sin t1 - sin t0
-        d_cos = -sm * two_sin                       # cos t1 - cos t0
-        arc = (sk * sk)[:, None] * (t1 - t0) * nc[:, None] - (cosk * sk)[:, None] * (
-            d_sin * nu[:, None] - d_cos * nv[:, None])
-        total += 0.5 * np.sum(np.where(keep, arc, 0.0), axis=1)
+        for j in range(k):                              # the same cap twice: counted once
+            live &= ~_crossings(ck, sk, ok, u, v, caps[j][0], caps[j][2])[2]
+        others = [c for j, c in enumerate(caps) if j != k] + edge_caps
+        total += _arcs(n, (ck, sk, ok, u, v), others, live)
+    for i, (ci, si, oi) in enumerate(edge_caps):
+        u, v = frames[i]
+        total += _arcs(n, (ci, si, oi, u, v), caps, lengths[:, i] > 0, lengths[:, i])
     return total
 
 

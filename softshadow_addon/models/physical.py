@@ -49,6 +49,7 @@ import numpy as np
 from .. import vectors as vec
 from ..lights import above_horizon
 from ..vectors import cross, dot, length, length_of
+from . import area
 from .caps import cap_fraction, edge_fraction, one_minus_cos
 from .contract import Model
 from .hull import capsule_min, point_phi, triangle_line_candidates
@@ -135,6 +136,7 @@ def _cosine_partial(f, light_axis, ka, omc_a, occ_axis, kb, omc_b, normals):
 
 def _sphere_density(center, r, light, x, normals=None):
     """(sphere_density, |center - x|) (both (N,)): the distance tells the caller who is inside."""
+    emitter = normals is not None and area.is_emitter(light)
     cx, cy, cz = (float(v) for v in np.asarray(center, dtype=np.float64).reshape(3))
     vx, vy, vz = cx - x[:, 0], cy - x[:, 1], cz - x[:, 2]      # occluder centre - x
     lp = length_of(vx, vy, vz)
@@ -147,7 +149,9 @@ def _sphere_density(center, r, light, x, normals=None):
         ax, ay, az = sxc - x[:, 0], syc - x[:, 1], szc - x[:, 2]   # light centre - x
         ls = length_of(ax, ay, az)
         rs = float(light.radius)
-        ka = np.where(ls > rs, rs / np.where(ls > 0, ls, 1.0), 1.0)
+        # with normals an area light is its true emitter: first its bounding cap (area.py)
+        rc = area.bounding_radius(light) if emitter else rs
+        ka = np.where(ls > rc, rc / np.where(ls > 0, ls, 1.0), 1.0)
         a = np.arcsin(ka)
         omc_a = one_minus_cos(ka)
     crx, cry, crz = vy * az - vz * ay, vz * ax - vx * az, vx * ay - vy * ax
@@ -164,7 +168,10 @@ def _sphere_density(center, r, light, x, normals=None):
         else:
             l_axis = np.stack([ax, ay, az], axis=1) / np.where(ls > 0, ls, 1.0)[:, None]
         o_axis = np.stack([vx, vy, vz], axis=1) / np.where(lp > 0, lp, 1.0)[:, None]
-        f = _cosine_partial(f, l_axis, ka, omc_a, o_axis, kb, omc_b, normals)
+        if emitter:
+            f = area.sphere_fraction(light, x, normals, o_axis, kb, omc_b, f)
+        else:
+            f = _cosine_partial(f, l_axis, ka, omc_a, o_axis, kb, omc_b, normals)
     if light.kind != "sun":
         g1 = np.clip(((ls + rs) - (lp - r)) / max(2.0 * (rs + r), 1e-300), 0.0, 1.0)
         dsp = float(length(np.asarray(light.center) - np.asarray(center)))
@@ -271,8 +278,12 @@ def hull_density(kind, c, r, light, x, normals=None):
         xs = x[lo:lo + HULL_CHUNK]
         cr = np.asarray(c, dtype=np.float64)[:, None, :] - xs[None, :, :]        # (k, n, 3)
         axis, a, _omc, sx, rs = light_cap(light, xs)
-        dirs, h = quadrature_directions(axis, a, c[1] - c[0])
-        hh = h[:, None]
+        ns = None if normals is None else normals[lo:lo + HULL_CHUNK]
+        if ns is not None and area.is_emitter(light):     # cells on the true emitter
+            dirs, hh, solid = area.cells(light, xs)
+        else:
+            dirs, h = quadrature_directions(axis, a, c[1] - c[0])
+            hh, solid = h[:, None], None
         crm = cr[:, :, None, :]                                                  # (k, n, 1, 3)
         if kind == "segment":
             t, _phi = capsule_min(crm[0], crm[1], r[0], r[1], dirs)
@@ -285,7 +296,8 @@ def hull_density(kind, c, r, light, x, normals=None):
         if normals is None:
             f = cov.mean(axis=1)
         else:
-            w = cell_cosine(dot(dirs, normals[lo:lo + HULL_CHUNK, None, :]), hh)
+            w = cell_cosine(dot(dirs, ns[:, None, :]), hh)
+            w = w if solid is None else w * solid
             tot = w.sum(axis=1)
             f = np.where(tot > 0, (cov * w).sum(axis=1) / np.where(tot > 0, tot, 1.0), 0.0)
         inside_x = point_phi(kind, cr, r) <= 0
@@ -357,8 +369,16 @@ def half_space_density(light, x, surface, normals=None):
     f = cap_fraction(a, np.full(len(x), 0.5 * np.pi), c, omc_a, np.ones(len(x)))
     if normals is None or len(x) == 0:
         return f
-    return _cosine_partial(f, axis, np.sin(a), omc_a, -surface, np.ones(len(x)),
-                           np.ones(len(x)), normals)
+    ones = np.ones(len(x))
+    if area.is_emitter(light):     # the true emitter cut by the tangent plane (area.py)
+        sx = np.asarray(light.center, dtype=np.float64) - x
+        ls = length(sx)
+        rc = area.bounding_radius(light)
+        kc = np.where(ls > rc, rc / np.where(ls > 0, ls, 1.0), 1.0)
+        f_bound = cap_fraction(np.arcsin(kc), np.full(len(x), 0.5 * np.pi),
+                               _angle(sx, -surface), one_minus_cos(kc), ones)
+        return area.sphere_fraction(light, x, normals, -surface, ones, ones, f_bound)
+    return _cosine_partial(f, axis, np.sin(a), omc_a, -surface, ones, ones, normals)
 
 
 def _density_outside(prim, pts, r, light, x, normals=None):

@@ -13,6 +13,8 @@ keeps a relative slack of ``SLACK`` (far above the rounding of the models' float
   rho)), a <= asin(r_s / (|s - t| - rho)), and c exceeds its value at t by at most
   asin(rho / |p - t|) + asin(rho / |s - t|) (moving the viewpoint by rho turns the direction to
   a point at distance L by at most asin(rho / L)). Suns: a = theta, c moves by asin(rho / L_p).
+  An area light is bounded by the ball through its polygon (area.bounding_radius), which holds
+  both the equal-area sphere of the solid-angle path and the true emitter of the normals path.
 - the paper family (``common.Spec``): lambda > 0 and d < min(d1, d2) everywhere (the profile
   is 1 there). lambda is affine with gradient (p - s) / D^2 and d (the distance to the axis) is
   1-Lipschitz, so over the ball lambda lies within rho / D of its value at t and d within rho;
@@ -25,6 +27,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..vectors import cross_length_of, dot, length
+from .area import bounding_radius, is_emitter
 
 #: relative slack of every comparison (the models' rounding is about 1e-15 relative)
 SLACK = 1e-7
@@ -64,6 +67,8 @@ def physical_sphere_umbra(prim, light, t, rho, *, falloff: bool = False):
         return outside & (c_max + a < b_min * (1.0 - SLACK) - 1e-12)
     s = np.asarray(light.center, dtype=np.float64)
     rs = float(light.radius)
+    if is_emitter(light):      # with normals physical sees the true emitter: bound it whole
+        rs = max(rs, bounding_radius(light))
     v = s - t
     ls = length(v)
     a_max = _asin_ratio(rs, ls - rho)

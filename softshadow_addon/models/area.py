@@ -1,0 +1,132 @@
+"""Area lights as their real shapes for ``physical`` with normals (docs/method.md, "Area lights").
+
+A Cycles area light is a one-sided Lambertian emitter of uniform radiance L: a receiver at x
+with unit normal n gets E = L * integral over the emitter's solid angle of max(0, n . w) dw (the
+emitter's own cosine is in the uniform radiance already), so its shadow density is the
+cosine-weighted occluded fraction of the emitter's solid angle, the part above the horizon only.
+
+- Seen from x in front of it, a rectangle is a convex spherical polygon (its four corners'
+  directions joined by great arcs): the intersection of four great-circle caps, one per edge
+  (the plane through x and the edge). The exact cosine-weighted area of polygon & horizon &
+  occluder cap comes from the same boundary integral as for caps (irradiance.weighted_area).
+- A disk or an ellipse is read as the inscribed-rotated regular polygon of ELLIPSE_EDGES edges
+  with the ellipse's area (its vertices at sqrt(2 pi / (M sin(2 pi / M))) times the ellipse's
+  radii); its bias against the true ellipse is measured in docs/method.md.
+- Segment and triangle occluders: the quadrature cells are laid on the emitter itself (a grid
+  of about QUAD_POINTS cells on a rectangle, a sunflower on an ellipse), each weighted by its
+  solid angle (area x emitter cosine / distance^2) times the receiver's mean cosine over it.
+
+Without normals the models keep reading an area light as the equal-area sphere light of
+``lights.py`` (unchanged solid-angle results). The emitter's axes and half sizes are
+``ModelLight.emitter_axes`` / ``emitter_half_sizes`` (from the scene's ``tangent``).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..vectors import dot
+from .irradiance import cap, horizon_cap, weighted_area
+
+#: edges of the polygon that stands for a disk or an ellipse
+ELLIPSE_EDGES = 16
+#: cells laid on the emitter for segment and triangle occluders
+QUAD_POINTS = 32
+_GOLDEN = np.pi * (3.0 - np.sqrt(5.0))
+
+
+def is_emitter(light) -> bool:
+    """True for an area light's ModelLight (its true shape is known)."""
+    return light.kind == "sphere" and light.emitter in ("rectangle", "ellipse") \
+        and light.emitter_axes is not None
+
+
+def _outline(light) -> np.ndarray:
+    """(M, 2) outline in the emitter's (e1, e2) plane, in world units, ordered so that seen
+    from the front (the side it emits to) the polygon is counter-clockwise on the sphere."""
+    h = np.asarray(light.emitter_half_sizes, dtype=np.float64)
+    if light.emitter == "rectangle":
+        return np.array([[1.0, 1.0], [1.0, -1.0], [-1.0, -1.0], [-1.0, 1.0]]) * h
+    m = ELLIPSE_EDGES
+    grow = np.sqrt(2.0 * np.pi / (m * np.sin(2.0 * np.pi / m)))    # area of the ellipse
+    phi = -2.0 * np.pi * np.arange(m) / m
+    return grow * np.stack([np.cos(phi), np.sin(phi)], axis=1) * h
+
+
+def corners(light) -> np.ndarray:
+    """(M, 3) world positions of the emitter's polygon (``_outline``)."""
+    ax = np.asarray(light.emitter_axes, dtype=np.float64)
+    out = _outline(light)
+    return np.asarray(light.center, dtype=np.float64) + out[:, :1] * ax[0] + out[:, 1:] * ax[1]
+
+
+def bounding_radius(light) -> float:
+    """The radius of the ball about the emitter's centre that holds its polygon."""
+    return float(np.max(np.hypot(*_outline(light).T)))
+
+
+def polygon(light, x) -> np.ndarray:
+    """(N, M, 3) unit directions from x (N, 3) to the emitter's corners."""
+    rel = corners(light)[None, :, :] - x[:, None, :]
+    return rel / np.sqrt(dot(rel, rel))[..., None]
+
+
+def polygon_fraction(light, x, normals, occluders) -> np.ndarray:
+    """Cosine-weighted occluded fraction (N,) of the emitter seen from x (N, 3) by the caps
+    ``occluders`` (list of ``irradiance.cap``), only the part above the horizon of the unit
+    ``normals`` counting (the horizon left out where every corner is above it); 0 where
+    nothing of it is above."""
+    verts = polygon(light, x)
+    above = np.all(dot(verts, normals[:, None, :]) > 0.0, axis=1)
+    out = np.zeros(len(x))
+    for sel, with_h in ((np.flatnonzero(above), False), (np.flatnonzero(~above), True)):
+        if sel.size == 0:
+            continue
+        ns, vs = normals[sel], verts[sel]
+        base = [horizon_cap(ns)] if with_h else []
+        occ = [(c[0][sel], c[1][sel], c[2][sel]) for c in occluders]
+        den = weighted_area(ns, base, vs)
+        num = weighted_area(ns, base + occ, vs)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            out[sel] = np.where(den > 0, num / np.where(den > 0, den, 1.0), 0.0)
+    return np.clip(np.nan_to_num(out, nan=0.0), 0.0, 1.0)
+
+
+def sphere_fraction(light, x, normals, occ_axis, kb, omc_b, f_bound) -> np.ndarray:
+    """The occluded fraction (N,) of the emitter by a ball's cap (axis, sin, 1 - cos), given
+    ``f_bound``, the cap-cap fraction of the emitter's bounding cap: 0 stays 0 (the ball misses
+    the emitter), 1 stays 1 (it hides all of it), the rest is ``polygon_fraction``."""
+    out = f_bound.copy()
+    sel = np.flatnonzero((f_bound > 0.0) & (f_bound < 1.0))
+    if sel.size:
+        out[sel] = polygon_fraction(light, x[sel], normals[sel],
+                                    [cap(occ_axis[sel], kb[sel], omc_b[sel])])
+    return out
+
+
+def cells(light, x, m: int = QUAD_POINTS):
+    """Quadrature cells on the emitter seen from x (N, 3): (dirs (N, m, 3) unit, h (N, m) each
+    cell's angular radius (of the disk of its solid angle), solid angles (N, m); 0 for cells
+    seen edge-on or from behind)."""
+    ax = np.asarray(light.emitter_axes, dtype=np.float64)
+    h = np.asarray(light.emitter_half_sizes, dtype=np.float64)
+    if light.emitter == "rectangle":
+        nu = int(np.clip(round(np.sqrt(m * h[0] / max(h[1], 1e-300 + 1e-9 * h[0]))), 1, m))
+        nv = max(1, int(round(m / nu)))
+        gu = (np.arange(nu) + 0.5) / nu * 2.0 - 1.0
+        gv = (np.arange(nv) + 0.5) / nv * 2.0 - 1.0
+        pu, pv = (g.ravel() for g in np.meshgrid(gu * h[0], gv * h[1], indexing="ij"))
+        area = 4.0 * h[0] * h[1] / (nu * nv)
+    else:
+        j = np.arange(m, dtype=np.float64)
+        rr = np.sqrt((j + 0.5) / m)
+        pu, pv = rr * np.cos(j * _GOLDEN) * h[0], rr * np.sin(j * _GOLDEN) * h[1]
+        area = np.pi * h[0] * h[1] / m
+    pts = np.asarray(light.center, dtype=np.float64) + pu[:, None] * ax[0] + pv[:, None] * ax[1]
+    rel = pts[None, :, :] - x[:, None, :]
+    dist2 = dot(rel, rel)
+    dist = np.sqrt(dist2)
+    dirs = rel / np.where(dist > 0, dist, 1.0)[..., None]
+    cos_e = np.maximum(-dot(dirs, np.asarray(light.emitter_normal, dtype=np.float64)), 0.0)
+    solid = area * cos_e / np.where(dist2 > 0, dist2, np.inf)
+    return dirs, np.sqrt(np.minimum(solid, np.pi) / np.pi), solid
