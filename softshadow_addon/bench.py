@@ -18,8 +18,12 @@ the primitives). Then the targets of docs/performance.md, each as a ratio to one
 ``sqrt(x*x + y*y + z*z)`` over the same positions measured in the same process, with the stage
 breakdown (stages.py) of the best run: 100 visible spheres with the default model and with
 ``paper``, 1000 primitives whose shadows all fall outside the view, the 100 spheres plus those
-1000, segments and triangles against spheres in the same layout (480 x 270), and the peak
-resident memory of a 3840 x 2160 evaluation with 1000 primitives in a fresh process.
+1000, segments and triangles against spheres in the same layout (480 x 270), issue 11's two
+ratios measured in one process (``irradiance_ratios``: the cosine-weighted ``physical`` with the
+floor's normals against the unweighted one, target <= 1.5x; a rotated, tilted 4:1 rectangle
+area light against the sphere light for the same 100 spheres, both with normals, target <= 2x),
+and the peak resident memory of a 3840 x 2160 evaluation with 1000 primitives in a fresh
+process.
 """
 
 from __future__ import annotations
@@ -275,6 +279,7 @@ def _targets(points, width, height, quick):
             f"{100 * (t2[1] - t1[1]) / t1[1]:+.1f} %)  max diff "
             f"{np.abs(r1.densities - r2.densities).max():.1e}")
     _kinds(target_model)
+    irradiance_ratios(points, unit)
     if not quick:
         seconds, mib = bake_peak_rss(3840, 2160, 1000, target_model)
         print(f"3840x2160, 1000 spheres: {seconds:.2f} s, peak resident {mib:.0f} MiB "
@@ -294,6 +299,51 @@ def _kinds(model: str, count: int = 100, width: int = 480, height: int = 270) ->
               f"{seconds[0] / unit:6.1f} numpy passes, {seconds[0] / times['sphere']:5.1f}x "
               "the spheres")
         print(_stage_line(result, unit))
+
+
+# ---- normals: the cosine weighting and area lights (issue 11) -------------------------------
+
+#: the area light of the area-light ratio: a 4:1 rectangle, rotated and tilted, at LIGHT's place
+AREA_LIGHT = {"name": "Panel", "type": "area", "position": LIGHT["position"],
+              "direction": [0.0, 0.25, -1.0], "shape": "RECTANGLE", "size": 3.2, "size_y": 0.8,
+              "tangent": [1.0, 1.0, 0.0]}
+#: targets of issue 11: cosine-weighted / unweighted, area light / sphere light (with normals)
+COSINE_TARGET = 1.5
+AREA_TARGET = 2.0
+
+
+def irradiance_ratios(points: np.ndarray, unit: float, model: str = DEFAULT_MODEL) -> dict:
+    """Issue 11's two ratios, measured here in one process on the 100 visible spheres:
+    ``physical`` with the floor's normals (+z, the irradiance fraction) against without (the
+    solid-angle fraction), and the rotated, tilted 4:1 rectangle ``AREA_LIGHT`` against the
+    sphere light, both with normals. The ratios are of CPU seconds (the engine is one thread:
+    its CPU time is its own work, whatever else loads the machine), each the best of 3
+    interleaved runs. Printed; returns {name: ratio}."""
+    normals = np.broadcast_to(np.array([0.0, 0.0, 1.0]), points.shape)
+    base = visible_scene("sphere", 100)
+    sphere = parse_scene(base)
+    panel = parse_scene({**base, "version": 2, "lights": [AREA_LIGHT]})
+    configs = (("solid angle", sphere, None), ("cosine-weighted", sphere, normals),
+               ("area light, cosine-weighted", panel, normals))
+    runs = {}
+    for _ in range(3):              # interleaved, so that the machine's load hits all alike
+        for label, scene, n in configs:
+            start, cpu = time.perf_counter(), time.process_time()
+            result = evaluate_detailed(scene, points, model=model, normals=n, profile=True)
+            seconds = (time.perf_counter() - start, time.process_time() - cpu)
+            if label not in runs or seconds[1] < runs[label][1][1]:
+                runs[label] = (result, seconds)
+    for label, (result, (wall, cpu)) in runs.items():
+        print(f"  100 spheres, {label}: {wall:.3f} s wall, {cpu:.3f} s cpu = "
+              f"{wall / unit:.1f} numpy passes")
+        print(_stage_line(result, unit))
+    ratios = {"cosine / solid angle": (runs["cosine-weighted"][1][1]
+                                       / runs["solid angle"][1][1]),
+              "area / sphere light": (runs["area light, cosine-weighted"][1][1]
+                                      / runs["cosine-weighted"][1][1])}
+    for (name, ratio), target in zip(ratios.items(), (COSINE_TARGET, AREA_TARGET), strict=True):
+        print(f"  {name}: {ratio:.2f}x cpu (target <= {target}x)")
+    return ratios
 
 
 # ---- which union combine is closer to the truth ---------------------------------------------

@@ -86,7 +86,13 @@ def _as_normals(normals, lead: tuple) -> np.ndarray | None:
             or np.iscomplexobj(arr):
         raise ValueError(f"normals: must be a real array of the points' shape {lead + (3,)}, "
                          f"got {arr.dtype} {arr.shape}")
-    n = arr.reshape(-1, 3).astype(np.float64)
+    n = arr.reshape(-1, 3).astype(np.float64, copy=False)
+    with np.errstate(invalid="ignore", over="ignore"):
+        sq = n[:, 0] * n[:, 0] + n[:, 1] * n[:, 1] + n[:, 2] * n[:, 2]
+        plain = (sq > 1e-200) & (sq < 1e200)        # False for NaN and inf
+    if np.all(plain):               # the usual case: one division, no rescaling
+        return n / np.sqrt(sq)[:, None]
+    n = n.copy()
     with np.errstate(invalid="ignore", over="ignore"):
         ok = np.all(np.isfinite(n) & (np.abs(n) <= MAX_MAGNITUDE), axis=1)
         n[~ok] = 0.0

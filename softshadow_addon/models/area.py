@@ -25,7 +25,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..vectors import dot
+from ..vectors import cross, dot
 from .irradiance import cap, horizon_cap, weighted_area
 
 #: edges of the polygon that stands for a disk or an ellipse
@@ -71,12 +71,12 @@ def polygon(light, x) -> np.ndarray:
     return rel / np.sqrt(dot(rel, rel))[..., None]
 
 
-def polygon_fraction(light, x, normals, occluders) -> np.ndarray:
+def polygon_fraction(light, x, normals, occluders, verts=None) -> np.ndarray:
     """Cosine-weighted occluded fraction (N,) of the emitter seen from x (N, 3) by the caps
     ``occluders`` (list of ``irradiance.cap``), only the part above the horizon of the unit
     ``normals`` counting (the horizon left out where every corner is above it); 0 where
-    nothing of it is above."""
-    verts = polygon(light, x)
+    nothing of it is above. ``verts``: ``polygon(light, x)`` when the caller has it."""
+    verts = polygon(light, x) if verts is None else verts
     above = np.all(dot(verts, normals[:, None, :]) > 0.0, axis=1)
     out = np.zeros(len(x))
     for sel, with_h in ((np.flatnonzero(above), False), (np.flatnonzero(~above), True)):
@@ -95,12 +95,27 @@ def polygon_fraction(light, x, normals, occluders) -> np.ndarray:
 def sphere_fraction(light, x, normals, occ_axis, kb, omc_b, f_bound) -> np.ndarray:
     """The occluded fraction (N,) of the emitter by a ball's cap (axis, sin, 1 - cos), given
     ``f_bound``, the cap-cap fraction of the emitter's bounding cap: 0 stays 0 (the ball misses
-    the emitter), 1 stays 1 (it hides all of it), the rest is ``polygon_fraction``."""
+    the emitter), 1 stays 1 (it hides all of it). Of the rest, a cap wholly outside one edge's
+    half-space misses the polygon (0), a cap (at most a hemisphere) holding every corner hides
+    it (1); what is left is ``polygon_fraction``."""
     out = f_bound.copy()
     sel = np.flatnonzero((f_bound > 0.0) & (f_bound < 1.0))
-    if sel.size:
-        out[sel] = polygon_fraction(light, x[sel], normals[sel],
-                                    [cap(occ_axis[sel], kb[sel], omc_b[sel])])
+    if sel.size == 0:
+        return out
+    verts = polygon(light, x[sel])
+    edge = cross(verts, np.roll(verts, -1, axis=1))
+    edge /= np.sqrt(np.maximum(dot(edge, edge), 1e-300))[..., None]
+    oc = occ_axis[sel]
+    misses = np.any(dot(edge, oc[:, None, :]) <= -kb[sel][:, None], axis=1)
+    covers = (omc_b[sel] <= 1.0) & np.all(dot(verts, oc[:, None, :]) >= (1.0 - omc_b[sel])[:, None],
+                                          axis=1)
+    out[sel[misses]] = 0.0
+    out[sel[covers & ~misses]] = 1.0
+    rest = sel[~(misses | covers)]
+    if rest.size:
+        keep = ~(misses | covers)
+        out[rest] = polygon_fraction(light, x[rest], normals[rest],
+                                     [cap(occ_axis[rest], kb[rest], omc_b[rest])], verts[keep])
     return out
 
 

@@ -31,7 +31,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..vectors import dot
+from ..vectors import cross, dot
 
 #: a midpoint this far outside a cap (in cosine) still counts as inside (tangent circles)
 INSIDE_TOL = 1e-12
@@ -42,9 +42,9 @@ SAME_TOL = 1e-12
 def _frame(c):
     """(u, v) (N, 3) with (u, v, c) right-handed orthonormal, for unit c (N, 3)."""
     helper = np.where((np.abs(c[:, 0]) < 0.9)[:, None], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0])
-    u = np.cross(helper, c)
+    u = cross(helper, c)
     u = u / np.sqrt(dot(u, u))[:, None]
-    return u, np.cross(c, u)
+    return u, cross(c, u)
 
 
 def cap(axis, sin_a, omc_a):
@@ -130,13 +130,13 @@ def polygon_edges(verts):
     outside the sphere: axis unit(v_i x v_i+1), radius pi/2. Also each edge's frame (u = v_i,
     v = axis x v_i) and length (the angle from v_i to v_i+1), as (caps, frames, lengths)."""
     nxt = np.roll(verts, -1, axis=1)
-    cr = np.cross(verts, nxt)
+    cr = cross(verts, nxt)
     size = np.sqrt(dot(cr, cr))
     axes = cr / np.where(size > 0, size, 1.0)[..., None]
     lengths = np.arctan2(size, dot(verts, nxt))
     ones = np.ones(verts.shape[:2])
     caps = [(axes[:, i], ones[:, i], ones[:, i]) for i in range(verts.shape[1])]
-    frames = [(verts[:, i], np.cross(axes[:, i], verts[:, i])) for i in range(verts.shape[1])]
+    frames = [(verts[:, i], cross(axes[:, i], verts[:, i])) for i in range(verts.shape[1])]
     return caps, frames, lengths
 
 
@@ -157,10 +157,77 @@ def weighted_area(n, caps, polygon=None) -> np.ndarray:
             live &= ~_crossings(ck, sk, ok, u, v, caps[j][0], caps[j][2])[2]
         others = [c for j, c in enumerate(caps) if j != k] + edge_caps
         total += _arcs(n, (ck, sk, ok, u, v), others, live)
-    for i, (ci, si, oi) in enumerate(edge_caps):
-        u, v = frames[i]
-        total += _arcs(n, (ci, si, oi, u, v), caps, lengths[:, i] > 0, lengths[:, i])
+    for i, (ci, _si, _oi) in enumerate(edge_caps):
+        total += 0.5 * dot(n, ci) * _edge_inside(frames[i], lengths[:, i], caps)
     return total
+
+
+def _edge_inside(frame, length, caps) -> np.ndarray:
+    """(N,) length of the polygon edge (great arc from u over ``length`` < pi, frame (u, v))
+    inside every cap. On the edge's great circle a cap's inside is one arc about the direction
+    towards its axis, of half-width h <= pi/2 where cos h = cos a_j / rho (rho: the axis' part
+    in the circle's plane) or the whole circle or nothing; taken at its turn nearest the edge's
+    middle, it meets [0, length] in one interval (h + length / 2 < pi), so the part inside every
+    cap is [max of starts, min of ends]."""
+    u, v = frame
+    lo = np.zeros(len(length))
+    hi = length.copy()
+    for cj, _sj, omc_j in caps:
+        p, q = dot(cj, u), dot(cj, v)
+        rho = np.hypot(p, q)
+        cos_j = 1.0 - omc_j
+        with np.errstate(divide="ignore", invalid="ignore"):
+            ratio = np.where(rho > 0, cos_j / np.where(rho > 0, rho, 1.0),
+                             np.where(cos_j <= 0, -2.0, 2.0))
+        half = np.arccos(np.clip(ratio, -1.0, 1.0))
+        phi = np.arctan2(q, p)
+        phi = phi - 2.0 * np.pi * np.round((phi - 0.5 * length) / (2.0 * np.pi))
+        whole = ratio <= -1.0
+        lo = np.where(whole, lo, np.maximum(lo, phi - half))
+        hi = np.where(whole, hi, np.where(ratio >= 1.0, lo, np.minimum(hi, phi + half)))
+    return np.maximum(hi - lo, 0.0)
+
+
+def _arc_inside(n, ck, sk, ok, cj, omc_j):
+    """(contribution (N,), crosses (N,) bool): twice the integral of n . (w x dw) / 2 over the
+    arc of circle k inside cap j, in closed form where the two circles cross: the arc is
+    centred on e, the unit direction towards c_j in circle k's plane, with half-width h,
+    cos h = (cos a_j - cos a_k d) / (sin a_k rho), so its integral is
+    2 h sin^2 a_k (n . c_k) - 2 cos a_k sin a_k sin h (n . e)."""
+    diff = cj - ck
+    one_minus_d = 0.5 * dot(diff, diff)
+    d = 1.0 - one_minus_d
+    perp = cj - d[:, None] * ck
+    rho = np.sqrt(dot(perp, perp))
+    num = one_minus_d - omc_j + ok * d
+    den = sk * rho
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ratio = np.where(den > 0, num / np.where(den > 0, den, 1.0), 2.0)
+    crosses = np.abs(ratio) < 1.0
+    h = np.arccos(np.clip(ratio, -1.0, 1.0))
+    ne = dot(n, perp) / np.where(rho > 0, rho, 1.0)
+    return 2.0 * h * sk * sk * dot(n, ck) - 2.0 * (1.0 - ok) * sk * np.sin(h) * ne, crosses
+
+
+def two_caps(n, first, second) -> np.ndarray:
+    """n . Phi(A & B) (N,) of two caps in closed form (``weighted_area`` of [A, B], faster):
+    where the circles cross, the two arcs of ``_arc_inside``; where they do not, the smaller
+    cap if its axis lies in the larger (nested), else 0 (disjoint)."""
+    (ca, sa, oa), (cb, sb, ob) = first, second
+    arc_a, crosses = _arc_inside(n, ca, sa, oa, cb, ob)
+    arc_b, _ = _arc_inside(n, cb, sb, ob, ca, oa)
+    out = 0.5 * (arc_a + arc_b)
+    apart = np.flatnonzero(~crosses)
+    if apart.size:
+        a_small = oa[apart] <= ob[apart]
+        pick = a_small[:, None]
+        cs = np.where(pick, ca[apart], cb[apart])
+        ss = np.where(a_small, sa[apart], sb[apart])
+        cl = np.where(pick, cb[apart], ca[apart])
+        ol = np.where(a_small, ob[apart], oa[apart])
+        nested = dot(cs, cl) >= 1.0 - ol
+        out[apart] = np.where(nested, np.pi * ss * ss * dot(n[apart], cs), 0.0)
+    return out
 
 
 def horizon_cap(n):
@@ -174,26 +241,34 @@ def light_above(n, light_axis, sin_a) -> np.ndarray:
     return dot(n, light_axis) >= sin_a
 
 
-def cosine_fraction(n, light, occluders) -> np.ndarray:
+def cosine_fraction(n, light, occluders, above=None) -> np.ndarray:
     """Occluded cosine-weighted fraction (N,) in [0, 1]: n.Phi(L & H & O...) / n.Phi(L & H),
     L = ``light`` (a ``cap``), H the horizon of n, O... the ``occluders`` (caps), for unit
     normals n (N, 3). Where the light lies wholly above the horizon, H is left out (it changes
-    nothing); where nothing of it is above (a zero denominator), 0."""
+    nothing); where nothing of it is above (a zero denominator), 0. ``above``: ``light_above``
+    when the caller has it."""
     axis, sin_a, omc_a = light
-    above = light_above(n, axis, sin_a)
+    above = light_above(n, axis, sin_a) if above is None else above
     out = np.zeros(len(n))
-    for sel, with_h in ((np.flatnonzero(above), False), (np.flatnonzero(~above), True)):
+    every = np.arange(len(n))
+    groups = (((every, False),) if np.all(above) else
+              ((np.flatnonzero(above), False), (np.flatnonzero(~above), True)))
+    for sel, with_h in groups:
         if sel.size == 0:
             continue
-        ns = n[sel]
-        lc = (axis[sel], sin_a[sel], omc_a[sel])
-        occ = [(c[0][sel], c[1][sel], c[2][sel]) for c in occluders]
+        whole = sel is every
+        ns = n if whole else n[sel]
+        lc = light if whole else (axis[sel], sin_a[sel], omc_a[sel])
+        occ = occluders if whole else [(c[0][sel], c[1][sel], c[2][sel]) for c in occluders]
         base = [lc, horizon_cap(ns)] if with_h else [lc]
         if with_h:
             den = weighted_area(ns, base)
         else:
-            den = np.pi * sin_a[sel] ** 2 * dot(ns, axis[sel])
-        num = weighted_area(ns, base + occ)
+            den = np.pi * lc[1] ** 2 * dot(ns, lc[0])
+        if not with_h and len(occ) == 1:
+            num = two_caps(ns, lc, occ[0])
+        else:
+            num = weighted_area(ns, base + occ)
         with np.errstate(divide="ignore", invalid="ignore"):
             f = np.where(den > 0, num / np.where(den > 0, den, 1.0), 0.0)
         out[sel] = f

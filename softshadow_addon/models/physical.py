@@ -123,14 +123,18 @@ def _cosine_partial(f, light_axis, ka, omc_a, occ_axis, kb, omc_b, normals):
     0 and 1 stay as they are (no overlap; the light wholly hidden, horizon or not), and so does
     a light below TINY_LIGHT radians wholly above the horizon (there the two fractions differ
     by O(a) and the boundary integral would cancel digits)."""
-    part = (f > 0.0) & (f < 1.0)
-    small = (ka < TINY_LIGHT) & light_above(normals, light_axis, ka)
-    sel = np.flatnonzero(part & ~small)
+    above = light_above(normals, light_axis, ka)
+    sel = np.flatnonzero((f > 0.0) & (f < 1.0) & ~((ka < TINY_LIGHT) & above))
     if sel.size == 0:
         return f
     out = f.copy()
+    if sel.size == len(f):
+        light = cap(light_axis, ka, omc_a)
+        out[:] = cosine_fraction(normals, light, [cap(occ_axis, kb, omc_b)], above)
+        return out
     light = cap(light_axis[sel], ka[sel], omc_a[sel])
-    out[sel] = cosine_fraction(normals[sel], light, [cap(occ_axis[sel], kb[sel], omc_b[sel])])
+    out[sel] = cosine_fraction(normals[sel], light, [cap(occ_axis[sel], kb[sel], omc_b[sel])],
+                               above[sel])
     return out
 
 
@@ -160,18 +164,24 @@ def _sphere_density(center, r, light, x, normals=None):
     omc_b = one_minus_cos(kb)
     f = cap_fraction(a, np.arcsin(kb), c, omc_a, omc_b)
     if normals is not None:
-        n = len(x)
-        if light.kind == "sun":
-            l_axis = np.broadcast_to([ax, ay, az], (n, 3))
-            ka = np.full(n, np.sin(a))
-            omc_a = np.full(n, omc_a)
-        else:
-            l_axis = np.stack([ax, ay, az], axis=1) / np.where(ls > 0, ls, 1.0)[:, None]
-        o_axis = np.stack([vx, vy, vz], axis=1) / np.where(lp > 0, lp, 1.0)[:, None]
-        if emitter:
-            f = area.sphere_fraction(light, x, normals, o_axis, kb, omc_b, f)
-        else:
-            f = _cosine_partial(f, l_axis, ka, omc_a, o_axis, kb, omc_b, normals)
+        sel = np.flatnonzero((f > 0.0) & (f < 1.0))     # only the partial ones change
+        if sel.size:
+            m = sel.size
+            if light.kind == "sun":
+                l_axis = np.broadcast_to([ax, ay, az], (m, 3))
+                ka_s, omc_s = np.full(m, np.sin(a)), np.full(m, omc_a)
+            else:
+                l_axis = (np.stack([ax[sel], ay[sel], az[sel]], axis=1)
+                          / np.where(ls[sel] > 0, ls[sel], 1.0)[:, None])
+                ka_s, omc_s = ka[sel], omc_a[sel]
+            o_axis = (np.stack([vx[sel], vy[sel], vz[sel]], axis=1)
+                      / np.where(lp[sel] > 0, lp[sel], 1.0)[:, None])
+            if emitter:
+                f[sel] = area.sphere_fraction(light, x[sel], normals[sel], o_axis, kb[sel],
+                                              omc_b[sel], f[sel])
+            else:
+                f[sel] = _cosine_partial(f[sel], l_axis, ka_s, omc_s, o_axis, kb[sel],
+                                         omc_b[sel], normals[sel])
     if light.kind != "sun":
         g1 = np.clip(((ls + rs) - (lp - r)) / max(2.0 * (rs + r), 1e-300), 0.0, 1.0)
         dsp = float(length(np.asarray(light.center) - np.asarray(center)))
@@ -400,12 +410,6 @@ def density(prim, light, x, *, samples: int = 0, falloff: bool = False,
         return np.zeros(0)
     if normals is not None:
         normals = vec.as_points(normals)
-        up = above_horizon(light, x, normals)       # nothing above the horizon: E = 0, lit
-        if not np.all(up):
-            out = np.zeros(len(x))
-            if np.any(up):
-                out[up] = density(prim, light, x[up], falloff=falloff, normals=normals[up])
-            return out
     radii = np.asarray(prim.radii, dtype=np.float64).reshape(-1)
     if not falloff:
         f = _density_at_radii(prim, radii, light, x, normals)
@@ -413,6 +417,10 @@ def density(prim, light, x, *, samples: int = 0, falloff: bool = False,
         fr = np.maximum(np.asarray(prim.falloff_radii, dtype=np.float64).reshape(-1), radii)
         f = np.mean([_density_at_radii(prim, radii + u * (fr - radii), light, x, normals)
                      for u in falloff_nodes()], axis=0)
+    if normals is not None:         # nothing of the light above the horizon: E = 0, lit
+        pos = np.flatnonzero(f >= 1.0)  # (partial values give 0 there already)
+        if pos.size:
+            f[pos[~above_horizon(light, x[pos], normals[pos])]] = 0.0
     return np.minimum(np.fmax(f, 0.0), 1.0)      # NaN -> 0 (fmax drops it), clipped to [0, 1]
 
 
