@@ -9,7 +9,8 @@
 - ``validate --scene S.json``: check a scene file, print a one-line summary.
 - ``bench [--naive] [--quick] [--models M1,M2] [--only table|targets|combine]``: the
   benchmark of bench.py.
-- ``accuracy [--quick] [--out FILE]``: the measured accuracy and cost table of accuracy.py.
+- ``accuracy [--quick] [--out FILE] [--normals]``: the measured accuracy and cost table of
+  accuracy.py; ``--normals``: the table with receiver normals (accuracy_normals.py).
 
 Files of ``evaluate``: every output path is checked before anything is computed; only
 regular files are written (never a device, a FIFO or a folder), never over an input (also
@@ -77,6 +78,8 @@ def _parser() -> argparse.ArgumentParser:
     ac = sub.add_parser("accuracy", help="measured accuracy/cost table (docs/method.md)")
     ac.add_argument("--quick", action="store_true", help="truth at 1024 samples, 6x6 receivers")
     ac.add_argument("--out", help="also write the table (markdown) to this file")
+    ac.add_argument("--normals", action="store_true",
+                    help="the table with receiver normals (physical's irradiance fraction)")
     return parser
 
 
@@ -211,6 +214,10 @@ def _cmd_bench(args) -> int:
 
 
 def _cmd_accuracy(args) -> int:
+    if args.normals:
+        from .accuracy_normals import run as run_normals
+
+        return run_normals(quick=args.quick, out=args.out)
     from .accuracy import run
 
     return run(quick=args.quick, out=args.out)

@@ -253,12 +253,14 @@ def test_manifest_names_the_extension():
 # Every source module of the shipped packages and the launcher, by folder. A module added,
 # renamed or removed changes this table and docs/architecture.md (which names each one).
 LAYOUT = {
-    "softshadow_addon": {"__init__", "__main__", "accumulate", "accuracy", "atomic", "bench",
+    "softshadow_addon": {"__init__", "__main__", "accumulate", "accuracy", "accuracy_normals",
+                         "atomic", "bench",
                          "compose", "evaluate", "lights", "planned", "planner", "points_io",
                          "primitive_columns", "scene", "scene_values", "stages", "tiling", "types",
                          "vectors"},
     "softshadow_addon/models": {"__init__", "area", "caps", "common", "contract",
-                                "exact_tangent", "irradiance", "hull", "paper", "physical", "reference", "smooth",
+                                "exact_tangent", "irradiance", "hull", "paper", "physical",
+                                "reference", "smooth",
                                 "soft_objects", "surface", "umbra"},
     "operators": {"__init__", "cli", "cli_commands", "compat", "compositor", "files",
                   "generated", "kinds", "primitives", "properties", "render", "ui"},
