@@ -119,3 +119,34 @@ def test_receiver_behind_an_area_light_gets_0(model, prim, shape):
     x = light.position - np.linspace(0.1, 3.0, 10)[:, None] * light.direction
     normals = np.broadcast_to(light.direction, x.shape)        # facing the emitter's back
     np.testing.assert_array_equal(_run(model, scene, x, normals), 0.0)
+
+
+def test_rectangle_is_exact_against_the_converged_reference():
+    """A ball under the rotated 4:1 rectangle, with normals: physical (the spherical polygon,
+    exact) against reference sampling the true emitter with 2^16 cosine-weighted samples."""
+    scene = _scene("area", "sphere")
+    x = _floor(24)
+    x[:, 2] = 0.4
+    normals = np.broadcast_to([0.3, 0.0, 1.0], x.shape) / np.hypot(0.3, 1.0)
+    a = evaluate(scene, x, model="physical", normals=normals)[0]
+    b = evaluate(scene, x, model="reference", samples=1 << 16, normals=normals)[0]
+    assert ((a > 0.01) & (a < 0.99)).sum() >= 3          # the penumbra is sampled
+    assert np.abs(a - b).max() < 5e-3
+
+
+def test_rectangle_turned_by_its_tangent_is_the_rectangle_with_sides_swapped():
+    base = dict(LIGHTS["area"])
+    d = np.array(base["direction"]) / np.linalg.norm(base["direction"])
+    t = np.array(parse_scene({"format": "softshadow-scene", "version": 2,
+                              "lights": [base], "primitives": []}).lights[0].tangent)
+    turned = {**base, "tangent": list(np.cross(d, t))}
+    swapped = {**base, "size": base["size_y"], "size_y": base["size"]}
+    x = _floor()
+    normals = np.broadcast_to([0.2, 0.1, 1.0], x.shape)
+    out = []
+    for light in (turned, swapped, base):
+        scene = parse_scene({"format": "softshadow-scene", "version": 2, "lights": [light],
+                             "primitives": [PRIMS["sphere"]]})
+        out.append(evaluate(scene, x, model="physical", normals=normals)[0])
+    np.testing.assert_allclose(out[0], out[1], atol=1e-12)
+    assert np.abs(out[0] - out[2]).max() > 0.05
