@@ -8,7 +8,7 @@ cosine-weighted occluded fraction of the emitter's solid angle, the part above t
 - Seen from x in front of it, a rectangle is a convex spherical polygon (its four corners'
   directions joined by great arcs): the intersection of four great-circle caps, one per edge
   (the plane through x and the edge). The exact cosine-weighted area of polygon & horizon &
-  occluder cap comes from the same boundary integral as for caps (irradiance.weighted_area).
+  occluder cap comes from the same boundary integral as for caps (irradiance.polygon_area).
 - A disk or an ellipse is read as the inscribed-rotated regular polygon of ELLIPSE_EDGES edges
   with the ellipse's area (its vertices at sqrt(2 pi / (M sin(2 pi / M))) times the ellipse's
   radii); its bias against the true ellipse is measured in docs/method.md.
@@ -25,8 +25,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..vectors import cross, dot
-from .irradiance import cap, horizon_cap, weighted_area
+from ..vectors import dot
+from .irradiance import cap, horizon_cap, polygon_area, polygon_arrays
 
 #: edges of the polygon that stands for a disk or an ellipse
 ELLIPSE_EDGES = 16
@@ -71,25 +71,34 @@ def polygon(light, x) -> np.ndarray:
     return rel / np.sqrt(dot(rel, rel))[..., None]
 
 
-def polygon_fraction(light, x, normals, occluders, verts=None) -> np.ndarray:
+def polygon_fraction(light, x, normals, occluders, verts=None, edges=None) -> np.ndarray:
     """Cosine-weighted occluded fraction (N,) of the emitter seen from x (N, 3) by the caps
     ``occluders`` (list of ``irradiance.cap``), only the part above the horizon of the unit
     ``normals`` counting (the horizon left out where every corner is above it); 0 where
-    nothing of it is above. ``verts``: ``polygon(light, x)`` when the caller has it."""
+    nothing of it is above. ``verts``, ``edges``: ``polygon(light, x)`` and
+    ``irradiance.polygon_arrays(verts)`` when the caller has them."""
     verts = polygon(light, x) if verts is None else verts
+    edges = polygon_arrays(verts) if edges is None else edges
     above = np.all(dot(verts, normals[:, None, :]) > 0.0, axis=1)
     out = np.zeros(len(x))
     for sel, with_h in ((np.flatnonzero(above), False), (np.flatnonzero(~above), True)):
         if sel.size == 0:
             continue
-        ns, vs = normals[sel], verts[sel]
+        whole = sel.size == len(x)
+        ns = normals if whole else normals[sel]
+        es = edges if whole else _rows(edges, sel)
         base = [horizon_cap(ns)] if with_h else []
-        occ = [(c[0][sel], c[1][sel], c[2][sel]) for c in occluders]
-        den = weighted_area(ns, base, vs)
-        num = weighted_area(ns, base + occ, vs)
+        occ = occluders if whole else [(c[0][sel], c[1][sel], c[2][sel]) for c in occluders]
+        den = polygon_area(ns, es, base)
+        num = polygon_area(ns, es, base + occ)
         with np.errstate(divide="ignore", invalid="ignore"):
             out[sel] = np.where(den > 0, num / np.where(den > 0, den, 1.0), 0.0)
     return np.clip(np.nan_to_num(out, nan=0.0), 0.0, 1.0)
+
+
+def _rows(poly, sel):
+    """``irradiance.polygon_arrays`` output restricted to the rows ``sel``."""
+    return tuple(a[sel] for a in poly)
 
 
 def sphere_fraction(light, x, normals, occ_axis, kb, omc_b, f_bound) -> np.ndarray:
@@ -103,19 +112,19 @@ def sphere_fraction(light, x, normals, occ_axis, kb, omc_b, f_bound) -> np.ndarr
     if sel.size == 0:
         return out
     verts = polygon(light, x[sel])
-    edge = cross(verts, np.roll(verts, -1, axis=1))
-    edge /= np.sqrt(np.maximum(dot(edge, edge), 1e-300))[..., None]
+    edges = polygon_arrays(verts)
     oc = occ_axis[sel]
-    misses = np.any(dot(edge, oc[:, None, :]) <= -kb[sel][:, None], axis=1)
+    misses = np.any(dot(edges[0], oc[:, None, :]) <= -kb[sel][:, None], axis=1)
     covers = (omc_b[sel] <= 1.0) & np.all(dot(verts, oc[:, None, :]) >= (1.0 - omc_b[sel])[:, None],
                                           axis=1)
     out[sel[misses]] = 0.0
     out[sel[covers & ~misses]] = 1.0
     rest = sel[~(misses | covers)]
     if rest.size:
-        keep = ~(misses | covers)
+        keep = np.flatnonzero(~(misses | covers))
         out[rest] = polygon_fraction(light, x[rest], normals[rest],
-                                     [cap(occ_axis[rest], kb[rest], omc_b[rest])], verts[keep])
+                                     [cap(occ_axis[rest], kb[rest], omc_b[rest])], verts[keep],
+                                     _rows(edges, keep))
     return out
 
 

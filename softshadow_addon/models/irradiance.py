@@ -140,15 +140,18 @@ def polygon_edges(verts):
     return caps, frames, lengths
 
 
-def weighted_area(n, caps, polygon=None) -> np.ndarray:
+def weighted_area(n, caps, polygon=None, edges=None) -> np.ndarray:
     """n . Phi(intersection of ``caps``) (N,): the cosine-weighted solid angle of the region
     common to every cap, for unit normals n (N, 3). ``caps``: a list of (axis (N, 3), sin a
     (N,), 1 - cos a (N,)) (``cap``). ``polygon``: optional (N, M, 3) unit vertex directions of
     a convex spherical polygon (counter-clockwise seen from outside) that the region is also cut
     to; its edges are arcs of great circles between its vertices (``polygon_edges``). Not
     clipped: it is >= 0 only where the region lies above n's horizon (callers put the horizon
-    among the caps when it cuts the region)."""
-    edge_caps, frames, lengths = ([], [], None) if polygon is None else polygon_edges(polygon)
+    among the caps when it cuts the region). ``edges``: ``polygon_edges(polygon)`` when the
+    caller has it."""
+    if edges is None:
+        edges = ([], [], None) if polygon is None else polygon_edges(polygon)
+    edge_caps, frames, lengths = edges
     total = np.zeros(len(n))
     for k, (ck, sk, ok) in enumerate(caps):
         u, v = _frame(ck)
@@ -273,3 +276,85 @@ def cosine_fraction(n, light, occluders, above=None) -> np.ndarray:
             f = np.where(den > 0, num / np.where(den > 0, den, 1.0), 0.0)
         out[sel] = f
     return np.clip(np.nan_to_num(out, nan=0.0), 0.0, 1.0)
+
+
+def polygon_arrays(verts):
+    """A convex spherical polygon's edges as arrays: (axes (N, M, 3), u (N, M, 3) = v_i,
+    v (N, M, 3) = axis x v_i, lengths (N, M)) (as ``polygon_edges``, without the lists)."""
+    nxt = np.roll(verts, -1, axis=1)
+    cr = cross(verts, nxt)
+    size = np.sqrt(dot(cr, cr))
+    axes = cr / np.where(size > 0, size, 1.0)[..., None]
+    return axes, verts, cross(axes, verts), np.arctan2(size, dot(verts, nxt))
+
+
+def polygon_area(n, poly, caps) -> np.ndarray:
+    """n . Phi(polygon & caps) (N,), as ``weighted_area(n, caps, polygon)`` but vectorised over
+    the polygon's M edges (``poly``: ``polygon_arrays``), for few caps (the occluder, the
+    horizon): the edges clipped in closed form (``_edge_inside``), each cap's circle cut at its
+    crossings with the edges' great circles and the other caps', its pieces kept inside every
+    edge's half-space and every other cap."""
+    axes, eu, ev, lengths = poly
+    lo = np.zeros(lengths.shape)
+    hi = lengths.copy()
+    for cj, _sj, omc_j in caps:                         # the edges, every cap at once
+        c3 = cj[:, None, :]
+        p, q = dot(eu, c3), dot(ev, c3)
+        rho = np.hypot(p, q)
+        cos_j = (1.0 - omc_j)[:, None]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            ratio = np.where(rho > 0, cos_j / np.where(rho > 0, rho, 1.0),
+                             np.where(cos_j <= 0, -2.0, 2.0))
+        half = np.arccos(np.clip(ratio, -1.0, 1.0))
+        phi = np.arctan2(q, p)
+        phi = phi - 2.0 * np.pi * np.round((phi - 0.5 * lengths) / (2.0 * np.pi))
+        whole = ratio <= -1.0
+        lo = np.where(whole, lo, np.maximum(lo, phi - half))
+        hi = np.where(whole, hi, np.where(ratio >= 1.0, lo, np.minimum(hi, phi + half)))
+    total = 0.5 * np.sum(dot(axes, n[:, None, :]) * np.maximum(hi - lo, 0.0), axis=1)
+    for k, (ck, sk, ok) in enumerate(caps):             # each cap's circle, every edge at once
+        u, v = _frame(ck)
+        cosk = 1.0 - ok
+        # crossings with the edges' great circles (cos a_j = 0):
+        # cos(t - phi) = -cos a_k d / (sin a_k rho)
+        d = dot(axes, ck[:, None, :])
+        p, q = dot(axes, u[:, None, :]), dot(axes, v[:, None, :])
+        rho = np.hypot(p, q)
+        den = sk[:, None] * rho
+        with np.errstate(divide="ignore", invalid="ignore"):
+            ratio = np.where(den > 0, -cosk[:, None] * d / np.where(den > 0, den, 1.0), 2.0)
+        cross_ = np.abs(ratio) < 1.0
+        phi = np.arctan2(q, p)
+        half = np.arccos(np.clip(ratio, -1.0, 1.0))
+        breaks = [np.where(cross_, phi - half, np.nan), np.where(cross_, phi + half, np.nan)]
+        others = [c for j, c in enumerate(caps) if j != k]
+        for cj, _sj, omc_j in others:
+            b0, b1, _same = _crossings(ck, sk, ok, u, v, cj, omc_j)
+            breaks += [b0[:, None], b1[:, None]]
+        ts = np.sort(np.mod(np.concatenate(breaks, axis=1), 2.0 * np.pi), axis=1)
+        valid = np.isfinite(ts)
+        m = valid.sum(axis=1)
+        start = np.where(m > 0, ts[:, 0], 0.0)
+        end = start + 2.0 * np.pi
+        idx = np.arange(ts.shape[1])[None, :]
+        ext = np.concatenate([np.where(idx < m[:, None], np.where(valid, ts, 0.0), end[:, None]),
+                              end[:, None]], axis=1)
+        ext[:, 0] = start
+        t0, t1 = ext[:, :-1], ext[:, 1:]
+        mid = 0.5 * (t0 + t1)
+        half_span = 0.5 * (t1 - t0)
+        cm, sm = np.cos(mid), np.sin(mid)
+        # midpoints against every edge's half-space: axes . w >= 0
+        along = (cosk[:, None, None] * d[:, None, :] + sk[:, None, None]
+                 * (cm[:, :, None] * p[:, None, :] + sm[:, :, None] * q[:, None, :]))
+        keep = (half_span > 0) & (sk > 0)[:, None] & np.all(along >= -INSIDE_TOL, axis=2)
+        for cj, _sj, omc_j in others:
+            a2 = (cosk * dot(cj, ck))[:, None] + sk[:, None] * (
+                cm * dot(cj, u)[:, None] + sm * dot(cj, v)[:, None])
+            keep &= a2 >= (1.0 - omc_j)[:, None] - INSIDE_TOL
+        nc, nu, nv = dot(n, ck), dot(n, u), dot(n, v)
+        two_sin = 2.0 * np.sin(half_span)
+        arc = (sk * sk)[:, None] * (t1 - t0) * nc[:, None] - (cosk * sk)[:, None] * (
+            cm * two_sin * nu[:, None] + sm * two_sin * nv[:, None])
+        total += 0.5 * np.sum(np.where(keep, arc, 0.0), axis=1)
+    return total

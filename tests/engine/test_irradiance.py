@@ -9,7 +9,7 @@ import pytest
 
 from softshadow_addon.lights import sphere_light, sun_light
 from softshadow_addon.models import MODELS
-from softshadow_addon.models.irradiance import cap, weighted_area
+from softshadow_addon.models.irradiance import cap, polygon_area, polygon_arrays, weighted_area
 from softshadow_addon.models.physical import sphere_density
 from softshadow_addon.types import Primitive
 
@@ -193,3 +193,36 @@ def test_inside_the_occluder_the_tangent_plane_is_one_more_cap():
             / semi_analytic(n[0], c, a, hor))
     assert 0.0 < want < 1.0
     assert got == pytest.approx(want, abs=1e-4)
+
+
+def test_a_spherical_polygon_cut_by_caps():
+    """A rectangle seen from a point (four great arcs): Lambert's formula alone, and cut by an
+    occluder's cap and the horizon; the vectorised polygon_area equals weighted_area, and the
+    polygon clipped by caps agrees with a fine Fibonacci-sphere quadrature."""
+    x = np.array([0.3, -0.2, 0.0])
+    c, e0 = np.array([0.5, 0.2, 3.0]), _unit([1.0, 0.3, 0.0])
+    nn = _unit([0.1, -0.2, -1.0])
+    e0 = _unit(e0 - np.dot(e0, nn) * nn)
+    e1 = np.cross(nn, e0)
+    corners = [c + sx * 1.5 * e0 + sy * 0.4 * e1
+               for sx, sy in ((1, 1), (1, -1), (-1, -1), (-1, 1))]
+    verts = np.array([_unit(p - x) for p in corners])[None]
+    n = np.array([_unit([0.9, 0.0, 0.3])])
+    lam = sum(np.arctan2(np.linalg.norm(np.cross(a, b)), np.dot(a, b)) * _unit(np.cross(a, b))
+              for a, b in zip(verts[0], np.roll(verts[0], -1, axis=0), strict=True))
+    assert weighted_area(n, [], verts)[0] == pytest.approx(0.5 * np.dot(n[0], lam), rel=1e-12)
+    o_axis, b = _unit(np.array([0.6, 0.1, 2.0]) - x), 0.5
+    caps = [cap(np.asarray([o_axis]), np.sin(b), 1 - np.cos(b)), cap(n, 1.0, 1.0)]
+    m = 2_000_000
+    k = np.arange(m) + 0.5
+    z = 1 - 2 * k / m
+    r = np.sqrt(1 - z * z)
+    turn = k * np.pi * (3 - np.sqrt(5))
+    w = np.stack([r * np.cos(turn), r * np.sin(turn), z], axis=1)
+    axes = polygon_arrays(verts)[0][0]
+    inside = np.all(w @ axes.T >= 0, axis=1) & (w @ o_axis >= np.cos(b)) & (w @ n[0] >= 0)
+    quad = 4 * np.pi * np.mean(inside * (w @ n[0]))
+    for used in ([], caps[:1], caps[1:], caps):
+        assert polygon_area(n, polygon_arrays(verts), used)[0] == pytest.approx(
+            weighted_area(n, used, verts)[0], abs=1e-14)
+    assert weighted_area(n, caps, verts)[0] == pytest.approx(quad, abs=2e-5)
