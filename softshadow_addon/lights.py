@@ -19,7 +19,8 @@ Blender's light types map as follows (``model_light``):
   exact for a disk seen face on and ignores the foreshortening of the emitter seen at a slant and
   the corners of rectangles; its error against ``reference`` is listed in docs/method.md.
   The true emitter is kept (``emitter``, ``emitter_axes``, ``emitter_half_sizes``,
-  ``emitter_normal``) for the ``reference`` model to sample; ``lit_mask`` removes the points
+  ``emitter_normal``) for the ``reference`` model to sample, and for ``physical`` with receiver
+  normals, which computes the emitter exactly (models/area.py); ``lit_mask`` removes the points
   behind an area light (it emits only to its front).
 
 An area light's rotation about its normal: scene format version 2 carries it as ``tangent``
