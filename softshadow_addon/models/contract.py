@@ -65,7 +65,8 @@ class Model:
         if normals is None or not self.takes_normals:
             return fn(x=x, **kwargs)
         normals = np.asarray(normals, dtype=np.float64).reshape(-1, 3)
-        has = np.any(normals != 0.0, axis=1)
+        n0, n1, n2 = normals[:, 0], normals[:, 1], normals[:, 2]
+        has = n0 * n0 + n1 * n1 + n2 * n2 > 0.0      # zero rows: no usable normal
         if np.all(has):
             return fn(x=x, normals=normals, **kwargs)
         if not np.any(has):
