@@ -4,6 +4,7 @@ Public API::
 
     scene = load_scene("scene.json")          # or parse_scene(dict); SceneError on bad input
     f = evaluate(scene, points)               # (L, N) float64 in [0, 1]; 0 = lit, 1 = umbra
+    f = evaluate(scene, points, normals=n)    # with receiver normals: the irradiance fraction
 
 See docs/architecture.md (modules), docs/scene_format.md (the scene file) and
 docs/performance.md (planning and the benchmark). The models live in ``models`` and are
