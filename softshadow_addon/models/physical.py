@@ -49,6 +49,7 @@ import numpy as np
 from .. import vectors as vec
 from ..lights import above_horizon
 from ..vectors import cross, dot, length, length_of
+from . import area
 from .caps import cap_fraction, edge_fraction, one_minus_cos
 from .contract import Model
 from .hull import capsule_min, point_phi, triangle_line_candidates
@@ -122,19 +123,24 @@ def _cosine_partial(f, light_axis, ka, omc_a, occ_axis, kb, omc_b, normals):
     0 and 1 stay as they are (no overlap; the light wholly hidden, horizon or not), and so does
     a light below TINY_LIGHT radians wholly above the horizon (there the two fractions differ
     by O(a) and the boundary integral would cancel digits)."""
-    part = (f > 0.0) & (f < 1.0)
-    small = (ka < TINY_LIGHT) & light_above(normals, light_axis, ka)
-    sel = np.flatnonzero(part & ~small)
+    above = light_above(normals, light_axis, ka)
+    sel = np.flatnonzero((f > 0.0) & (f < 1.0) & ~((ka < TINY_LIGHT) & above))
     if sel.size == 0:
         return f
     out = f.copy()
+    if sel.size == len(f):
+        light = cap(light_axis, ka, omc_a)
+        out[:] = cosine_fraction(normals, light, [cap(occ_axis, kb, omc_b)], above)
+        return out
     light = cap(light_axis[sel], ka[sel], omc_a[sel])
-    out[sel] = cosine_fraction(normals[sel], light, [cap(occ_axis[sel], kb[sel], omc_b[sel])])
+    out[sel] = cosine_fraction(normals[sel], light, [cap(occ_axis[sel], kb[sel], omc_b[sel])],
+                               above[sel])
     return out
 
 
 def _sphere_density(center, r, light, x, normals=None):
     """(sphere_density, |center - x|) (both (N,)): the distance tells the caller who is inside."""
+    emitter = normals is not None and area.is_emitter(light)
     cx, cy, cz = (float(v) for v in np.asarray(center, dtype=np.float64).reshape(3))
     vx, vy, vz = cx - x[:, 0], cy - x[:, 1], cz - x[:, 2]      # occluder centre - x
     lp = length_of(vx, vy, vz)
@@ -147,7 +153,9 @@ def _sphere_density(center, r, light, x, normals=None):
         ax, ay, az = sxc - x[:, 0], syc - x[:, 1], szc - x[:, 2]   # light centre - x
         ls = length_of(ax, ay, az)
         rs = float(light.radius)
-        ka = np.where(ls > rs, rs / np.where(ls > 0, ls, 1.0), 1.0)
+        # with normals an area light is its true emitter: first its bounding cap (area.py)
+        rc = area.bounding_radius(light) if emitter else rs
+        ka = np.where(ls > rc, rc / np.where(ls > 0, ls, 1.0), 1.0)
         a = np.arcsin(ka)
         omc_a = one_minus_cos(ka)
     crx, cry, crz = vy * az - vz * ay, vz * ax - vx * az, vx * ay - vy * ax
@@ -156,15 +164,24 @@ def _sphere_density(center, r, light, x, normals=None):
     omc_b = one_minus_cos(kb)
     f = cap_fraction(a, np.arcsin(kb), c, omc_a, omc_b)
     if normals is not None:
-        n = len(x)
-        if light.kind == "sun":
-            l_axis = np.broadcast_to([ax, ay, az], (n, 3))
-            ka = np.full(n, np.sin(a))
-            omc_a = np.full(n, omc_a)
-        else:
-            l_axis = np.stack([ax, ay, az], axis=1) / np.where(ls > 0, ls, 1.0)[:, None]
-        o_axis = np.stack([vx, vy, vz], axis=1) / np.where(lp > 0, lp, 1.0)[:, None]
-        f = _cosine_partial(f, l_axis, ka, omc_a, o_axis, kb, omc_b, normals)
+        sel = np.flatnonzero((f > 0.0) & (f < 1.0))     # only the partial ones change
+        if sel.size:
+            m = sel.size
+            if light.kind == "sun":
+                l_axis = np.broadcast_to([ax, ay, az], (m, 3))
+                ka_s, omc_s = np.full(m, np.sin(a)), np.full(m, omc_a)
+            else:
+                l_axis = (np.stack([ax[sel], ay[sel], az[sel]], axis=1)
+                          / np.where(ls[sel] > 0, ls[sel], 1.0)[:, None])
+                ka_s, omc_s = ka[sel], omc_a[sel]
+            o_axis = (np.stack([vx[sel], vy[sel], vz[sel]], axis=1)
+                      / np.where(lp[sel] > 0, lp[sel], 1.0)[:, None])
+            if emitter:
+                f[sel] = area.sphere_fraction(light, x[sel], normals[sel], o_axis, kb[sel],
+                                              omc_b[sel], f[sel])
+            else:
+                f[sel] = _cosine_partial(f[sel], l_axis, ka_s, omc_s, o_axis, kb[sel],
+                                         omc_b[sel], normals[sel])
     if light.kind != "sun":
         g1 = np.clip(((ls + rs) - (lp - r)) / max(2.0 * (rs + r), 1e-300), 0.0, 1.0)
         dsp = float(length(np.asarray(light.center) - np.asarray(center)))
@@ -271,8 +288,12 @@ def hull_density(kind, c, r, light, x, normals=None):
         xs = x[lo:lo + HULL_CHUNK]
         cr = np.asarray(c, dtype=np.float64)[:, None, :] - xs[None, :, :]        # (k, n, 3)
         axis, a, _omc, sx, rs = light_cap(light, xs)
-        dirs, h = quadrature_directions(axis, a, c[1] - c[0])
-        hh = h[:, None]
+        ns = None if normals is None else normals[lo:lo + HULL_CHUNK]
+        if ns is not None and area.is_emitter(light):     # cells on the true emitter
+            dirs, hh, solid = area.cells(light, xs)
+        else:
+            dirs, h = quadrature_directions(axis, a, c[1] - c[0])
+            hh, solid = h[:, None], None
         crm = cr[:, :, None, :]                                                  # (k, n, 1, 3)
         if kind == "segment":
             t, _phi = capsule_min(crm[0], crm[1], r[0], r[1], dirs)
@@ -285,7 +306,8 @@ def hull_density(kind, c, r, light, x, normals=None):
         if normals is None:
             f = cov.mean(axis=1)
         else:
-            w = cell_cosine(dot(dirs, normals[lo:lo + HULL_CHUNK, None, :]), hh)
+            w = cell_cosine(dot(dirs, ns[:, None, :]), hh)
+            w = w if solid is None else w * solid
             tot = w.sum(axis=1)
             f = np.where(tot > 0, (cov * w).sum(axis=1) / np.where(tot > 0, tot, 1.0), 0.0)
         inside_x = point_phi(kind, cr, r) <= 0
@@ -357,8 +379,16 @@ def half_space_density(light, x, surface, normals=None):
     f = cap_fraction(a, np.full(len(x), 0.5 * np.pi), c, omc_a, np.ones(len(x)))
     if normals is None or len(x) == 0:
         return f
-    return _cosine_partial(f, axis, np.sin(a), omc_a, -surface, np.ones(len(x)),
-                           np.ones(len(x)), normals)
+    ones = np.ones(len(x))
+    if area.is_emitter(light):     # the true emitter cut by the tangent plane (area.py)
+        sx = np.asarray(light.center, dtype=np.float64) - x
+        ls = length(sx)
+        rc = area.bounding_radius(light)
+        kc = np.where(ls > rc, rc / np.where(ls > 0, ls, 1.0), 1.0)
+        f_bound = cap_fraction(np.arcsin(kc), np.full(len(x), 0.5 * np.pi),
+                               _angle(sx, -surface), one_minus_cos(kc), ones)
+        return area.sphere_fraction(light, x, normals, -surface, ones, ones, f_bound)
+    return _cosine_partial(f, axis, np.sin(a), omc_a, -surface, ones, ones, normals)
 
 
 def _density_outside(prim, pts, r, light, x, normals=None):
@@ -380,12 +410,6 @@ def density(prim, light, x, *, samples: int = 0, falloff: bool = False,
         return np.zeros(0)
     if normals is not None:
         normals = vec.as_points(normals)
-        up = above_horizon(light, x, normals)       # nothing above the horizon: E = 0, lit
-        if not np.all(up):
-            out = np.zeros(len(x))
-            if np.any(up):
-                out[up] = density(prim, light, x[up], falloff=falloff, normals=normals[up])
-            return out
     radii = np.asarray(prim.radii, dtype=np.float64).reshape(-1)
     if not falloff:
         f = _density_at_radii(prim, radii, light, x, normals)
@@ -393,6 +417,10 @@ def density(prim, light, x, *, samples: int = 0, falloff: bool = False,
         fr = np.maximum(np.asarray(prim.falloff_radii, dtype=np.float64).reshape(-1), radii)
         f = np.mean([_density_at_radii(prim, radii + u * (fr - radii), light, x, normals)
                      for u in falloff_nodes()], axis=0)
+    if normals is not None:         # nothing of the light above the horizon: E = 0, lit
+        pos = np.flatnonzero(f >= 1.0)  # (partial values give 0 there already)
+        if pos.size:
+            f[pos[~above_horizon(light, x[pos], normals[pos])]] = 0.0
     return np.minimum(np.fmax(f, 0.0), 1.0)      # NaN -> 0 (fmax drops it), clipped to [0, 1]
 
 
