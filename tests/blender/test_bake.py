@@ -61,7 +61,11 @@ def _reference(scene, frame, out_dir, entry, export, render, samples):
     scene.frame_set(current)
     pos = render.read_exr(out_dir / entry["position"]).astype(np.float64)
     mask = pos[..., 3] > 0
-    dens = evaluate(parse_scene(desc), pos[..., :3][mask], model=MODEL, samples=samples)
+    normals = None  # the frame's Normal pass, when the bake used one (issue 11)
+    if "normal" in entry:
+        normals = render.read_exr(out_dir / entry["normal"]).astype(np.float64)[..., :3][mask]
+    dens = evaluate(parse_scene(desc), pos[..., :3][mask], model=MODEL, samples=samples,
+                    normals=normals)
     out = {}
     for i, light in enumerate(desc["lights"]):
         full = np.zeros(mask.shape)

@@ -17,7 +17,7 @@ _spec = importlib.util.spec_from_file_location(
 sb = importlib.util.module_from_spec(_spec)
 _spec.loader.exec_module(sb)
 
-MODEL = "reference"  # takes normals (physical will too: issue 11 item 2)
+MODEL = "physical"  # the default, which takes normals
 TILT = math.radians(30.0)
 #: the unit normals the planes show the camera (it looks down from -Y, +Z)
 UP = (0.0, 0.0, 1.0)
