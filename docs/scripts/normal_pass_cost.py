@@ -3,7 +3,7 @@
 
 Run with a bpy environment from the repository root:
     .venv/bin/python docs/scripts/normal_pass_cost.py [--resolution 320x240] [--engine CYCLES]
-                                                      [--repeats 3] [--model reference]
+                                                      [--repeats 3] [--model physical]
                                                       [--samples 16] [--aa 1]
 Builds sample_blends' "spheres" scene (make_samples.py) and bakes frame 1 with its render
 samples, the aa, model and light samples given (a model that takes normals), alternating
@@ -28,7 +28,7 @@ def main():
     ap.add_argument("--resolution", default="320x240")
     ap.add_argument("--engine", default="CYCLES")
     ap.add_argument("--repeats", type=int, default=3)
-    ap.add_argument("--model", default="reference")
+    ap.add_argument("--model", default="physical")
     ap.add_argument("--samples", type=int, default=16)
     ap.add_argument("--aa", type=int, default=1)
     args = ap.parse_args()
