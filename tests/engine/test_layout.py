@@ -258,7 +258,7 @@ LAYOUT = {
                          "primitive_columns", "scene", "scene_values", "stages", "tiling", "types",
                          "vectors"},
     "softshadow_addon/models": {"__init__", "caps", "common", "contract", "exact_tangent",
-                                "hull", "paper", "physical", "reference", "smooth",
+                                "irradiance", "hull", "paper", "physical", "reference", "smooth",
                                 "soft_objects", "surface", "umbra"},
     "operators": {"__init__", "cli", "cli_commands", "compat", "compositor", "files",
                   "generated", "kinds", "primitives", "properties", "render", "ui"},
