@@ -102,6 +102,16 @@ def _engine_takes_normals() -> bool:
     return bool(getattr(MODELS["physical"], "takes_normals", False))
 
 
+def _engine_models_area_lights() -> bool:
+    """False while the engine reads an area light as an equal-area sphere light."""
+    from softshadow.softshadow_addon import lights, scene
+
+    desc = {"format": scene.FORMAT, "version": scene.VERSION, "primitives": [],
+            "lights": [{"type": "area", "position": [0, 0, 4], "direction": [0, 0, -1],
+                        "shape": "RECTANGLE", "size": 2.4, "size_y": 0.6}]}
+    return lights.model_light(scene.parse_scene(desc).lights[0]).kind != "sphere"
+
+
 def _criterion(result):
     """Per light: (penumbra RMSE, its bound, |mean penumbra bias|, its bound) of the bake."""
     noise = {n["light"]: n for n in result["reference_noise"]["lights"]}
@@ -114,17 +124,27 @@ def _criterion(result):
     return out
 
 
-@pytest.mark.xfail(not _engine_takes_normals(), strict=True,
-                   reason="needs the engine's irradiance with normals (branch irradiance) and "
-                          "the bake handing them over (branch bake-normals)")
-def test_done_when_criterion_at_tiny_size(addon, tmp_path):
-    """Issue 11's "Done when" on the sphere-light and the rectangle scenes (bounds above)."""
+NEEDS = {
+    "accuracy_sphere_light": (_engine_takes_normals(),
+                              "needs the engine's irradiance with normals (branch irradiance) "
+                              "and the bake handing them over (branch bake-normals)"),
+    "accuracy_rectangle": (_engine_takes_normals() and _engine_models_area_lights(),
+                           "needs area lights as their real shapes in the engine (issue 11 "
+                           "item 3) besides the normals"),
+}
+
+
+@pytest.mark.parametrize("name", [
+    pytest.param(name, marks=pytest.mark.xfail(not ready, strict=True, reason=why))
+    for name, (ready, why) in NEEDS.items()])
+def test_done_when_criterion_at_tiny_size(addon, tmp_path, name):
+    """Issue 11's "Done when" on the sphere-light and the rectangle scenes (bounds above); an
+    expected failure while the engine lacks what the scene needs (strict: a pass then fails)."""
+    result = _compare(addon, name, tmp_path / name)
     failures = []
-    for name in ("accuracy_sphere_light", "accuracy_rectangle"):
-        result = _compare(addon, name, tmp_path / name)
-        for rmse, rmse_max, bias, bias_max in _criterion(result):
-            print(f"{name}: penumbra RMSE {rmse:.4f} (<= {rmse_max:.4f}), |bias| {bias:.4f} "
-                  f"(<= {bias_max:.4f})")
-            if rmse > rmse_max or bias > bias_max:
-                failures.append((name, rmse, rmse_max, bias, bias_max))
+    for rmse, rmse_max, bias, bias_max in _criterion(result):
+        print(f"{name}: penumbra RMSE {rmse:.4f} (<= {rmse_max:.4f}), |bias| {bias:.4f} "
+              f"(<= {bias_max:.4f})")
+        if rmse > rmse_max or bias > bias_max:
+            failures.append((rmse, rmse_max, bias, bias_max))
     assert not failures, failures
