@@ -392,8 +392,8 @@ ROWS = (
       B + "test_accuracy_scenes.py::test_the_accuracy_lights_are_the_issues"]),
     ("Exact truth", "Issue 11's Done-when at tiny size (sphere light, rectangle light)",
      "the default model's penumbra RMSE <= max(0.006, 1.5 x truth noise) and |mean penumbra "
-     "bias| <= 0.003 + the truth's standard error (an expected failure until the engine "
-     "takes normals)",
+     "bias| <= 0.003 + the truth's standard error (per scene a strict expected failure while "
+     "the engine lacks normals, or area lights as their shapes)",
      [B + "test_accuracy_scenes.py::test_done_when_criterion_at_tiny_size"]),
 )
 
