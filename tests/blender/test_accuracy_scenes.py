@@ -103,13 +103,11 @@ def _engine_takes_normals() -> bool:
 
 
 def _engine_models_area_lights() -> bool:
-    """False while the engine reads an area light as an equal-area sphere light."""
-    from softshadow.softshadow_addon import lights, scene
+    """Whether the engine reads area lights as their real shapes with normals (its module
+    ``models/area.py``; before it, an area light was an equal-area sphere light)."""
+    import importlib.util
 
-    desc = {"format": scene.FORMAT, "version": scene.VERSION, "primitives": [],
-            "lights": [{"type": "area", "position": [0, 0, 4], "direction": [0, 0, -1],
-                        "shape": "RECTANGLE", "size": 2.4, "size_y": 0.6}]}
-    return lights.model_light(scene.parse_scene(desc).lights[0]).kind != "sphere"
+    return importlib.util.find_spec("softshadow.softshadow_addon.models.area") is not None
 
 
 def _criterion(result):
