@@ -57,7 +57,7 @@ def verdict(name, rmse, bias, noise, se) -> str:
     if rmse > max(0.006, 1.5 * noise):
         bad.append(f"RMSE > {max(0.006, 1.5 * noise):.4f}")
     if abs(bias) > 0.003 + se:
-        bad.append(f"|bias| > {0.003 + se:.4f}")
+        bad.append(f"abs bias > {0.003 + se:.4f}")
     return "no (" + ", ".join(bad) + ")" if bad else "yes"
 
 
