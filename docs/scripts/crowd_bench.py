@@ -10,11 +10,9 @@ seconds, the ratio and the largest difference. Nothing is written outside a temp
 import argparse
 import os
 import sys
-import tempfile
 import time
-from pathlib import Path
 
-REPO = Path(__file__).resolve().parents[2]
+from addon_session import REPO, load_addon  # the folder of this script
 
 
 def main():
@@ -23,18 +21,9 @@ def main():
     ap.add_argument("--models", default="physical,paper")
     args = ap.parse_args()
     w, h = (int(v) for v in args.resolution.split("x"))
-    user = Path(tempfile.mkdtemp(prefix="softshadow-bench-"))
-    for var in ("BLENDER_USER_CONFIG", "BLENDER_USER_SCRIPTS", "BLENDER_USER_EXTENSIONS"):
-        os.environ[var] = str(user / var)
-    import bpy  # noqa: E402
+    softshadow, user = load_addon("softshadow-bench-")
+    import bpy  # noqa: E402  (after load_addon set the user folders)
     import numpy as np  # noqa: E402
-
-    (user / "pkg").mkdir()
-    (user / "pkg" / "softshadow").symlink_to(REPO, target_is_directory=True)
-    sys.path.insert(0, str(user / "pkg"))
-    import softshadow  # noqa: E402
-
-    softshadow.register()
     import softshadow.softshadow_addon as engine  # noqa: E402
 
     ops = softshadow.operators

@@ -15,12 +15,10 @@ import argparse
 import importlib.util
 import os
 import statistics
-import sys
 import tempfile
 import time
-from pathlib import Path
 
-REPO = Path(__file__).resolve().parents[2]
+from addon_session import REPO, load_addon  # the folder of this script
 
 
 def main():
@@ -33,17 +31,8 @@ def main():
     ap.add_argument("--aa", type=int, default=1)
     args = ap.parse_args()
     w, h = (int(v) for v in args.resolution.split("x"))
-    user = Path(tempfile.mkdtemp(prefix="softshadow-normals-"))
-    for var in ("BLENDER_USER_CONFIG", "BLENDER_USER_SCRIPTS", "BLENDER_USER_EXTENSIONS"):
-        os.environ[var] = str(user / var)
-    import bpy  # noqa: E402
-
-    (user / "pkg").mkdir()
-    (user / "pkg" / "softshadow").symlink_to(REPO, target_is_directory=True)
-    sys.path.insert(0, str(user / "pkg"))
-    import softshadow  # noqa: E402
-
-    softshadow.register()
+    softshadow, user = load_addon("softshadow-normals-")
+    import bpy  # noqa: E402  (after load_addon set the user folders)
     bake = softshadow.operators.bake
     spec = importlib.util.spec_from_file_location("make_samples",
                                                   REPO / "sample_blends" / "make_samples.py")

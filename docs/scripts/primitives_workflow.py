@@ -24,7 +24,8 @@ import sys
 import tempfile
 from pathlib import Path
 
-REPO = Path(__file__).resolve().parents[2]
+from addon_session import REPO, load_addon  # the folder of this script
+
 OUT = REPO / "docs" / "img"
 
 #: (name, kind, location, rotation (x, y, z radians), radius, depth): the character's parts
@@ -39,18 +40,7 @@ PARTS = (
 
 
 def _load_addon():
-    user = Path(tempfile.mkdtemp(prefix="softshadow-workflow-"))
-    for var in ("BLENDER_USER_CONFIG", "BLENDER_USER_SCRIPTS", "BLENDER_USER_EXTENSIONS"):
-        os.environ[var] = str(user / var)
-    import bpy  # noqa: F401  (after the environment above)
-
-    (user / "pkg").mkdir()
-    (user / "pkg" / "softshadow").symlink_to(REPO, target_is_directory=True)
-    sys.path.insert(0, str(user / "pkg"))
-    import softshadow
-
-    softshadow.register()
-    return user
+    return load_addon("softshadow-workflow-")[1]
 
 
 def _scene(width, height, samples):

@@ -13,11 +13,11 @@ outside a temporary folder.
 import argparse
 import math
 import os
-import sys
 import tempfile
 from pathlib import Path
 
-REPO = Path(__file__).resolve().parents[2]
+from addon_session import load_addon  # the folder of this script
+
 #: (light position, light radius)
 CASES = (((1.2, 0.6, 3.0), 0.8), ((1.0, 0.5, 6.0), 1.2), ((2.0, 1.0, 2.2), 0.5))
 
@@ -28,18 +28,9 @@ def main():
     ap.add_argument("--samples", type=int, default=1024)
     ap.add_argument("--cases", type=int, default=2)
     args = ap.parse_args()
-    user = Path(tempfile.mkdtemp(prefix="softshadow-falloff-"))
-    for var in ("BLENDER_USER_CONFIG", "BLENDER_USER_SCRIPTS", "BLENDER_USER_EXTENSIONS"):
-        os.environ[var] = str(user / var)
-    import bpy  # noqa: E402
+    softshadow, user = load_addon("softshadow-falloff-")
+    import bpy  # noqa: E402  (after load_addon set the user folders)
     import numpy as np  # noqa: E402
-
-    (user / "pkg").mkdir()
-    (user / "pkg" / "softshadow").symlink_to(REPO, target_is_directory=True)
-    sys.path.insert(0, str(user / "pkg"))
-    import softshadow  # noqa: E402
-
-    softshadow.register()
     render = softshadow.operators.render
     bpy.ops.wm.read_homefile(use_empty=True)
     sc = bpy.context.scene
