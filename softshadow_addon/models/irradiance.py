@@ -176,19 +176,25 @@ def _edge_inside(frame, length, caps) -> np.ndarray:
     lo = np.zeros(len(length))
     hi = length.copy()
     for cj, _sj, omc_j in caps:
-        p, q = dot(cj, u), dot(cj, v)
-        rho = np.hypot(p, q)
-        cos_j = 1.0 - omc_j
-        with np.errstate(divide="ignore", invalid="ignore"):
-            ratio = np.where(rho > 0, cos_j / np.where(rho > 0, rho, 1.0),
-                             np.where(cos_j <= 0, -2.0, 2.0))
-        half = np.arccos(np.clip(ratio, -1.0, 1.0))
-        phi = np.arctan2(q, p)
-        phi = phi - 2.0 * np.pi * np.round((phi - 0.5 * length) / (2.0 * np.pi))
-        whole = ratio <= -1.0
-        lo = np.where(whole, lo, np.maximum(lo, phi - half))
-        hi = np.where(whole, hi, np.where(ratio >= 1.0, lo, np.minimum(hi, phi + half)))
+        lo, hi = _clip_span(dot(cj, u), dot(cj, v), 1.0 - omc_j, length, lo, hi)
     return np.maximum(hi - lo, 0.0)
+
+
+def _clip_span(p, q, cos_j, length, lo, hi):
+    """(lo, hi): the span [lo, hi] of a great arc's angle t in [0, length] cut to the part
+    inside one cap, for the arc w(t) = cos t u + sin t v with p = c_j . u, q = c_j . v (the
+    cap's axis c_j) and cos_j its cosine; lo >= hi where nothing is left."""
+    rho = np.hypot(p, q)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ratio = np.where(rho > 0, cos_j / np.where(rho > 0, rho, 1.0),
+                         np.where(cos_j <= 0, -2.0, 2.0))
+    half = np.arccos(np.clip(ratio, -1.0, 1.0))
+    phi = np.arctan2(q, p)
+    phi = phi - 2.0 * np.pi * np.round((phi - 0.5 * length) / (2.0 * np.pi))
+    whole = ratio <= -1.0
+    lo = np.where(whole, lo, np.maximum(lo, phi - half))
+    hi = np.where(whole, hi, np.where(ratio >= 1.0, lo, np.minimum(hi, phi + half)))
+    return lo, hi
 
 
 def _arc_inside(n, ck, sk, ok, cj, omc_j):
@@ -299,18 +305,7 @@ def polygon_area(n, poly, caps) -> np.ndarray:
     hi = lengths.copy()
     for cj, _sj, omc_j in caps:                         # the edges, every cap at once
         c3 = cj[:, None, :]
-        p, q = dot(eu, c3), dot(ev, c3)
-        rho = np.hypot(p, q)
-        cos_j = (1.0 - omc_j)[:, None]
-        with np.errstate(divide="ignore", invalid="ignore"):
-            ratio = np.where(rho > 0, cos_j / np.where(rho > 0, rho, 1.0),
-                             np.where(cos_j <= 0, -2.0, 2.0))
-        half = np.arccos(np.clip(ratio, -1.0, 1.0))
-        phi = np.arctan2(q, p)
-        phi = phi - 2.0 * np.pi * np.round((phi - 0.5 * lengths) / (2.0 * np.pi))
-        whole = ratio <= -1.0
-        lo = np.where(whole, lo, np.maximum(lo, phi - half))
-        hi = np.where(whole, hi, np.where(ratio >= 1.0, lo, np.minimum(hi, phi + half)))
+        lo, hi = _clip_span(dot(eu, c3), dot(ev, c3), (1.0 - omc_j)[:, None], lengths, lo, hi)
     total = 0.5 * np.sum(dot(axes, n[:, None, :]) * np.maximum(hi - lo, 0.0), axis=1)
     for k, (ck, sk, ok) in enumerate(caps):             # each cap's circle, every edge at once
         u, v = _frame(ck)
