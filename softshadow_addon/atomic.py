@@ -13,16 +13,18 @@ from pathlib import Path
 TMP_PREFIX = ".softshadow-tmp-"
 
 
-def temporary_path(path) -> Path:
-    """Where ``write_atomic`` puts the temporary for ``path`` (same folder, this process's id)."""
+def temporary_path(path, tag=None) -> Path:
+    """Where ``write_atomic`` puts the temporary for ``path`` (same folder, named by ``tag``,
+    default this process's id; shared folders pass ``<host>-<pid>``: pids collide between
+    machines)."""
     path = Path(path)
-    return path.with_name(f"{TMP_PREFIX}{path.name}.{os.getpid()}")
+    return path.with_name(f"{TMP_PREFIX}{path.name}.{os.getpid() if tag is None else tag}")
 
 
-def write_atomic(path, write) -> Path:
+def write_atomic(path, write, tag=None) -> Path:
     """Call ``write(binary file)`` on a temporary beside ``path``, then rename it to ``path``."""
     path = Path(path)
-    tmp = temporary_path(path)
+    tmp = temporary_path(path, tag)
     try:
         with open(tmp, "wb") as fh:
             write(fh)
@@ -35,13 +37,13 @@ def write_atomic(path, write) -> Path:
     return path
 
 
-def write_text_atomic(path, text: str) -> Path:
+def write_text_atomic(path, text: str, tag=None) -> Path:
     """``text`` as UTF-8 at ``path``, atomically."""
     data = text.encode("utf-8")
-    return write_atomic(path, lambda fh: fh.write(data))
+    return write_atomic(path, lambda fh: fh.write(data), tag)
 
 
-def write_json_atomic(path, data, *, indent: int = 2, default=None) -> Path:
+def write_json_atomic(path, data, *, indent: int = 2, default=None, tag=None) -> Path:
     """``data`` as JSON (no NaN or inf: ValueError) with a final newline, atomically."""
     text = json.dumps(data, indent=indent, allow_nan=False, default=default) + "\n"
-    return write_text_atomic(path, text)
+    return write_text_atomic(path, text, tag)

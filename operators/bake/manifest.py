@@ -203,7 +203,8 @@ def build_manifest(scene, options: dict, frames, dropped=(), warnings=()) -> dic
     }
 
 
-def write_manifest(out_dir: Path, manifest: dict) -> dict:
-    """Write ``manifest`` as DIR/bake.json atomically (no NaN or inf); returns it."""
-    write_json_atomic(out_dir / MANIFEST_NAME, manifest)
+def write_manifest(out_dir: Path, manifest: dict, tag=None) -> dict:
+    """Write ``manifest`` as DIR/bake.json atomically (no NaN or inf; the temporary named by
+    ``tag``, the writer's ``<host>-<pid>``); returns it."""
+    write_json_atomic(out_dir / MANIFEST_NAME, manifest, tag=tag)
     return manifest

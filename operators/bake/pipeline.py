@@ -11,8 +11,10 @@ from __future__ import annotations
 
 import contextlib
 import shutil
+import time
 
 from .. import export
+from . import claims, records
 from . import manifest as bake_json
 from .frame import BakeJob, bake_frame, describe
 from .options import BakeInputError, check_scene, resolve_options
@@ -71,31 +73,65 @@ def bake_steps(scene, out_dir, *, engine=None, model=None, samples=None, resolut
     out_dir = check_output_dir(out_dir)
     first, last = options["frames"]
     todo = list(range(first, last + 1))
-    kept = {}
+    source = bake_json.source_of(scene)
+    legacy = {}
     if resume:
         old = bake_json.read_manifest(out_dir)
         if not force:  # a folder belongs to one source: never mix another file's frames
-            bake_json.check_source(old, bake_json.source_of(scene), out_dir)
-        kept = bake_json.kept_frames(old, options, out_dir)
-    entries = dict(kept)  # done frames outside this range stay listed too (same settings)
-    total = len(todo) * STEPS_PER_FRAME
+            bake_json.check_source(old, source, out_dir)
+        legacy = bake_json.kept_frames(old, options, out_dir)  # listed before records existed
     remove_stale_work(out_dir)
     yield 0.0, f"bake {len(todo)} frame(s) of '{scene.name}' with {options['engine']} into " \
                f"{out_dir}" + "".join(f"; warning: {line}" for line in warnings)
+    folder = claims.Folder(out_dir)
+    recs = records.Records(folder, out_dir, bake_json.settings_of(options))
 
-    def write(entries):
-        return bake_json.write_manifest(
-            out_dir, bake_json.build_manifest(scene, options, entries.values(), dropped,
-                                              warnings))
+    def write():
+        with folder.lock(bake_json.MANIFEST_NAME):
+            return bake_json.write_manifest(
+                out_dir, bake_json.build_manifest(scene, options, recs.entries(), dropped,
+                                                  warnings), tag=folder.owner)
 
     try:
-        with scene_state(scene):
+        with claims.Heartbeat(folder), scene_state(scene):
+            recs.join(resume)
+            for frame, entry in legacy.items():
+                if recs.read(frame) is None:
+                    recs.write(entry, source)
             job = BakeJob(scene, options, out_dir, work_root(out_dir), view_layer_of(scene),
                           evaluate_in_steps)
-            for n, frame in enumerate(todo):
-                base = n * STEPS_PER_FRAME
-                if frame in entries:
-                    yield (base + STEPS_PER_FRAME) / total, f"frame {frame}: done before, skipped"
+            yield from _frames(job, todo, folder, recs, resume, source, write)
+            return write()
+    finally:
+        shutil.rmtree(work_root(out_dir), ignore_errors=True)
+        with contextlib.suppress(OSError):  # a killed bake not yet reaped at the start is now
+            remove_stale_work(out_dir)
+        recs.leave()
+
+
+def _frames(job, todo, folder, recs, resume, source, write):
+    """Generator: bake every frame of ``todo`` not done (``resume``: by any bake, files
+    complete; else by a bake of this set), one claimed frame at a time; frames claimed by
+    another live bake are left for last and waited for (taken over when their claim goes
+    stale). Yields the progress steps; writes each frame's record and bake.json."""
+    total = len(todo) * STEPS_PER_FRAME
+    pending, waiting = list(todo), None
+
+    def done(frame):
+        return recs.done_in_set(frame) or (resume and recs.done_complete(frame))
+
+    while pending:
+        for frame in list(pending):
+            base = todo.index(frame) * STEPS_PER_FRAME
+            claim = recs.claim_path(frame)
+            if not done(frame) and not folder.try_claim(claim):
+                continue  # another live bake renders it now
+            pending.remove(frame)
+            try:
+                if done(frame):
+                    who = "before" if resume and recs.done_complete(frame) else \
+                        "by another bake"
+                    yield (base + STEPS_PER_FRAME) / total, f"frame {frame}: done {who}, skipped"
                     continue
                 yield base / total, f"frame {frame}: render"
 
@@ -103,21 +139,27 @@ def bake_steps(scene, out_dir, *, engine=None, model=None, samples=None, resolut
                     return (base + _STEP_INDEX[step]) / total, f"frame {frame}: {step}"
 
                 try:
-                    entries[frame] = yield from bake_frame(job, frame, tick)
+                    entry = yield from bake_frame(job, frame, tick)
                 except BaseException as exc:
                     if isinstance(exc, Exception):  # not a cancel (GeneratorExit, Ctrl-C)
-                        entries[frame] = _failed(frame, exc)
+                        with contextlib.suppress(OSError):
+                            recs.write(_failed(frame, exc), source)
                     try:  # keep the finished frames listed; never mask the error itself
-                        write(entries)
+                        write()
                     except OSError:
                         pass
                     raise
-                write(entries)
-    finally:
-        shutil.rmtree(work_root(out_dir), ignore_errors=True)
-        with contextlib.suppress(OSError):  # a killed bake not yet reaped at the start is now
-            remove_stale_work(out_dir)
-    return write(entries)
+                recs.write(entry, source)
+                write()
+            finally:
+                folder.release(claim)
+            break  # look again from the first pending frame
+        else:
+            if pending and waiting != pending[0]:
+                waiting = pending[0]
+                yield (todo.index(waiting) * STEPS_PER_FRAME) / total, \
+                    f"frame {waiting}: waiting for another bake"
+            time.sleep(claims.POLL_S)
 
 
 def drive(steps, *, progress=None, cancel=None, count=None):

@@ -262,11 +262,11 @@ LAYOUT = {
                                 "exact_tangent", "irradiance", "hull", "paper", "physical",
                                 "reference", "smooth",
                                 "soft_objects", "surface", "umbra"},
-    "operators": {"__init__", "cli", "cli_commands", "compat", "compositor", "files",
+    "operators": {"__init__", "cli", "cli_commands", "cli_farm", "compat", "compositor", "files",
                   "generated", "kinds", "primitives", "properties", "render", "standins",
                   "ui"},
-    "operators/bake": {"__init__", "background", "frame", "manifest", "operator", "options",
-                       "passes", "pipeline", "state", "workdir"},
+    "operators/bake": {"__init__", "background", "claims", "frame", "manifest", "operator",
+                       "options", "passes", "pipeline", "records", "state", "workdir"},
     "operators/compare": {"__init__", "commands", "contenders", "coverage", "exact", "options",
                           "pictures", "pipeline", "scene", "truth"},
     "operators/export": {"__init__", "checks", "lights", "missing", "primitives", "scene"},
@@ -285,7 +285,7 @@ OPERATOR_LAYERS = (
     {"bake"},                                    # the bake pipeline and its operator
     {"properties", "primitives", "ui"},          # what the artist sees
     {"cli"},                                     # the batch command line's parser and checks
-    {"cli_commands", "compare"},                 # its commands
+    {"cli_commands", "cli_farm", "compare"},     # its commands
 )
 MAX_LINES = 450
 PLACEHOLDER = re.compile(r"not (written|there) yet|find_spec|\bthe \w+ engineer\b"
