@@ -12,7 +12,9 @@ children      child processes: own group, signals forwarded, dead with the launc
 venvs         the one table of virtual environments, Python 3.11, stamps, ``setup``
 testrun       ``test``: one pytest run per environment, process groups, timeouts, the summary
 build         ``build``: the extension zip, made and validated with Blender's extension CLI
-blender       ``bake``, ``export-scene``, ``compare``, ``demo``: run ``boot.py`` in a bpy venv
+blender       ``bake``, ``export-scene``, ``check-manifest``, ``compare``, ``demo``: ``boot.py``
+              in a bpy venv
+flamenco      ``flamenco``: Flamenco's Manager and Worker built from the vendored source, cached
 boot          the program that runs *inside* a bpy venv (bpy and the add-on: not stdlib only)
 main          the usage text, the command table, ``bench``, ``lint``, signals, exit codes
 ============  ===================================================================================

@@ -22,7 +22,7 @@ from . import REPO, LauncherError, children, exit_code
 from .venvs import DEFAULT_BLENDER, blender_venv, ensure, venv_python
 
 # Subcommands handed to operators/cli.py inside Blender.
-CLI_COMMANDS = ("bake", "export-scene", "compare", "demo")
+CLI_COMMANDS = ("bake", "export-scene", "check-manifest", "compare", "demo")
 #: The program run inside the bpy venv.
 BOOT = Path(__file__).resolve().with_name("boot.py")
 #: The environment variable naming boot.py's temporary folder (the launcher's to remove).

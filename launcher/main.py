@@ -5,9 +5,11 @@
     ./softshadow build [--blender X.Y] [-o DIR]      dist/softshadow-<version>.zip, validated
     ./softshadow bake FILE.blend -o DIR [...]        batch bake (operators/cli.py parses the rest)
     ./softshadow export-scene FILE.blend -o scene.json [--frame F]
+    ./softshadow check-manifest DIR [--frames A-B]   is a bake folder complete (docs/farm.md)
     ./softshadow compare ... | demo ...              also handed to operators/cli.py
     ./softshadow bench [...]                         python -m softshadow_addon bench
     ./softshadow lint [ruff args]                    ruff check
+    ./softshadow flamenco                            build Flamenco for the farm tests
 
 Virtual environments (all Python 3.11: the bpy wheels are cp311 only):
 
@@ -35,6 +37,7 @@ import sys
 from . import REPO, LauncherError, children, exit_code
 from .blender import CLI_COMMANDS, cmd_in_blender
 from .build import cmd_build
+from .flamenco import cmd_flamenco
 from .testrun import cmd_test
 from .venvs import cmd_setup, ensure, venv_dir, venv_python
 
@@ -63,6 +66,7 @@ COMMANDS = {
     "build": cmd_build,
     "bench": cmd_bench,
     "lint": cmd_lint,
+    "flamenco": cmd_flamenco,
 }
 
 

@@ -25,7 +25,8 @@ Files are opened with ``use_scripts=False``: the Python a .blend may carry never
 opened file is never saved: a batch bake or export leaves the .blend exactly as it was.
 
 Every subcommand comes from a module of ``operators`` listed in :data:`COMMAND_MODULES`
-(``cli_commands``: ``bake``, ``export-scene``; ``compare``: ``compare``, ``demo``) that defines
+(``cli_commands``: ``bake``, ``export-scene``; ``cli_farm``: ``check-manifest``; ``compare``:
+``compare``, ``demo``) that defines
 ``CLI_COMMANDS``, a dict ``{name: (help, add_arguments(parser), run(args) -> int)}``. ``run``
 may raise :class:`CliError` for bad input (exit 2) and may use the helpers here
 (:func:`resolution_arg`, :func:`check_blend_path`, :func:`check_output_dir`, :func:`open_blend`).
@@ -43,7 +44,7 @@ from pathlib import Path
 from . import files
 
 PROG = "softshadow"
-COMMAND_MODULES = ("cli_commands", "compare")  # their subcommands, in --help order
+COMMAND_MODULES = ("cli_commands", "cli_farm", "compare")  # their subcommands, in --help order
 
 # Blender's own frame limit: -1048574..1048574 (MAXFRAME). The resolution limit is the bake's
 # (``bake.MAX_RESOLUTION``: 1..65536 per axis; Blender renders 4..65536, but the bake may render

@@ -271,8 +271,8 @@ LAYOUT = {
                           "pictures", "pipeline", "scene", "truth"},
     "operators/export": {"__init__", "checks", "lights", "missing", "primitives", "scene"},
     "operators/report": {"__init__", "font", "metrics", "pictures", "plots", "png", "writer"},
-    "launcher": {"__init__", "blender", "boot", "build", "children", "main", "system", "testrun",
-                 "venvs"},
+    "launcher": {"__init__", "blender", "boot", "build", "children", "flamenco", "main", "system",
+                 "testrun", "venvs"},
 }
 
 # The Blender side in layers: a unit (a module or a package of operators/) imports only units
