@@ -85,7 +85,7 @@ def cache_dir() -> Path:
 
 
 def binaries() -> tuple[Path, Path]:
-    """(manager, worker) executables, built into the cache when not there yet;
+    """(manager, worker) executables, built into the cache unless already in it;
     LauncherError when Go or the source is missing or the build fails."""
     why = missing()
     if why:
