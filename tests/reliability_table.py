@@ -431,6 +431,33 @@ ROWS = (
      "reads as pi",
      [E + "test_scene_v2.py::test_bad_tangent_or_spread_names_the_light_and_field",
       E + "test_scene_v2.py::test_spread_of_180_degrees_in_float32_is_pi"]),
+    ("Farm", "Three bakes at once into one folder (frames 1-2, 3-4, 5-6)",
+     "one bake.json lists all six done, each frame rendered once; --resume over 1-6 rewrites "
+     "no file (inode, mtime); check-manifest exits 0, and 1 naming a missing frame or a file "
+     "cut short",
+     [B + "test_farm_outputs.py::test_three_concurrent_bakes_leave_one_bake_json_and_resume"
+      "_rewrites_nothing"]),
+    ("Farm", "Bakes at once over overlapping ranges (1-4, 3-6, 2-5)",
+     "every frame rendered exactly once; bake.json lists all six",
+     [B + "test_farm_outputs.py::test_overlapping_concurrent_ranges_render_each_frame_once"]),
+    ("Farm", "A bake killed (SIGKILL) in the middle of a frame; claims of dead or silent owners",
+     "its claim is taken over (dead pid on this host; another host after the stale timeout, by "
+     "the storage's clock); a live claim is not; another host's work is swept only once its "
+     "presence is stale",
+     [B + "test_farm_outputs.py::test_a_killed_bakes_claim_is_taken_over",
+      B + "test_farm_outputs.py::test_claims_of_dead_or_silent_owners_are_taken_over_live_ones"
+      "_are_not",
+      B + "test_farm_outputs.py::test_stale_work_of_another_host_is_swept_only_when_its_presence"
+      "_is_stale"]),
+    ("Farm", "Flamenco job: bad settings (chunk size 0, empty or reversed range, no .blend)",
+     "refused at submission with Flamenco's HTTP 400 naming the setting; no job made",
+     [B + "test_farm_flamenco.py::test_bad_settings_are_refused_at_submission"]),
+    ("Farm", "Flamenco job on two Workers; a Worker killed mid-chunk",
+     "completed; bake.json lists six done frames, every file complete; after the kill the task "
+     "is requeued to the other Worker and no finished frame is baked again",
+     [B + "test_farm_flamenco.py::test_the_job_completes_on_two_workers",
+      B + "test_farm_flamenco.py::test_a_worker_killed_mid_chunk_is_requeued_and_no_frame_is"
+      "_baked_twice"]),
 )
 
 

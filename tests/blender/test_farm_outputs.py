@@ -5,6 +5,8 @@ Real ``./softshadow bake`` processes of sample_blends/crowd.blend (48x36, 2 ligh
 
 - three at once over frames 1-2, 3-4 and 5-6 leave one bake.json listing all six done; a
   ``--resume`` run over 1-6 then skips every frame and rewrites no file (same inode and mtime);
+  ``check-manifest`` then says complete (exit 0), and exit 1 naming a missing frame or a file
+  cut short;
 - three at once over overlapping ranges (1-4, 3-6, 2-5) render each frame exactly once and
   leave bake.json listing all six;
 - a bake killed (SIGKILL) in the middle of frame 2 leaves the frame's claim behind; the next
@@ -69,7 +71,8 @@ def _stamps(out):
             if not p.name.startswith(".") and p.name != "bake.json"}
 
 
-def test_three_concurrent_bakes_leave_one_bake_json_and_resume_rewrites_nothing(tmp_path):
+def test_three_concurrent_bakes_leave_one_bake_json_and_resume_rewrites_nothing(addon,
+                                                                               tmp_path):
     out = tmp_path / "out"
     results = _run_all([_argv(out, r) for r in ("1-2", "3-4", "5-6")])
     for code, _, stderr in results:
@@ -87,6 +90,20 @@ def test_three_concurrent_bakes_leave_one_bake_json_and_resume_rewrites_nothing(
     assert len(re.findall(r"frame \d+: done before, skipped", stdout)) == 6
     assert _stamps(out) == before  # no output rewritten
     assert _done(out) == [1, 2, 3, 4, 5, 6]
+
+    # check-manifest, the farm job's last task: complete; a frame missing; a file cut short
+    cli = addon.operators.cli
+    assert cli.main(["check-manifest", str(out)]) == 0
+    summary = json.loads((out / "bake_summary.json").read_text())
+    assert summary["complete"] and summary["done"] == [1, 2, 3, 4, 5, 6]
+    assert cli.main(["check-manifest", str(out), "--frames", "1-3,5-7"]) == 1
+    assert json.loads((out / "bake_summary.json").read_text())["missing"] == [7]
+    png = out / "composite_0006.png"
+    png.write_bytes(png.read_bytes()[:-20])
+    assert cli.main(["check-manifest", str(out)]) == 1
+    summary = json.loads((out / "bake_summary.json").read_text())
+    assert summary["incomplete"] == {"6": ["composite_0006.png"]}
+    assert cli.main(["check-manifest", str(tmp_path / "nothing")]) == 2
 
 
 def test_overlapping_concurrent_ranges_render_each_frame_once(tmp_path):
