@@ -93,9 +93,9 @@ function checkSettings(s) {
     return chunks;
 }
 
-function bakeArgs(s, frames) {
+function bakeArgs(s, frames, resume) {
     let args = ["bake", s.blendfile, "-o", s.output, `--frames=${frames}`];
-    if (s.resume !== false) args.push("--resume");
+    if (resume) args.push("--resume");
     if (s.model) args.push("--model", s.model);
     if (s.engine) args.push("--engine", s.engine);
     if (s.aa) args.push("--aa", `${s.aa}`);
@@ -127,15 +127,24 @@ function compileJob(job) {
     const chunks = checkSettings(s);
     const before = s.exe_args ? shellSplit(s.exe_args) : [];
 
+    // resume on: every chunk bakes with --resume (frames done before the job, or before a
+    // requeue, are skipped). Resume off: the first chunk bakes without --resume, which starts
+    // the folder afresh (earlier bakes' records dropped), and every other chunk waits for it
+    // and bakes with --resume, so that it skips only frames this job finished.
+    const resumeAll = s.resume !== false;
     const bakeTasks = [];
     for (const chunk of chunks) {
         const task = author.Task(`bake-${chunk}`, "blender");
+        const resume = resumeAll || bakeTasks.length > 0;
         // one bake per run of consecutive frames ("1,2" is one run, "3,5" two)
-        for (const run of frameRuns(chunk)) {
+        frameRuns(chunk).forEach((run, i) => {
             task.addCommand(author.Command("exec", {
                 exe: "{softshadow}",
-                args: before.concat(bakeArgs(s, run)),
+                args: before.concat(bakeArgs(s, run, resume || i > 0)),
             }, frameCount(run)));
+        });
+        if (!resumeAll && bakeTasks.length > 0) {
+            task.addDependency(bakeTasks[0]);
         }
         job.addTask(task);
         bakeTasks.push(task);

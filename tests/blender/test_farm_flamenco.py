@@ -172,10 +172,12 @@ class Farm:
         fields = dict(line.split(":", 1) for line in text.splitlines() if ":" in line)
         return fields["worker_id"].strip(), fields["worker_secret"].strip()
 
-    def submit(self, name, **settings):
-        return self.api("POST", "/api/v3/jobs", {
-            "name": name, "type": "softshadow-bake", "priority": 50,
-            "submitter_platform": "linux", "settings": settings})
+    def submit(self, name, initial_status=None, **settings):
+        body = {"name": name, "type": "softshadow-bake", "priority": 50,
+                "submitter_platform": "linux", "settings": settings}
+        if initial_status:
+            body["initial_status"] = initial_status
+        return self.api("POST", "/api/v3/jobs", body)
 
     def wait_job(self, job_id, seconds=JOB_TIMEOUT_S):
         deadline = time.monotonic() + seconds
@@ -262,6 +264,38 @@ def test_bad_settings_are_refused_at_submission(farm, tmp_path):
         assert status == 400, (change, body)
         assert f'softshadow-bake: setting "{key}"' in body["message"], body
     assert farm.api("GET", "/api/v3/jobs")[1] == before  # no job was made
+
+
+def _commands(farm, job_id):
+    out = {}
+    for task in farm.tasks(job_id):
+        full = farm.api("GET", f"/api/v3/tasks/{task['id']}")[1]
+        out[task["name"]] = [c["parameters"]["args"] for c in full["commands"]]
+    return out
+
+
+def test_the_compiled_tasks_run_the_bake_and_the_check(farm, tmp_path):
+    """What each task runs (paused jobs: compiled, never run). Resume off: the first chunk
+    bakes without --resume (the folder afresh), the others with it (they wait for the first)."""
+    out = tmp_path / "out"
+    tiny = TINY.split()
+    for resume in (True, False):
+        status, job = farm.submit("paused", initial_status="paused",
+                                  **_settings(out, frames="1-4, 7", chunk_size=3,
+                                              resume=resume, model="physical", aa=2))
+        assert status == 200, job
+        commands = _commands(farm, job["id"])
+        assert list(commands) == ["bake-1-3", "bake-4,7", "check-manifest"]
+        bake = ["bake", str(CROWD), "-o", str(out)]
+        flags = ["--model", "physical", "--aa", "2", *tiny]
+        again = ["--resume"]
+        first = again if resume else []
+        assert commands["bake-1-3"] == [bake + ["--frames=1-3", *first, *flags]]
+        assert commands["bake-4,7"] == [bake + ["--frames=4", *again, *flags],
+                                           bake + ["--frames=7", *again, *flags]]
+        assert commands["check-manifest"] == [["check-manifest", str(out),
+                                                  "--frames=1-4,7"]]
+        assert farm.api("DELETE", f"/api/v3/jobs/{job['id']}")[0] == 204
 
 
 def test_the_job_completes_on_two_workers(addon, farm, tmp_path):
