@@ -43,6 +43,7 @@ DEFAULT_STALE_S = 300.0
 STALE_ENV = "SOFTSHADOW_CLAIM_TIMEOUT"
 #: how often a waiting process looks again (s)
 POLL_S = 0.5
+SUBDIRS = ("claims", "records", "bakes")
 
 
 def host_name() -> str:
@@ -87,13 +88,25 @@ def pid_alive(pid: int) -> bool:
 
 
 def _make_exclusive(path: Path, data: dict) -> bool:
-    """Make ``path`` holding ``data`` as JSON if it does not exist (O_EXCL); False if it does."""
+    """Make ``path`` holding ``data`` as JSON if it does not exist (O_EXCL); False if it does.
+    Its folder is made again if the last bake out of the folder removed it meanwhile."""
+    flags = os.O_WRONLY | os.O_CREAT | os.O_EXCL
     try:
-        fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o644)
+        fd = os.open(path, flags, 0o644)
     except FileExistsError:
         return False
-    with os.fdopen(fd, "w", encoding="utf-8") as fh:
-        json.dump(data, fh)
+    except FileNotFoundError:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        try:
+            fd = os.open(path, flags, 0o644)
+        except FileExistsError:
+            return False
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8") as fh:
+            json.dump(data, fh)
+    except BaseException:  # a full disk: no claim left that nobody holds
+        path.unlink(missing_ok=True)
+        raise
     return True
 
 
@@ -120,17 +133,53 @@ class Folder:
         self.owner = owner_name()
         self.host = host_name()
         self.timeout = stale_timeout()
-        for sub in ("claims", "records", "bakes"):
-            (self.root / sub).mkdir(parents=True, exist_ok=True)
+        self.make_dirs()
         self.presence = self.root / "bakes" / f"{self.owner}.json"
         self.held: dict[Path, str] = {}  # claim path -> our token
         self._guard = threading.Lock()
+
+    def make_dirs(self) -> None:
+        for sub in SUBDIRS:
+            (self.root / sub).mkdir(parents=True, exist_ok=True)
+
+    def live_owners(self, now: float | None = None) -> dict[str, dict]:
+        """{owner: presence content} of the other bakes at work in the folder."""
+        now = self.server_now() if now is None else now
+        out = {}
+        for path in (self.root / "bakes").glob("*.json"):
+            owner = path.name[:-len(".json")]
+            if owner != self.owner and self.owner_live(owner, now):
+                out[owner] = read_claim(path) or {}
+        return out
+
+    def remove_if_last(self) -> bool:
+        """The last bake out of the folder (no other live bake, checked under the ``bakes``
+        lock) removes the shared folder: records, claims and presence files left (bake.json
+        lists the frames; ``--resume`` reads it). True when removed."""
+        with self.lock("bakes"):
+            if self.live_owners():
+                return False
+            for sub in SUBDIRS:
+                for path in (self.root / sub).glob("*"):
+                    path.unlink(missing_ok=True)
+                with contextlib.suppress(OSError):
+                    (self.root / sub).rmdir()
+            for path in self.root.glob("*"):  # locks of killed bakes, their .break files:
+                if path.name != "bakes.lock" and path.is_file():  # no live bake holds any
+                    path.unlink(missing_ok=True)
+        with contextlib.suppress(OSError):
+            self.root.rmdir()
+        return not self.root.exists()
 
     # ----------------------------------------------------------------------- the clock
     def server_now(self) -> float:
         """The storage's 'now' (s): the mtime of the shared folder, touched now (``utime``
         without times: the storage sets its own clock, on NFS the server's)."""
-        os.utime(self.root)
+        try:
+            os.utime(self.root)
+        except FileNotFoundError:  # removed by the last bake out of the folder
+            self.make_dirs()
+            os.utime(self.root)
         return os.stat(self.root).st_mtime
 
     def is_stale(self, info: dict | None, now: float | None = None) -> bool:

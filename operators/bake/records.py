@@ -17,7 +17,8 @@ did). A bake without ``--resume`` renders every frame of its range except those 
 process of its set has finished; with ``--resume`` it also skips every frame whose record is
 done with the same settings and whose files pass ``files.check_complete``.
 
-No bpy here.
+The last bake out of the folder removes the shared files (``claims.Folder.remove_if_last``);
+``--resume`` then rebuilds records from bake.json (the pipeline). No bpy here.
 """
 
 from __future__ import annotations
@@ -30,7 +31,7 @@ from pathlib import Path
 
 from ...softshadow_addon.atomic import TMP_PREFIX, write_json_atomic
 from .. import files
-from .claims import Folder, read_claim
+from .claims import Folder
 
 RECORD_FORMAT = "softshadow-frame"
 RECORD_VERSION = 1
@@ -75,14 +76,9 @@ class Records:
         """Join the set of a live bake in the folder, or start one (removing the records of
         earlier sets unless ``resume``); writes our presence file. Returns the set id."""
         with self.folder.lock("bakes"):
-            now = self.folder.server_now()
-            live = []
-            for path in (self.folder.root / "bakes").glob("*.json"):
-                owner = path.name[:-len(".json")]
-                if owner != self.folder.owner and self.folder.owner_live(owner, now):
-                    info = read_claim(path) or {}
-                    if isinstance(info.get("set"), str):
-                        live.append(info["set"])
+            self.folder.make_dirs()
+            live = [info["set"] for info in self.folder.live_owners().values()
+                    if isinstance(info.get("set"), str)]
             if live:
                 self.set_id = live[0]
             else:
@@ -90,15 +86,19 @@ class Records:
                 if not resume:
                     for path in self.dir.glob("frame_*.json"):
                         path.unlink(missing_ok=True)
+            self.folder.make_dirs()
             write_json_atomic(self.folder.presence, {"set": self.set_id,
                                                      "owner": self.folder.owner},
                               tag=self.folder.owner)
         return self.set_id
 
     def leave(self) -> None:
-        """Remove our presence file (the bake is over)."""
+        """Remove our presence file (the bake is over); the last bake out removes the shared
+        folder (``claims.Folder.remove_if_last``)."""
         with contextlib.suppress(OSError):
             self.folder.presence.unlink()
+        with contextlib.suppress(OSError):
+            self.folder.remove_if_last()
 
     # --------------------------------------------------------------------- records
     def claim_path(self, frame: int) -> Path:
@@ -107,6 +107,7 @@ class Records:
 
     def write(self, entry: dict, source: dict) -> None:
         """Write the record of ``entry`` (a bake.json frame entry) atomically."""
+        self.dir.mkdir(parents=True, exist_ok=True)
         write_json_atomic(self.dir / record_name(entry["frame"]),
                           {"format": RECORD_FORMAT, "version": RECORD_VERSION,
                            "set": self.set_id, "owner": self.folder.owner,

@@ -14,7 +14,7 @@ checkout's ``./softshadow`` with ``--blender`` of this test's Blender version.
   Worker off with its own credentials, which is what the Manager's worker-timeout check does
   after ``worker_timeout``; that check first runs five minutes after the Manager starts, a
   constant of Flamenco's), the other Worker bakes it with --resume, and the job completes
-  without a finished frame being rendered again (same record, same files: inode and mtime);
+  without a finished frame being rendered again (its files keep their inode and mtime);
 - bad settings (chunk size 0, an empty frame range, no .blend) are refused at submission with
   Flamenco's own error (HTTP 400 naming the setting), and no job is made.
 
@@ -363,12 +363,10 @@ def test_a_worker_killed_mid_chunk_is_requeued_and_no_frame_is_baked_twice(addon
         time.sleep(0.1)
     assert found, "no Worker was seen in the middle of a chunk:\n" + farm.logs()
     name, frame = found
-    proc, _ = farm.workers[name]
-    os.killpg(proc.pid, signal.SIGKILL)  # the Worker and the bake it runs
-    proc.wait()
     from softshadow.operators.bake import records
 
-    finished = {p.name: p.stat().st_mtime_ns for p in records_dir.glob("frame_*.json")}
+    # the frames finished so far (while the victim runs, nobody removes the records)
+    finished = [p.name for p in records_dir.glob("frame_*.json")]
     files_before = {}
     for record in finished:
         entry = json.loads((records_dir / record).read_text())["entry"]
@@ -376,15 +374,16 @@ def test_a_worker_killed_mid_chunk_is_requeued_and_no_frame_is_baked_twice(addon
             st = (out / file).stat()
             files_before[file] = (st.st_ino, st.st_mtime_ns)
     assert f"frame_{frame - 1}.json" in finished
+    proc, _ = farm.workers[name]
+    os.killpg(proc.pid, signal.SIGKILL)  # the Worker and the bake it runs
+    proc.wait()
     # what the Manager does once worker_timeout has passed: requeue the dead Worker's task
     status, body = farm.api("POST", "/api/v3/worker/sign-off", auth=farm.credentials(name))
     assert status == 204, body
 
     assert farm.wait_job(job["id"]) == "completed", farm.logs()
     _check_folder(out)
-    for record, mtime in finished.items():  # a finished frame was never baked again
-        assert (records_dir / record).stat().st_mtime_ns == mtime, record
-    for file, stamp in files_before.items():
+    for file, stamp in files_before.items():  # a finished frame was never baked again
         st = (out / file).stat()
         assert (st.st_ino, st.st_mtime_ns) == stamp, file
     tasks = {t["name"]: t for t in farm.tasks(job["id"])}
