@@ -245,12 +245,6 @@ class Folder:
         if token is not None and info is not None and info.get("token") == token:
             path.unlink(missing_ok=True)
 
-    def still_ours(self, path: Path) -> bool:
-        """Does the claim file ``path`` still hold our token (not taken over meanwhile)?"""
-        info = read_claim(path)
-        with self._guard:
-            return info is not None and info.get("token") == self.held.get(path)
-
     @contextlib.contextmanager
     def lock(self, name: str):
         """Hold the lock ``<FARM_DIR>/<name>.lock`` (a claim, waited for) inside the block."""
