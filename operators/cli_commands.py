@@ -7,6 +7,7 @@ docstring for the exit codes.
 
 from __future__ import annotations
 
+import argparse
 import json
 import os
 import sys
@@ -74,6 +75,25 @@ def add_bake_arguments(bake) -> None:
                       help="bake without missing libraries, missing linked data and blocked "
                            "Python drivers (listed in bake.json's \"dropped\"); without it "
                            "they are refused, exit 2")
+    bake.add_argument("--source", type=source_arg, help=argparse.SUPPRESS)  # the UI's child
+
+
+SOURCE_KEYS = {"blend_path": (str, type(None)), "size": (int, type(None)),
+               "mtime_ns": (int, type(None)), "scene": (str,)}
+
+
+def source_arg(text: str) -> dict:
+    """The hidden ``--source JSON`` of the UI bake's child (``bake/child.py``): bake.json's
+    ``source`` (``bake.source_of``'s dict) naming the user's file, not the copy it bakes."""
+    try:
+        value = json.loads(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a JSON object, got {text!r}") from None
+    if not isinstance(value, dict) or set(value) != set(SOURCE_KEYS) or not all(
+            isinstance(value[k], kinds) and not isinstance(value[k], bool)
+            for k, kinds in SOURCE_KEYS.items()):
+        raise argparse.ArgumentTypeError(f"expected {{{', '.join(SOURCE_KEYS)}}}, got {text!r}")
+    return value
 
 
 def add_export_arguments(export) -> None:
@@ -211,6 +231,7 @@ def bake_options(args) -> dict:
         "resume": bool(args.resume),
         "force": bool(getattr(args, "force", False)),
         "allow_missing": bool(getattr(args, "allow_missing", False)),
+        "source": getattr(args, "source", None),
     }
 
 

@@ -179,20 +179,23 @@ def _totals(frames) -> tuple[dict, dict]:
     return {k: round(v, 4) for k, v in timings.items()}, stats
 
 
-def build_manifest(scene, options: dict, frames, dropped=(), warnings=()) -> dict:
+def build_manifest(scene, options: dict, frames, dropped=(), warnings=(), source=None) -> dict:
     """The bake.json dict for ``frames`` (entries in any order); ``dropped``: the missing
     inputs (``export.missing_inputs``) the bake went on without; ``warnings``: lines naming
     what a light does in the render that the engine does not model
-    (``export.light_warnings``)."""
+    (``export.light_warnings``); ``source``: the ``source_of`` dict of the file the frames
+    come from (default: the open file; the UI bake's child names the user's file, not its
+    copy)."""
     frames = sorted(frames, key=lambda e: e["frame"])
     timings, stats = _totals(frames)
+    source = source_of(scene) if source is None else source
     return {
         "format": MANIFEST_FORMAT,
         "version": MANIFEST_VERSION,
         "blender": bpy.app.version_string,
-        "blend_file": bpy.path.basename(bpy.data.filepath),
+        "blend_file": bpy.path.basename(source["blend_path"] or ""),
         "scene": scene.name,
-        "source": source_of(scene),
+        "source": source,
         "settings": settings_of(options),
         "frame_range": options["frames"],
         "frames": frames,

@@ -1,10 +1,12 @@
 """``SOFTSHADOW_OT_bake`` (``softshadow.bake``): the bake from the UI, modal with a progress bar.
 
-Invoked from a window it advances the bake (``pipeline.drive``) one step per timer tick, Esc
-cancels (finished frames kept); in background mode or from a script (``execute``) it bakes
-synchronously, one progress line per step on stdout. The output folder is
-``Scene.softshadow.output_dir`` (default ``//softshadow/``). When done, the last frame's
-composite and densities are loaded as images.
+Invoked from a window it bakes in a child process (``child_bake.ChildBake``: a copy of the
+file with its unsaved edits, baked in the background), one short ``tick`` per timer tick, so
+the UI never waits and nothing in the user's scene changes during the bake; events other than
+Esc pass through. Esc asks the child to stop (finished frames kept). In background mode or
+from a script (``execute``) it bakes synchronously in this process, one progress line per step
+on stdout. The output folder is ``Scene.softshadow.output_dir`` (default ``//softshadow/``).
+When done, the last frame's composite and densities are loaded as images.
 
 Missing libraries, missing linked data and failed (blocked Python) drivers
 (``export.missing_inputs``) do not stop a bake from the UI: a WARNING report names them, the
@@ -25,8 +27,9 @@ import bpy
 from bpy.app.translations import pgettext_tip as tip_
 
 from .. import compat, export
+from .child_bake import ChildBake, ChildBakeError, load_results
 from .options import BakeInputError
-from .pipeline import bake_scene, bake_steps, drive
+from .pipeline import BakeCancelled, bake_scene
 
 
 def scene_render_samples(scene) -> int:
@@ -53,7 +56,7 @@ class SOFTSHADOW_OT_bake(bpy.types.Operator):
     bl_options = {"REGISTER"}
 
     _timer = None
-    _steps = None
+    _job = None
 
     @classmethod
     def poll(cls, context):
@@ -81,7 +84,7 @@ class SOFTSHADOW_OT_bake(bpy.types.Operator):
         except BakeInputError as exc:
             self.report({"ERROR"}, str(exc))
             return {"CANCELLED"}
-        self._load_results(context, manifest)
+        load_results(manifest, Path(self._out_dir(context)), context.screen)
         return {"FINISHED"}
 
     def invoke(self, context, event):
@@ -89,9 +92,8 @@ class SOFTSHADOW_OT_bake(bpy.types.Operator):
             return self.execute(context)
         try:
             self._warn_missing(context)
-            self._steps = bake_steps(context.scene, self._out_dir(context), allow_missing=True,
-                                     evaluate_in_steps=True, **ui_bake_options(context.scene))
-            drive(self._steps, count=1)  # validates the input before anything changes
+            self._job = ChildBake(context.scene, self._out_dir(context), screen=context.screen,
+                                  **ui_bake_options(context.scene))
         except BakeInputError as exc:
             self.report({"ERROR"}, str(exc))
             return {"CANCELLED"}
@@ -110,55 +112,41 @@ class SOFTSHADOW_OT_bake(bpy.types.Operator):
         wm.progress_end()
         context.workspace.status_text_set(None)
 
+    def cancel(self, context):
+        """Blender ends the modal operator (a file loaded, the window closed): stop at once."""
+        if self._job is not None:
+            self._job.close()
+        self._finish(context)
+
     def modal(self, context, event):
-        if event.type == "ESC":
-            self._steps.close()
+        if event.type == "ESC" and event.value == "PRESS" and not self._job.cancelled:
+            self._job.cancel()
+            context.workspace.status_text_set("Soft Shadows: cancelling")
+            return {"RUNNING_MODAL"}
+        if event.type != "TIMER":
+            return {"PASS_THROUGH"}  # the user's scene is not the one baked: work on
+        try:
+            step = self._job.tick()
+        except BakeCancelled:
             self._finish(context)
             self.report({"WARNING"}, "Soft Shadows bake cancelled; finished frames kept")
             return {"CANCELLED"}
-        if event.type != "TIMER":
-            return {"RUNNING_MODAL"}
-
-        def show(fraction, text):
-            context.window_manager.progress_update(fraction)
-            context.workspace.status_text_set(f"Soft Shadows: {100 * fraction:.0f}% {text} "
-                                              "(Esc cancels)")
-
-        try:
-            manifest = drive(self._steps, progress=show, count=1)
-        except Exception as exc:  # the frame is marked failed in bake.json; state restored
+        except (BakeInputError, ChildBakeError) as exc:
             self._finish(context)
             self.report({"ERROR"}, f"Soft Shadows bake failed: {exc}")
             return {"CANCELLED"}
-        if manifest is None:
+        if step is not None:
+            fraction, text = step
+            context.window_manager.progress_update(fraction)
+            context.workspace.status_text_set(
+                f"Soft Shadows: {100 * fraction:.0f}% {text} "
+                + ("(cancelling)" if self._job.cancelled else "(Esc cancels)"))
             return {"RUNNING_MODAL"}
         self._finish(context)
-        self._load_results(context, manifest)
+        manifest = self._job.manifest
         self.report({"INFO"}, tip_("Soft Shadows bake finished: {} frame(s) in {}").format(
-            sum(e["status"] == "done" for e in manifest["frames"]), self._out_dir(context)))
+            sum(e["status"] == "done" for e in manifest["frames"]), self._job.out_dir))
         return {"FINISHED"}
-
-    def _load_results(self, context, manifest):
-        """Load the last frame's composite and densities as images; show the composite in an
-        Image Editor when the screen has one."""
-        done = [e for e in manifest["frames"] if e["status"] == "done"]
-        if not done:
-            return
-        out_dir = Path(self._out_dir(context))
-        entry = done[-1]
-        composite = bpy.data.images.load(str(out_dir / entry["composite"]["exr"]),
-                                         check_existing=True)
-        composite.reload()
-        for light in entry["lights"].values():
-            img = bpy.data.images.load(str(out_dir / light["shadow_density"]),
-                                       check_existing=True)
-            img.colorspace_settings.is_data = True
-            img.reload()
-        screen = context.screen
-        for area in (screen.areas if screen else ()):
-            if area.type == "IMAGE_EDITOR":
-                area.spaces.active.image = composite
-                break
 
 
 classes = (SOFTSHADOW_OT_bake,)

@@ -53,13 +53,14 @@ def _failed(frame: int, exc: BaseException) -> dict:
 
 def bake_steps(scene, out_dir, *, engine=None, model=None, samples=None, resolution=None,
                frames=None, aa=None, resume=False, render_samples=None, force=False,
-               allow_missing=False, normals=None, evaluate_in_steps=False):
+               allow_missing=False, normals=None, evaluate_in_steps=False, source=None):
     """The bake as a generator: yields (fraction in [0, 1], message) after each step and returns
     the bake.json dict. Closing it (``.close()``) cancels: state is restored, finished frames
     stay in bake.json. Arguments as in ``bake_scene``; the input is checked (BakeInputError)
     before the first yield, before anything is changed or written. ``evaluate_in_steps`` (the
     UI bake): the engine runs in a thread and the evaluate step repeats, each one short, until
-    it is done (``background.in_background``)."""
+    it is done (``background.in_background``). ``source``: bake.json's ``source`` (the
+    ``manifest.source_of`` dict; default the open file's), also what ``resume`` compares."""
     check_scene(scene)
     dropped = check_missing(scene, allow_missing)
     options = resolve_options(scene, engine=engine, model=model, samples=samples,
@@ -75,7 +76,7 @@ def bake_steps(scene, out_dir, *, engine=None, model=None, samples=None, resolut
     if resume:
         old = bake_json.read_manifest(out_dir)
         if not force:  # a folder belongs to one source: never mix another file's frames
-            bake_json.check_source(old, bake_json.source_of(scene), out_dir)
+            bake_json.check_source(old, source or bake_json.source_of(scene), out_dir)
         kept = bake_json.kept_frames(old, options, out_dir)
     entries = dict(kept)  # done frames outside this range stay listed too (same settings)
     total = len(todo) * STEPS_PER_FRAME
@@ -86,7 +87,7 @@ def bake_steps(scene, out_dir, *, engine=None, model=None, samples=None, resolut
     def write(entries):
         return bake_json.write_manifest(
             out_dir, bake_json.build_manifest(scene, options, entries.values(), dropped,
-                                              warnings))
+                                              warnings, source=source))
 
     try:
         with scene_state(scene):
@@ -145,7 +146,8 @@ def drive(steps, *, progress=None, cancel=None, count=None):
 
 def bake_scene(scene, out_dir, *, engine=None, model=None, samples=None, resolution=None,
                frames=None, aa=None, progress=None, resume=False, render_samples=None,
-               cancel=None, force=False, allow_missing=False, normals=None) -> dict:
+               cancel=None, force=False, allow_missing=False, normals=None,
+               source=None) -> dict:
     """Bake soft shadows of ``scene`` into the folder ``out_dir``; returns the bake.json dict.
 
     - ``engine``: 'CYCLES' or 'EEVEE' (default ``scene.softshadow.engine``);
@@ -167,7 +169,9 @@ def bake_scene(scene, out_dir, *, engine=None, model=None, samples=None, resolut
     - ``normals``: render the Normal pass and hand the receivers' normals to the engine (its
       densities are then irradiance fractions); default: when the model takes normals
       (``Model.takes_normals``); False: solid-angle fractions, no Normal pass. It is one of
-      bake.json's ``settings``: ``--resume`` keeps only frames baked the same way.
+      bake.json's ``settings``: ``--resume`` keeps only frames baked the same way;
+    - ``source``: bake.json's ``source`` (``manifest.source_of``'s dict), default the open
+      file's: the UI bake's child process bakes a copy and names the user's file here.
 
     Raises BakeInputError (nothing changed, nothing written) for bad input, BakeCancelled when
     cancelled (``cancel`` or Ctrl-C); any other error in a frame marks it failed in bake.json
@@ -176,7 +180,7 @@ def bake_scene(scene, out_dir, *, engine=None, model=None, samples=None, resolut
     steps = bake_steps(scene, out_dir, engine=engine, model=model, samples=samples,
                        resolution=resolution, frames=frames, aa=aa, resume=resume,
                        render_samples=render_samples, force=force,
-                       allow_missing=allow_missing, normals=normals)
+                       allow_missing=allow_missing, normals=normals, source=source)
     try:
         return drive(steps, progress=progress, cancel=cancel)
     except KeyboardInterrupt:  # Ctrl-C in a batch bake: state restored, finished frames kept

@@ -1,13 +1,16 @@
-"""Issue 16 item 4 on real bpy: the UI bake's steps. The evaluation of a 1000-primitive scene
-runs in a thread and is polled in short steps (every step's duration recorded through the
-step generator and printed); Esc (closing the generator) during the evaluation cancels at
-once with the scene restored. The render and the composite are still one step each (printed,
-not asserted: see docs/primitives.md)."""
+"""Issue 16 item 4 on real bpy: the UI bake's ticks. The UI bake runs in a child process
+(``bake/child_bake.py``); the modal operator calls ``ChildBake.tick()`` once per timer tick, and
+these tests do the same (with the operator's 0.05 s timer between ticks), timing every tick.
+On the 1000-primitive scene no tick is over the issue's 0.2 s (each one saves the copy, starts
+the process, polls it or loads the results); Esc (``cancel()``) mid-bake stops the child, keeps
+its finished frames, and neither the scene nor the output folder keeps anything of the copy."""
 
 import importlib.util
+import os
 import time
 from pathlib import Path
 
+import bpy
 import numpy as np
 import pytest
 
@@ -16,7 +19,9 @@ _spec = importlib.util.spec_from_file_location(
 sb = importlib.util.module_from_spec(_spec)
 _spec.loader.exec_module(sb)
 
-STEP_LIMIT_S = 0.2  # the issue's own rule for a step of the UI bake
+TICK_LIMIT_S = 0.2  # the issue's own rule for a step of the UI bake
+TIMER_S = 0.05      # the modal operator's timer
+BAKE_LIMIT_S = 600  # a stuck child fails the test instead of hanging it
 
 
 @pytest.fixture
@@ -24,10 +29,14 @@ def bake(addon):
     return addon.operators.bake
 
 
-def _thousand_primitives():
-    scene = sb.base_scene(96, 72)
+@pytest.fixture
+def child_bake(addon):
+    return addon.operators.bake.child_bake
+
+
+def thousand_primitives(width=96, height=72):
+    scene = sb.base_scene(width, height)
     sb.add_point_light(scene, "Lamp", (0.3, 0.2, 5.0), radius=0.6)
-    scene.softshadow.render_samples = 1
     xs = np.linspace(-3.0, 3.0, 40)
     ys = np.linspace(-2.5, 2.5, 25)
     for i, x in enumerate(xs):
@@ -38,49 +47,82 @@ def _thousand_primitives():
     return scene
 
 
-def _timed_steps(steps):
-    """[(seconds, text)] of every step of the generator, to its end; and its return value."""
-    out = []
-    while True:
+def timed_ticks(job, stop_when=None):
+    """Tick ``job`` as the modal operator does, to its end: [(seconds, phase, progress)].
+    ``stop_when(progress)`` true: ``job.cancel()`` (Esc) there, once. Exceptions of the bake
+    propagate with the ticks so far as ``exc.ticks``."""
+    ticks, start = [], time.monotonic()
+    while time.monotonic() - start < BAKE_LIMIT_S:
+        phase = job.phase
         t0 = time.perf_counter()
         try:
-            _fraction, text = next(steps)
-        except StopIteration as stop:
-            return out, stop.value
-        out.append((time.perf_counter() - t0, text))
+            step = job.tick()
+        except Exception as exc:
+            ticks.append((time.perf_counter() - t0, phase, None))
+            exc.ticks = ticks
+            raise
+        ticks.append((time.perf_counter() - t0, phase, step))
+        if step is None:
+            return ticks
+        if stop_when is not None and not job.cancelled and stop_when(step):
+            job.cancel()
+        time.sleep(TIMER_S)
+    job.close()
+    raise AssertionError(f"the UI bake did not end in {BAKE_LIMIT_S} s")
 
 
-def test_the_ui_bake_polls_the_evaluation_in_short_steps(bake, scene, tmp_path):
-    scene = _thousand_primitives()
-    steps = bake.bake_steps(scene, tmp_path / "ui", frames=(1, 1), evaluate_in_steps=True)
-    timed, manifest = _timed_steps(steps)
-    for seconds, text in timed:
-        print(f"step {seconds * 1000:8.1f} ms  {text}")
-    (entry,) = manifest["frames"]
-    assert entry["status"] == "done" and entry["stats"]["primitives"] == 1000
-    evaluate = [s for s, t in timed if t.endswith(": evaluate")]
-    # the first evaluate step holds the render; the others poll the engine's thread
-    polls = evaluate[1:]
-    assert len(polls) >= 2, "the evaluation was not spread over several steps"
-    print(f"evaluation: {len(polls)} polls, longest {max(polls) * 1000:.1f} ms, engine "
-          f"{entry['timings_s']['bake']:.2f} s in all; render step {evaluate[0]:.2f} s")
-    assert max(polls) < STEP_LIMIT_S
+def print_ticks(ticks) -> None:
+    seconds = [s for s, _phase, _step in ticks]
+    for phase in dict.fromkeys(p for _s, p, _step in ticks):
+        mine = [s for s, p, _step in ticks if p == phase]
+        print(f"{phase:6s}: {len(mine):4d} tick(s), longest {max(mine) * 1000:7.1f} ms")
+    print(f"all: {len(ticks)} ticks, longest {max(seconds) * 1000:.1f} ms")
 
 
-def test_esc_during_the_evaluation_cancels_at_once(bake, scene, tmp_path):
-    scene = _thousand_primitives()
+def test_every_tick_of_a_ui_bake_of_1000_primitives_is_short(bake, child_bake, scene,
+                                                             tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)  # an unsaved file: '//' is the working folder
+    scene = thousand_primitives()
+    bpy.context.view_layer.update()  # as in the UI, where every redraw evaluates the edits
     before = bake.state_signature(scene)
-    steps = bake.bake_steps(scene, tmp_path / "esc", frames=(1, 1), evaluate_in_steps=True)
-    seen = 0
-    for _fraction, text in steps:
-        if text.endswith(": evaluate"):
-            seen += 1
-            if seen == 2:  # polling the engine's thread
-                break
-    assert seen == 2
-    t0 = time.perf_counter()
-    steps.close()  # what Esc does in the modal operator
-    print(f"cancel took {(time.perf_counter() - t0) * 1000:.1f} ms")
+    names = sorted(o.name for o in bpy.data.objects)
+    job = child_bake.ChildBake(scene, "//softshadow/", frames=(1, 1), render_samples=1)
+    assert job.out_dir == (tmp_path / "softshadow").resolve()
+    ticks = timed_ticks(job)
+    print_ticks(ticks)
+    (entry,) = job.manifest["frames"]
+    assert entry["status"] == "done" and entry["stats"]["primitives"] == 1000
+    assert [p for _s, p, _step in ticks][:2] == ["copy", "start"]
+    assert sum(p == "run" for _s, p, _step in ticks) >= 10, "the bake was not polled"
+    assert max(s for s, _p, _step in ticks) < TICK_LIMIT_S
+    assert job.manifest["source"]["blend_path"] is None  # the user's file: unsaved
     assert bake.state_signature(scene) == before
-    manifest = bake.read_manifest(tmp_path / "esc")
-    assert not [f for f in manifest["frames"] if f["status"] == "done"]
+    assert sorted(o.name for o in bpy.data.objects) == names
+    assert not list(job.out_dir.glob(".softshadow-*")), "work folders left in the output"
+    assert bpy.data.images.get(entry["composite"]["exr"]) is not None  # the result loaded
+
+
+def test_esc_mid_bake_stops_the_child_and_keeps_its_finished_frames(bake, child_bake, scene,
+                                                                   tmp_path):
+    scene = sb.one_light_scene()
+    path = tmp_path / "shot.blend"
+    bpy.ops.wm.save_as_mainfile(filepath=str(path))
+    saved = path.stat().st_mtime_ns
+    before = bake.state_signature(scene)
+    job = child_bake.ChildBake(scene, tmp_path / "out", frames=(1, 3), render_samples=1)
+    # 'frame 2: render' comes once frame 1 is done and listed in bake.json
+    with pytest.raises(bake.BakeCancelled) as caught:
+        timed_ticks(job, stop_when=lambda step: step[1].startswith("frame 2:"))
+    ticks = caught.value.ticks
+    print_ticks(ticks)
+    assert job.child.returncode == child_bake.CANCELLED  # SIGINT: it stopped by itself
+    manifest = bake.read_manifest(tmp_path / "out")
+    assert [f["frame"] for f in bake.done_entries(manifest)] == [1]
+    assert manifest["source"]["blend_path"] == str(path.resolve())
+    assert manifest["blend_file"] == "shot.blend"
+    assert (tmp_path / "out" / "composite_0001.png").is_file()
+    assert not (tmp_path / "out" / "composite_0002.png").exists()
+    assert not job.work.exists() and not list((tmp_path / "out").glob(".softshadow-*"))
+    with pytest.raises(ProcessLookupError):
+        os.kill(job.child.pid, 0)
+    assert bake.state_signature(scene) == before and path.stat().st_mtime_ns == saved
