@@ -393,10 +393,9 @@ ROWS = (
       B + "test_render_sees.py::test_a_render_disabled_collection_is_not_exported",
       B + "test_render_sees.py::test_an_override_keeps_its_settings_after_save_and_reload"]),
     ("Artists", "The UI bake of 1000 primitives",
-     "the evaluation runs in a thread polled in steps under 0.2 s, Esc cancels at once; the "
-     "render and the composite are still one step each",
-     [B + "test_ui_bake_steps.py::test_the_ui_bake_polls_the_evaluation_in_short_steps",
-      B + "test_ui_bake_steps.py::test_esc_during_the_evaluation_cancels_at_once"]),
+     "baked in a child process: every timer tick (saving the copy, starting the child, polling "
+     "it, loading the results) under 0.2 s, measured; the scene untouched",
+     [B + "test_ui_bake_steps.py::test_every_tick_of_a_ui_bake_of_1000_primitives_is_short"]),
     ("Normals", "Receiver normals of zero length, NaN or infinite",
      "that receiver falls back to the solid-angle fraction (the same values as without "
      "normals), on every model that takes normals, for spheres, segments, triangles under "
@@ -431,6 +430,27 @@ ROWS = (
      "reads as pi",
      [E + "test_scene_v2.py::test_bad_tangent_or_spread_names_the_light_and_field",
       E + "test_scene_v2.py::test_spread_of_180_degrees_in_float32_is_pi"]),
+    ("UI bake", "Esc in the middle of a UI bake",
+     "the child gets SIGINT and exits 130 keeping its finished frames; the copy and work "
+     "folders removed; the scene and its file untouched",
+     [B + "test_ui_bake_steps.py::test_esc_mid_bake_stops_the_child_and_keeps_its_finished_"
+          "frames"]),
+    ("UI bake", "The UI bake's child fails (bad input it finds, exit 2)",
+     "one ERROR line, the child's own error line naming the user's file, never the copy",
+     [B + "test_ui_bake_child.py::test_a_failing_child_is_one_error_line_naming_the_users_"
+          "file"]),
+    ("UI bake", "Resume from the user's file after a UI bake",
+     "bake.json names the user's file, not the copy: --resume keeps every frame",
+     [B + "test_ui_bake_child.py::test_resume_from_the_users_file_keeps_the_frames_of_a_ui_"
+          "bake"]),
+    ("UI bake", "Unsaved edits and relative paths in a UI bake",
+     "the copy holds the edits; its relative paths are remapped (a world image is found)",
+     [B + "test_ui_bake_child.py::test_the_ui_bake_bakes_unsaved_edits_and_finds_relative_"
+          "paths"]),
+    ("UI bake", "Esc before the child starts; the operator closed while it runs",
+     "nothing left: no child, no work folder",
+     [B + "test_ui_bake_child.py::test_esc_before_the_child_starts_and_close_while_it_runs_"
+          "leave_nothing"]),
 )
 
 

@@ -32,6 +32,14 @@ def child_bake(addon):
     return addon.operators.bake.child_bake
 
 
+@pytest.fixture
+def happened(request, record_testsuite_property):
+    """happened(text): what this case did, for docs/reliability.md (as in test_reliability)."""
+    def record(text):
+        record_testsuite_property(f"happened {request.node.nodeid}", text)
+    return record
+
+
 def run_ticks(job):
     """Tick ``job`` to its end as the modal operator does (its errors propagate)."""
     start = time.monotonic()
@@ -50,7 +58,8 @@ def saved_scene(path: Path, width=32, height=24):
     return scene
 
 
-def test_a_failing_child_is_one_error_line_naming_the_users_file(child_bake, scene, tmp_path):
+def test_a_failing_child_is_one_error_line_naming_the_users_file(child_bake, scene, tmp_path,
+                                                                 happened):
     scene = saved_scene(tmp_path / "shot.blend")
     empty = bpy.data.objects.new("NotACamera", None)
     scene.collection.objects.link(empty)
@@ -59,7 +68,7 @@ def test_a_failing_child_is_one_error_line_naming_the_users_file(child_bake, sce
     with pytest.raises(child_bake.ChildBakeError) as caught:
         run_ticks(job)
     message = str(caught.value)
-    print(message)
+    happened(f"exit {job.child.returncode}: {message.replace(str(tmp_path) + '/', '')}")
     assert job.child.returncode == 2
     assert "error:" in message and "'NotACamera'" in message and "not a camera" in message
     assert str((tmp_path / "shot.blend").resolve()) in message

@@ -34,6 +34,14 @@ def child_bake(addon):
     return addon.operators.bake.child_bake
 
 
+@pytest.fixture
+def happened(request, record_testsuite_property):
+    """happened(text): what this case did, for docs/reliability.md (as in test_reliability)."""
+    def record(text):
+        record_testsuite_property(f"happened {request.node.nodeid}", text)
+    return record
+
+
 def thousand_primitives(width=96, height=72):
     scene = sb.base_scene(width, height)
     sb.add_point_light(scene, "Lamp", (0.3, 0.2, 5.0), radius=0.6)
@@ -71,16 +79,19 @@ def timed_ticks(job, stop_when=None):
     raise AssertionError(f"the UI bake did not end in {BAKE_LIMIT_S} s")
 
 
-def print_ticks(ticks) -> None:
+def print_ticks(ticks) -> str:
+    """Print the longest tick of each phase; returns the one-line summary."""
     seconds = [s for s, _phase, _step in ticks]
     for phase in dict.fromkeys(p for _s, p, _step in ticks):
         mine = [s for s, p, _step in ticks if p == phase]
         print(f"{phase:6s}: {len(mine):4d} tick(s), longest {max(mine) * 1000:7.1f} ms")
-    print(f"all: {len(ticks)} ticks, longest {max(seconds) * 1000:.1f} ms")
+    line = f"{len(ticks)} ticks, longest {max(seconds) * 1000:.1f} ms"
+    print(line)
+    return line
 
 
 def test_every_tick_of_a_ui_bake_of_1000_primitives_is_short(bake, child_bake, scene,
-                                                             tmp_path, monkeypatch):
+                                                             tmp_path, monkeypatch, happened):
     monkeypatch.chdir(tmp_path)  # an unsaved file: '//' is the working folder
     scene = thousand_primitives()
     bpy.context.view_layer.update()  # as in the UI, where every redraw evaluates the edits
@@ -89,7 +100,7 @@ def test_every_tick_of_a_ui_bake_of_1000_primitives_is_short(bake, child_bake, s
     job = child_bake.ChildBake(scene, "//softshadow/", frames=(1, 1), render_samples=1)
     assert job.out_dir == (tmp_path / "softshadow").resolve()
     ticks = timed_ticks(job)
-    print_ticks(ticks)
+    happened(f"96x72, 1 frame: {print_ticks(ticks)}")
     (entry,) = job.manifest["frames"]
     assert entry["status"] == "done" and entry["stats"]["primitives"] == 1000
     assert [p for _s, p, _step in ticks][:2] == ["copy", "start"]
@@ -103,7 +114,7 @@ def test_every_tick_of_a_ui_bake_of_1000_primitives_is_short(bake, child_bake, s
 
 
 def test_esc_mid_bake_stops_the_child_and_keeps_its_finished_frames(bake, child_bake, scene,
-                                                                   tmp_path):
+                                                                   tmp_path, happened):
     scene = sb.one_light_scene()
     path = tmp_path / "shot.blend"
     bpy.ops.wm.save_as_mainfile(filepath=str(path))
@@ -114,7 +125,8 @@ def test_esc_mid_bake_stops_the_child_and_keeps_its_finished_frames(bake, child_
     with pytest.raises(bake.BakeCancelled) as caught:
         timed_ticks(job, stop_when=lambda step: step[1].startswith("frame 2:"))
     ticks = caught.value.ticks
-    print_ticks(ticks)
+    happened(f"Esc in frame 2 of 1-3: child exit {job.child.returncode}, frame 1 kept; "
+             f"{print_ticks(ticks)}")
     assert job.child.returncode == child_bake.CANCELLED  # SIGINT: it stopped by itself
     manifest = bake.read_manifest(tmp_path / "out")
     assert [f["frame"] for f in bake.done_entries(manifest)] == [1]
