@@ -26,9 +26,11 @@ the bake changes is restored afterwards (``state.scene_state``), after success, 
 Modules, one job each: ``options`` (option checks and limits), ``state`` (the settings the bake
 changes: snapshot, restore, signature), ``workdir`` (output and work folders, stale work),
 ``manifest`` (bake.json), ``passes`` (renders per engine, positions), ``frame`` (one frame),
-``pipeline`` (the frame range, its driver), ``operator`` (the UI operator).
+``pipeline`` (the frame range, its driver), ``operator`` (the UI operator), ``child_bake``,
+``child`` and ``child_boot`` (the UI bake in a child process).
 """
 
+from . import child_bake
 from .frame import BakeJob, bake_frame
 from .manifest import (
     MANIFEST_FORMAT,
@@ -83,3 +85,8 @@ __all__ = [
     "unique_names",
     "work_root", "write_manifest",
 ]
+
+
+def unregister():
+    """The add-on goes: a running UI bake's child is killed, its copy removed."""
+    child_bake.close_all()

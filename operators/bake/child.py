@@ -1,9 +1,10 @@
 """The UI bake's child process: a background bake started, read and stopped without waiting.
 
 ``command(args)`` is the one place where real Blender and the bpy module differ: real Blender
-runs ``child_boot.py`` as ``bpy.app.binary_path -b --factory-startup --python child_boot.py --
-ADDON_DIR ARGS``; the bpy module (``bpy.app.binary_path`` is empty there) as ``sys.executable
--P child_boot.py ADDON_DIR ARGS``. ``ARGS`` are operators/cli.py's (``bake FILE -o DIR ...``).
+runs ``child_boot.py`` as ``bpy.app.binary_path -b --python child_boot.py -- ADDON_DIR ARGS``
+(with the user's preferences, as a render manager runs it: render devices, the installed
+add-on); the bpy module (``bpy.app.binary_path`` is empty there) as ``sys.executable -P
+child_boot.py ADDON_DIR ARGS``. ``ARGS`` are operators/cli.py's (``bake FILE -o DIR ...``).
 
 ``Child(argv)`` starts it (its stdin a pipe only this process writes to: the child dies with
 it) and reads its stdout and stderr in two daemon threads, so no call here ever blocks:
@@ -44,8 +45,8 @@ def command(args) -> list[str]:
     """The child's command line for cli.py's ``args`` (the one real Blender / bpy module
     difference, above)."""
     if bpy.app.binary_path:  # real Blender: its own binary in background mode
-        return [bpy.app.binary_path, "--background", "--factory-startup", "--python-exit-code",
-                "1", "--python", str(BOOT), "--", str(ADDON_DIR), *map(str, args)]
+        return [bpy.app.binary_path, "--background", "--python-exit-code", "1",
+                "--python", str(BOOT), "--", str(ADDON_DIR), *map(str, args)]
     return [sys.executable, "-P", str(BOOT), str(ADDON_DIR), *map(str, args)]
 
 

@@ -21,6 +21,8 @@ and returns at once; the ticks go on until it is gone, then raise BakeCancelled 
 frames are kept in DIR and bake.json). A child that fails (exit 1 or 2, or dies) raises
 ChildBakeError with its one error line (the copy's path replaced by the user's file). ``close()``
 kills the child and removes the work folder (the operator gone: a file loaded, Blender closing).
+One UI bake runs at a time (``running()``: the bake button is greyed out meanwhile);
+``close_all()`` closes them (the add-on unregistered).
 """
 
 from __future__ import annotations
@@ -43,6 +45,20 @@ from .workdir import check_output_dir
 WORK_PREFIX = ".softshadow-ui-"
 _WORK = re.compile(re.escape(WORK_PREFIX) + r"(\d+)")
 CANCELLED = 130  # cli.py's exit code of an interrupted bake
+
+
+_RUNNING: set = set()  # the ChildBake jobs between their first tick and their end
+
+
+def running() -> bool:
+    """Is a UI bake of this Blender running (ticked, not yet ended)?"""
+    return bool(_RUNNING)
+
+
+def close_all() -> None:
+    """Close every running UI bake (its child killed, its work folder removed)."""
+    for job in list(_RUNNING):
+        job.close()
 
 
 class ChildBakeError(Exception):
@@ -116,7 +132,15 @@ class ChildBake:
         if self.cancelled and self.child is None and self.phase != "done":
             self.close()
             raise BakeCancelled("cancelled before the bake started")
-        return self._PHASES[self.phase](self)
+        _RUNNING.add(self)
+        try:
+            step = self._PHASES[self.phase](self)
+        except BaseException:
+            _RUNNING.discard(self)
+            raise
+        if step is None:
+            _RUNNING.discard(self)
+        return step
 
     def _save_copy(self):
         sweep_ui_work(self.out_dir)
@@ -178,6 +202,7 @@ class ChildBake:
 
     def close(self) -> None:
         """Kill the child if it still runs and remove the work folder (idempotent)."""
+        _RUNNING.discard(self)
         if self.child is not None and self.child.returncode is None:
             self.child.kill()
         with contextlib.suppress(OSError):

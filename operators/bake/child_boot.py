@@ -1,11 +1,13 @@
 """The program the UI bake's child process runs (``child.py`` starts it; never imported).
 
     python -P child_boot.py ADDON_DIR bake FILE.blend -o DIR ...            (the bpy module)
-    blender -b --factory-startup --python child_boot.py -- ADDON_DIR bake ...  (real Blender)
+    blender -b --python child_boot.py -- ADDON_DIR bake ...                 (real Blender)
 
-Loads the add-on from ``ADDON_DIR`` (the extension's root folder, the one holding its
-``__init__.py``) under the package name ``softshadow_child``, registers it, hands the rest of
-the line to ``operators.cli.main`` and exits with its code (cli.py: 0 done, 1 failure, 2 bad
+Takes the add-on at ``ADDON_DIR`` (the extension's root folder, the one holding its
+``__init__.py``): the copy Blender already enabled from there at start-up (real Blender with the
+user's preferences, where the add-on is installed), else that folder loaded under the package
+name ``softshadow_child`` and registered (the bpy module). Hands the rest of the line to
+``operators.cli.main`` and exits with its code (cli.py: 0 done, 1 failure, 2 bad
 input, 130 interrupted). SIGINT is Python's KeyboardInterrupt here (the bake then stops after
 the current step, keeps its finished frames and exits 130), whatever Blender set up.
 
@@ -39,8 +41,26 @@ def _die_with_parent() -> None:
     threading.Thread(target=wait, name="softshadow-child-parent", daemon=True).start()
 
 
+def _enabled(addon_dir: str):
+    """The name of the package Blender enabled from ``addon_dir`` at start-up, or None."""
+    import bpy
+
+    if not hasattr(bpy.types.Scene, "softshadow"):  # registered: its settings exist
+        return None
+    want = os.path.realpath(os.path.join(addon_dir, "__init__.py"))
+    for name, module in list(sys.modules.items()):
+        path = getattr(module, "__file__", None)
+        if path and os.path.realpath(path) == want:
+            return name
+    return None
+
+
 def _load(addon_dir: str):
-    """The add-on at ``addon_dir`` imported as PACKAGE and registered; returns its cli module."""
+    """The add-on at ``addon_dir``, enabled (``_enabled``) or imported as PACKAGE and
+    registered; returns its cli module."""
+    name = _enabled(addon_dir)
+    if name is not None:
+        return importlib.import_module(f"{name}.operators.cli")
     spec = importlib.util.spec_from_file_location(
         PACKAGE, os.path.join(addon_dir, "__init__.py"), submodule_search_locations=[addon_dir])
     module = importlib.util.module_from_spec(spec)

@@ -19,7 +19,6 @@ import numpy as np
 
 from .. import compositor, export, files, render
 from . import passes
-from .background import in_background
 from .options import BakeInputError, engine_model, unique_names
 
 
@@ -32,7 +31,6 @@ class BakeJob:
     out_dir: Path          # the checked output folder
     work_root: Path        # this process's work folder in out_dir
     view_layer: object
-    evaluate_in_steps: bool = False  # the UI bake: the evaluation polled in short steps
     _names: dict = field(default_factory=dict, compare=False)
 
     def light_files(self, names) -> list[str]:
@@ -72,21 +70,14 @@ def _evaluate(desc, points, normals, model, samples):
     return np.asarray(result.densities), dict(result.stats)
 
 
-def _densities(job, desc, pos, normals, mask, n_lights, k, step):
-    """Generator returning per light the density image (H, W) float32 in [0, 1] (k x k
-    box-filtered), and the engine's report; with ``job.evaluate_in_steps`` it yields ``step``
-    while the engine runs in a thread (``background.in_background``), else nothing.
-    ``normals``: (H, W, 3) at the positions' pixels, or None."""
+def _densities(job, desc, pos, normals, mask, n_lights, k):
+    """Per light the density image (H, W) float32 in [0, 1] (k x k box-filtered), and the
+    engine's report. ``normals``: (H, W, 3) at the positions' pixels, or None."""
     options = job.options
     points = pos[mask]
     point_normals = None if normals is None else normals[mask]
-
-    def run():
-        return _evaluate(desc, points, point_normals, options["model"], options["samples"])
-    if job.evaluate_in_steps:
-        dens_pts, report = yield from in_background(run, step)
-    else:
-        dens_pts, report = run()
+    dens_pts, report = _evaluate(desc, points, point_normals, options["model"],
+                                 options["samples"])
     densities = []
     for i in range(n_lights):
         full = np.zeros(mask.shape, dtype=np.float64)
@@ -144,8 +135,7 @@ def bake_frame(job: BakeJob, frame: int, tick):
     t0 = time.perf_counter()
     pos, mask, non_finite = passes.positions(scene, options, pos_files)
     normals = passes.normals(scene, options, pos_files, mask)
-    densities, report = yield from _densities(job, desc, pos, normals, mask, len(lights), k,
-                                              tick("evaluate"))
+    densities, report = _densities(job, desc, pos, normals, mask, len(lights), k)
     arrays = {"position": np.concatenate([pos, mask[..., None].astype(np.float64)], axis=-1)}
     if normals is not None:
         valid = np.any(normals != 0.0, axis=-1)

@@ -15,8 +15,8 @@ bake goes on without them and bake.json lists them under ``dropped``.
 From the UI the bake takes the scene's frame range (``Scene.softshadow.use_scene_frames``; off:
 its Frame Start to Frame End) and the scene's own render samples (``use_scene_samples``; off:
 Render Samples); ``ui_bake_options`` gives both. The button is greyed out, saying why, while
-``export.bake_blockers`` finds no camera, no casting light or no primitive. The finish report
-names the output folder.
+``export.bake_blockers`` finds no camera, no casting light or no primitive, and while a UI bake
+runs (``child_bake.running``). The finish report names the output folder.
 """
 
 from __future__ import annotations
@@ -27,7 +27,7 @@ import bpy
 from bpy.app.translations import pgettext_tip as tip_
 
 from .. import compat, export
-from .child_bake import ChildBake, ChildBakeError, load_results
+from .child_bake import ChildBake, ChildBakeError, load_results, running
 from .options import BakeInputError
 from .pipeline import BakeCancelled, bake_scene
 
@@ -60,7 +60,8 @@ class SOFTSHADOW_OT_bake(bpy.types.Operator):
 
     @classmethod
     def poll(cls, context):
-        why = export.bake_blockers(context.scene)
+        why = ("A Soft Shadows bake is running (Esc cancels it)" if running()
+               else export.bake_blockers(context.scene))
         return True if why is None else compat.poll_refused(cls, tip_(why))
 
     def _out_dir(self, context):

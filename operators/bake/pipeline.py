@@ -53,14 +53,13 @@ def _failed(frame: int, exc: BaseException) -> dict:
 
 def bake_steps(scene, out_dir, *, engine=None, model=None, samples=None, resolution=None,
                frames=None, aa=None, resume=False, render_samples=None, force=False,
-               allow_missing=False, normals=None, evaluate_in_steps=False, source=None):
+               allow_missing=False, normals=None, source=None):
     """The bake as a generator: yields (fraction in [0, 1], message) after each step and returns
     the bake.json dict. Closing it (``.close()``) cancels: state is restored, finished frames
     stay in bake.json. Arguments as in ``bake_scene``; the input is checked (BakeInputError)
-    before the first yield, before anything is changed or written. ``evaluate_in_steps`` (the
-    UI bake): the engine runs in a thread and the evaluate step repeats, each one short, until
-    it is done (``background.in_background``). ``source``: bake.json's ``source`` (the
-    ``manifest.source_of`` dict; default the open file's), also what ``resume`` compares."""
+    before the first yield, before anything is changed or written. ``source``: bake.json's
+    ``source`` (the ``manifest.source_of`` dict; default the open file's), also what ``resume``
+    compares."""
     check_scene(scene)
     dropped = check_missing(scene, allow_missing)
     options = resolve_options(scene, engine=engine, model=model, samples=samples,
@@ -91,8 +90,7 @@ def bake_steps(scene, out_dir, *, engine=None, model=None, samples=None, resolut
 
     try:
         with scene_state(scene):
-            job = BakeJob(scene, options, out_dir, work_root(out_dir), view_layer_of(scene),
-                          evaluate_in_steps)
+            job = BakeJob(scene, options, out_dir, work_root(out_dir), view_layer_of(scene))
             for n, frame in enumerate(todo):
                 base = n * STEPS_PER_FRAME
                 if frame in entries:

@@ -3,7 +3,8 @@
 memory (unsaved edits included, relative paths still found from the copy), names the user's
 file in bake.json so that ``--resume`` from that file keeps its frames, turns a failure of the
 child into one error line naming the user's file (never the copy), and leaves nothing behind
-when cancelled before it starts or closed while it runs."""
+when cancelled before it starts or closed while it runs; while one runs the bake button is
+greyed out."""
 
 import importlib.util
 import os
@@ -124,10 +125,13 @@ def test_esc_before_the_child_starts_and_close_while_it_runs_leave_nothing(
         early.tick()
     assert early.child is None and not early.work.exists()
     job = child_bake.ChildBake(scene, tmp_path / "out", frames=(1, 1), render_samples=1)
+    assert bpy.ops.softshadow.bake.poll()
     while job.phase != "run":
         job.tick()
+    assert child_bake.running() and not bpy.ops.softshadow.bake.poll()  # one at a time
     job.close()  # the operator gone (a file loaded, Blender closing): killed at once
     assert job.child.returncode is not None and not job.work.exists()
+    assert not child_bake.running() and bpy.ops.softshadow.bake.poll()
     with pytest.raises(ProcessLookupError):
         os.kill(job.child.pid, 0)
 
