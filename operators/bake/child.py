@@ -39,6 +39,7 @@ STOP_SIGNALS = ((signal.SIGINT if os.name == "posix" else signal.SIGTERM), signa
 READ_GRACE_S = 2.0  # seconds poll() waits, over ticks, for the child's last lines after it exits
 ERROR_MARK = re.compile(r"\berror: ")
 STDERR_LINES = 200  # the child's last stderr lines kept for its error report
+STDOUT_LINES = 1000  # and stdout lines (a render prints many)
 
 
 def command(args) -> list[str]:
@@ -51,12 +52,12 @@ def command(args) -> list[str]:
 
 
 class Child:
-    """One child process (see the module docstring). ``lines``: its stdout lines, all kept."""
+    """One child process (see the module docstring). ``lines``: its last stdout lines."""
 
     def __init__(self, argv, *, env=None):
         self.argv = list(argv)
         self.progress = (0.0, "starting the bake process")
-        self.lines: list[str] = []
+        self.lines: collections.deque = collections.deque(maxlen=STDOUT_LINES)
         self.stderr: collections.deque = collections.deque(maxlen=STDERR_LINES)
         self._stops: list[float] = []  # when each of STOP_SIGNALS was sent
         self._exited = None  # when poll() first saw it gone

@@ -66,6 +66,9 @@ class ChildBakeError(Exception):
 
 
 def _gone(pid: int) -> bool:
+    """Has process ``pid`` ended? (POSIX only; elsewhere: never said, nothing is swept.)"""
+    if os.name != "posix":  # os.kill(pid, 0) sends CTRL_C_EVENT on Windows
+        return False
     try:
         os.kill(pid, 0)
     except ProcessLookupError:
