@@ -9,7 +9,8 @@ user's preferences, where the add-on is installed), else that folder loaded unde
 name ``softshadow_child`` and registered (the bpy module). Hands the rest of the line to
 ``operators.cli.main`` and exits with its code (cli.py: 0 done, 1 failure, 2 bad
 input, 130 interrupted). SIGINT is Python's KeyboardInterrupt here (the bake then stops after
-the current step, keeps its finished frames and exits 130), whatever Blender set up.
+the current step, keeps its finished frames and exits 130), set once bpy has loaded (bpy 4.5
+sets a handler of its own as it loads); one that comes while it loads is acted on then.
 
 The child dies with its parent: the parent holds the one write end of this process's stdin
 pipe, and at its end of file (the parent gone, SIGKILL and crashes included) this process
@@ -74,11 +75,15 @@ def main() -> None:
     here = os.path.dirname(os.path.abspath(__file__))
     sys.path[:] = [p for p in sys.path if os.path.abspath(p or ".") != here]
     argv = sys.argv[sys.argv.index("--") + 1:] if "--" in sys.argv else sys.argv[1:]
-    signal.signal(signal.SIGINT, signal.default_int_handler)
+    held = []  # a SIGINT while bpy and the add-on load is acted on once they have
+    signal.signal(signal.SIGINT, lambda signum, frame: held.append(signum))
     _die_with_parent()
     code = 1
     try:
         cli = _load(argv[0])
+        signal.signal(signal.SIGINT, signal.default_int_handler)  # after bpy: it sets its own
+        if held:
+            raise KeyboardInterrupt
         code = int(cli.main(argv[1:]) or 0)
     except KeyboardInterrupt:
         print("softshadow: interrupted", file=sys.stderr, flush=True)
