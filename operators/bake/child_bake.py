@@ -8,10 +8,10 @@ text), or None once the bake is done (``manifest``: bake.json, its images loaded
 1. ``copy``: the current file with its unsaved edits saved as a copy (``wm.save_as_mainfile(
    copy=True)``, relative paths remapped, uncompressed) into the output folder's own work
    folder ``DIR/.softshadow-ui-<pid>/`` (the user's file name, or ``untitled.blend``);
-2. ``start``: a background bake of that copy (``child.Child``: ``bake COPY -o DIR --scene ...
-   --frames A-B --render-samples N --engine --model --aa --samples --allow-missing --source
-   JSON``); ``--source`` makes bake.json name the user's file (``manifest.source_of``), not the
-   copy, so that ``--resume`` from that file keeps the frames;
+2. ``start``: a background bake of that copy (``child.Child``: ``bake COPY --output=DIR
+   --scene= --frames=A-B --render-samples= --engine= --model= --aa= --samples= --allow-missing
+   --source=JSON``); ``--source`` makes bake.json name the user's file
+   (``manifest.source_of``), not the copy, so that ``--resume`` from that file keeps the frames;
 3. ``run``: the child's last progress line, read by its reader thread (a tick only polls);
 4. ``load``: bake.json read, the last done frame's composite and densities loaded as images
    (``load_results``), the work folder removed.
@@ -117,11 +117,11 @@ class ChildBake:
         self.work = self.out_dir / f"{WORK_PREFIX}{os.getpid()}"
         self.copy = self.work / (Path(bpy.data.filepath).name or "untitled.blend")
         first, last = frames
-        self.args = ["bake", str(self.copy), "-o", str(self.out_dir), "--scene", scene.name,
-                     f"--frames={first}-{last}", "--render-samples", str(render_samples),
-                     "--engine", sc.engine.lower(), "--model", sc.model, "--aa", str(sc.aa),
-                     "--samples", str(sc.samples), "--allow-missing",
-                     "--source", json.dumps(self.source)]
+        self.args = ["bake", str(self.copy), f"--output={self.out_dir}",  # '=': a value never
+                     f"--scene={scene.name}", f"--frames={first}-{last}",  # reads as an option
+                     f"--render-samples={render_samples}", f"--engine={sc.engine.lower()}",
+                     f"--model={sc.model}", f"--aa={sc.aa}", f"--samples={sc.samples}",
+                     "--allow-missing", f"--source={json.dumps(self.source)}"]
         self.screen, self.env = screen, env
         self.child: child.Child | None = None
         self.manifest: dict | None = None

@@ -132,9 +132,14 @@ class SOFTSHADOW_OT_bake(bpy.types.Operator):
             self._finish(context)
             self.report({"WARNING"}, "Soft Shadows bake cancelled; finished frames kept")
             return {"CANCELLED"}
-        except (BakeInputError, ChildBakeError) as exc:
+        except (BakeInputError, ChildBakeError) as exc:  # the child's own one line
             self._finish(context)
             self.report({"ERROR"}, f"Soft Shadows bake failed: {exc}")
+            return {"CANCELLED"}
+        except Exception as exc:  # this side failed (a folder, a file): never leave a child
+            self._job.close()
+            self._finish(context)
+            self.report({"ERROR"}, f"Soft Shadows bake failed: {type(exc).__name__}: {exc}")
             return {"CANCELLED"}
         if step is not None:
             fraction, text = step
