@@ -55,13 +55,13 @@ def _failed(frame: int, exc: BaseException) -> dict:
 
 def bake_steps(scene, out_dir, *, engine=None, model=None, samples=None, resolution=None,
                frames=None, aa=None, resume=False, render_samples=None, force=False,
-               allow_missing=False, normals=None, evaluate_in_steps=False):
+               allow_missing=False, normals=None, source=None):
     """The bake as a generator: yields (fraction in [0, 1], message) after each step and returns
     the bake.json dict. Closing it (``.close()``) cancels: state is restored, finished frames
     stay in bake.json. Arguments as in ``bake_scene``; the input is checked (BakeInputError)
-    before the first yield, before anything is changed or written. ``evaluate_in_steps`` (the
-    UI bake): the engine runs in a thread and the evaluate step repeats, each one short, until
-    it is done (``background.in_background``)."""
+    before the first yield, before anything is changed or written. ``source``: bake.json's
+    ``source`` (the ``manifest.source_of`` dict; default the open file's), also what ``resume``
+    compares."""
     check_scene(scene)
     dropped = check_missing(scene, allow_missing)
     options = resolve_options(scene, engine=engine, model=model, samples=samples,
@@ -73,7 +73,7 @@ def bake_steps(scene, out_dir, *, engine=None, model=None, samples=None, resolut
     out_dir = check_output_dir(out_dir)
     first, last = options["frames"]
     todo = list(range(first, last + 1))
-    source = bake_json.source_of(scene)
+    source = source or bake_json.source_of(scene)
     legacy = {}
     if resume:
         old = bake_json.read_manifest(out_dir)
@@ -90,7 +90,7 @@ def bake_steps(scene, out_dir, *, engine=None, model=None, samples=None, resolut
         with folder.lock(bake_json.MANIFEST_NAME):
             return bake_json.write_manifest(
                 out_dir, bake_json.build_manifest(scene, options, recs.entries(), dropped,
-                                                  warnings), tag=folder.owner)
+                                                  warnings, source=source), tag=folder.owner)
 
     try:
         with claims.Heartbeat(folder), scene_state(scene):
@@ -98,8 +98,7 @@ def bake_steps(scene, out_dir, *, engine=None, model=None, samples=None, resolut
             for frame, entry in legacy.items():
                 if recs.read(frame) is None:
                     recs.write(entry, source)
-            job = BakeJob(scene, options, out_dir, work_root(out_dir), view_layer_of(scene),
-                          evaluate_in_steps)
+            job = BakeJob(scene, options, out_dir, work_root(out_dir), view_layer_of(scene))
             yield from _frames(job, todo, folder, recs, resume, source, write)
             return write()
     finally:
@@ -187,7 +186,8 @@ def drive(steps, *, progress=None, cancel=None, count=None):
 
 def bake_scene(scene, out_dir, *, engine=None, model=None, samples=None, resolution=None,
                frames=None, aa=None, progress=None, resume=False, render_samples=None,
-               cancel=None, force=False, allow_missing=False, normals=None) -> dict:
+               cancel=None, force=False, allow_missing=False, normals=None,
+               source=None) -> dict:
     """Bake soft shadows of ``scene`` into the folder ``out_dir``; returns the bake.json dict.
 
     - ``engine``: 'CYCLES' or 'EEVEE' (default ``scene.softshadow.engine``);
@@ -209,7 +209,9 @@ def bake_scene(scene, out_dir, *, engine=None, model=None, samples=None, resolut
     - ``normals``: render the Normal pass and hand the receivers' normals to the engine (its
       densities are then irradiance fractions); default: when the model takes normals
       (``Model.takes_normals``); False: solid-angle fractions, no Normal pass. It is one of
-      bake.json's ``settings``: ``--resume`` keeps only frames baked the same way.
+      bake.json's ``settings``: ``--resume`` keeps only frames baked the same way;
+    - ``source``: bake.json's ``source`` (``manifest.source_of``'s dict), default the open
+      file's: the UI bake's child process bakes a copy and names the user's file here.
 
     Raises BakeInputError (nothing changed, nothing written) for bad input, BakeCancelled when
     cancelled (``cancel`` or Ctrl-C); any other error in a frame marks it failed in bake.json
@@ -218,7 +220,7 @@ def bake_scene(scene, out_dir, *, engine=None, model=None, samples=None, resolut
     steps = bake_steps(scene, out_dir, engine=engine, model=model, samples=samples,
                        resolution=resolution, frames=frames, aa=aa, resume=resume,
                        render_samples=render_samples, force=force,
-                       allow_missing=allow_missing, normals=normals)
+                       allow_missing=allow_missing, normals=normals, source=source)
     try:
         return drive(steps, progress=progress, cancel=cancel)
     except KeyboardInterrupt:  # Ctrl-C in a batch bake: state restored, finished frames kept
