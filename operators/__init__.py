@@ -16,6 +16,7 @@ MODULE_NAMES = (
     "generated",
     "bake",
     "compare",
+    "compositor_operators",
     "ui",
     "cli",
 )

@@ -126,6 +126,93 @@ def compositor_restore(scene, snap: dict, made_nodes=()) -> None:
     scene.use_nodes = snap["use_nodes"]
 
 
+def compositor_link_state(scene) -> dict:
+    """What the compositor's existence is before a link, as JSON values (the link's record):
+    5.0 ``{"group": name or None}``; 4.x ``{"use_nodes": bool, "had_tree": bool}``."""
+    if VERSION >= (5, 0):
+        group = scene.compositing_node_group
+        return {"group": group.name if group is not None else None}
+    return {"use_nodes": bool(scene.use_nodes), "had_tree": scene.node_tree is not None}
+
+
+def new_linked_tree_name() -> str:
+    """The name of a compositing node group the link makes on 5.0 (the scene had none)."""
+    return "Soft Shadows Compositor"
+
+
+def restore_compositor_link_state(scene, state: dict) -> None:
+    """Undo what ``compositor_tree`` did for a link recorded as ``state``
+    (``compositor_link_state``): 5.0 unsets and removes a group the link made (no other user);
+    4.x puts ``use_nodes`` back. The nodes themselves are the caller's."""
+    if VERSION >= (5, 0):
+        if state.get("group") is None:
+            made = scene.compositing_node_group
+            scene.compositing_node_group = None
+            if made is not None and made.users == 0:
+                bpy.data.node_groups.remove(made)
+        return
+    scene.use_nodes = bool(state.get("use_nodes", True))
+
+
+def linked_compositor_tree(scene):
+    """The scene's compositor tree for a link, made when missing, and the names of the nodes
+    made with it: 5.0 a new group named ``new_linked_tree_name()`` (no nodes); 4.x
+    ``use_nodes`` on, and a new tree's Blender default nodes."""
+    if VERSION >= (5, 0):
+        if scene.compositing_node_group is None:
+            tree = bpy.data.node_groups.new(new_linked_tree_name(), "CompositorNodeTree")
+            scene.compositing_node_group = tree
+        return scene.compositing_node_group, []
+    had_tree = scene.node_tree is not None
+    tree = compositor_tree(scene)
+    return tree, ([] if had_tree else [n.name for n in tree.nodes])
+
+
+def scene_compositor(scene):
+    """The scene's compositor tree, or None (never makes one)."""
+    if VERSION >= (5, 0):
+        return scene.compositing_node_group
+    return scene.node_tree
+
+
+def compositor_output_socket(tree):
+    """The input that shows the final composite, made when missing: 4.x a Composite node's
+    Image; 5.0 the Group Output's first Color output of the interface (an ``Image`` output is
+    added to an interface without one). Returns (socket, names of nodes made, interface
+    socket made or None)."""
+    kind = group_output_kind(tree)
+    made_nodes, made_iface = [], None
+    node = next((n for n in tree.nodes if n.bl_idname == kind), None)
+    if VERSION >= (5, 0):
+        outputs = [s for s in tree.interface.items_tree
+                   if getattr(s, "in_out", None) == "OUTPUT"
+                   and getattr(s, "socket_type", "") == "NodeSocketColor"]
+        if not outputs:
+            item = tree.interface.new_socket(name="Image", in_out="OUTPUT",
+                                             socket_type="NodeSocketColor")
+            made_iface = item.identifier
+            outputs = [item]
+        if node is None:
+            node = tree.nodes.new(kind)
+            made_nodes.append(node.name)
+        socket = next(s for s in node.inputs if s.identifier == outputs[0].identifier)
+        return socket, made_nodes, made_iface
+    if node is None:
+        node = tree.nodes.new(kind)
+        made_nodes.append(node.name)
+    return node.inputs["Image"], made_nodes, made_iface
+
+
+def remove_interface_socket(tree, identifier: str) -> None:
+    """Remove the interface socket ``identifier`` from ``tree`` (5.0; nothing on 4.x)."""
+    iface = getattr(tree, "interface", None)
+    if iface is None:
+        return
+    for item in list(iface.items_tree):
+        if getattr(item, "identifier", None) == identifier:
+            iface.remove(item)
+
+
 def set_image_format(fmt, file_format: str, color_depth: str, color_mode: str) -> None:
     """Set an ImageFormatSettings (render or File Output ``format``); 5.0 needs
     ``media_type = 'IMAGE'`` first. ``color_depth`` '32' (EXR float) or '8' (PNG)."""

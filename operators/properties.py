@@ -170,6 +170,14 @@ class SOFTSHADOW_PG_scene(bpy.types.PropertyGroup):
                              description="First frame the UI bake bakes (Scene Frame Range off)")
     frame_end: IntProperty(name="Frame End", default=1, options=set(),
                            description="Last frame the UI bake bakes (Scene Frame Range off)")
+    link_compositor: BoolProperty(
+        name="Link Compositor", default=True, options=set(),
+        description="After a UI bake, put the Soft Shadows group into the scene's compositor so "
+                    "that F12 and Render Animation give the shadowed image")
+    passes_only: BoolProperty(
+        name="Data Passes Only", default=False, options=set(),
+        description="Render only Position, Depth and Normal (one sample, no lighting) and "
+                    "write the densities; the linked compositor composites them (Cycles)")
     combine: EnumProperty(name="Combine", items=COMBINE_ITEMS, default="max",
                           description="How densities of separate occluders combine")
     groups: CollectionProperty(type=SOFTSHADOW_PG_group, name="Groups",

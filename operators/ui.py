@@ -184,12 +184,17 @@ def draw_scene_settings(layout, scene):
     sub.prop(sc, "frame_start")
     sub.prop(sc, "frame_end")
     col.prop(sc, "output_dir")
+    col.prop(sc, "passes_only")
+    col.prop(sc, "link_compositor")
 
 
 def draw_actions(layout):
     row = layout.row(align=True)
     row.scale_y = 1.3
     row.operator("softshadow.bake", text=iface_("Bake Soft Shadows"), icon="RENDER_STILL")
+    row = layout.row(align=True)
+    row.operator("softshadow.link_compositor", icon="NODE_COMPOSITING")
+    row.operator("softshadow.unlink_compositor", icon="X")
 
 
 def draw_kind_choice(layout, obj):

@@ -262,7 +262,8 @@ LAYOUT = {
                                 "exact_tangent", "irradiance", "hull", "paper", "physical",
                                 "reference", "smooth",
                                 "soft_objects", "surface", "umbra"},
-    "operators": {"__init__", "cli", "cli_commands", "compat", "compositor", "files",
+    "operators": {"__init__", "cli", "cli_commands", "compat", "compositor",
+                  "compositor_link", "compositor_operators", "files",
                   "generated", "kinds", "primitives", "properties", "render", "standins",
                   "ui"},
     "operators/bake": {"__init__", "background", "frame", "manifest", "operator", "options",
@@ -276,14 +277,15 @@ LAYOUT = {
 }
 
 # The Blender side in layers: a unit (a module or a package of operators/) imports only units
-# of lower layers, so data and calls flow one way. cli reaches the commands of layer 6 by name
+# of lower layers, so data and calls flow one way. cli reaches the commands of layer 7 by name
 # (cli.COMMAND_MODULES), the one sanctioned reach upwards.
 OPERATOR_LAYERS = (
     {"compat", "kinds", "files", "report"},      # no Blender state: shims, tables, files, metrics
     {"render", "export"},                        # passes and EXRs; the scene as the engine's JSON
     {"compositor", "generated", "standins"},     # node groups; generated meshes; stand-ins
+    {"compositor_link"},                         # a bake linked into the scene's compositor
     {"bake"},                                    # the bake pipeline and its operator
-    {"properties", "primitives", "ui"},          # what the artist sees
+    {"properties", "primitives", "ui", "compositor_operators"},  # what the artist sees
     {"cli"},                                     # the batch command line's parser and checks
     {"cli_commands", "compare"},                 # its commands
 )
