@@ -47,7 +47,8 @@ def add_bake_arguments(bake) -> None:
     bake.description = (
         "Bake a .blend: render its passes, evaluate the soft-shadow densities at the Position "
         "pass and composite. Options not given come from the scene's Soft Shadows settings. "
-        "The .blend is opened without running its scripts and is never saved.")
+        "The .blend is opened without running its scripts and is never saved (unless "
+        "--link-compositor).")
     bake.add_argument("file", metavar="FILE.blend", help="the .blend file to bake")
     bake.add_argument("-o", "--output", metavar="DIR", required=True,
                       help="output folder (made if missing); DIR/bake.json lists what was made")
@@ -74,6 +75,14 @@ def add_bake_arguments(bake) -> None:
                       help="bake without missing libraries, missing linked data and blocked "
                            "Python drivers (listed in bake.json's \"dropped\"); without it "
                            "they are refused, exit 2")
+    bake.add_argument("--passes-only", action="store_true", default=None,
+                      help="data-pass bake (Cycles): render only Position, Depth and Normal "
+                           "(one sample, no lighting) and write the densities, no composite; "
+                           "the scene's own render composites them (--link-compositor)")
+    bake.add_argument("--link-compositor", action="store_true",
+                      help="after the bake, link DIR into the scene's compositor (F12 and "
+                           "Render Animation then give the shadowed image) and save the .blend "
+                           "(its previous version is kept as FILE.blend1)")
 
 
 def add_export_arguments(export) -> None:
@@ -161,6 +170,8 @@ def run_bake(args) -> int:
     from . import bake
 
     options = bake_options(args)
+    if args.link_compositor:
+        check_link_resolution(scene, path, args.resolution)
     try:  # the bake makes the output folder once its own checks pass
         bake.bake_scene(scene, str(out_dir), progress=_print_progress, **options)
     except bake.SourceMismatchError as exc:  # the folder is another source's: no hint
@@ -181,6 +192,36 @@ def run_bake(args) -> int:
         _print_resume_hint(out_dir)
         raise
     print(f"{PROG}: baked {path.name} -> {out_dir / 'bake.json'}", flush=True)
+    return link_and_save(scene, path, out_dir) if args.link_compositor else 0
+
+
+def check_link_resolution(scene, path: Path, resolution) -> None:
+    """CliError (before any render) when --link-compositor meets a --resolution the scene
+    does not render at: the linked compositor's densities must be the render's size."""
+    from . import render
+
+    size = tuple(render.effective_resolution(scene))
+    if resolution is not None and tuple(resolution) != size:
+        raise CliError(f"{path}: --link-compositor needs the scene's own resolution "
+                       f"{size[0]}x{size[1]}, got --resolution {resolution[0]}x{resolution[1]}")
+
+
+def link_and_save(scene, path: Path, out_dir: Path) -> int:
+    """Link the bake in ``out_dir`` into ``scene``'s compositor and save the .blend: 0, or 1
+    with one error line when the link or the save fails (the bake itself is done)."""
+    import bpy
+
+    from . import compositor_link
+    from .bake import read_manifest
+
+    try:
+        compositor_link.link(scene, out_dir, read_manifest(out_dir))
+        bpy.ops.wm.save_mainfile(filepath=str(path))
+    except (compositor_link.LinkError, RuntimeError, OSError) as exc:
+        print(f"{PROG} bake: error: --link-compositor: {exc}", file=sys.stderr, flush=True)
+        return 1
+    print(f"{PROG}: linked the compositor of {path.name} (scene {scene.name!r}) to {out_dir}",
+          flush=True)
     return 0
 
 
@@ -211,6 +252,7 @@ def bake_options(args) -> dict:
         "resume": bool(args.resume),
         "force": bool(getattr(args, "force", False)),
         "allow_missing": bool(getattr(args, "allow_missing", False)),
+        "passes_only": getattr(args, "passes_only", None),
     }
 
 

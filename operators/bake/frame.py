@@ -156,42 +156,47 @@ def bake_frame(job: BakeJob, frame: int, tick):
     yield tick("composite")
 
     t0 = time.perf_counter()
-    combined = render.read_exr(main["image"])
-    comp_lights = [{"name": names[i], "contribution": render.read_exr(contrib[i]),
-                    "density": densities[i], "strength": _strength(lights[i])}
+    passes_only = bool(options.get("passes_only"))  # no composite: the user's render makes it
+    final = {"position": (written["position"], f"position_{tag}.exr")}
+    comp_lights = [{"name": names[i], "strength": _strength(lights[i])}
                    for i in range(len(lights))]
-    exr, png = compositor.composite(scene, work / "comp", combined, comp_lights)
+    if not passes_only:
+        for i, light in enumerate(comp_lights):
+            light.update(contribution=render.read_exr(contrib[i]), density=densities[i])
+        exr, png = compositor.composite(scene, work / "comp", render.read_exr(main["image"]),
+                                        comp_lights)
+        final.update(composite_exr=(exr, f"composite_{tag}.exr"),
+                     composite_png=(png, f"composite_{tag}.png"),
+                     combined=(main["image"], f"combined_{tag}.exr"))
     t_comp = time.perf_counter() - t0
-
-    final = {"composite_exr": (exr, f"composite_{tag}.exr"),
-             "composite_png": (png, f"composite_{tag}.png"),
-             "position": (written["position"], f"position_{tag}.exr"),
-             "combined": (main["image"], f"combined_{tag}.exr")}
     if normals is not None:
         final["normal"] = (written["normal"], f"normal_{tag}.exr")
     for i, safe in enumerate(job.light_files(names)):
         final[f"density{i}"] = (written[f"density{i}"], f"shadow_density_{safe}_{tag}.exr")
-        final[f"light{i}"] = (contrib[i], f"light_{safe}_{tag}.exr")
+        if not passes_only:
+            final[f"light{i}"] = (contrib[i], f"light_{safe}_{tag}.exr")
     _move_into_place(final, job.out_dir)
     shutil.rmtree(work, ignore_errors=True)
     stats = _stats(options, desc, mask, len(lights), report, non_finite)
     quantity = density_quantity(options)
     yield tick("done")
-    entry = {
-        "frame": frame,
-        "status": "done",
-        "composite": {"exr": final["composite_exr"][1], "png": final["composite_png"][1]},
-        "position": final["position"][1],
-        "combined": final["combined"][1],
+    entry = {"frame": frame, "status": "done"}
+    if not passes_only:
+        entry["composite"] = {"exr": final["composite_exr"][1], "png": final["composite_png"][1]}
+    entry["position"] = final["position"][1]
+    if not passes_only:
+        entry["combined"] = final["combined"][1]
+    entry.update({
         "lights": {names[i]: {"shadow_density": final[f"density{i}"][1],
-                              "contribution": final[f"light{i}"][1],
+                              **({} if passes_only else
+                                 {"contribution": final[f"light{i}"][1]}),
                               "strength": comp_lights[i]["strength"],
                               "quantity": quantity, "normals": bool(options["normals"])}
                    for i in range(len(lights))},
         "timings_s": {"render": round(t_render, 4), "bake": round(t_bake, 4),
                       "composite": round(t_comp, 4)},
         "stats": stats,
-    }
+    })
     if normals is not None:
         entry["normal"] = final["normal"][1]
     return entry

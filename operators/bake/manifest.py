@@ -133,8 +133,9 @@ def done_entries(manifest) -> list[dict]:
 
 
 def _frame_files(entry: dict):
-    yield entry["composite"]["exr"]
-    yield entry["composite"]["png"]
+    if "composite" in entry or "combined" in entry:  # a data-pass frame has neither
+        yield entry["composite"]["exr"]
+        yield entry["composite"]["png"]
     yield entry["position"]
     if "normal" in entry:
         yield entry["normal"]

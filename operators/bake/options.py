@@ -110,15 +110,33 @@ def _frames(scene, frames) -> list[int]:
     return [first, last]
 
 
+def _passes_only(scene, engine: str, passes_only) -> bool:
+    """Whether the bake renders only the data passes (``passes.data_render``): default the
+    scene's ``passes_only``; only with Cycles (the linked compositor takes each light's
+    contribution from Cycles' light groups; EEVEE has none)."""
+    if passes_only is None:
+        settings = getattr(scene, "softshadow", None)
+        passes_only = bool(getattr(settings, "passes_only", False))
+    if not isinstance(passes_only, bool):
+        raise BakeInputError(f"passes_only: must be True, False or None, got {passes_only!r}")
+    if passes_only and engine != "CYCLES":
+        raise BakeInputError(f"passes_only: needs engine CYCLES, got {engine} (the linked "
+                             "compositor takes each light's contribution from Cycles' light "
+                             "groups; EEVEE has none: bake EEVEE with its per-light renders)")
+    return passes_only
+
+
 def resolve_options(scene, *, engine=None, model=None, samples=None, resolution=None,
-                    frames=None, aa=None, render_samples=None, normals=None) -> dict:
+                    frames=None, aa=None, render_samples=None, normals=None,
+                    passes_only=None) -> dict:
     """The bake's options, defaults from ``scene.softshadow`` and the render settings; raises
     BakeInputError naming the field for bad values.
 
     Returns {engine: 'CYCLES' | 'EEVEE', model, samples, render_samples, resolution: [W, H]
     pixels, aa: k, frames: [first, last] inclusive, normals: bool (the Normal pass rendered and
-    handed to the engine; default: when the model takes normals)}: what bake.json's
-    ``settings`` records (without ``frames``).
+    handed to the engine; default: when the model takes normals)}, and ``passes_only: True``
+    for a data-pass bake (the key only then, so other bakes' settings are as before): what
+    bake.json's ``settings`` records (without ``frames``).
     """
     settings = getattr(scene, "softshadow", None)
     engine = engine or (settings.engine if settings else "CYCLES")
@@ -130,9 +148,13 @@ def resolve_options(scene, *, engine=None, model=None, samples=None, resolution=
     render_samples = _int_option(render_samples if render_samples is not None
                                  else settings.render_samples, "render_samples", 1)
     aa = _int_option(aa if aa is not None else settings.aa, "aa", 1, MAX_AA)
-    return {"engine": str(engine).upper(), "model": model, "samples": samples,
-            "render_samples": render_samples, "resolution": _resolution(scene, resolution, aa),
-            "aa": aa, "frames": _frames(scene, frames), "normals": normals}
+    engine = str(engine).upper()
+    options = {"engine": engine, "model": model, "samples": samples,
+               "render_samples": render_samples, "resolution": _resolution(scene, resolution, aa),
+               "aa": aa, "frames": _frames(scene, frames), "normals": normals}
+    if _passes_only(scene, engine, passes_only):
+        options["passes_only"] = True
+    return options
 
 
 def check_scene(scene) -> None:

@@ -8,6 +8,8 @@
   group per light (``render.add_light_groups``); EEVEE has no light groups, so each light is
   rendered alone without the world, and when a material emits, the emission-only render is
   subtracted from each (emission is in every light-alone render);
+- a data-pass bake (``options["passes_only"]``, Cycles) renders only ``data_render``: the data
+  passes, one sample, no lights, no world, no bounces; no image and no contributions;
 - with anti-aliasing k > 1, or more than one render sample with EEVEE or with normals, a
   positions render: Depth and Position (and Normal) again at k x resolution with one sample.
   The normals always come from the render the positions come from, one sample per position, so
@@ -134,13 +136,42 @@ def _position_render(scene, options, work, view_layer):
     return files
 
 
+#: the Cycles settings of a data-pass render (``data_render``): one sample, no bounces, no
+#: denoising or adaptive sampling (with the lights and the world out, nothing is lit)
+DATA_RENDER_CYCLES = {"samples": 1, "max_bounces": 0, "use_denoising": False,
+                      "use_adaptive_sampling": False}
+
+
+def data_render(scene, options, work, view_layer):
+    """The data-pass bake's one render (Cycles): Depth, Position (and Normal) at aa x the
+    resolution, with DATA_RENDER_CYCLES, every light hidden and no world, so that no lighting
+    is computed. The camera rays and the materials are the full render's: the positions and
+    normals are those of the bake's own one-sample positions render (tested). Returns the
+    position files {depth, position[, normal]}."""
+    w, h = options["resolution"]
+    aa, r = options["aa"], scene.render
+    r.resolution_x, r.resolution_y = w * aa, h * aa
+    for key, value in DATA_RENDER_CYCLES.items():
+        setattr(scene.cycles, key, value)
+    for obj in scene.objects:
+        if obj.type == "LIGHT":
+            obj.hide_render = True
+    scene.world = None
+    render.enable_passes(view_layer, normal=options["normals"])
+    return render.render_passes(scene, work / "positions", _data_slots(options),
+                                view_layer=view_layer)
+
+
 def render_frame(scene, options, lights, work, view_layer, casters):
     """Render the passes of the current frame into ``work``; ``casters``: the objects whose
     own shadows the baked ones replace. Returns (main files {image, depth, position[, normal]},
     {light index: contribution EXR}, position files {depth, position[, normal]}, k of the
-    position render)."""
+    position render); a data-pass bake (``passes_only``) gives no main files and no
+    contributions."""
     eevee = options["engine"] == "EEVEE"
     _prepare(scene, options, view_layer, casters)
+    if options.get("passes_only"):  # no image, no contributions: the user's render has them
+        return {}, {}, data_render(scene, options, work, view_layer), options["aa"]
     engine_main = _eevee_main if eevee else _cycles_main
     main, contrib = engine_main(scene, options, lights, work, view_layer)
     if positions_render_needed(options):

@@ -53,7 +53,7 @@ def _failed(frame: int, exc: BaseException) -> dict:
 
 def bake_steps(scene, out_dir, *, engine=None, model=None, samples=None, resolution=None,
                frames=None, aa=None, resume=False, render_samples=None, force=False,
-               allow_missing=False, normals=None, evaluate_in_steps=False):
+               allow_missing=False, normals=None, evaluate_in_steps=False, passes_only=None):
     """The bake as a generator: yields (fraction in [0, 1], message) after each step and returns
     the bake.json dict. Closing it (``.close()``) cancels: state is restored, finished frames
     stay in bake.json. Arguments as in ``bake_scene``; the input is checked (BakeInputError)
@@ -64,7 +64,8 @@ def bake_steps(scene, out_dir, *, engine=None, model=None, samples=None, resolut
     dropped = check_missing(scene, allow_missing)
     options = resolve_options(scene, engine=engine, model=model, samples=samples,
                               resolution=resolution, frames=frames, aa=aa,
-                              render_samples=render_samples, normals=normals)
+                              render_samples=render_samples, normals=normals,
+                              passes_only=passes_only)
     describe(scene)  # bad primitive or light data: refuse before making or writing anything
     warnings = [line for obj in export.light_objects(scene, view_layer_of(scene))
                 for line in export.light_warnings(obj)]
@@ -145,7 +146,8 @@ def drive(steps, *, progress=None, cancel=None, count=None):
 
 def bake_scene(scene, out_dir, *, engine=None, model=None, samples=None, resolution=None,
                frames=None, aa=None, progress=None, resume=False, render_samples=None,
-               cancel=None, force=False, allow_missing=False, normals=None) -> dict:
+               cancel=None, force=False, allow_missing=False, normals=None,
+               passes_only=None) -> dict:
     """Bake soft shadows of ``scene`` into the folder ``out_dir``; returns the bake.json dict.
 
     - ``engine``: 'CYCLES' or 'EEVEE' (default ``scene.softshadow.engine``);
@@ -167,7 +169,11 @@ def bake_scene(scene, out_dir, *, engine=None, model=None, samples=None, resolut
     - ``normals``: render the Normal pass and hand the receivers' normals to the engine (its
       densities are then irradiance fractions); default: when the model takes normals
       (``Model.takes_normals``); False: solid-angle fractions, no Normal pass. It is one of
-      bake.json's ``settings``: ``--resume`` keeps only frames baked the same way.
+      bake.json's ``settings``: ``--resume`` keeps only frames baked the same way;
+    - ``passes_only``: a data-pass bake (Cycles): only Position, Depth (and Normal) rendered,
+      one sample, no lighting; the densities written, no composite, no contributions (the
+      linked compositor takes them from the user's render: docs/compositor.md); default
+      ``scene.softshadow.passes_only``.
 
     Raises BakeInputError (nothing changed, nothing written) for bad input, BakeCancelled when
     cancelled (``cancel`` or Ctrl-C); any other error in a frame marks it failed in bake.json
@@ -176,7 +182,7 @@ def bake_scene(scene, out_dir, *, engine=None, model=None, samples=None, resolut
     steps = bake_steps(scene, out_dir, engine=engine, model=model, samples=samples,
                        resolution=resolution, frames=frames, aa=aa, resume=resume,
                        render_samples=render_samples, force=force,
-                       allow_missing=allow_missing, normals=normals)
+                       allow_missing=allow_missing, normals=normals, passes_only=passes_only)
     try:
         return drive(steps, progress=progress, cancel=cancel)
     except KeyboardInterrupt:  # Ctrl-C in a batch bake: state restored, finished frames kept

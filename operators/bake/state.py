@@ -20,7 +20,7 @@ SCENE_SETTINGS = (
      ("engine", "resolution_x", "resolution_y", "resolution_percentage", "use_compositing",
       "use_sequencer", "use_border", "use_crop_to_border", "filepath")),
     ("cycles", lambda scene: scene.cycles,
-     ("samples", "use_denoising", "use_adaptive_sampling")),
+     ("samples", "use_denoising", "use_adaptive_sampling", "max_bounces")),
     ("eevee", lambda scene: scene.eevee, (compat.eevee_samples_attr(),)),
 )
 #: per view layer: its passes and whether it renders (its light groups are kept by name too)
