@@ -306,3 +306,18 @@ def unlink(scene) -> bool:
     compat.restore_compositor_link_state(scene, record["tree_state"])
     del scene[RECORD_KEY]
     return True
+
+
+def link_after_bake(scene, out_dir, manifest) -> str | None:
+    """What the UI bake calls once it has finished: link ``out_dir`` (its bake.json dict
+    ``manifest``) when ``scene.softshadow.link_compositor`` is on. Returns None when off, else
+    a line for the bake's report: where it is linked, or why it could not be (LinkError; the
+    bake's files stay as they are)."""
+    settings = getattr(scene, "softshadow", None)
+    if settings is None or not settings.link_compositor:
+        return None
+    try:
+        link(scene, out_dir, manifest)
+    except LinkError as exc:
+        return f"compositor not linked: {exc}"
+    return f"compositor linked to {out_dir}"

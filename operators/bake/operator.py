@@ -24,7 +24,7 @@ from pathlib import Path
 import bpy
 from bpy.app.translations import pgettext_tip as tip_
 
-from .. import compat, export
+from .. import compat, compositor_link, export
 from .options import BakeInputError
 from .pipeline import bake_scene, bake_steps, drive
 
@@ -82,7 +82,14 @@ class SOFTSHADOW_OT_bake(bpy.types.Operator):
             self.report({"ERROR"}, str(exc))
             return {"CANCELLED"}
         self._load_results(context, manifest)
+        self._link(context, manifest)
         return {"FINISHED"}
+
+    def _link(self, context, manifest):
+        """Link the bake into the scene's compositor (Settings: Link Compositor)."""
+        line = compositor_link.link_after_bake(context.scene, self._out_dir(context), manifest)
+        if line is not None:
+            self.report({"WARNING" if line.startswith("compositor not") else "INFO"}, line)
 
     def invoke(self, context, event):
         if bpy.app.background or context.window_manager is None or context.window is None:
@@ -134,6 +141,7 @@ class SOFTSHADOW_OT_bake(bpy.types.Operator):
             return {"RUNNING_MODAL"}
         self._finish(context)
         self._load_results(context, manifest)
+        self._link(context, manifest)
         self.report({"INFO"}, tip_("Soft Shadows bake finished: {} frame(s) in {}").format(
             sum(e["status"] == "done" for e in manifest["frames"]), self._out_dir(context)))
         return {"FINISHED"}
@@ -146,14 +154,17 @@ class SOFTSHADOW_OT_bake(bpy.types.Operator):
             return
         out_dir = Path(self._out_dir(context))
         entry = done[-1]
-        composite = bpy.data.images.load(str(out_dir / entry["composite"]["exr"]),
-                                         check_existing=True)
-        composite.reload()
+        composite = None  # a data-pass bake has none: its densities are shown
+        if "composite" in entry:
+            composite = bpy.data.images.load(str(out_dir / entry["composite"]["exr"]),
+                                             check_existing=True)
+            composite.reload()
         for light in entry["lights"].values():
             img = bpy.data.images.load(str(out_dir / light["shadow_density"]),
                                        check_existing=True)
             img.colorspace_settings.is_data = True
             img.reload()
+            composite = composite or img
         screen = context.screen
         for area in (screen.areas if screen else ()):
             if area.type == "IMAGE_EDITOR":

@@ -207,3 +207,17 @@ def test_link_and_unlink_operators_on_an_existing_bake_folder(mods, scene, tmp_p
     assert link.record_of(scene)["directory"] == str((tmp_path / "bake").resolve())
     assert bpy.ops.softshadow.unlink_compositor() == {"FINISHED"}
     assert tree_signature(scene, compat) == before
+
+
+@pytest.mark.parametrize("on", [True, False])
+def test_the_ui_bake_links_the_compositor_when_its_setting_is_on(mods, scene, tmp_path, on):
+    bake, link, render, compat = mods
+    scene = sb.one_light_scene(16, 12)
+    scene.softshadow.output_dir = str(tmp_path / "op")
+    assert type(scene.softshadow).bl_rna.properties["link_compositor"].default is True
+    scene.softshadow.link_compositor = on
+    scene.softshadow.passes_only = True  # a data-pass bake: no composite of its own
+    assert bpy.ops.softshadow.bake() == {"FINISHED"}
+    assert link.is_linked(scene) is on
+    if on:
+        assert link.record_of(scene)["directory"] == str((tmp_path / "op").resolve())
