@@ -107,7 +107,8 @@ def baked_lights(manifest, out_dir) -> tuple[str, list[dict], list[int]]:
 
 def _sequence_node(tree, record, label, files: dict, frames):
     """An Image node reading ``files`` ({frame: path}) as an image sequence, frame F -> file F
-    (outside the baked range: the nearest baked frame's file), non-colour."""
+    (after the baked range: the last file; before it Blender finds none: no shadow),
+    non-colour."""
     first = frames[0]
     image = bpy.data.images.load(files[first], check_existing=False)
     image.name = f"{NODE_PREFIX}: {label}"

@@ -431,6 +431,25 @@ ROWS = (
      "reads as pi",
      [E + "test_scene_v2.py::test_bad_tangent_or_spread_names_the_light_and_field",
       E + "test_scene_v2.py::test_spread_of_180_degrees_in_float32_is_pi"]),
+    ("Compositor", "Link a bake folder that cannot match F12 (another resolution, a renamed "
+     "light, no bake.json)",
+     "LinkError naming the folder and what differs; the scene and its compositor unchanged",
+     [B + "test_compositor_link.py::test_link_refuses_what_it_cannot_match_and_changes_nothing",
+      B + "test_compositor_link.py::test_link_and_unlink_operators_on_an_existing_bake_folder"]),
+    ("Compositor", "Unlink after link, on a user's tree (Glare, Hue/Saturation, a muted Blur, "
+     "a user light group) or on a scene without a compositor",
+     "the tree node for node (nodes, links, values), the light groups and every setting as "
+     "before; 5.0's compositing group made by the link removed",
+     [B + "test_compositor_link.py::test_unlink_restores_the_users_tree_node_for_node",
+      B + "test_compositor_link.py::test_link_and_unlink_without_a_compositor_of_the_users"]),
+    ("Compositor", "Render Animation outside the baked frame range",
+     "after it: the last baked frame's densities; before it: no baked shadow, never an error",
+     [B + "test_compositor_link.py::test_render_animation_reads_each_frames_densities"]),
+    ("Compositor", "A data-pass bake with EEVEE; --link-compositor with another --resolution",
+     "refused before anything is written, naming passes_only / --resolution (exit 2)",
+     [B + "test_passes_only.py::test_passes_only_with_eevee_is_refused_naming_the_option",
+      B + "test_passes_only.py::test_batch_bake_passes_only_with_link_compositor_saves_a_"
+          "linked_blend"]),
 )
 
 

@@ -121,18 +121,28 @@ def test_render_animation_reads_each_frames_densities(mods, scene, tmp_path):
     bake, link, render, compat = mods
     scene = sb.one_light_scene()
     ball = scene.objects["Ball"]
-    for frame, x in ((1, -1.0), (3, 1.0)):
+    for frame, x in ((2, -1.0), (4, 1.0)):  # a range not starting at 1: file F for frame F
         ball.location.x = x
         ball.keyframe_insert("location", frame=frame)
-    scene.frame_start, scene.frame_end = 1, 3
+    scene.frame_start, scene.frame_end = 2, 4
     manifest = bake.bake_scene(scene, tmp_path / "bake", engine="CYCLES", model="physical",
-                               frames=(1, 3), render_samples=4)
+                               frames=(2, 4), render_samples=4)
     link.link(scene, tmp_path / "bake", manifest)
     images = f12(scene, render, compat, tmp_path / "anim", animation=True)
     composites = [composite_of(render, tmp_path / "bake", e) for e in manifest["frames"]]
     for (frame, image), expected in zip(sorted(images.items()), composites, strict=True):
         assert np.abs(image - expected).max() <= TOLERANCE, frame
     assert np.abs(composites[0] - composites[2]).max() > 0.01  # the frames really differ
+    # after the baked range: the last baked frame's densities (the ball stays at frame 4's
+    # place); before it, no file is found and the frame renders without the baked shadows
+    scene.frame_set(6)
+    image = f12(scene, render, compat, tmp_path / "after")[6]
+    assert np.abs(image - composites[2]).max() <= TOLERANCE
+    scene.frame_set(1)
+    before = f12(scene, render, compat, tmp_path / "before")[1]
+    link.unlink(scene)
+    plain = f12(scene, render, compat, tmp_path / "plain")[1]
+    assert np.abs(before - plain).max() <= TOLERANCE
 
 
 def test_unlink_restores_the_users_tree_node_for_node(mods, scene, tmp_path):
