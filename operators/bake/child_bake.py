@@ -87,19 +87,23 @@ def sweep_ui_work(out_dir: Path) -> None:
 
 
 def load_results(manifest: dict, out_dir: Path, screen=None) -> None:
-    """Load the last done frame's composite and densities as images; show the composite in an
-    Image Editor of ``screen`` when it has one."""
+    """Load the last done frame's composite and densities as images; show the composite (a
+    data-pass bake has none: its first density) in an Image Editor of ``screen`` when it has
+    one."""
     done = [e for e in manifest["frames"] if e["status"] == "done"]
     if not done:
         return
     entry = done[-1]
-    composite = bpy.data.images.load(str(out_dir / entry["composite"]["exr"]),
-                                     check_existing=True)
-    composite.reload()
+    composite = None
+    if "composite" in entry:
+        composite = bpy.data.images.load(str(out_dir / entry["composite"]["exr"]),
+                                         check_existing=True)
+        composite.reload()
     for light in entry["lights"].values():
         img = bpy.data.images.load(str(out_dir / light["shadow_density"]), check_existing=True)
         img.colorspace_settings.is_data = True
         img.reload()
+        composite = composite or img
     for area in (screen.areas if screen else ()):
         if area.type == "IMAGE_EDITOR":
             area.spaces.active.image = composite

@@ -26,7 +26,7 @@ from pathlib import Path
 import bpy
 from bpy.app.translations import pgettext_tip as tip_
 
-from .. import compat, export
+from .. import compat, compositor_link, export
 from .child_bake import ChildBake, ChildBakeError, load_results, running
 from .options import BakeInputError
 from .pipeline import BakeCancelled, bake_scene
@@ -85,8 +85,17 @@ class SOFTSHADOW_OT_bake(bpy.types.Operator):
         except BakeInputError as exc:
             self.report({"ERROR"}, str(exc))
             return {"CANCELLED"}
-        load_results(manifest, Path(self._out_dir(context)), context.screen)
+        out_dir = Path(self._out_dir(context))
+        load_results(manifest, out_dir, context.screen)
+        self._link(context, out_dir, manifest)
         return {"FINISHED"}
+
+    def _link(self, context, out_dir, manifest):
+        """Link the bake in ``out_dir`` into the scene's compositor (Settings: Link
+        Compositor)."""
+        line = compositor_link.link_after_bake(context.scene, out_dir, manifest)
+        if line is not None:
+            self.report({"WARNING" if line.startswith("compositor not") else "INFO"}, line)
 
     def invoke(self, context, event):
         if bpy.app.background or context.window_manager is None or context.window is None:
@@ -150,6 +159,7 @@ class SOFTSHADOW_OT_bake(bpy.types.Operator):
             return {"RUNNING_MODAL"}
         self._finish(context)
         manifest = self._job.manifest
+        self._link(context, self._job.out_dir, manifest)
         self.report({"INFO"}, tip_("Soft Shadows bake finished: {} frame(s) in {}").format(
             sum(e["status"] == "done" for e in manifest["frames"]), self._job.out_dir))
         return {"FINISHED"}

@@ -55,7 +55,7 @@ def _failed(frame: int, exc: BaseException) -> dict:
 
 def bake_steps(scene, out_dir, *, engine=None, model=None, samples=None, resolution=None,
                frames=None, aa=None, resume=False, render_samples=None, force=False,
-               allow_missing=False, normals=None, source=None):
+               allow_missing=False, normals=None, source=None, passes_only=None):
     """The bake as a generator: yields (fraction in [0, 1], message) after each step and returns
     the bake.json dict. Closing it (``.close()``) cancels: state is restored, finished frames
     stay in bake.json. Arguments as in ``bake_scene``; the input is checked (BakeInputError)
@@ -66,7 +66,8 @@ def bake_steps(scene, out_dir, *, engine=None, model=None, samples=None, resolut
     dropped = check_missing(scene, allow_missing)
     options = resolve_options(scene, engine=engine, model=model, samples=samples,
                               resolution=resolution, frames=frames, aa=aa,
-                              render_samples=render_samples, normals=normals)
+                              render_samples=render_samples, normals=normals,
+                              passes_only=passes_only)
     describe(scene)  # bad primitive or light data: refuse before making or writing anything
     warnings = [line for obj in export.light_objects(scene, view_layer_of(scene))
                 for line in export.light_warnings(obj)]
@@ -187,7 +188,7 @@ def drive(steps, *, progress=None, cancel=None, count=None):
 def bake_scene(scene, out_dir, *, engine=None, model=None, samples=None, resolution=None,
                frames=None, aa=None, progress=None, resume=False, render_samples=None,
                cancel=None, force=False, allow_missing=False, normals=None,
-               source=None) -> dict:
+               source=None, passes_only=None) -> dict:
     """Bake soft shadows of ``scene`` into the folder ``out_dir``; returns the bake.json dict.
 
     - ``engine``: 'CYCLES' or 'EEVEE' (default ``scene.softshadow.engine``);
@@ -212,6 +213,10 @@ def bake_scene(scene, out_dir, *, engine=None, model=None, samples=None, resolut
       bake.json's ``settings``: ``--resume`` keeps only frames baked the same way;
     - ``source``: bake.json's ``source`` (``manifest.source_of``'s dict), default the open
       file's: the UI bake's child process bakes a copy and names the user's file here.
+    - ``passes_only``: a data-pass bake (Cycles): only Position, Depth (and Normal) rendered,
+      one sample, no lighting; the densities written, no composite, no contributions (the
+      linked compositor takes them from the user's render: docs/compositor.md); default
+      ``scene.softshadow.passes_only``.
 
     Raises BakeInputError (nothing changed, nothing written) for bad input, BakeCancelled when
     cancelled (``cancel`` or Ctrl-C); any other error in a frame marks it failed in bake.json
@@ -220,7 +225,8 @@ def bake_scene(scene, out_dir, *, engine=None, model=None, samples=None, resolut
     steps = bake_steps(scene, out_dir, engine=engine, model=model, samples=samples,
                        resolution=resolution, frames=frames, aa=aa, resume=resume,
                        render_samples=render_samples, force=force,
-                       allow_missing=allow_missing, normals=normals, source=source)
+                       allow_missing=allow_missing, normals=normals, source=source,
+                       passes_only=passes_only)
     try:
         return drive(steps, progress=progress, cancel=cancel)
     except KeyboardInterrupt:  # Ctrl-C in a batch bake: state restored, finished frames kept
