@@ -5,6 +5,13 @@ folds with its own rule; ``result`` combines the union and the groups (in the or
 ``scene.groups``) with ``scene.combine`` (compose.py). A point is ``done`` once its union or any
 group reaches 1: every rule keeps 1 at 1, so later primitives cannot change it (early exit).
 Densities are float64 in [0, 1], 0 = lit, 1 = umbra.
+
+Exact union (a model with ``Model.union``, i.e. ``physical``): in a set folded by ``max`` (the
+scene's union with ``combine`` "max", a group with blend "union"), the balls' partial
+densities (0 < f < 1) are kept per point; where two or more balls shadow a point partly,
+``result`` replaces their max by the model's exact union of their caps (models/union.py),
+folded by max with the set's other primitives (segments, triangles). Points where at most one
+ball is partial cost nothing more.
 """
 
 from __future__ import annotations
@@ -15,6 +22,7 @@ from . import compose
 from .types import Scene
 
 FALLOFF_BLENDS = ("sum", "smooth")  # blends whose primitives use their falloff radii
+EXACT_RULES = ("max", "union")      # rules whose balls the model's exact union replaces
 
 
 def clean(f, n: int) -> np.ndarray:
@@ -26,18 +34,33 @@ def clean(f, n: int) -> np.ndarray:
 class Accumulator:
     """Per-point accumulation of the union and the groups for one light, in file order."""
 
-    def __init__(self, scene: Scene, n: int):
+    def __init__(self, scene: Scene, n: int, exact=None):
+        """``exact``: (model, light, x (n, 3), normals (n, 3) or None) to combine balls by the
+        model's exact union (module docstring), or None (the rules alone)."""
         self.scene = scene
         self.union = np.zeros(n)
         self.groups = {name: np.zeros(n) for name in scene.groups}
         self.done = np.zeros(n, dtype=bool)
+        ok = exact is not None and getattr(exact[0], "has_union", False)
+        self.exact = exact if ok else None
+        self.kept = {}      # set -> [(primitive index, point indices, partial densities)]
+        self.rest = {}      # set -> max of the set's densities other than balls'
 
     def rule(self, group: str | None) -> str:
         return self.scene.combine if group is None else self.scene.groups[group].blend
 
-    def add(self, group: str | None, idx: np.ndarray, f: np.ndarray) -> None:
-        """Fold densities ``f`` (len(idx),) of one primitive of ``group`` into points ``idx``."""
+    def add(self, group: str | None, idx: np.ndarray, f: np.ndarray, j: int | None = None) -> None:
+        """Fold densities ``f`` (len(idx),) of one primitive of ``group`` (scene index ``j``,
+        for the exact union) into points ``idx``."""
         acc = self.union if group is None else self.groups[group]
+        if self.exact is not None and j is not None and self.rule(group) in EXACT_RULES:
+            if self.scene.primitives[j].type == "sphere":
+                part = (f > 0.0) & (f < 1.0)
+                if np.any(part):
+                    self.kept.setdefault(group, []).append((j, idx[part], f[part]))
+            else:
+                rest = self.rest.setdefault(group, np.zeros(len(acc)))
+                rest[idx] = np.maximum(rest[idx], f)
         new = compose.combine(self.rule(group), acc[idx], f)
         acc[idx] = new
         self.done[idx] |= new >= 1.0
@@ -49,7 +72,44 @@ class Accumulator:
         acc[idx] = 1.0
         self.done[idx] = True
 
+    def _exact_union(self, group, acc) -> None:
+        """Replace the max of the kept balls by the model's exact union where two or more of
+        them shadow a point partly (module docstring)."""
+        kept = self.kept.get(group)
+        if not kept or len(kept) < 2:
+            return
+        js = np.concatenate([np.full(len(i), j) for j, i, _f in kept])
+        pts = np.concatenate([i for _j, i, _f in kept])
+        fs = np.concatenate([f for _j, _i, f in kept])
+        count = np.bincount(pts, minlength=len(acc))
+        sel = (count[pts] >= 2) & ~self.done[pts]
+        if not np.any(sel):
+            return
+        js, pts, fs = js[sel], pts[sel], fs[sel]
+        order = np.argsort(pts, kind="stable")
+        js, pts, fs = js[order], pts[order], fs[order]
+        rows, first, per = np.unique(pts, return_index=True, return_counts=True)
+        slot = np.arange(len(pts)) - np.repeat(first, per)
+        members = np.full((len(rows), int(per.max())), -1)
+        fvals = np.zeros(members.shape)
+        line = np.repeat(np.arange(len(rows)), per)
+        members[line, slot] = js
+        fvals[line, slot] = fs
+        model, light, x, normals = self.exact
+        prims = self.scene.primitives
+        centers = np.array([np.asarray(p.points, dtype=np.float64).reshape(-1, 3)[0]
+                            for p in prims])
+        radii = np.array([float(np.asarray(p.radii, dtype=np.float64).reshape(-1)[0])
+                          for p in prims])
+        u = model.union(centers, radii, light, x[rows], members, fvals,
+                        None if normals is None else normals[rows])
+        rest = self.rest.get(group)
+        acc[rows] = clean(u if rest is None else np.maximum(u, rest[rows]), len(rows))
+
     def result(self) -> np.ndarray:
+        for group in list(self.kept):
+            self._exact_union(group, self.union if group is None else self.groups[group])
+            del self.kept[group]
         if not self.groups:   # the union alone: every rule keeps values of [0, 1] in [0, 1]
             return self.union
         out = self.union

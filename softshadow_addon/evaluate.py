@@ -133,12 +133,12 @@ def _naive_light(scene, model, ml, x, samples, chunk, stats, normals=None) -> np
             out[a:a + chunk] = joint_rows(scene, model, ml, xc, samples, joint_sets(scene), nc)
             stats["evaluations"] += len(xc) * len(scene.primitives)
             continue
-        acc = Accumulator(scene, len(xc))
+        acc = Accumulator(scene, len(xc), exact=(model, ml, xc, nc))
         every = np.arange(len(xc))
-        for prim in scene.primitives:
+        for j, prim in enumerate(scene.primitives):
             fo = uses_falloff(scene, prim.group, model)
             f = model.density(prim, ml, xc, samples=samples, falloff=fo, normals=nc)
-            acc.add(prim.group, every, clean(f, len(xc)))
+            acc.add(prim.group, every, clean(f, len(xc)), j)
             stats["evaluations"] += len(xc)
         out[a:a + chunk] = acc.result()
     return out

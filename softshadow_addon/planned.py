@@ -103,7 +103,7 @@ def planned_chunk(job: LightJob, xs, tiling, tiles, keep, ns=None) -> ChunkResul
     used[cand[tile_keep.any(axis=0)]] = True
     if getattr(model, "joint", False):
         return _joint_chunk(job, xs, tile_keep, counts, used, ns)
-    acc = Accumulator(scene, len(xs))
+    acc = Accumulator(scene, len(xs), exact=(model, job.ml, xs, ns))
     first = tiling.starts[a:b] - tiling.starts[a]
     evaluations = 0
     # umbra first: a density of exactly 1 from any primitive makes the point's result 1 under
@@ -136,7 +136,7 @@ def planned_chunk(job: LightJob, xs, tiling, tiles, keep, ns=None) -> ChunkResul
                               falloff=bool(job.falloff[j]),
                               normals=None if ns is None else ns[idx])
         with stages("compose"):
-            acc.add(prim.group, idx, clean(f, idx.size))
+            acc.add(prim.group, idx, clean(f, idx.size), j)
         evaluations += int(idx.size)
     with stages("compose"):
         return ChunkResult(acc.result(), used, evaluations, int(acc.done.sum()))

@@ -14,6 +14,10 @@ zero length mark receivers without a usable normal: ``Model.density`` hands thos
 model without normals (the solid-angle fraction), so ``density_fn`` only ever sees unit
 normals. Models without ``takes_normals`` (the paper's family) ignore normals: ``Model.density``
 never passes them on. ``quantity(with_normals)`` names what a model computes, for manifests.
+
+An optional ``union_fn(centers, radii, light, x, members, fvals, normals)`` (``Model.union``,
+``has_union``) gives the exact union of several balls at once; accumulate.py then uses it in
+place of ``max`` where two or more balls shadow a point partly (``physical``: models/union.py).
 """
 
 from __future__ import annotations
@@ -41,8 +45,10 @@ class Model:
                  joint_fn: DensityFn | None = None, description: str = "",
                  blend_falloff: bool = True, umbra_fn: Callable | None = None,
                  takes_normals: bool = False, quantity: str = "solid-angle fraction",
-                 normals_quantity: str | None = None):
+                 normals_quantity: str | None = None, union_fn: Callable | None = None):
         self.name = name
+        self._union_fn = union_fn
+        self.has_union = union_fn is not None
         self.joint = bool(joint)
         self.blend_falloff = bool(blend_falloff)
         self.description = description
@@ -91,6 +97,15 @@ class Model:
         if self._umbra_fn is None:
             return None
         return self._umbra_fn(prim, light, t, rho, falloff=falloff)
+
+    def union(self, centers, radii, light, x, members, fvals, normals=None) -> np.ndarray:
+        """(M,) the exact union at x (M, 3) of the balls ``members`` (M, K) (indices into
+        ``centers`` (B, 3), ``radii`` (B,); -1: none) whose own densities there are ``fvals``
+        (M, K); ``normals`` unit or zero rows, or None (models/union.py). Only models with
+        ``has_union`` (accumulate.py combines their balls with it)."""
+        if self._union_fn is None:
+            raise TypeError(f"model {self.name!r} has no exact union")
+        return self._union_fn(centers, radii, light, x, members, fvals, normals)
 
     def joint_density(self, prims: Sequence, light, x, *, samples: int = 64,
                       blend: str | None = None, normals=None) -> np.ndarray:

@@ -424,9 +424,15 @@ def density(prim, light, x, *, samples: int = 0, falloff: bool = False,
     return np.minimum(np.fmax(f, 0.0), 1.0)      # NaN -> 0 (fmax drops it), clipped to [0, 1]
 
 
+def _union(centers, radii, light, x, members, fvals, normals=None):
+    """Model.union of ``physical``: the exact union of balls' caps (models/union.py)."""
+    from .union import sphere_union  # union.py reads light_cap from here
+    return sphere_union(centers, radii, light, x, members, fvals, normals, tiny=TINY_LIGHT)
+
+
 # blend_falloff=False: inside blend groups the section-5 halo measured 2.5x worse against the
 # marched soft-object isosurface than the primitives' own radii (docs/method.md)
 MODEL = Model("physical", density, blend_falloff=False, umbra_fn=physical_sphere_umbra,
-              takes_normals=True,
+              takes_normals=True, union_fn=_union,
               description="occluded solid-angle fraction (irradiance fraction with normals): "
                           "exact for spheres, smooth quadrature for segments and triangles")

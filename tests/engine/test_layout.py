@@ -261,7 +261,7 @@ LAYOUT = {
     "softshadow_addon/models": {"__init__", "area", "caps", "common", "contract",
                                 "exact_tangent", "irradiance", "hull", "paper", "physical",
                                 "reference", "smooth",
-                                "soft_objects", "surface", "umbra"},
+                                "soft_objects", "surface", "umbra", "union"},
     "operators": {"__init__", "cli", "cli_commands", "compat", "compositor", "files",
                   "generated", "kinds", "primitives", "properties", "render", "standins",
                   "ui"},

@@ -1,0 +1,227 @@
+"""The exact union of several balls' caps over a light: ``physical``'s combine (docs/method.md).
+
+Seen from a receiver x, the light is a cap L (axis z, angular radius a) and each ball an
+occluder cap O_i. Where several O_i overlap L at x, the occluded part of the light is
+R = L & H & (O_1 | O_2 | ...), H the receiver's horizon (with normals only), and
+
+- without normals: F = |R| / |L|, the solid-angle fraction, |L| = 2 pi (1 - cos a);
+- with unit normals n: F = n . Phi(R) / n . Phi(L & H), Phi the vector irradiance of
+  irradiance.py (the cosine-weighted fraction).
+
+Both are boundary integrals over the boundary of R, counter-clockwise seen from outside with R
+on the left. That boundary is made of arcs of circles: the pieces of L's circle inside H and
+inside some O_i; of H's circle inside L and inside some O_i; of each O_i's circle inside L and
+H and outside every other O_j (a ball given twice counts once). Each circle is cut at its
+crossings with every other circle in play (irradiance._crossings), and a piece is kept by
+testing its midpoint. Per piece [t0, t1] of the circle w(t) = cos b c + sin b (cos t u +
+sin t v):
+
+- Phi: the closed form of irradiance.py;
+- solid angle: by Stokes with the 1-form (1 - z . w) dphi about the light's axis z (no
+  singularity in R: R lies in L, a <= pi/2, and the form is singular only at -z), whose value
+  on the circle is z . (w x w') / (1 + z . w) dt = -cos b dt + (z.c + cos b) dt / (A + B
+  cos(t - psi)), A = 1 + cos b z.c, B = sin b |z_perp|; so the piece gives
+  -cos b (t1 - t0) + (z.c + cos b) 2 Theta / sqrt(A^2 - B^2), Theta the angle swept from
+  (cos x0, k sin x0) to (cos x1, k sin x1), x = (t - psi) / 2, k = sqrt((A - B) / (A + B)).
+
+A ball counts in the union only where its own density is the plain cap picture: x outside
+it and its depth weight g (physical.depth_weight) exactly 1. The others (x inside a ball,
+a ball straddling the light's depth) keep their own densities and fold in by max.
+Area lights with normals (their true emitter, area.py) are not cut here: their balls fold by
+max as before.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..vectors import dot
+from . import area
+from .irradiance import INSIDE_TOL, _crossings, _frame, horizon_cap, light_above, weighted_area
+
+
+def _pieces(ck, sk, ok, u, v, cuts):
+    """(t0, t1) (N, P): the pieces of circle k (axis ck, sin sk, 1 - cos ok, frame u, v) cut
+    at its crossings with the circles of ``cuts`` ((axis, 1 - cos, present (N,) bool) each);
+    empty pieces have t0 == t1. No crossing: one piece, the whole circle from t = 0."""
+    breaks = []
+    for cj, omc_j, present in cuts:
+        lo, hi, _same = _crossings(ck, sk, ok, u, v, cj, omc_j)
+        breaks += [np.where(present, lo, np.nan), np.where(present, hi, np.nan)]
+    ts = np.sort(np.mod(np.stack(breaks, axis=1), 2.0 * np.pi), axis=1)    # NaN last
+    valid = np.isfinite(ts)
+    m = valid.sum(axis=1)
+    start = np.where(m > 0, ts[:, 0], 0.0)
+    end = start + 2.0 * np.pi
+    idx = np.arange(ts.shape[1])[None, :]
+    body = np.where(idx < m[:, None], np.where(valid, ts, 0.0), end[:, None])
+    ext = np.concatenate([body, end[:, None]], axis=1)
+    ext[:, 0] = start
+    return ext[:, :-1], ext[:, 1:]
+
+
+def _inside(cj, omc_j, ck, cosk, sk, u, v, cm, sm):
+    """(N, P) bool: the midpoints (cos tm, sin tm = cm, sm) of circle k lie in cap j."""
+    along = (cosk * dot(cj, ck))[:, None] + sk[:, None] * (
+        cm * dot(cj, u)[:, None] + sm * dot(cj, v)[:, None])
+    return along >= (1.0 - omc_j)[:, None] - INSIDE_TOL
+
+
+def _measure(t0, t1, ck, sk, cosk, u, v, n, z):
+    """(N, P) per piece: n . (integral of w x dw) / 2 (n given) or the solid angle by the
+    1-form about z (n None); module docstring."""
+    half = 0.5 * (t1 - t0)
+    mid = 0.5 * (t0 + t1)
+    if n is not None:
+        two_sin = 2.0 * np.sin(half)
+        return 0.5 * ((sk * sk)[:, None] * (t1 - t0) * dot(n, ck)[:, None] - (cosk * sk)[:, None]
+                      * two_sin * (np.cos(mid) * dot(n, u)[:, None]
+                                   + np.sin(mid) * dot(n, v)[:, None]))
+    zc = dot(z, ck)
+    p, q = dot(z, u), dot(z, v)
+    big_a = 1.0 + cosk * zc
+    big_b = sk * np.hypot(p, q)
+    k = np.sqrt(np.maximum(big_a - big_b, 0.0) / np.maximum(big_a + big_b, 1e-300))
+    root = np.sqrt(np.maximum((big_a - big_b) * (big_a + big_b), 1e-300))
+    psi = np.arctan2(q, p)[:, None]
+    x0, x1 = 0.5 * (t0 - psi), 0.5 * (t1 - psi)
+    kk = k[:, None]
+    theta = np.arctan2(kk * np.sin(half),
+                       np.cos(x0) * np.cos(x1) + kk * kk * np.sin(x0) * np.sin(x1))
+    return -cosk[:, None] * (t1 - t0) + ((zc + cosk) * 2.0 / root)[:, None] * theta
+
+
+def union_measure(light, occ, present, n=None):
+    """The measure (N,) of L & H & (union of the present ``occ``) (module docstring): the solid
+    angle (n None) or n . Phi (unit n (N, 3); the horizon H of n then cuts the region).
+    ``light``: (axis (N, 3), sin a, 1 - cos a); ``occ``: (axes (N, K, 3), sin (N, K), 1 - cos
+    (N, K)); ``present`` (N, K) bool."""
+    lz, ls, lo = light
+    oc, osn, oo = occ
+    kk = oc.shape[1]
+    big = [(lz, ls, lo, np.ones(len(lz), bool))]
+    if n is not None:
+        hz, hs, ho = horizon_cap(n)
+        big.append((hz, np.broadcast_to(hs, lo.shape), np.broadcast_to(ho, lo.shape),
+                    np.ones(len(lz), bool)))
+    circles = big + [(oc[:, i], osn[:, i], oo[:, i], present[:, i]) for i in range(kk)]
+    same = {}
+    for i in range(kk):
+        for j in range(i):
+            same[i, j] = same[j, i] = (
+                (0.5 * dot(oc[:, i] - oc[:, j], oc[:, i] - oc[:, j]) <= 1e-12)
+                & (np.abs(oo[:, i] - oo[:, j]) <= 1e-12))
+    nb = len(big)
+    total = np.zeros(len(lz))
+    for k, (ck, sk, ok, live) in enumerate(circles):
+        u, v = _frame(ck)
+        cosk = 1.0 - ok
+        cuts = [(c[0], c[2], c[3]) for j, c in enumerate(circles) if j != k]
+        t0, t1 = _pieces(ck, sk, ok, u, v, cuts)
+        mid = 0.5 * (t0 + t1)
+        cm, sm = np.cos(mid), np.sin(mid)
+        keep = (t1 > t0) & (live & (sk > 0))[:, None]
+        for j in range(nb):                 # inside L and H (but not its own circle)
+            if j != k:
+                keep &= _inside(circles[j][0], circles[j][2], ck, cosk, sk, u, v, cm, sm)
+        if k < nb:                          # L or H: inside some occluder
+            anyo = np.zeros(keep.shape, bool)
+            for i in range(kk):
+                anyo |= present[:, i, None] & _inside(oc[:, i], oo[:, i], ck, cosk, sk, u, v,
+                                                      cm, sm)
+            keep &= anyo
+        else:                               # an occluder: outside every other one
+            i = k - nb
+            for j in range(kk):
+                if j == i:
+                    continue
+                if j < i:
+                    keep &= ~same[i, j][:, None]       # a ball given twice: the first counts
+                ins = _inside(oc[:, j], oo[:, j], ck, cosk, sk, u, v, cm, sm)
+                if j > i:
+                    ins &= ~same[i, j][:, None]
+                keep &= ~(present[:, j, None] & ins)
+        if not keep.any():
+            continue
+        part = _measure(t0, t1, ck, sk, cosk, u, v, n, lz)
+        total += np.sum(np.where(keep, part, 0.0), axis=1)
+    return total
+
+
+def union_fraction(light, occ, present, n=None, tiny=0.0):
+    """Occluded fraction (N,) in [0, 1] of the light by the union of the present occluder caps:
+    the solid-angle fraction where n is None or a row of n is zero, else the cosine-weighted
+    one (rows whose light is below ``tiny`` radians, sin a < tiny, and wholly above the
+    horizon take the solid-angle fraction, as physical does)."""
+    lz, ls, lo = light
+    out = np.zeros(len(lz))
+    if n is None:
+        cosine = np.zeros(len(lz), bool)
+    else:
+        above = light_above(n, lz, ls)
+        cosine = (dot(n, n) > 0) & ~((ls < tiny) & above)
+    for sel, with_n in ((np.flatnonzero(~cosine), False), (np.flatnonzero(cosine), True)):
+        if sel.size == 0:
+            continue
+        lc = (lz[sel], ls[sel], lo[sel])
+        oc = tuple(a[sel] for a in occ)
+        if with_n:
+            ns = n[sel]
+            num = union_measure(lc, oc, present[sel], ns)
+            up = light_above(ns, lc[0], lc[1])
+            den = np.where(up, np.pi * lc[1] ** 2 * dot(ns, lc[0]), 0.0)
+            if not np.all(up):
+                low = np.flatnonzero(~up)
+                den[low] = weighted_area(ns[low], [(lc[0][low], lc[1][low], lc[2][low]),
+                                                   horizon_cap(ns[low])])
+        else:
+            num = union_measure(lc, oc, present[sel])
+            den = 2.0 * np.pi * lc[2]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            out[sel] = np.where(den > 0, num / np.where(den > 0, den, 1.0), 0.0)
+    return np.clip(np.nan_to_num(out, nan=0.0), 0.0, 1.0)
+
+
+def is_cut(light, normals) -> bool:
+    """Whether balls under ``light`` are combined by the exact union here (not an area light's
+    true emitter, which is used with normals)."""
+    return not (normals is not None and area.is_emitter(light))
+
+
+def sphere_union(centers, radii, light, x, members, fvals, normals=None, tiny=0.0):
+    """``physical``'s union (M,) at x (M, 3) of the balls ``members`` (M, K) (indices into
+    ``centers`` (B, 3) and ``radii`` (B,), -1: no ball) whose own densities there are
+    ``fvals`` (M, K): the exact union of those whose density is the plain cap picture
+    (module docstring), folded by max with the others' densities. ``normals``: unit or zero
+    rows (M, 3), or None."""
+    from .physical import light_cap
+
+    fvals = np.where(members >= 0, fvals, 0.0)
+    out = fvals.max(axis=1)
+    if not is_cut(light, normals) or len(x) == 0:
+        return out
+    axis, a, omc_a, sx, rs = light_cap(light, x)
+    b_idx = np.maximum(members, 0)
+    rel = np.asarray(centers, dtype=np.float64)[b_idx] - x[:, None, :]       # (M, K, 3)
+    r = np.asarray(radii, dtype=np.float64)[b_idx]
+    lp = np.sqrt(dot(rel, rel))
+    ok = (members >= 0) & (lp > r) & (fvals > 0.0) & (fvals < 1.0)
+    if sx is not None:
+        ls = np.sqrt(dot(sx, sx))[:, None]
+        g1 = ((ls + rs) - (lp - r)) / np.maximum(2.0 * (rs + r), 1e-300)
+        dsp = np.sqrt(dot(sx[:, None, :] - rel, sx[:, None, :] - rel))
+        g2 = (r - dsp) / max(rs, 1e-300)
+        ok &= (g1 >= 1.0) | (g2 >= 1.0)
+    rows = np.flatnonzero(ok.sum(axis=1) >= 2)
+    if rows.size == 0:
+        return out
+    okr = ok[rows]
+    kb = np.minimum(r[rows] / np.where(lp[rows] > 0, lp[rows], 1.0), 1.0)
+    occ_axis = rel[rows] / np.where(lp[rows] > 0, lp[rows], 1.0)[..., None]
+    from .caps import one_minus_cos
+
+    occ = (occ_axis, kb, one_minus_cos(kb))
+    lc = (axis[rows], np.sin(a[rows]), omc_a[rows])
+    u = union_fraction(lc, occ, okr, None if normals is None else normals[rows], tiny)
+    out[rows] = np.maximum(u, out[rows])
+    return out
