@@ -13,7 +13,7 @@ on the left. That boundary is made of arcs of circles: the pieces of L's circle 
 inside some O_i; of H's circle inside L and inside some O_i; of each O_i's circle inside L and
 H and outside every other O_j (a ball given twice counts once). Each circle is cut at its
 crossings with every other circle in play (irradiance._crossings), and a piece is kept by
-testing its midpoint. Per piece [t0, t1] of the circle w(t) = cos b c + sin b (cos t u +
+testing two points on it (``_inside``). Per piece [t0, t1] of the circle w(t) = cos b c + sin b (cos t u +
 sin t v):
 
 - Phi: the closed form of irradiance.py;
@@ -60,11 +60,20 @@ def _pieces(ck, sk, ok, u, v, cuts):
     return ext[:, :-1], ext[:, 1:]
 
 
-def _inside(cj, omc_j, ck, cosk, sk, u, v, cm, sm):
-    """(N, P) bool: the midpoints (cos tm, sin tm = cm, sm) of circle k lie in cap j."""
-    along = (cosk * dot(cj, ck))[:, None] + sk[:, None] * (
-        cm * dot(cj, u)[:, None] + sm * dot(cj, v)[:, None])
-    return along >= (1.0 - omc_j)[:, None] - INSIDE_TOL
+def _inside(cj, omc_j, ck, cosk, sk, u, v, probes):
+    """(N, P) bool: the pieces of circle k lie in cap j, tested at both ``probes`` (cos t,
+    sin t) (N, P) each, a third and two thirds along the piece: a piece lies wholly inside or
+    wholly outside every other circle, except at a point where they touch, and one probe
+    there cannot decide alone (a piece of A touching B at its middle, as when A and B touch
+    on the light's axis, is outside B)."""
+    base = (cosk * dot(cj, ck))[:, None]
+    pu, pv = dot(cj, u)[:, None], dot(cj, v)[:, None]
+    lim = (1.0 - omc_j)[:, None] - INSIDE_TOL
+    out = None
+    for cm, sm in probes:
+        ins = base + sk[:, None] * (cm * pu + sm * pv) >= lim
+        out = ins if out is None else out & ins
+    return out
 
 
 def _measure(t0, t1, ck, sk, cosk, u, v, n, z):
@@ -118,17 +127,16 @@ def union_measure(light, occ, present, n=None):
         cosk = 1.0 - ok
         cuts = [(c[0], c[2], c[3]) for j, c in enumerate(circles) if j != k]
         t0, t1 = _pieces(ck, sk, ok, u, v, cuts)
-        mid = 0.5 * (t0 + t1)
-        cm, sm = np.cos(mid), np.sin(mid)
+        probes = [(np.cos(t), np.sin(t)) for t in ((2 * t0 + t1) / 3, (t0 + 2 * t1) / 3)]
         keep = (t1 > t0) & (live & (sk > 0))[:, None]
         for j in range(nb):                 # inside L and H (but not its own circle)
             if j != k:
-                keep &= _inside(circles[j][0], circles[j][2], ck, cosk, sk, u, v, cm, sm)
+                keep &= _inside(circles[j][0], circles[j][2], ck, cosk, sk, u, v, probes)
         if k < nb:                          # L or H: inside some occluder
             anyo = np.zeros(keep.shape, bool)
             for i in range(kk):
                 anyo |= present[:, i, None] & _inside(oc[:, i], oo[:, i], ck, cosk, sk, u, v,
-                                                      cm, sm)
+                                                      probes)
             keep &= anyo
         else:                               # an occluder: outside every other one
             i = k - nb
@@ -137,7 +145,7 @@ def union_measure(light, occ, present, n=None):
                     continue
                 if j < i:
                     keep &= ~same[i, j][:, None]       # a ball given twice: the first counts
-                ins = _inside(oc[:, j], oo[:, j], ck, cosk, sk, u, v, cm, sm)
+                ins = _inside(oc[:, j], oo[:, j], ck, cosk, sk, u, v, probes)
                 if j > i:
                     ins &= ~same[i, j][:, None]
                 keep &= ~(present[:, j, None] & ins)
