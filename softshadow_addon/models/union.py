@@ -13,8 +13,8 @@ on the left. That boundary is made of arcs of circles: the pieces of L's circle 
 inside some O_i; of H's circle inside L and inside some O_i; of each O_i's circle inside L and
 H and outside every other O_j (a ball given twice counts once). Each circle is cut at its
 crossings with every other circle in play (irradiance._crossings), and a piece is kept by
-testing two points on it (``_inside``). Per piece [t0, t1] of the circle w(t) = cos b c + sin b (cos t u +
-sin t v):
+testing two points on it (``_inside``). Per piece [t0, t1] of the circle
+w(t) = cos b c + sin b (cos t u + sin t v):
 
 - Phi: the closed form of irradiance.py;
 - solid angle: by Stokes with the 1-form (1 - z . w) dphi about the light's axis z (no
@@ -151,8 +151,10 @@ def union_measure(light, occ, present, n=None):
                 keep &= ~(present[:, j, None] & ins)
         if not keep.any():
             continue
-        part = _measure(t0, t1, ck, sk, cosk, u, v, n, lz)
-        total += np.sum(np.where(keep, part, 0.0), axis=1)
+        row, col = np.nonzero(keep)                     # the kept pieces only
+        part = _measure(t0[row, col][:, None], t1[row, col][:, None], ck[row], sk[row],
+                        cosk[row], u[row], v[row], None if n is None else n[row], lz[row])
+        total += np.bincount(row, weights=part[:, 0], minlength=len(total))
     return total
 
 
@@ -220,16 +222,19 @@ def sphere_union(centers, radii, light, x, members, fvals, normals=None, tiny=0.
         dsp = np.sqrt(dot(sx[:, None, :] - rel, sx[:, None, :] - rel))
         g2 = (r - dsp) / max(rs, 1e-300)
         ok &= (g1 >= 1.0) | (g2 >= 1.0)
-    rows = np.flatnonzero(ok.sum(axis=1) >= 2)
-    if rows.size == 0:
-        return out
-    okr = ok[rows]
-    kb = np.minimum(r[rows] / np.where(lp[rows] > 0, lp[rows], 1.0), 1.0)
-    occ_axis = rel[rows] / np.where(lp[rows] > 0, lp[rows], 1.0)[..., None]
+    count = ok.sum(axis=1)
+    kb = np.minimum(r / np.where(lp > 0, lp, 1.0), 1.0)
+    occ_axis = rel / np.where(lp > 0, lp, 1.0)[..., None]
     from .caps import one_minus_cos
 
-    occ = (occ_axis, kb, one_minus_cos(kb))
-    lc = (axis[rows], np.sin(a[rows]), omc_a[rows])
-    u = union_fraction(lc, occ, okr, None if normals is None else normals[rows], tiny)
-    out[rows] = np.maximum(u, out[rows])
+    for k in np.unique(count[count >= 2]):         # rows of k balls each: no padding
+        rows = np.flatnonzero(count == k)
+        slots = np.argsort(~ok[rows], axis=1, kind="stable")[:, :k]   # the k balls first
+        pick = (rows[:, None], slots)
+        kr = kb[pick]
+        occ = (occ_axis[pick], kr, one_minus_cos(kr))
+        lc = (axis[rows], np.sin(a[rows]), omc_a[rows])
+        u = union_fraction(lc, occ, np.ones((len(rows), int(k)), bool),
+                           None if normals is None else normals[rows], tiny)
+        out[rows] = np.maximum(u, out[rows])
     return out
