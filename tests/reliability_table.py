@@ -57,6 +57,7 @@ LCH = E + "test_launcher_children.py::"
 CLI_FILES = E + "test_cli_files.py::"
 CLI_SIZE = E + "test_cli_size.py::"
 NH = E + "test_normals_hard.py::"
+U = E + "test_union.py::"
 
 # (section, case, what must happen (what the tests assert), tests)
 ROWS = (
@@ -431,6 +432,17 @@ ROWS = (
      "reads as pi",
      [E + "test_scene_v2.py::test_bad_tangent_or_spread_names_the_light_and_field",
       E + "test_scene_v2.py::test_spread_of_180_degrees_in_float32_is_pi"]),
+    ("Exact union", "Two or more balls whose penumbrae overlap at a point (tangent caps, one "
+     "inside another, identical balls, caps straddling the horizon, three and four overlapping)",
+     "physical gives the exact union of their caps (solid angle and irradiance): identities to "
+     "1e-9, within 1.5e-3 of reference at 90000 samples, planned == naive, finite, in [0, 1]",
+     [U + "test_one_ball_is_the_cap_cap_fraction",
+      U + "test_normals_match_inclusion_exclusion_of_the_intersections",
+      U + "test_identical_nested_apart_and_tangent_caps",
+      U + "test_caps_that_do_not_meet_add_up_also_when_tangent",
+      U + "test_union_matches_reference_planned_equals_naive",
+      U + "test_half_and_half_gives_the_sum_not_the_max",
+      U + "test_sun_union_matches_reference"]),
 )
 
 
