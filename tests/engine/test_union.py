@@ -170,3 +170,29 @@ def test_sun_union_matches_reference():
     got = evaluate(scene, x)
     ref = evaluate(scene, x, model="reference", samples=90000)
     assert np.max(np.abs(got - ref)) < 1.5e-3
+
+
+def test_other_combines_keep_their_rules_and_a_union_group_is_exact():
+    """``combine`` "multiply" and a "sum" group fold the per-ball densities as before; a group
+    with blend "union" gets the exact union, as the scene's default union does."""
+    spheres = CASES["three overlapping"]
+    base = _scene(spheres)
+    x = _floor(9)
+    prims = [{"name": f"s{i}", "type": "sphere", "center": list(c), "radius": r}
+             for i, (c, r) in enumerate(spheres)]
+    light = {"name": "L", "type": "sphere", "position": [0, 0, 6], "radius": 1.5}
+
+    def scene(combine="max", blend=None):
+        ps = [dict(p, group="g") for p in prims] if blend else prims
+        return parse_scene({"format": "softshadow-scene", "version": 2, "lights": [light],
+                            "primitives": ps, "combine": combine,
+                            "groups": {"g": {"blend": blend}} if blend else {}})
+
+    singles = [evaluate(_scene([s]), x)[0] for s in spheres]
+    multiply = 1 - np.prod([1 - f for f in singles], axis=0)
+    assert np.allclose(evaluate(scene("multiply"), x)[0], multiply, atol=1e-12)
+    summed = np.minimum(np.sum(singles, axis=0), 1.0)
+    assert np.allclose(evaluate(scene(blend="sum"), x)[0], summed, atol=1e-12)
+    exact = evaluate(base, x)[0]
+    assert np.allclose(evaluate(scene(blend="union"), x)[0], exact, atol=1e-12)
+    assert np.max(exact - np.max(singles, axis=0)) > 0.05       # the union is not the max
