@@ -10,8 +10,9 @@ its ``kind`` says what it measures:
 - ``"area"``: one primitive under an area light; the truth is ``reference`` sampling the real
   emitter, compared with ``physical`` and ``reference`` on the equal-area sphere the models see;
 - ``"combine"``: two primitives in the scene's union; the truth is ``reference``'s joint
-  density (exact union), compared with ``physical`` per primitive combined by max, multiply
-  and sum;
+  density (exact union), compared with ``physical``'s own union of balls (``evaluate``: the
+  exact union of their caps, models/union.py) and with its per-primitive densities folded by
+  max, multiply and sum;
 - ``"blend"``: a sum-blend group; the truth is ``reference`` marching the soft-object
   isosurface, compared with ``physical`` summed with and without ``falloff=True``.
 
@@ -203,8 +204,14 @@ def _runs_for(cfg, scene, ml, truth_samples, reference_samples):
     def truth(x):
         return ref.joint_density(prims, ml, x, samples=truth_samples)
 
-    runs = [(f"physical, {rule}", _combined(prims, ml, rule))
-            for rule in ("max", "multiply", "sum")]
+    def union(x):
+        from .evaluate import evaluate
+
+        return evaluate(scene, x, model="physical")[0]
+
+    runs = [("physical, default (exact union)", union)]
+    runs += [(f"physical, {rule}", _combined(prims, ml, rule))
+             for rule in ("max", "multiply", "sum")]
     return "combine " + cfg["name"].split("/", 1)[1], truth, runs
 
 
