@@ -57,6 +57,7 @@ LCH = E + "test_launcher_children.py::"
 CLI_FILES = E + "test_cli_files.py::"
 CLI_SIZE = E + "test_cli_size.py::"
 NH = E + "test_normals_hard.py::"
+U = E + "test_union.py::"
 
 # (section, case, what must happen (what the tests assert), tests)
 ROWS = (
@@ -497,6 +498,17 @@ ROWS = (
      [B + "test_passes_only.py::test_passes_only_with_eevee_is_refused_naming_the_option",
       B + "test_passes_only.py::test_batch_bake_passes_only_with_link_compositor_saves_a_"
           "linked_blend"]),
+    ("Exact union", "Two or more balls whose penumbrae overlap at a point (tangent caps, one "
+     "inside another, identical balls, caps straddling the horizon, three and four overlapping)",
+     "physical gives the exact union of their caps (solid angle and irradiance): identities to "
+     "1e-9, within 1.5e-3 of reference at 90000 samples, planned == naive, finite, in [0, 1]",
+     [U + "test_one_ball_is_the_cap_cap_fraction",
+      U + "test_normals_match_inclusion_exclusion_of_the_intersections",
+      U + "test_identical_nested_apart_and_tangent_caps",
+      U + "test_caps_that_do_not_meet_add_up_also_when_tangent",
+      U + "test_union_matches_reference_planned_equals_naive",
+      U + "test_half_and_half_gives_the_sum_not_the_max",
+      U + "test_sun_union_matches_reference"]),
 )
 
 
