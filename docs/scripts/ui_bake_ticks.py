@@ -4,8 +4,9 @@ Run with a bpy environment from the repository root:
     .venv/bin/python docs/scripts/ui_bake_ticks.py [--resolution 320x240] [--render-samples 16]
 Builds the scene of tests/blender/test_ui_bake_steps.py (a floor, a camera, one point light,
 1000 sphere primitives in a 40 x 25 grid), then ticks ``ChildBake`` as the modal operator does
-(one ``tick()`` per 0.05 s timer) and prints, per phase, the ticks and the longest one, the
-longest of all and the whole bake's wall time. Nothing is written outside a temporary folder.
+(one ``tick()`` per 0.05 s timer) and prints, per phase, the ticks and the longest one (the
+last phase links the compositor, as the operator does when the bake finishes), the longest of
+all and the whole bake's wall time. Nothing is written outside a temporary folder.
 """
 
 import argparse
@@ -45,6 +46,10 @@ def main():
             break
         time.sleep(TIMER_S)
     wall = time.perf_counter() - start
+    t0 = time.perf_counter()  # the modal operator's last tick also links the compositor
+    linked = softshadow.operators.compositor_link.link_after_bake(scene, job.out_dir,
+                                                                  job.manifest)
+    ticks.append(("link", time.perf_counter() - t0))
     entry = job.manifest["frames"][0]
     print(f"{w}x{h}, {entry['stats']['primitives']} primitives, render samples "
           f"{args.render_samples}: bake {wall:.1f} s in the child (render "
@@ -53,6 +58,7 @@ def main():
     for phase in dict.fromkeys(p for p, _s in ticks):
         mine = [s for p, s in ticks if p == phase]
         print(f"  {phase:6s} {len(mine):5d} tick(s), longest {max(mine) * 1000:7.1f} ms")
+    print(f"  ({linked})")
     print(f"  all    {len(ticks):5d} tick(s), longest {max(s for _p, s in ticks) * 1000:7.1f} ms")
     sys.stdout.flush()
     os._exit(0)  # bpy's own teardown at exit can crash (4.2) or hang (4.5)
