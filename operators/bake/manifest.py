@@ -32,6 +32,7 @@ import bpy
 from ...softshadow_addon.atomic import write_json_atomic
 from .. import files
 from .options import BakeInputError
+from .records import frame_files
 from .workdir import MANIFEST_NAME
 
 MANIFEST_FORMAT = "softshadow-bake"
@@ -132,17 +133,6 @@ def done_entries(manifest) -> list[dict]:
             if isinstance(e, dict) and e.get("status") == "done"]
 
 
-def _frame_files(entry: dict):
-    if "composite" in entry or "combined" in entry:  # a data-pass frame has neither
-        yield entry["composite"]["exr"]
-        yield entry["composite"]["png"]
-    yield entry["position"]
-    if "normal" in entry:
-        yield entry["normal"]
-    for light in entry["lights"].values():
-        yield light["shadow_density"]
-
-
 def settings_of(options: dict) -> dict:
     """bake.json's ``settings``: the options without the frame range."""
     return {k: v for k, v in options.items() if k != "frames"}
@@ -156,7 +146,7 @@ def kept_frames(manifest, options: dict, out_dir: Path) -> dict:
     out = {}
     for entry in done_entries(manifest):
         try:
-            if all(files.is_complete(out_dir / p) for p in _frame_files(entry)):
+            if all(files.is_complete(out_dir / p) for p in frame_files(entry)):
                 out[int(entry["frame"])] = entry
         except (KeyError, TypeError, ValueError, AttributeError):  # damaged: baked again
             continue

@@ -42,9 +42,11 @@ def record_name(frame: int) -> str:
 
 
 def frame_files(entry: dict):
-    """The files a done frame entry names (relative to DIR), those --resume checks."""
-    yield entry["composite"]["exr"]
-    yield entry["composite"]["png"]
+    """The files a done frame entry names (relative to DIR), those --resume checks (a
+    data-pass frame has no composite)."""
+    if "composite" in entry:
+        yield entry["composite"]["exr"]
+        yield entry["composite"]["png"]
     yield entry["position"]
     if "normal" in entry:
         yield entry["normal"]
