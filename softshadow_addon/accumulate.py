@@ -72,19 +72,19 @@ class Accumulator:
         acc[idx] = 1.0
         self.done[idx] = True
 
-    def _exact_union(self, group, acc) -> None:
-        """Replace the max of the kept balls by the model's exact union where two or more of
-        them shadow a point partly (module docstring)."""
+    def _request(self, group):
+        """(rows, members (M, K), fvals (M, K), rest (M,) or None) for the points where two or
+        more kept balls of ``group`` shadow partly (not yet done), or None."""
         kept = self.kept.get(group)
         if not kept or len(kept) < 2:
-            return
+            return None
         js = np.concatenate([np.full(len(i), j) for j, i, _f in kept])
         pts = np.concatenate([i for _j, i, _f in kept])
         fs = np.concatenate([f for _j, _i, f in kept])
-        count = np.bincount(pts, minlength=len(acc))
+        count = np.bincount(pts, minlength=len(self.done))
         sel = (count[pts] >= 2) & ~self.done[pts]
         if not np.any(sel):
-            return
+            return None
         js, pts, fs = js[sel], pts[sel], fs[sel]
         order = np.argsort(pts, kind="stable")
         js, pts, fs = js[order], pts[order], fs[order]
@@ -95,16 +95,34 @@ class Accumulator:
         line = np.repeat(np.arange(len(rows)), per)
         members[line, slot] = js
         fvals[line, slot] = fs
-        model, light, x, normals = self.exact
-        prims = self.scene.primitives
-        centers = np.array([np.asarray(p.points, dtype=np.float64).reshape(-1, 3)[0]
-                            for p in prims])
-        radii = np.array([float(np.asarray(p.radii, dtype=np.float64).reshape(-1)[0])
-                          for p in prims])
-        u = model.union(centers, radii, light, x[rows], members, fvals,
-                        None if normals is None else normals[rows])
         rest = self.rest.get(group)
-        acc[rows] = clean(u if rest is None else np.maximum(u, rest[rows]), len(rows))
+        return rows, members, fvals, None if rest is None else rest[rows]
+
+    def _exact_union(self, group, acc) -> None:
+        """Replace the max of the kept balls by the model's exact union where two or more of
+        them shadow a point partly (module docstring)."""
+        req = self._request(group)
+        if req is None:
+            return
+        rows = req[0]
+        _model, _light, x, normals = self.exact
+        acc[rows] = union_values(self.exact[0], self.exact[1], self.scene,
+                                 [(x[rows], None if normals is None else normals[rows]) + req[1:]])
+
+    def deferred(self):
+        """The union's exact-union request for ``union_values`` (the caller folds it in later,
+        batched with other chunks'; ``result`` then leaves those points at their max): (rows,
+        x, normals, members, fvals, rest), or None. Only without groups (their rules need the
+        union's final values)."""
+        if self.groups or None not in self.kept:
+            return None
+        req = self._request(None)
+        del self.kept[None]
+        if req is None:
+            return None
+        rows = req[0]
+        _model, _light, x, normals = self.exact
+        return (rows, x[rows], None if normals is None else normals[rows]) + req[1:]
 
     def result(self) -> np.ndarray:
         for group in list(self.kept):
@@ -116,6 +134,27 @@ class Accumulator:
         for name in self.scene.groups:
             out = compose.combine(self.scene.combine, out, self.groups[name])
         return np.clip(out, 0.0, 1.0)
+
+
+def union_values(model, light, scene, requests) -> np.ndarray:
+    """The exact unions (M,) of all ``requests`` ((x, normals, members, fvals, rest) each, as
+    ``Accumulator.deferred`` gives without its rows) concatenated, in one call of
+    ``model.union``: the union folded by max with the set's other primitives (``rest``)."""
+    width = max(r[2].shape[1] for r in requests)
+
+    def pad(a, fill):
+        return np.pad(a, ((0, 0), (0, width - a.shape[1])), constant_values=fill)
+
+    x = np.concatenate([r[0] for r in requests])
+    normals = None if requests[0][1] is None else np.concatenate([r[1] for r in requests])
+    members = np.concatenate([pad(r[2], -1) for r in requests])
+    fvals = np.concatenate([pad(r[3], 0.0) for r in requests])
+    rest = np.concatenate([np.zeros(len(r[0])) if r[4] is None else r[4] for r in requests])
+    prims = scene.primitives
+    centers = np.array([np.asarray(p.points, dtype=np.float64).reshape(-1, 3)[0] for p in prims])
+    radii = np.array([float(np.asarray(p.radii, dtype=np.float64).reshape(-1)[0]) for p in prims])
+    u = model.union(centers, radii, light, x, members, fvals, normals)
+    return clean(np.maximum(u, rest), len(x))
 
 
 def uses_falloff(scene: Scene, group: str | None, model) -> bool:

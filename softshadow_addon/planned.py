@@ -16,7 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import planner
-from .accumulate import Accumulator, clean, joint_rows, joint_sets, uses_falloff
+from .accumulate import Accumulator, clean, joint_rows, joint_sets, union_values, uses_falloff
 from .stages import Stages
 from .tiling import chunk_ranges, make_tiling
 from .types import Scene
@@ -43,12 +43,14 @@ class LightJob:
 @dataclass(frozen=True, eq=False)
 class ChunkResult:
     """One chunk's densities (n,), which primitives may shadow one of its tiles (P,) bool, the
-    evaluations done and the points that stopped early (their result reached 1)."""
+    evaluations done and the points that stopped early (their result reached 1); ``pending``:
+    the exact-union request left to the caller (``Accumulator.deferred``), or None."""
 
     densities: np.ndarray
     used: np.ndarray
     evaluations: int
     early_exits: int
+    pending: tuple | None = None
 
 
 def tile_indices(first: np.ndarray, lengths: np.ndarray) -> np.ndarray:
@@ -139,7 +141,8 @@ def planned_chunk(job: LightJob, xs, tiling, tiles, keep, ns=None) -> ChunkResul
             acc.add(prim.group, idx, clean(f, idx.size), j)
         evaluations += int(idx.size)
     with stages("compose"):
-        return ChunkResult(acc.result(), used, evaluations, int(acc.done.sum()))
+        pending = acc.deferred()
+        return ChunkResult(acc.result(), used, evaluations, int(acc.done.sum()), pending)
 
 
 def planned_light(scene, light, model, ml, x, receivers, image, samples, chunk, report,
@@ -161,6 +164,7 @@ def planned_light(scene, light, model, ml, x, receivers, image, samples, chunk, 
         chunk_keep = planner.cull_chunks(tiling, chunks, centers, radii, bound)
     report["tiles"] = tiling.count
     used_any = np.zeros(len(scene.primitives), dtype=bool)
+    pending = []        # (global rows, request): the exact unions, one call for the light
     for (a, b), keep in zip(chunks, chunk_keep, strict=True):
         if not keep.any():
             continue
@@ -171,9 +175,15 @@ def planned_light(scene, light, model, ml, x, receivers, image, samples, chunk, 
         res = planned_chunk(job, xs, tiling, (a, b), keep, ns)
         with stages("compose"):
             out[sel] = res.densities
+            if res.pending is not None:
+                pending.append((sel[res.pending[0]], res.pending[1:]))
         used_any |= res.used
         report["evaluations"] += res.evaluations
         report["early_exits"] += res.early_exits
+    if pending:
+        with stages("compose"):
+            out[np.concatenate([g for g, _r in pending])] = union_values(
+                model, ml, scene, [r for _g, r in pending])
     report["primitives_culled"] = int((~used_any).sum())
     if not used_any.any():
         report["skipped"] = "no caster"
