@@ -37,16 +37,17 @@ import numpy as np
 
 from ..vectors import dot
 from . import area
-from .irradiance import INSIDE_TOL, _crossings, _frame, horizon_cap, light_above, weighted_area
+from .irradiance import INSIDE_TOL, _frame, horizon_cap, light_above, weighted_area
+
+TWO_PI = 2.0 * np.pi
 
 
-def _pieces(ck, sk, ok, u, v, cuts):
-    """(t0, t1) (N, P): the pieces of circle k (axis ck, sin sk, 1 - cos ok, frame u, v) cut
-    at its crossings with the circles of ``cuts`` ((axis, 1 - cos, present (N,) bool) each);
-    empty pieces have t0 == t1. No crossing: one piece, the whole circle from t = 0."""
+def _pieces(crossings):
+    """(t0, t1) (N, P): the pieces of circle k cut at its ``crossings`` ((t-, t+, present (N,)
+    bool) per other circle, NaN where they do not cross; ``_pair``); empty pieces have
+    t0 == t1. No crossing: one piece, the whole circle from t = 0."""
     breaks = []
-    for cj, omc_j, present in cuts:
-        lo, hi, _same = _crossings(ck, sk, ok, u, v, cj, omc_j)
+    for lo, hi, present in crossings:
         breaks += [np.where(present, lo, np.nan), np.where(present, hi, np.nan)]
     ts = np.sort(np.mod(np.stack(breaks, axis=1), 2.0 * np.pi), axis=1)    # NaN last
     valid = np.isfinite(ts)
@@ -60,18 +61,45 @@ def _pieces(ck, sk, ok, u, v, cuts):
     return ext[:, :-1], ext[:, 1:]
 
 
-def _inside(cj, omc_j, ck, cosk, sk, u, v, probes):
-    """(N, P) bool: the pieces of circle k lie in cap j, tested at both ``probes`` (cos t,
-    sin t) (N, P) each, a third and two thirds along the piece: a piece lies wholly inside or
-    wholly outside every other circle, except at a point where they touch, and one probe
-    there cannot decide alone (a piece of A touching B at its middle, as when A and B touch
-    on the light's axis, is outside B)."""
-    base = (cosk * dot(cj, ck))[:, None]
-    pu, pv = dot(cj, u)[:, None], dot(cj, v)[:, None]
-    lim = (1.0 - omc_j)[:, None] - INSIDE_TOL
+def _pair(ck, cosk, sk, ok, u, v, cj, omc_j):
+    """Circle k (axis ck, cos, sin, 1 - cos ok, frame u, v) against cap j: (t-, t+, phi, hw)
+    (N,) each. t-, t+: where the circles cross, NaN where they do not (irradiance._crossings,
+    the same arithmetic). phi, hw: circle k's points w(t) lie in cap j (to INSIDE_TOL in
+    cosine) where t is within hw of phi (hw 4 > pi: everywhere, -1: nowhere); w(t) . cj =
+    cosk (ck . cj) + sk rho cos(t - phi), rho and phi the polar form of cj in (u, v), so the
+    test at a probe is angular arithmetic, no trigonometry per piece."""
+    p, q = dot(cj, u), dot(cj, v)
+    rho = np.hypot(p, q)
+    diff = cj - ck
+    one_minus_d = 0.5 * dot(diff, diff)
+    d = 1.0 - one_minus_d
+    num = one_minus_d - omc_j + ok * d              # cos a_j - cos a_k d
+    den = sk * rho
+    base = cosk * dot(cj, ck)
+    lim = (1.0 - omc_j) - INSIDE_TOL
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ratio = num / den
+        r = (lim - base) / den
+    cross = (den > 0) & (np.abs(ratio) < 1.0)
+    phi = np.arctan2(q, p)
+    half = np.arccos(np.clip(ratio, -1.0, 1.0))
+    hw = np.where(r <= -1.0, 4.0, np.arccos(np.clip(r, -1.0, 1.0)))
+    hw = np.where(r > 1.0, -1.0, hw)
+    hw = np.where(den > 0, hw, np.where(base >= lim, 4.0, -1.0))
+    return np.where(cross, phi - half, np.nan), np.where(cross, phi + half, np.nan), phi, hw
+
+
+def _inside(window, row, probes):
+    """(M,) bool: the pieces of circle k on rows ``row`` (M,) lie in cap j (its ``_pair``),
+    tested at both ``probes`` (angles (M,) each), a third and two thirds along the piece: a
+    piece lies wholly inside or wholly outside every other circle, except at a point where they
+    touch, and one probe there cannot decide alone (a piece of A touching B at its middle, as
+    when A and B touch on the light's axis, is outside B)."""
+    phi, hw = window[2][row], window[3][row]
     out = None
-    for cm, sm in probes:
-        ins = base + sk[:, None] * (cm * pu + sm * pv) >= lim
+    for t in probes:
+        d = t - phi
+        ins = np.abs(d - TWO_PI * np.rint(d / TWO_PI)) <= hw       # |t - phi| wrapped to pi
         out = ins if out is None else out & ins
     return out
 
@@ -125,18 +153,23 @@ def union_measure(light, occ, present, n=None):
     for k, (ck, sk, ok, live) in enumerate(circles):
         u, v = _frame(ck)
         cosk = 1.0 - ok
-        cuts = [(c[0], c[2], c[3]) for j, c in enumerate(circles) if j != k]
-        t0, t1 = _pieces(ck, sk, ok, u, v, cuts)
-        probes = [(np.cos(t), np.sin(t)) for t in ((2 * t0 + t1) / 3, (t0 + 2 * t1) / 3)]
-        keep = (t1 > t0) & (live & (sk > 0))[:, None]
+        win = {j: _pair(ck, cosk, sk, ok, u, v, c[0], c[2])
+               for j, c in enumerate(circles) if j != k}
+        t0, t1 = _pieces([(win[j][0], win[j][1], c[3])
+                          for j, c in enumerate(circles) if j != k])
+        row, col = np.nonzero((t1 > t0) & (live & (sk > 0))[:, None])   # the pieces only
+        if row.size == 0:
+            continue
+        a0, a1 = t0[row, col], t1[row, col]
+        probes = ((2 * a0 + a1) / 3, (a0 + 2 * a1) / 3)
+        keep = np.ones(row.size, bool)
         for j in range(nb):                 # inside L and H (but not its own circle)
             if j != k:
-                keep &= _inside(circles[j][0], circles[j][2], ck, cosk, sk, u, v, probes)
+                keep &= _inside(win[j], row, probes)
         if k < nb:                          # L or H: inside some occluder
             anyo = np.zeros(keep.shape, bool)
             for i in range(kk):
-                anyo |= present[:, i, None] & _inside(oc[:, i], oo[:, i], ck, cosk, sk, u, v,
-                                                      probes)
+                anyo |= present[row, i] & _inside(win[nb + i], row, probes)
             keep &= anyo
         else:                               # an occluder: outside every other one
             i = k - nb
@@ -144,15 +177,15 @@ def union_measure(light, occ, present, n=None):
                 if j == i:
                     continue
                 if j < i:
-                    keep &= ~same[i, j][:, None]       # a ball given twice: the first counts
-                ins = _inside(oc[:, j], oo[:, j], ck, cosk, sk, u, v, probes)
+                    keep &= ~same[i, j][row]            # a ball given twice: the first counts
+                ins = _inside(win[nb + j], row, probes)
                 if j > i:
-                    ins &= ~same[i, j][:, None]
-                keep &= ~(present[:, j, None] & ins)
+                    ins &= ~same[i, j][row]
+                keep &= ~(present[row, j] & ins)
         if not keep.any():
             continue
-        row, col = np.nonzero(keep)                     # the kept pieces only
-        part = _measure(t0[row, col][:, None], t1[row, col][:, None], ck[row], sk[row],
+        row = row[keep]                                 # the kept pieces only
+        part = _measure(a0[keep][:, None], a1[keep][:, None], ck[row], sk[row],
                         cosk[row], u[row], v[row], None if n is None else n[row], lz[row])
         total += np.bincount(row, weights=part[:, 0], minlength=len(total))
     return total
