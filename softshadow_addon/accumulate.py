@@ -11,7 +11,9 @@ scene's union with ``combine`` "max", a group with blend "union"), the balls' pa
 densities (0 < f < 1) are kept per point; where two or more balls shadow a point partly,
 ``result`` replaces their max by the model's exact union of their caps (models/union.py),
 folded by max with the set's other primitives (segments, triangles). Points where at most one
-ball is partial cost nothing more.
+ball is partial cost nothing more. Without groups, the planned and naive evaluations take each
+chunk's request (``Accumulator.deferred``) and compute every chunk's unions of a light in one
+call (``union_values``): the union's cost is mostly per call, and per point it is the same.
 """
 
 from __future__ import annotations

@@ -12,8 +12,9 @@ Both are boundary integrals over the boundary of R, counter-clockwise seen from 
 on the left. That boundary is made of arcs of circles: the pieces of L's circle inside H and
 inside some O_i; of H's circle inside L and inside some O_i; of each O_i's circle inside L and
 H and outside every other O_j (a ball given twice counts once). Each circle is cut at its
-crossings with every other circle in play (irradiance._crossings), and a piece is kept by
-testing two points on it (``_inside``). Per piece [t0, t1] of the circle
+crossings with every other circle in play (``_pair``: irradiance._crossings' arithmetic), and
+a piece is kept by testing two points on it (``_inside``: against each cap's angular window on
+the circle, so no cosine or sine per piece). Per piece [t0, t1] of the circle
 w(t) = cos b c + sin b (cos t u + sin t v):
 
 - Phi: the closed form of irradiance.py;
