@@ -129,7 +129,7 @@ def _measure(t0, t1, ck, sk, cosk, u, v, n, z):
     return -cosk[:, None] * (t1 - t0) + ((zc + cosk) * 2.0 / root)[:, None] * theta
 
 
-def union_measure(light, occ, present, n=None):
+def union_measure(light, occ, present, n=None, horizon=True):
     """The measure (N,) of L & H & (union of the present ``occ``) (module docstring): the solid
     angle (n None) or n . Phi (unit n (N, 3); the horizon H of n then cuts the region).
     ``light``: (axis (N, 3), sin a, 1 - cos a); ``occ``: (axes (N, K, 3), sin (N, K), 1 - cos
@@ -138,7 +138,7 @@ def union_measure(light, occ, present, n=None):
     oc, osn, oo = occ
     kk = oc.shape[1]
     big = [(lz, ls, lo, np.ones(len(lz), bool))]
-    if n is not None:
+    if n is not None and horizon:
         hz, hs, ho = horizon_cap(n)
         big.append((hz, np.broadcast_to(hs, lo.shape), np.broadcast_to(ho, lo.shape),
                     np.ones(len(lz), bool)))
@@ -211,8 +211,13 @@ def union_fraction(light, occ, present, n=None, tiny=0.0):
         oc = tuple(a[sel] for a in occ)
         if with_n:
             ns = n[sel]
-            num = union_measure(lc, oc, present[sel], ns)
             up = light_above(ns, lc[0], lc[1])
+            num = np.zeros(len(sel))
+            for rows, cut in ((np.flatnonzero(up), False), (np.flatnonzero(~up), True)):
+                if rows.size:
+                    num[rows] = union_measure(tuple(a[rows] for a in lc),
+                                              tuple(a[rows] for a in oc), present[sel][rows],
+                                              ns[rows], horizon=cut)
             den = np.where(up, np.pi * lc[1] ** 2 * dot(ns, lc[0]), 0.0)
             if not np.all(up):
                 low = np.flatnonzero(~up)
