@@ -142,7 +142,8 @@ def union_measure(light, occ, present, n=None, horizon=True):
         hz, hs, ho = horizon_cap(n)
         big.append((hz, np.broadcast_to(hs, lo.shape), np.broadcast_to(ho, lo.shape),
                     np.ones(len(lz), bool)))
-    circles = big + [(oc[:, i], osn[:, i], oo[:, i], present[:, i]) for i in range(kk)]
+    circles = big + [tuple(np.ascontiguousarray(a[:, i]) for a in (oc, osn, oo, present))
+                     for i in range(kk)]                 # contiguous: faster arithmetic
     same = {}
     for i in range(kk):
         for j in range(i):
