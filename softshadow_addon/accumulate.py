@@ -12,8 +12,10 @@ densities (0 < f < 1) are kept per point; where two or more balls shadow a point
 ``result`` replaces their max by the model's exact union of their caps (models/union.py),
 folded by max with the set's other primitives (segments, triangles). Points where at most one
 ball is partial cost nothing more. Without groups, the planned and naive evaluations take each
-chunk's request (``Accumulator.deferred``) and compute every chunk's unions of a light in one
-call (``union_values``): the union's cost is mostly per call, and per point it is the same.
+chunk's request (``Accumulator.deferred``) into a ``UnionBatch``, which computes the unions of
+many chunks of a light in one call (``union_values``): the union's cost is mostly per call.
+Memory stays bounded: a batch is computed once it holds ``UNION_BATCH`` member slots, and
+``union_values`` works on slices of at most ``UNION_SLICE`` member pairs.
 """
 
 from __future__ import annotations
@@ -25,6 +27,10 @@ from .types import Scene
 
 FALLOFF_BLENDS = ("sum", "smooth")  # blends whose primitives use their falloff radii
 EXACT_RULES = ("max", "union")      # rules whose balls the model's exact union replaces
+#: member slots (points x balls) a UnionBatch holds before it computes them
+UNION_BATCH = 1 << 18
+#: member pairs (points x balls^2) one model.union call works on
+UNION_SLICE = 1 << 20
 
 
 def clean(f, n: int) -> np.ndarray:
@@ -155,8 +161,37 @@ def union_values(model, light, scene, requests) -> np.ndarray:
     prims = scene.primitives
     centers = np.array([np.asarray(p.points, dtype=np.float64).reshape(-1, 3)[0] for p in prims])
     radii = np.array([float(np.asarray(p.radii, dtype=np.float64).reshape(-1)[0]) for p in prims])
-    u = model.union(centers, radii, light, x, members, fvals, normals)
+    u = np.empty(len(x))
+    step = max(1, UNION_SLICE // (width * width))
+    for a in range(0, len(x), step):
+        s = slice(a, a + step)
+        u[s] = model.union(centers, radii, light, x[s], members[s], fvals[s],
+                           None if normals is None else normals[s])
     return clean(np.maximum(u, rest), len(x))
+
+
+class UnionBatch:
+    """The exact-union requests of one light's chunks (``Accumulator.deferred``), computed
+    together into ``out`` (the light's densities) once they hold ``UNION_BATCH`` member slots,
+    and at ``flush``."""
+
+    def __init__(self, model, light, scene, out: np.ndarray):
+        self.model, self.light, self.scene, self.out = model, light, scene, out
+        self.pending, self.slots = [], 0
+
+    def add(self, rows, request) -> None:
+        """Queue ``request`` ((x, normals, members, fvals, rest)) for the points ``rows`` of
+        ``out``."""
+        self.pending.append((rows, request))
+        self.slots += request[2].size
+        if self.slots >= UNION_BATCH:
+            self.flush()
+
+    def flush(self) -> None:
+        if self.pending:
+            self.out[np.concatenate([g for g, _r in self.pending])] = union_values(
+                self.model, self.light, self.scene, [r for _g, r in self.pending])
+        self.pending, self.slots = [], 0
 
 
 def uses_falloff(scene: Scene, group: str | None, model) -> bool:

@@ -33,7 +33,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import planner
-from .accumulate import Accumulator, clean, joint_rows, joint_sets, union_values, uses_falloff
+from .accumulate import Accumulator, UnionBatch, clean, joint_rows, joint_sets, uses_falloff
 from .planned import planned_light
 from .stages import Stages
 from .tiling import image_tiling
@@ -126,7 +126,7 @@ def _usable_rows(x: np.ndarray, image) -> tuple[np.ndarray | None, object]:
 def _naive_light(scene, model, ml, x, samples, chunk, stats, normals=None) -> np.ndarray:
     """Every primitive on every point, in chunks; no culling, no early exit."""
     out = np.zeros(len(x))
-    pending = []        # (rows of x, request): the exact unions, one call for the light
+    unions = UnionBatch(model, ml, scene, out)  # the exact unions, a few calls for the light
     for a in range(0, len(x), chunk):
         xc = x[a:a + chunk]
         nc = None if normals is None else normals[a:a + chunk]
@@ -142,12 +142,10 @@ def _naive_light(scene, model, ml, x, samples, chunk, stats, normals=None) -> np
             acc.add(prim.group, every, clean(f, len(xc)), j)
             stats["evaluations"] += len(xc)
         req = acc.deferred()
-        if req is not None:
-            pending.append((a + req[0], req[1:]))
         out[a:a + chunk] = acc.result()
-    if pending:
-        out[np.concatenate([g for g, _r in pending])] = union_values(
-            model, ml, scene, [r for _g, r in pending])
+        if req is not None:
+            unions.add(a + req[0], req[1:])
+    unions.flush()
     return out
 
 

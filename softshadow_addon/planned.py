@@ -16,7 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import planner
-from .accumulate import Accumulator, clean, joint_rows, joint_sets, union_values, uses_falloff
+from .accumulate import Accumulator, UnionBatch, clean, joint_rows, joint_sets, uses_falloff
 from .stages import Stages
 from .tiling import chunk_ranges, make_tiling
 from .types import Scene
@@ -164,7 +164,7 @@ def planned_light(scene, light, model, ml, x, receivers, image, samples, chunk, 
         chunk_keep = planner.cull_chunks(tiling, chunks, centers, radii, bound)
     report["tiles"] = tiling.count
     used_any = np.zeros(len(scene.primitives), dtype=bool)
-    pending = []        # (global rows, request): the exact unions, one call for the light
+    unions = UnionBatch(model, ml, scene, out)  # the exact unions, a few calls for the light
     for (a, b), keep in zip(chunks, chunk_keep, strict=True):
         if not keep.any():
             continue
@@ -176,14 +176,12 @@ def planned_light(scene, light, model, ml, x, receivers, image, samples, chunk, 
         with stages("compose"):
             out[sel] = res.densities
             if res.pending is not None:
-                pending.append((sel[res.pending[0]], res.pending[1:]))
+                unions.add(sel[res.pending[0]], res.pending[1:])
         used_any |= res.used
         report["evaluations"] += res.evaluations
         report["early_exits"] += res.early_exits
-    if pending:
-        with stages("compose"):
-            out[np.concatenate([g for g, _r in pending])] = union_values(
-                model, ml, scene, [r for _g, r in pending])
+    with stages("compose"):
+        unions.flush()
     report["primitives_culled"] = int((~used_any).sum())
     if not used_any.any():
         report["skipped"] = "no caster"

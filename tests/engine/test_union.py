@@ -196,3 +196,21 @@ def test_other_combines_keep_their_rules_and_a_union_group_is_exact():
     exact = evaluate(base, x)[0]
     assert np.allclose(evaluate(scene(blend="union"), x)[0], exact, atol=1e-12)
     assert np.max(exact - np.max(singles, axis=0)) > 0.05       # the union is not the max
+
+
+def test_small_union_batches_and_slices_give_the_same_values(monkeypatch):
+    """Memory is bounded by computing a light's unions a batch at a time, in slices
+    (accumulate.UNION_BATCH, UNION_SLICE): the values do not depend on those bounds."""
+    from softshadow_addon import accumulate
+
+    scene = _scene(CASES["four overlapping"])
+    x = _floor(15)
+    normals = np.tile([0.0, 0.0, 1.0], (len(x), 1))
+    whole = [evaluate(scene, x, normals=nm, plan=plan)
+             for nm in (None, normals) for plan in (True, False)]
+    monkeypatch.setattr(accumulate, "UNION_BATCH", 3)
+    monkeypatch.setattr(accumulate, "UNION_SLICE", 5)
+    small = [evaluate(scene, x, normals=nm, plan=plan)
+             for nm in (None, normals) for plan in (True, False)]
+    for a, b in zip(whole, small, strict=True):
+        assert np.array_equal(a, b)
