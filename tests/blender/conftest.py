@@ -55,6 +55,16 @@ def addon():
 
 
 @pytest.fixture
+def happened(request, record_testsuite_property):
+    """happened(text): what this case did, kept in the --junitxml output as the test suite's
+    property ``happened <node id>`` (per-test properties are not written in xunit2), for
+    docs/reliability.md (tests/reliability_table.py)."""
+    def record(text):
+        record_testsuite_property(f"happened {request.node.nodeid}", text)
+    return record
+
+
+@pytest.fixture
 def scene(addon):
     bpy.ops.wm.read_homefile(use_empty=True)
     return bpy.context.scene

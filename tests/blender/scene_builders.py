@@ -78,3 +78,25 @@ def two_light_scene(width=WIDTH, height=HEIGHT):
     add_point_light(scene, "LampA", (-2.0, 1.0, 4.0), radius=0.5, energy=400.0, strength=1.0)
     add_point_light(scene, "LampB", (2.5, -1.0, 3.5), radius=0.8, energy=300.0, strength=0.6)
     return scene
+
+
+def add_image_world(scene, path, filepath=None):
+    """A world lit by an Environment Texture of a 4 x 2 PNG saved at ``path``; the image's
+    ``filepath`` is then set to ``filepath`` (e.g. a relative ``//env.png``) when given.
+    Returns the image."""
+    image = bpy.data.images.new("env", 4, 2)
+    image.filepath_raw = str(path)
+    image.file_format = "PNG"
+    image.save()
+    image.source = "FILE"
+    if filepath is not None:
+        image.filepath = filepath
+    world = bpy.data.worlds.new("Sky")
+    if world.node_tree is None:  # 4.x: a new world has no nodes yet (5.0: always has)
+        world.use_nodes = True
+    node = world.node_tree.nodes.new("ShaderNodeTexEnvironment")
+    node.image = image
+    world.node_tree.links.new(node.outputs["Color"],
+                              world.node_tree.nodes["Background"].inputs["Color"])
+    scene.world = world
+    return image

@@ -36,14 +36,6 @@ def cli(addon, scene):
     return addon.operators.cli
 
 
-@pytest.fixture
-def happened(request, record_testsuite_property):
-    """happened(text): what this case did, for docs/reliability.md (as in test_reliability)."""
-    def record(text):
-        record_testsuite_property(f"happened {request.node.nodeid}", text)
-    return record
-
-
 def _ours(err: str) -> list[str]:
     return [line for line in err.splitlines() if line.startswith("softshadow")]
 
@@ -234,19 +226,7 @@ def _world_image_blend(tmp_path: Path) -> tuple[Path, Path]:
     bpy.ops.wm.read_homefile(use_empty=True)
     scene = sb.one_light_scene(16, 12)
     env = tmp_path / "env.png"
-    image = bpy.data.images.new("env", 4, 2)
-    image.filepath_raw = str(env)
-    image.file_format = "PNG"
-    image.save()
-    image.source = "FILE"
-    world = bpy.data.worlds.new("Sky")
-    if world.node_tree is None:  # 4.x: a new world has no nodes yet (5.0: always has)
-        world.use_nodes = True
-    node = world.node_tree.nodes.new("ShaderNodeTexEnvironment")
-    node.image = image
-    world.node_tree.links.new(node.outputs["Color"],
-                              world.node_tree.nodes["Background"].inputs["Color"])
-    scene.world = world
+    sb.add_image_world(scene, env)
     blend = _save(tmp_path / "sky.blend")
     env.unlink()
     return blend, env

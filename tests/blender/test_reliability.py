@@ -32,15 +32,6 @@ TINY = {"engine": "CYCLES", "model": "physical", "resolution": (16, 12), "render
 
 
 @pytest.fixture
-def happened(request, record_testsuite_property):
-    """happened(text): what this case did, kept in the --junitxml output as the test suite's
-    property ``happened <node id>`` (per-test properties are not written in xunit2)."""
-    def record(text):
-        record_testsuite_property(f"happened {request.node.nodeid}", text)
-    return record
-
-
-@pytest.fixture
 def mods(addon):
     from softshadow.operators import bake, cli, export, files, render
 

@@ -37,15 +37,6 @@ INTERRUPT_LINE = re.compile(r"^softshadow: (bake )?interrupted")
 
 
 @pytest.fixture
-def happened(request, record_testsuite_property):
-    """happened(text): what this case did, kept in the --junitxml output as the test suite's
-    property ``happened <node id>`` (see tests/reliability_table.py)."""
-    def record(text):
-        record_testsuite_property(f"happened {request.node.nodeid}", text)
-    return record
-
-
-@pytest.fixture
 def run_env(tmp_path):
     """A private $TMPDIR for the launcher and its child."""
     tmp = tmp_path / "tmp"

@@ -33,14 +33,6 @@ def child_bake(addon):
     return addon.operators.bake.child_bake
 
 
-@pytest.fixture
-def happened(request, record_testsuite_property):
-    """happened(text): what this case did, for docs/reliability.md (as in test_reliability)."""
-    def record(text):
-        record_testsuite_property(f"happened {request.node.nodeid}", text)
-    return record
-
-
 def run_ticks(job):
     """Tick ``job`` to its end as the modal operator does (its errors propagate)."""
     start = time.monotonic()
@@ -94,20 +86,8 @@ def test_resume_from_the_users_file_keeps_the_frames_of_a_ui_bake(bake, child_ba
 def test_the_ui_bake_bakes_unsaved_edits_and_finds_relative_paths(child_bake, scene, tmp_path):
     path = tmp_path / "project" / "shot.blend"
     scene = saved_scene(path)
-    image = bpy.data.images.new("env", 4, 2)
-    image.filepath_raw = str(path.parent / "env.png")
-    image.file_format = "PNG"
-    image.save()
-    image.source = "FILE"
-    image.filepath = "//env.png"  # relative to the user's file; the copy lives elsewhere
-    world = bpy.data.worlds.new("Sky")
-    if world.node_tree is None:  # 4.x: a new world has no nodes yet (5.0: always has)
-        world.use_nodes = True
-    node = world.node_tree.nodes.new("ShaderNodeTexEnvironment")
-    node.image = image
-    world.node_tree.links.new(node.outputs["Color"],
-                              world.node_tree.nodes["Background"].inputs["Color"])
-    scene.world = world
+    # relative to the user's file; the copy lives elsewhere
+    image = sb.add_image_world(scene, path.parent / "env.png", "//env.png")
     sb.add_sphere_primitive(scene, "Unsaved", (1.0, 0.5, 1.0), 0.3)  # after the save
     job = child_bake.ChildBake(scene, tmp_path / "out", frames=(1, 1), render_samples=1)
     manifest = run_ticks(job)

@@ -34,14 +34,6 @@ def child_bake(addon):
     return addon.operators.bake.child_bake
 
 
-@pytest.fixture
-def happened(request, record_testsuite_property):
-    """happened(text): what this case did, for docs/reliability.md (as in test_reliability)."""
-    def record(text):
-        record_testsuite_property(f"happened {request.node.nodeid}", text)
-    return record
-
-
 def thousand_primitives(width=96, height=72):
     scene = sb.base_scene(width, height)
     sb.add_point_light(scene, "Lamp", (0.3, 0.2, 5.0), radius=0.6)
