@@ -65,6 +65,18 @@ def happened(request, record_testsuite_property):
 
 
 @pytest.fixture
+def bake(addon):
+    """The bake package (operators.bake) of the registered add-on."""
+    return addon.operators.bake
+
+
+@pytest.fixture
+def child_bake(addon):
+    """The UI bake's child-process module (operators.bake.child_bake)."""
+    return addon.operators.bake.child_bake
+
+
+@pytest.fixture
 def scene(addon):
     bpy.ops.wm.read_homefile(use_empty=True)
     return bpy.context.scene

@@ -23,16 +23,6 @@ _spec.loader.exec_module(sb)
 BAKE_LIMIT_S = 600
 
 
-@pytest.fixture
-def bake(addon):
-    return addon.operators.bake
-
-
-@pytest.fixture
-def child_bake(addon):
-    return addon.operators.bake.child_bake
-
-
 def run_ticks(job):
     """Tick ``job`` to its end as the modal operator does (its errors propagate)."""
     start = time.monotonic()

@@ -24,16 +24,6 @@ TIMER_S = 0.05      # the modal operator's timer
 BAKE_LIMIT_S = 600  # a stuck child fails the test instead of hanging it
 
 
-@pytest.fixture
-def bake(addon):
-    return addon.operators.bake
-
-
-@pytest.fixture
-def child_bake(addon):
-    return addon.operators.bake.child_bake
-
-
 def thousand_primitives(width=96, height=72):
     scene = sb.base_scene(width, height)
     sb.add_point_light(scene, "Lamp", (0.3, 0.2, 5.0), radius=0.6)
