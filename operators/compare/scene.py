@@ -158,10 +158,20 @@ def prepare_scene(scene, resolution=None) -> Setup:
                  geometry=geometry)
 
 
+#: what the casters are hidden from in the shadowless render: every ray but the camera's. Shadow
+#: rays alone are not enough: Cycles' multiple importance sampling also gathers a light through
+#: BSDF-sampled rays, which the casters would still stop (under a 27-degree sphere light the
+#: penumbrae of the truth came out 2 % too light that way)
+SHADOWLESS_HIDDEN_FROM = tuple(flag for flag in RAY_VISIBILITY if flag != "visible_camera")
+
+
 def set_shadows(scene, setup: Setup, on: bool) -> None:
-    """Switch the casters' Cycles shadows on (ground truth) or off (shadowless)."""
+    """Switch the casters' Cycles shadows on (ground truth) or off (shadowless: the receivers
+    are lit as if the casters were gone; the camera still sees them)."""
     for name in setup.casters:
-        scene.objects[name].visible_shadow = on
+        obj = scene.objects[name]
+        for flag in SHADOWLESS_HIDDEN_FROM:
+            setattr(obj, flag, on)
 
 
 # ------------------------------------------------------------------------------ rendering

@@ -171,7 +171,7 @@ def test_report_and_json_are_written(tmp_path):
 W, H = 48, 36              # pixels; the ortho camera shows x in [-4, 4], y in [-3, 3]
 
 
-def _hand_made_scene(scene):
+def _hand_made_scene(scene, light_radius=0.3, light_at=(4.0, 0.0, 4.0)):
     """Floor at z = 0, a sphere primitive r = 0.5 at (0, 0, 1), a sphere light r = 0.3 at
     (4, 0, 4), an orthographic camera looking straight down. The umbra lies around
     (-1.33, 0, 0); the sphere itself covers the image centre."""
@@ -194,10 +194,10 @@ def _hand_made_scene(scene):
     scene.collection.objects.link(ball)
     data = bpy.data.lights.new("Lamp", "POINT")
     data.energy = 2000.0
-    data.shadow_soft_size = 0.3
+    data.shadow_soft_size = light_radius
     data.softshadow.enabled = True
     lamp = bpy.data.objects.new("Lamp", data)
-    lamp.location = (4.0, 0.0, 4.0)
+    lamp.location = light_at
     scene.collection.objects.link(lamp)
     scene.render.resolution_x, scene.render.resolution_y = W, H
     scene.render.resolution_percentage = 100
@@ -380,3 +380,23 @@ def test_ground_truth_agrees_with_the_exact_occluded_fraction(addon, scene, tmp_
     # measured on 5.0: RMS 0.012, mean |error| in penumbrae 0.047 (hull facets, 64-spp noise)
     assert np.sqrt(np.mean(err ** 2)) < 0.03
     assert np.abs(truth.density[0] - exact)[pen].mean() < 0.08
+
+
+def test_shadowless_truth_render_is_the_render_without_the_casters(addon, scene, tmp_path):
+    """The truth's shadowless render lights the receivers exactly as if the casters were gone,
+    also under a big sphere light (27 degrees half-angle). Regression: it used to switch off
+    only the casters' shadow rays; Cycles' MIS then still lost the light that BSDF-sampled rays
+    carry through the casters, and the truth's penumbrae came out about 2 % too light under big
+    lights (measured on 5.0 on accuracy_big_light: penumbra bias of the bake +0.0043 -> 0.0000
+    on a one-ball scene)."""
+    compare = addon.operators.compare
+    _hand_made_scene(scene, light_radius=2.1, light_at=(0.7, 0.0, 4.4))
+    setup = compare.prepare_scene(scene)
+    off = compare.render_frame(scene, setup, tmp_path, spp=16, seed=3, shadows=False)
+    for name in setup.casters:
+        scene.objects[name].hide_render = True
+    gone = compare.render_frame(scene, setup, tmp_path, spp=16, seed=3, shadows=False)
+    floor = ~compare.dilate(off.index == compare.CASTER_INDEX, 1)
+    a, b = off.lights[0][..., :3][floor], gone.lights[0][..., :3][floor]
+    assert floor.sum() > 1000 and b.min() > 0
+    assert np.abs(a / b - 1.0).max() < 1e-4
