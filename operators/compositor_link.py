@@ -150,6 +150,9 @@ def _owner(scene, key):
         return scene.render
     if kind == "object":
         return scene.objects.get(name)
+    if kind == "light":  # a light datablock's Cycles settings
+        data = bpy.data.lights.get(name)
+        return data.cycles if data is not None else None
     return None
 
 
@@ -168,6 +171,10 @@ def _apply_render_settings(scene, record, engine, light_objs, view_layer):
                 view_layer.lightgroups.add(name=name)
                 record["lightgroups"].append(name)
             _set(record, f"object:{obj.name}", obj, "lightgroup", name)
+            # light-sampled only, as in the bake's own render (operators/bake/passes.py): the
+            # casters would still stop the light's BSDF-sampled (MIS) rays
+            _set(record, f"light:{obj.data.name}", obj.data.cycles,
+                 "use_multiple_importance_sampling", False)
             groups.append(name)
     return groups
 

@@ -509,6 +509,14 @@ ROWS = (
       U + "test_union_matches_reference_planned_equals_naive",
       U + "test_half_and_half_gives_the_sum_not_the_max",
       U + "test_sun_union_matches_reference"]),
+    ("Shadowless light", "A caster with a surface under a big sphere light (27 degrees "
+     "half-angle), in the bake's shadowless render and in compare's shadowless truth",
+     "the receivers are lit as if the caster were gone: equal to a render without it within "
+     "1e-4 (Cycles' MIS rays no longer stopped by the caster); the bake restores each light's "
+     "MIS setting",
+     [B + "test_bake_shadowless.py::test_shadowless_light_is_the_light_without_the_casters",
+      B + "test_compare.py::"
+      "test_shadowless_truth_render_is_the_render_without_the_casters"]),
 )
 
 

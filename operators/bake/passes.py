@@ -84,7 +84,13 @@ def positions_render_needed(options) -> bool:
 
 
 def _cycles_main(scene, options, lights, work, view_layer):
-    """One render with a light group per light: (main files, {light index: its pass})."""
+    """One render with a light group per light: (main files, {light index: its pass}).
+    The soft-shadowed lights are light-sampled only (no MIS): Cycles' BSDF-sampled rays would
+    still be stopped by the casters, whose shadow rays alone are off, and the shadowless light
+    would keep part of their shadow (3.6 % of the light in the penumbra under a 27-degree
+    sphere light; tests/blender/test_bake_shadowless.py)."""
+    for obj in lights:
+        obj.data.cycles.use_multiple_importance_sampling = False
     groups = render.add_light_groups(view_layer, lights, LIGHTGROUP_PREFIX)
     slots = [render.IMAGE] + _data_slots(options, not positions_render_needed(options))
     slots += [render.light_pass(f"light{i}", g) for i, g in enumerate(groups)]

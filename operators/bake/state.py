@@ -27,6 +27,13 @@ SCENE_SETTINGS = (
 VIEW_LAYER_SETTINGS = ("use_pass_position", "use_pass_z", "use_pass_normal", "use")
 #: per object (``lightgroup`` where the object has one)
 OBJECT_SETTINGS = ("hide_render", "visible_shadow", "visible_camera", "lightgroup")
+#: per light datablock of the scene's light objects: (settings group of the datablock, name)
+LIGHT_SETTINGS = (("cycles", "use_multiple_importance_sampling"),)
+
+
+def _scene_lights(scene) -> dict:
+    """{light datablock name: datablock} of the scene's light objects."""
+    return {obj.data.name: obj.data for obj in scene.objects if obj.type == "LIGHT"}
 
 
 def snapshot(scene) -> dict:
@@ -42,6 +49,9 @@ def snapshot(scene) -> dict:
         "objects": {obj.name: {key: getattr(obj, key) for key in OBJECT_SETTINGS
                                if hasattr(obj, key)}
                     for obj in scene.objects},
+        "lights": {name: {f"{group}.{key}": getattr(getattr(data, group), key)
+                          for group, key in LIGHT_SETTINGS}
+                   for name, data in _scene_lights(scene).items()},
     }
 
 
@@ -60,6 +70,11 @@ def restore(scene, snap: dict) -> None:
         obj = scene.objects.get(name)
         if obj is not None:
             _set_changed(obj, values)
+    lights = _scene_lights(scene)
+    for name, values in snap["lights"].items():
+        if name in lights:
+            for group, key in LIGHT_SETTINGS:
+                _set_changed(getattr(lights[name], group), {key: values[f"{group}.{key}"]})
     scene.world = snap["world"]
     for group, owner, _keys in reversed(SCENE_SETTINGS):
         _set_changed(owner(scene), snap[group])

@@ -140,7 +140,11 @@ def test_render_animation_reads_each_frames_densities(mods, scene, tmp_path):
     assert np.abs(image - composites[2]).max() <= TOLERANCE
     scene.frame_set(1)
     before = f12(scene, render, compat, tmp_path / "before")[1]
+    lamp = scene.objects["Lamp"].data
+    assert lamp.cycles.use_multiple_importance_sampling is False  # light-sampled, as baked
     link.unlink(scene)
+    assert lamp.cycles.use_multiple_importance_sampling is True   # the user's setting back
+    lamp.cycles.use_multiple_importance_sampling = False  # the same light sampling as linked
     plain = f12(scene, render, compat, tmp_path / "plain")[1]
     assert np.abs(before - plain).max() <= TOLERANCE
 
