@@ -13,6 +13,7 @@ import argparse
 import time
 from pathlib import Path
 
+from .eevee import DEFAULT_EEVEE
 from .options import (
     DEFAULT_AA,
     DEFAULT_MODELS,
@@ -39,6 +40,10 @@ def _int_list(text: str) -> tuple[int, ...]:
     if not values or min(values) < 1:
         raise argparse.ArgumentTypeError(f"expected numbers >= 1, got {text!r}")
     return values
+
+
+def _taa_list(text: str) -> tuple[int, ...]:
+    return () if text.strip().lower() in ("", "0", "none") else _int_list(text)
 
 
 def _name_list(text: str) -> tuple[str, ...]:
@@ -69,6 +74,9 @@ def _add_compare_arguments(parser):
     parser.add_argument("--repeat", type=int, default=1, metavar="N",
                         help="timed runs per contender; the fastest is kept (default 1)")
     parser.add_argument("--scene", metavar="NAME", help="scene (default: the file's active)")
+    parser.add_argument("--eevee", type=_taa_list, default=DEFAULT_EEVEE, metavar="N,N,...",
+                        help="EEVEE's own soft shadows at these TAA samples (e.g. 16,64; "
+                             "default: none; 0 or none: none)")
     parser.add_argument("--verbose", action="store_true",
                         help="show Blender's own output while rendering")
 
@@ -83,7 +91,7 @@ def _run_compare(args) -> int:
                       reference_spp=args.reference_spp, resolution=args.resolution, aa=args.aa,
                       render_samples=args.render_samples, samples=args.samples,
                       scene_name=args.scene, repeat=args.repeat, quiet=not args.verbose,
-                      log=_log)
+                      eevee=args.eevee, log=_log)
     except CompareError as exc:
         raise CliError(str(exc), prog="softshadow compare") from None
     return 0

@@ -1,5 +1,6 @@
 """The comparison's pictures: side_by_side.png (final images and per-light densities of the
-truth, some Cycles rows and the bake rows at the largest ``aa``) and heatmaps/<row>.png (|error|
+truth, some Cycles rows, the EEVEE rows and the bake rows at the largest ``aa``) and
+heatmaps/<row>.png (|error|
 of each row per light, with a colour bar, 0 .. ``report.HEAT_MAX``); for bake rows also
 heatmaps/<row>_fine.png on 0 .. ``FINE_HEAT_MAX`` (penumbra errors of a few thousandths show).
 Drawn with ``report`` (numpy only).
@@ -30,7 +31,8 @@ def write_pictures(out_dir: Path, setup: Setup, truth: Truth, rows, pictures) ->
     picks = [cyc[i] for i in sorted({0, len(cyc) // 2, len(cyc) - 1})] if cyc else []
     bakes = [r for r in rows if r["method"] == "bake"]
     best_aa = max((r["aa"] for r in bakes), default=1)
-    shown = picks + [r for r in bakes if r["aa"] == best_aa]
+    shown = picks + [r for r in rows if r["method"] == "eevee"]
+    shown += [r for r in bakes if r["aa"] == best_aa]
     names = [f"TRUTH {truth.spp} SPP"] + [_short(r) for r in shown]
     n = max(len(report.wrap(t, truth.image.shape[1])) for t in names)
     tiles_img = [report.label(report.to_srgb8(truth.image, exposure), names[0], min_lines=n)]
@@ -73,4 +75,6 @@ def _heatmap(out_dir, setup, truth, row, dens, suffix, vmax) -> str:
 def _short(row) -> str:
     if row["method"] == "cycles":
         return f"CYCLES {row['spp']} SPP"
+    if row["method"] == "eevee":
+        return f"EEVEE {row['taa']} TAA {row.get('device', '')}".strip()
     return f"{row['model']} AA{row['aa']}"

@@ -21,6 +21,7 @@ import bpy
 from .. import report
 from . import coverage
 from .contenders import Bench, bake_contenders, cycles_contenders
+from .eevee import DEFAULT_EEVEE, add_eevee_rows
 from .options import (
     DEFAULT_AA,
     DEFAULT_MODELS,
@@ -39,7 +40,7 @@ def compare_scene(blend_path, out_dir, *, spp=DEFAULT_SPP, models=DEFAULT_MODELS
                   reference_spp=DEFAULT_REFERENCE_SPP, resolution=None, aa=DEFAULT_AA,
                   render_samples=DEFAULT_RENDER_SAMPLES, samples=None, scene_name=None,
                   repeat: int = 1, quiet: bool = False, reference_per_render=None,
-                  log=print) -> dict:
+                  eevee=DEFAULT_EEVEE, log=print) -> dict:
     """Compare the bake with Cycles on ``blend_path``; write the outputs into ``out_dir``.
 
     ``spp``: Cycles contender sample counts; ``models``: engine model names; ``aa``: the bake's
@@ -49,7 +50,8 @@ def compare_scene(blend_path, out_dir, *, spp=DEFAULT_SPP, models=DEFAULT_MODELS
     (default: the scene's setting); ``repeat``: timed runs per contender, the fastest kept (a
     shared machine only adds time); ``quiet``: hide Blender's own stdout lines while rendering;
     ``reference_per_render``: at most this many samples per truth render (each half is then the
-    mean of several renders with their own seeds; default: one render per half).
+    mean of several renders with their own seeds; default: one render per half); ``eevee``:
+    TAA sample counts of EEVEE's own soft shadows (``eevee.py``; empty: none).
     Returns the content of compare.json. Raises CompareError for bad input.
     """
     blend_path = Path(blend_path).resolve()
@@ -83,6 +85,7 @@ def compare_scene(blend_path, out_dir, *, spp=DEFAULT_SPP, models=DEFAULT_MODELS
         bench = Bench(scene=scene, setup=setup, work_dir=work, truth=truth, repeat=int(repeat),
                       log=log)
         rows, pictures = cycles_contenders(bench, spp)
+        add_eevee_rows(bench, eevee, rows, pictures)
         if models and aa:
             brows, bpics = bake_contenders(bench, models, aa, render_samples=render_samples,
                                            samples=samples)

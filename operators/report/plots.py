@@ -1,8 +1,9 @@
 """The accuracy-against-time plot of a comparison: matplotlib when it can be imported (Blender
 does not ship it), otherwise a plain raster plot with the same content.
 
-``rows`` are compare.json rows: ``method`` ("cycles" or "bake"), ``seconds``, the error named by
-``key``; Cycles rows carry ``spp``, bake rows ``model`` and ``aa``. Both axes are logarithmic.
+``rows`` are compare.json rows: ``method`` ("cycles", "eevee" or "bake"), ``seconds``, the
+error named by ``key``; Cycles rows carry ``spp``, EEVEE rows ``taa`` and ``device``, bake rows
+``model`` and ``aa``. Both axes are logarithmic.
 """
 
 from __future__ import annotations
@@ -38,6 +39,13 @@ def plot_accuracy_vs_time(rows, path, *, key: str = "shadow_rmse", noise: float 
         for r in cyc:
             ax.annotate(str(r["spp"]), (loggable(r["seconds"]), loggable(r[key])),
                         textcoords="offset points", xytext=(4, 4), fontsize=8)
+    eevee = sorted((r for r in rows if r["method"] == "eevee"), key=lambda r: r["seconds"])
+    if eevee:
+        ax.plot([loggable(r["seconds"]) for r in eevee], [loggable(r[key]) for r in eevee],
+                "v--", color="tab:orange", label=eevee_label(eevee))
+        for r in eevee:
+            ax.annotate(str(r["taa"]), (loggable(r["seconds"]), loggable(r[key])),
+                        textcoords="offset points", xytext=(4, 4), fontsize=8)
     markers = "sD^vP*Xh<>"
     models = sorted({r["model"] for r in rows if r["method"] == "bake"})
     for i, m in enumerate(models):
@@ -62,6 +70,13 @@ def plot_accuracy_vs_time(rows, path, *, key: str = "shadow_rmse", noise: float 
     fig.savefig(path)
     plt.close(fig)
     return Path(path), f"plot drawn with matplotlib: {path}"
+
+
+def eevee_label(rows) -> str:
+    """The plot legend of the EEVEE rows: 'EEVEE (TAA)', with their device when it is not a
+    GPU (e.g. 'EEVEE (TAA, CPU-emulated)')."""
+    devices = sorted({r.get("device") for r in rows if r.get("device") not in (None, "GPU")})
+    return "EEVEE (TAA" + "".join(f", {d}" for d in devices) + ")"
 
 
 def loggable(v, floor: float = 1e-6) -> float:
@@ -125,4 +140,12 @@ def _raster_plot(rows, path, *, key, noise, title, size=(640, 440)):
                 img[p[1] - 3:p[1] + 4, p[0] - 3:p[0] + 4] = col
         draw_text(img, f"BAKE {m}", x1 - 150, y0 + 8 + 10 * i, colour=col)
     draw_text(img, "CYCLES (SPP)", x1 - 150, y0 + 8 + 10 * len(models))
+    eevee = [r for r in rows if r["method"] == "eevee"]
+    for r in eevee:
+        p = to_px(loggable(r["seconds"]), loggable(r[key]))
+        img[p[1] - 3:p[1] + 4, p[0] - 3:p[0] + 4] = (255, 127, 14)
+        draw_text(img, f"{r['taa']}", p[0] + 4, p[1] - 10, colour=(255, 127, 14))
+    if eevee:
+        draw_text(img, eevee_label(eevee).upper(), x1 - 150, y0 + 18 + 10 * len(models),
+                  colour=(255, 127, 14))
     write_png(path, img)
