@@ -18,6 +18,8 @@ MODULE_NAMES = (
     "compare",
     "compositor_operators",
     "ui",
+    "compare_operator",
+    "compare_panel",
     "cli",
 )
 

@@ -262,14 +262,16 @@ LAYOUT = {
                                 "exact_tangent", "irradiance", "hull", "paper", "physical",
                                 "reference", "smooth",
                                 "soft_objects", "surface", "umbra", "union"},
-    "operators": {"__init__", "cli", "cli_commands", "cli_farm", "compat", "compositor",
+    "operators": {"__init__", "cli", "cli_commands", "cli_farm", "compat", "compare_operator",
+                  "compare_panel", "compositor",
                   "compositor_link", "compositor_operators", "files",
                   "generated", "kinds", "primitives", "properties", "render", "standins",
                   "ui"},
     "operators/bake": {"__init__", "child", "child_bake", "child_boot", "claims", "frame",
                        "manifest", "operator", "options", "passes", "pipeline", "records",
                        "state", "workdir"},
-    "operators/compare": {"__init__", "commands", "contenders", "coverage", "exact", "options",
+    "operators/compare": {"__init__", "commands", "contenders", "coverage", "eevee", "exact",
+                          "options",
                           "pictures", "pipeline", "scene", "truth"},
     "operators/export": {"__init__", "checks", "lights", "missing", "primitives", "scene"},
     "operators/report": {"__init__", "font", "metrics", "pictures", "plots", "png", "writer"},
@@ -286,8 +288,9 @@ OPERATOR_LAYERS = (
     {"compositor", "generated", "standins"},     # node groups; generated meshes; stand-ins
     {"compositor_link"},                         # a bake linked into the scene's compositor
     {"bake"},                                    # the bake pipeline and its operator
-    {"properties", "primitives", "ui", "compositor_operators"},  # what the artist sees
-    {"cli"},                                     # the batch command line's parser and checks
+    {"properties", "primitives", "ui", "compositor_operators",
+     "compare_operator"},                        # what the artist sees
+    {"cli", "compare_panel"},                    # the parser and checks; the Compare panel
     {"cli_commands", "cli_farm", "compare"},     # its commands
 )
 MAX_LINES = 450
