@@ -88,10 +88,12 @@ def test_compare_from_the_ui_loads_images_and_the_table_and_a_rerun_replaces_the
     assert leftovers() == old_tmp and not job.root.exists()
     with pytest.raises(ProcessLookupError):
         os.kill(job.child.pid, 0)
-    # a second run (another Cycles count) replaces the images: same names, no ".001"
+    # a second run, through the operator (scripts: the same child, waited for), with another
+    # Cycles count replaces the images: same names, no ".001"
     side = bpy.data.images[prefix + "side by side"]
-    job = ops.compare_operator.ChildCompare(scene, **{**TINY, "spp": (1,)})
-    tick_to_end(job)
+    assert bpy.ops.softshadow.compare(resolution_percent=100, reference_spp=8,
+                                      models={"physical"}, cycles_spp="1",
+                                      render_samples=1) == {"FINISHED"}
     second = compare_images(ops)
     assert second == sorted((set(first) - {prefix + "error cycles spp=2"})
                             | {prefix + "error cycles spp=1"})
@@ -100,7 +102,7 @@ def test_compare_from_the_ui_loads_images_and_the_table_and_a_rerun_replaces_the
     assert [row[1] for row in ops.compare_panel.compare_summary()["rows"]][0] == "spp=1"
     assert bpy.data.images.get(prefix + "side by side") is not None
     del side  # the old datablock is gone (removed after its users were remapped)
-    assert ops.bake.state_signature(scene) == before
+    assert ops.bake.state_signature(scene) == before and leftovers() == old_tmp
 
 
 def test_esc_stops_the_comparison_and_leaves_everything_as_before(ops, scene, tmp_path,
@@ -138,3 +140,16 @@ def test_the_operator_refuses_bad_options_naming_them(ops, scene):
     scene.render.resolution_percentage = 50
     assert ops.compare_operator.compare_resolution(scene, 25) == (8, 8)
     assert bpy.ops.softshadow.compare.poll()
+
+
+def test_the_compare_panel_is_in_the_sidebar_and_draws_the_operator(ops):
+    import ast
+    import inspect
+
+    panel = bpy.types.SOFTSHADOW_PT_view3d_compare
+    assert (panel.bl_space_type, panel.bl_category, panel.bl_parent_id) == (
+        "VIEW_3D", "Soft Shadows", "SOFTSHADOW_PT_view3d")
+    drawn = {n.args[0].value for n in ast.walk(ast.parse(inspect.getsource(ops.compare_panel)))
+             if isinstance(n, ast.Call) and isinstance(n.func, ast.Attribute)
+             and n.func.attr == "operator" and n.args and isinstance(n.args[0], ast.Constant)}
+    assert drawn == {"softshadow.compare"} and hasattr(bpy.types, "SOFTSHADOW_OT_compare")
