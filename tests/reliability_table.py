@@ -509,6 +509,24 @@ ROWS = (
       U + "test_union_matches_reference_planned_equals_naive",
       U + "test_half_and_half_gives_the_sum_not_the_max",
       U + "test_sun_union_matches_reference"]),
+    ("Compare UI", "Esc while the UI's comparison runs in its child process",
+     "the child stops (SIGINT); no image, no summary, no temporary folder left; the scene and "
+     "its saved file untouched",
+     [B + "test_compare_operator.py::test_esc_stops_the_comparison_and_leaves_everything_as_"
+          "before"]),
+    ("Compare UI", "Compare run twice from the UI",
+     "the second run replaces the images by name (their users remapped, stale ones removed, "
+     "no .001 copies); the scene unchanged",
+     [B + "test_compare_operator.py::test_compare_from_the_ui_loads_images_and_the_table_and_a_"
+          "rerun_replaces_them"]),
+    ("Compare UI", "Compare options that are not numbers (Cycles or EEVEE samples)",
+     "refused naming the option, before a child starts",
+     [B + "test_compare_operator.py::test_the_operator_refuses_bad_options_naming_them"]),
+    ("Compare EEVEE", "--eevee with a count below 1; EEVEE rendered on the CPU through Mesa",
+     "refused naming --eevee; CPU-rendered rows marked CPU-emulated in compare.json, "
+     "report.md and the plot's legend",
+     [B + "test_compare_eevee.py::test_eevee_is_off_by_default_and_bad_counts_are_refused",
+      B + "test_compare_eevee.py::test_eevee_rows_are_measured_and_marked_with_their_device"]),
 )
 
 
