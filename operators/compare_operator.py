@@ -26,6 +26,9 @@ Options (the operator's properties): the resolution as a percentage of the scene
 truth's samples, the engine models, the Cycles contenders' samples, the bake's render samples
 and EEVEE's TAA samples (none by default: EEVEE on the CPU is slow). The defaults finish in
 about a minute on a laptop (a 25 % frame, 64-sample truth, ``physical``, Cycles at 4 and 16).
+Invoked from a window (the Compare button) it shows them in a dialog first; its OK runs
+``execute``, which starts the modal comparison (``INVOKE_DEFAULT`` with ``ask_options`` off).
+Background mode and scripts run the same child and wait for it (``execute``).
 """
 
 from __future__ import annotations
@@ -36,7 +39,7 @@ import tempfile
 from pathlib import Path
 
 import bpy
-from bpy.props import EnumProperty, IntProperty, StringProperty
+from bpy.props import BoolProperty, EnumProperty, IntProperty, StringProperty
 
 from ..softshadow_addon.models import MODELS
 from . import compat, export, render
@@ -106,7 +109,8 @@ class ChildCompare(ChildBake):
     def _run(self):
         code = self.child.poll()
         if code is None:
-            mine = [line for line in self.child.lines if line.startswith("softshadow: ")]
+            lines = list(self.child.lines)  # one C-level copy: its reader thread appends
+            mine = [line for line in lines if line.startswith("softshadow: ")]
             text = mine[-1][len("softshadow: "):] if mine else "starting Blender"
             return min(len(mine) / self.lines, 0.99), text[:80]
         self.phase = "load"
@@ -219,6 +223,10 @@ class SOFTSHADOW_OT_compare(bpy.types.Operator):
         description="EEVEE's own soft shadows at these TAA samples, separated by commas "
                     "(empty: none; slow where EEVEE runs on the CPU)")
 
+    ask_options: BoolProperty(
+        name="Ask for Options", default=True, options={"HIDDEN", "SKIP_SAVE"},
+        description="Invoked from a window: show the options first, then compare")
+
     _timer = None
     _job = None
 
@@ -240,10 +248,24 @@ class SOFTSHADOW_OT_compare(bpy.types.Operator):
             render_samples=self.render_samples,
             eevee=parse_counts(self.eevee_taa, "EEVEE Samples"), screen=context.screen)
 
+    def _in_window(self, context) -> bool:
+        return not bpy.app.background and context.window_manager is not None \
+            and context.window is not None
+
+    def options(self) -> dict:
+        """The operator's options as keywords of ``bpy.ops.softshadow.compare``."""
+        return {name: (set(getattr(self, name)) if name == "models" else getattr(self, name))
+                for name in ("resolution_percent", "reference_spp", "models", "cycles_spp",
+                             "render_samples", "eevee_taa")}
+
     def execute(self, context):
-        """Scripts and background mode: the same child, ticked here until it ends."""
+        """Background mode and scripts: the same child, ticked here until it ends. In a window
+        (the options dialog's OK), the modal comparison starts with these options instead."""
         import time
 
+        if self.ask_options and self._in_window(context):
+            bpy.ops.softshadow.compare("INVOKE_DEFAULT", ask_options=False, **self.options())
+            return {"FINISHED"}
         try:
             job = self.make_job(context)
             while (step := job.tick()) is not None:
@@ -259,8 +281,10 @@ class SOFTSHADOW_OT_compare(bpy.types.Operator):
         return {"FINISHED"}
 
     def invoke(self, context, event):
-        if bpy.app.background or context.window_manager is None or context.window is None:
+        if not self._in_window(context):
             return self.execute(context)
+        if self.ask_options:  # the dialog's OK calls execute, which starts the modal run
+            return context.window_manager.invoke_props_dialog(self)
         try:
             self._job = self.make_job(context)
         except BakeInputError as exc:
