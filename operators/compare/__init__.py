@@ -21,6 +21,7 @@ saved) and measures, at one frame and resolution:
 | ``scene``       | the scene arranged for the renders; one Cycles render read as arrays    |
 | ``truth``       | the ground truth per light, its receiver mask and noise                 |
 | ``contenders``  | Cycles and bake contenders (frozen objects) and their rows              |
+| ``eevee``       | EEVEE's own soft shadows per TAA count (``--eevee``), CPU-emulated rows |
 | ``pictures``    | side_by_side.png and the heatmaps                                       |
 | ``pipeline``    | :func:`compare_scene`: everything above in order, compare.json          |
 | ``commands``    | the ``compare`` and ``demo`` commands (``CLI_COMMANDS``)                |
