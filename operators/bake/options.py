@@ -128,15 +128,16 @@ def _passes_only(scene, engine: str, passes_only) -> bool:
 
 def resolve_options(scene, *, engine=None, model=None, samples=None, resolution=None,
                     frames=None, aa=None, render_samples=None, normals=None,
-                    passes_only=None) -> dict:
+                    passes_only=None, point_lights=None) -> dict:
     """The bake's options, defaults from ``scene.softshadow`` and the render settings; raises
     BakeInputError naming the field for bad values.
 
     Returns {engine: 'CYCLES' | 'EEVEE', model, samples, render_samples, resolution: [W, H]
     pixels, aa: k, frames: [first, last] inclusive, normals: bool (the Normal pass rendered and
     handed to the engine; default: when the model takes normals)}, and ``passes_only: True``
-    for a data-pass bake (the key only then, so other bakes' settings are as before): what
-    bake.json's ``settings`` records (without ``frames``).
+    for a data-pass bake, ``point_lights: True`` when the shadowless render takes its
+    soft-shadowed point, spot and sun lights as points (the keys only then, so other bakes'
+    settings are as before): what bake.json's ``settings`` records (without ``frames``).
     """
     settings = getattr(scene, "softshadow", None)
     engine = engine or (settings.engine if settings else "CYCLES")
@@ -154,6 +155,8 @@ def resolve_options(scene, *, engine=None, model=None, samples=None, resolution=
                "aa": aa, "frames": _frames(scene, frames), "normals": normals}
     if _passes_only(scene, engine, passes_only):
         options["passes_only"] = True
+    if point_lights:
+        options["point_lights"] = True
     return options
 
 

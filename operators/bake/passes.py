@@ -22,6 +22,8 @@ Scene settings are changed freely here: the pipeline restores them (``state.scen
 
 from __future__ import annotations
 
+from contextlib import contextmanager
+
 import bpy
 import numpy as np
 
@@ -66,6 +68,28 @@ def _prepare(scene, options, view_layer, casters):
     for obj in export.stand_ins_to_hide(scene):
         obj.visible_camera = False
     _set_samples(scene, options, options["render_samples"])
+
+
+#: a light type's extent, set to 0 while the shadowless render takes the light as a point
+#: (``point_lights``); area lights keep theirs (their irradiance is no point's)
+LIGHT_EXTENT = {"POINT": "shadow_soft_size", "SPOT": "shadow_soft_size", "SUN": "angle"}
+
+
+@contextmanager
+def lights_as_points(lights):
+    """Within the block, each of ``lights`` (light objects) whose type has an extent in
+    LIGHT_EXTENT has it at 0 (a point, or a sun of angle 0); put back afterwards."""
+    changed = []
+    try:
+        for obj in lights:
+            attr = LIGHT_EXTENT.get(obj.data.type)
+            if attr is not None:
+                changed.append((obj.data, attr, getattr(obj.data, attr)))
+                setattr(obj.data, attr, 0.0)
+        yield
+    finally:
+        for data, attr, value in changed:
+            setattr(data, attr, value)
 
 
 def _data_slots(options, normal=True) -> list:
@@ -173,7 +197,8 @@ def render_frame(scene, options, lights, work, view_layer, casters):
     if options.get("passes_only"):  # no image, no contributions: the user's render has them
         return {}, {}, data_render(scene, options, work, view_layer), options["aa"]
     engine_main = _eevee_main if eevee else _cycles_main
-    main, contrib = engine_main(scene, options, lights, work, view_layer)
+    with lights_as_points(lights if options.get("point_lights") else ()):
+        main, contrib = engine_main(scene, options, lights, work, view_layer)
     if positions_render_needed(options):
         return main, contrib, _position_render(scene, options, work, view_layer), options["aa"]
     return main, contrib, main, 1

@@ -55,7 +55,8 @@ def _failed(frame: int, exc: BaseException) -> dict:
 
 def bake_steps(scene, out_dir, *, engine=None, model=None, samples=None, resolution=None,
                frames=None, aa=None, resume=False, render_samples=None, force=False,
-               allow_missing=False, normals=None, source=None, passes_only=None):
+               allow_missing=False, normals=None, source=None, passes_only=None,
+               point_lights=None):
     """The bake as a generator: yields (fraction in [0, 1], message) after each step and returns
     the bake.json dict. Closing it (``.close()``) cancels: state is restored, finished frames
     stay in bake.json. Arguments as in ``bake_scene``; the input is checked (BakeInputError)
@@ -67,7 +68,7 @@ def bake_steps(scene, out_dir, *, engine=None, model=None, samples=None, resolut
     options = resolve_options(scene, engine=engine, model=model, samples=samples,
                               resolution=resolution, frames=frames, aa=aa,
                               render_samples=render_samples, normals=normals,
-                              passes_only=passes_only)
+                              passes_only=passes_only, point_lights=point_lights)
     describe(scene)  # bad primitive or light data: refuse before making or writing anything
     warnings = [line for obj in export.light_objects(scene, view_layer_of(scene))
                 for line in export.light_warnings(obj)]
@@ -188,7 +189,7 @@ def drive(steps, *, progress=None, cancel=None, count=None):
 def bake_scene(scene, out_dir, *, engine=None, model=None, samples=None, resolution=None,
                frames=None, aa=None, progress=None, resume=False, render_samples=None,
                cancel=None, force=False, allow_missing=False, normals=None,
-               source=None, passes_only=None) -> dict:
+               source=None, passes_only=None, point_lights=None) -> dict:
     """Bake soft shadows of ``scene`` into the folder ``out_dir``; returns the bake.json dict.
 
     - ``engine``: 'CYCLES' or 'EEVEE' (default ``scene.softshadow.engine``);
@@ -217,6 +218,12 @@ def bake_scene(scene, out_dir, *, engine=None, model=None, samples=None, resolut
       one sample, no lighting; the densities written, no composite, no contributions (the
       linked compositor takes them from the user's render: docs/compositor.md); default
       ``scene.softshadow.passes_only``.
+    - ``point_lights``: the shadowless render takes each soft-shadowed point, spot and sun light
+      as a point (radius 0, sun angle 0; area lights unchanged): the bake knows their shadows
+      analytically, so the render need not sample their extent, and their light is free of
+      light-sampling noise at any sample count. Exact for Lambertian receivers wholly above the
+      light's horizon (the unoccluded irradiance of a sphere equals a point's of the same power
+      at its centre); glossy highlights change shape (docs/accuracy.md).
 
     Raises BakeInputError (nothing changed, nothing written) for bad input, BakeCancelled when
     cancelled (``cancel`` or Ctrl-C); any other error in a frame marks it failed in bake.json
@@ -226,7 +233,7 @@ def bake_scene(scene, out_dir, *, engine=None, model=None, samples=None, resolut
                        resolution=resolution, frames=frames, aa=aa, resume=resume,
                        render_samples=render_samples, force=force,
                        allow_missing=allow_missing, normals=normals, source=source,
-                       passes_only=passes_only)
+                       passes_only=passes_only, point_lights=point_lights)
     try:
         return drive(steps, progress=progress, cancel=cancel)
     except KeyboardInterrupt:  # Ctrl-C in a batch bake: state restored, finished frames kept

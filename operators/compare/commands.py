@@ -61,9 +61,14 @@ def _add_compare_arguments(parser):
                         help="pixels (default: the file's)")
     parser.add_argument("--aa", type=_int_list, default=DEFAULT_AA, metavar="K,K",
                         help="the bake's k x k sub-pixel factors (default 1,2)")
-    parser.add_argument("--render-samples", type=int, default=DEFAULT_RENDER_SAMPLES,
-                        metavar="N", help=f"samples of the bake's own Cycles render (default "
-                                          f"{DEFAULT_RENDER_SAMPLES})")
+    parser.add_argument("--render-samples", type=_int_list, default=DEFAULT_RENDER_SAMPLES,
+                        metavar="N,N,...",
+                        help="samples of the bake's own Cycles render, swept: each bake setting "
+                             "is a curve over them (default "
+                             + ",".join(str(v) for v in DEFAULT_RENDER_SAMPLES) + ")")
+    parser.add_argument("--point-lights", action="store_true",
+                        help="also bake with the shadowless render's soft-shadowed lights as "
+                             "points (exact for diffuse receivers; each setting a second curve)")
     parser.add_argument("--samples", type=int, metavar="N",
                         help="light samples of the reference model (default: the scene's)")
     parser.add_argument("--repeat", type=int, default=1, metavar="N",
@@ -83,7 +88,7 @@ def _run_compare(args) -> int:
                       reference_spp=args.reference_spp, resolution=args.resolution, aa=args.aa,
                       render_samples=args.render_samples, samples=args.samples,
                       scene_name=args.scene, repeat=args.repeat, quiet=not args.verbose,
-                      log=_log)
+                      log=_log, point_lights=(False, True) if args.point_lights else (False,))
     except CompareError as exc:
         raise CliError(str(exc), prog="softshadow compare") from None
     return 0

@@ -8,7 +8,10 @@ together as one :class:`Bench`.
 - :class:`BakeContender`: ``bake.bake_scene`` with Cycles (its own shadowless render at
   ``render_samples``); seconds of the whole bake (wall clock) and of the density evaluation
   alone (``bake.json`` ``timings_s.bake``); its shadow-density EXRs and composite against the
-  truth.
+  truth. ``bake_contenders`` sweeps the render samples: each (model, aa[, point lights]) is a
+  curve of rows, one per render sample count. ``point_lights``: the bake's shadowless render
+  takes its soft-shadowed lights as points (``bake_scene(point_lights=True)``); the truth is
+  unchanged.
 
 With ``repeat`` > 1 the same contender (same seed, same pixels) runs that many times and its row
 keeps the fastest wall clock (other work on a shared machine only ever adds time). Every row is
@@ -145,10 +148,17 @@ class BakeContender:
     aa: int
     samples: int
     render_samples: int
+    swept: bool = False          # True: the setting names the render samples (a sweep)
+    point_lights: bool = False   # the shadowless render's soft-shadowed lights as points
+
+    @property
+    def curve(self) -> str:
+        """The name of the curve this row is a point of: model, aa and the lights' form."""
+        return f"{self.model} aa={self.aa}" + (" point" if self.point_lights else "")
 
     @property
     def setting(self) -> str:
-        return f"{self.model} aa={self.aa}"
+        return self.curve + (f" rs={self.render_samples}" if self.swept else "")
 
     def _timed_bake(self, bench: Bench):
         """``(seconds, output folder)`` of the fastest of ``repeat`` bakes (the others'
@@ -165,7 +175,8 @@ class BakeContender:
                 bake.bake_scene(bench.scene, str(run_dir), progress=None, engine="CYCLES",
                                 model=self.model, samples=self.samples,
                                 resolution=bench.setup.resolution, frames=(frame, frame),
-                                aa=self.aa, render_samples=self.render_samples)
+                                aa=self.aa, render_samples=self.render_samples,
+                                **({"point_lights": True} if self.point_lights else {}))
                 seconds = time.perf_counter() - t0
             if best is None or seconds < best[0]:
                 if best is not None:
@@ -189,29 +200,41 @@ class BakeContender:
         image = render.read_exr(out / _composite_path(entry))[::-1].astype(np.float64)
         row = measured_row("bake", self.setting, total, bench.truth, dens, image,
                            model=self.model, aa=self.aa, render_samples=self.render_samples,
-                           samples=self.samples,
+                           samples=self.samples, curve=self.curve,
+                           point_lights=self.point_lights,
                            bake_seconds=float(timings.get("bake", float("nan"))),
                            timings_s={key: float(v) for key, v in timings.items()
                                       if isinstance(v, (int, float))})
-        bench.log(f"bake {self.model} aa={self.aa}: {total:.3f} s total, "
+        bench.log(f"bake {self.setting}: {total:.3f} s total, "
                   f"{row['bake_seconds']:.3f} s evaluation, shadow RMSE "
                   f"{row['shadow_rmse']:.4f}, image RMSE {row['image_rmse']:.4f}")
         shutil.rmtree(out, ignore_errors=True)
         return row, (dens, image)
 
 
-def bake_contenders(bench: Bench, models, aas, *, render_samples: int,
-                    samples: int | None = None):
-    """One row per (model, aa), models outermost; ``samples`` defaults to the scene's setting.
-    Returns ``(rows, {setting: (density, image)})``."""
+def bake_contenders(bench: Bench, models, aas, *, render_samples,
+                    samples: int | None = None, point_lights=(False,)):
+    """One row per (model, aa, point lights, render samples), in that order (models
+    outermost). ``render_samples``: one int (settings ``"paper aa=1"``, as before the sweep) or
+    a sequence of them (a sweep: settings ``"paper aa=1 rs=4"``); ``point_lights``: the forms
+    of the shadowless render's lights to bake (False: as they are; True: as points);
+    ``samples`` defaults to the scene's setting. Returns ``(rows, {setting: (density,
+    image)})``."""
+    from .options import sample_counts
+
+    swept = not isinstance(render_samples, (int, float, str))
+    counts = sample_counts(render_samples)
     samples = int(samples or bench.scene.softshadow.samples)
     bench.scene.cycles.seed = BAKE_SEED
     rows, pictures = [], {}
     for model in models:
         for k in aas:
-            contender = BakeContender(model=model, aa=int(k), samples=samples,
-                                      render_samples=int(render_samples))
-            row, picture = contender.measure(bench)
-            rows.append(row)
-            pictures[row["setting"]] = picture
+            for point in point_lights:
+                for rs in counts:
+                    contender = BakeContender(model=model, aa=int(k), samples=samples,
+                                              render_samples=rs, swept=swept,
+                                              point_lights=bool(point))
+                    row, picture = contender.measure(bench)
+                    rows.append(row)
+                    pictures[row["setting"]] = picture
     return rows, pictures

@@ -14,7 +14,15 @@ DEFAULT_SPP = (1, 4, 16, 64, 256)
 DEFAULT_MODELS = ("paper", "exact_tangent", "smooth", "physical", "reference")
 DEFAULT_AA = (1, 2)
 DEFAULT_REFERENCE_SPP = 1024
-DEFAULT_RENDER_SAMPLES = 16    # samples of the bake's own (shadowless) Cycles render
+#: the sweep of the bake's own (shadowless) Cycles render samples: each (model, aa) is a curve
+DEFAULT_RENDER_SAMPLES = (1, 4, 16, 64)
+
+
+def sample_counts(render_samples) -> tuple[int, ...]:
+    """``render_samples`` (one int or a sequence of them) as a tuple of ints."""
+    if isinstance(render_samples, (int, float, str)):
+        return (int(render_samples),)
+    return tuple(int(v) for v in render_samples)
 
 
 class CompareError(ValueError):
@@ -31,8 +39,10 @@ def check_options(spp, models, reference_spp, aa, render_samples, repeat=1) -> N
         raise CompareError(f"--reference-spp must be at least 2, got {reference_spp}")
     if int(repeat) < 1:
         raise CompareError(f"--repeat must be at least 1, got {repeat}")
-    if int(render_samples) < 1:
-        raise CompareError(f"--render-samples must be at least 1, got {render_samples}")
+    counts = sample_counts(render_samples)
+    if not counts or min(counts) < 1:
+        raise CompareError(f"--render-samples: values must be at least 1, got "
+                           f"{list(counts)}")
     unknown = [m for m in models if m not in MODELS]
     if unknown:
         raise CompareError(f"--models: unknown model(s) {unknown}; known: {sorted(MODELS)}")

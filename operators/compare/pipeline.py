@@ -39,17 +39,22 @@ def compare_scene(blend_path, out_dir, *, spp=DEFAULT_SPP, models=DEFAULT_MODELS
                   reference_spp=DEFAULT_REFERENCE_SPP, resolution=None, aa=DEFAULT_AA,
                   render_samples=DEFAULT_RENDER_SAMPLES, samples=None, scene_name=None,
                   repeat: int = 1, quiet: bool = False, reference_per_render=None,
-                  log=print) -> dict:
+                  log=print, point_lights=(False,), image_targets=report.IMAGE_TARGETS) -> dict:
     """Compare the bake with Cycles on ``blend_path``; write the outputs into ``out_dir``.
 
     ``spp``: Cycles contender sample counts; ``models``: engine model names; ``aa``: the bake's
     k x k sub-pixel factors; ``reference_spp``: samples of the ground truth (two halves);
     ``resolution``: (W, H) pixels (default: the file's); ``render_samples``: samples of the
-    bake's own Cycles render; ``samples``: light samples of the engine's reference model
-    (default: the scene's setting); ``repeat``: timed runs per contender, the fastest kept (a
+    bake's own Cycles render, one int or a sweep (a sequence: each bake setting is a curve over
+    them, default DEFAULT_RENDER_SAMPLES); ``samples``: light samples of the engine's reference
+    model (default: the scene's setting); ``repeat``: timed runs per contender, the fastest kept (a
     shared machine only adds time); ``quiet``: hide Blender's own stdout lines while rendering;
     ``reference_per_render``: at most this many samples per truth render (each half is then the
-    mean of several renders with their own seeds; default: one render per half).
+    mean of several renders with their own seeds; default: one render per half);
+    ``point_lights``: the forms of the bake's shadowless render (False: its lights as they are;
+    True: its soft-shadowed lights as points, ``bake_scene(point_lights=True)``), each a curve;
+    ``image_targets``: the image RMSEs whose time to reach per curve is listed (printed, in
+    compare.json's ``time_to_image`` and report.md).
     Returns the content of compare.json. Raises CompareError for bad input.
     """
     blend_path = Path(blend_path).resolve()
@@ -85,15 +90,20 @@ def compare_scene(blend_path, out_dir, *, spp=DEFAULT_SPP, models=DEFAULT_MODELS
         rows, pictures = cycles_contenders(bench, spp)
         if models and aa:
             brows, bpics = bake_contenders(bench, models, aa, render_samples=render_samples,
-                                           samples=samples)
+                                           samples=samples, point_lights=point_lights)
             rows += brows
             pictures.update(bpics)
         images = write_pictures(out_dir, setup, truth, rows, pictures)
         _, how = report.plot_accuracy_vs_time(rows, out_dir / "accuracy_vs_time.png",
                                               noise=truth.noise["penumbra_rms"] or None,
-                                              title=f"{blend_path.name}: shadow RMSE vs seconds")
+                                              title=blend_path.name,
+                                              keys=("shadow_rmse", "image_rmse"))
         log(how)
-        images["accuracy against time (log-log)"] = "accuracy_vs_time.png"
+        images["shadow and image error against time (log-log)"] = "accuracy_vs_time.png"
+        targets = tuple(float(x) for x in image_targets)
+        to_image = report.times_to_error(rows, targets, "image_rmse")
+        for line in report.time_lines(to_image, targets):
+            log(line)
         meta = {
             "format": "softshadow-compare", "version": 1, "scene": blend_path.name,
             "frame": scene.frame_current, "resolution": list(setup.resolution),
@@ -102,7 +112,14 @@ def compare_scene(blend_path, out_dir, *, spp=DEFAULT_SPP, models=DEFAULT_MODELS
             "penumbra_pixels": int(report.penumbra_mask(truth.density, truth.valid).sum()),
             "lights": setup.lights, "casters": setup.casters, "hidden": setup.hidden,
             "truth_geometry": geometry,
-            "render_samples": int(render_samples), "repeat": int(repeat),
+            "render_samples": (int(render_samples) if isinstance(render_samples, (int, float))
+                               else [int(v) for v in render_samples]),
+            "point_lights": [bool(v) for v in point_lights],
+            "image_targets": list(targets),
+            "time_to_image": [{**e, "times": [{"image_rmse": x, **t}
+                                              for x, t in e["times"].items()]}
+                              for e in to_image],
+            "repeat": int(repeat),
             "blender": bpy.app.version_string, "cpus": os.cpu_count(),
             "machine": platform.machine(), "python": sys.version.split()[0],
             "settings": {"max_bounces": 0, "pixel_filter": "BOX 1px", "denoising": False,

@@ -9,6 +9,7 @@ One module per job; the names below are this package's interface (``report.true_
 | ``png``       | an 8-bit RGB PNG writer and reader (zlib only)                         |
 | ``font``      | the 5x7 bitmap font: text masks, drawing, wrapping                     |
 | ``pictures``  | sRGB images, density greys, error heatmaps, labels, grids              |
+| ``curves``    | contenders as curves over their sample counts, time to reach an error |
 | ``plots``     | the accuracy-against-time plot (matplotlib, or a plain raster plot)    |
 | ``writer``    | report.md (table, equal-error time ratios) and compare.json            |
 
@@ -16,6 +17,15 @@ The pictures are written by the PNG writer with the bitmap font for labels, so t
 Blender, which ships no matplotlib. Images have row 0 at the top; radiance is linear.
 """
 
+from .curves import (
+    IMAGE_TARGETS,
+    curve_name,
+    curves,
+    time_lines,
+    time_table,
+    time_to_error,
+    times_to_error,
+)
 from .font import draw_text, text_mask, wrap
 from .metrics import (
     LIGHT_FLOOR,
@@ -36,7 +46,9 @@ from .png import read_png, write_png
 from .writer import equal_error_ratios, markdown_table, ratio_table, write_json, write_report
 
 __all__ = [
-    "HEAT_MAX", "LIGHT_FLOOR", "LUMA", "PENUMBRA", "colour_bar", "density_image",
+    "HEAT_MAX", "IMAGE_TARGETS", "LIGHT_FLOOR", "curve_name", "curves", "time_lines",
+    "time_table", "time_to_error", "times_to_error", "LUMA", "PENUMBRA", "colour_bar",
+    "density_image",
     "density_metrics", "draw_text", "equal_error_ratios", "grid", "heatmap", "image_rmse",
     "label", "light_metrics", "light_noise", "loggable", "luminance", "markdown_table",
     "penumbra_mask", "plot_accuracy_vs_time",

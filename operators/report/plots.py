@@ -2,7 +2,9 @@
 does not ship it), otherwise a plain raster plot with the same content.
 
 ``rows`` are compare.json rows: ``method`` ("cycles" or "bake"), ``seconds``, the error named by
-``key``; Cycles rows carry ``spp``, bake rows ``model`` and ``aa``. Both axes are logarithmic.
+``key``; Cycles rows carry ``spp``, bake rows ``model``, ``aa``, ``render_samples`` and
+``curve`` (see ``curves``). One line per curve: Cycles' by spp, each bake setting's by its
+render samples. Both axes are logarithmic; one panel per error key.
 """
 
 from __future__ import annotations
@@ -12,51 +14,57 @@ from pathlib import Path
 
 import numpy as np
 
+from .curves import CYCLES, curves
 from .font import draw_text
 from .png import write_png
 
 
 def plot_accuracy_vs_time(rows, path, *, key: str = "shadow_rmse", noise: float | None = None,
-                          title: str = "") -> tuple[Path, str]:
-    """Log-log plot of ``key`` against seconds: the Cycles rows as one curve (by spp), each bake row
-    as a point. Uses matplotlib when importable; otherwise draws a plain raster plot with the same
-    content. Returns ``(path, how)`` where ``how`` says which of the two was drawn and why."""
+                          title: str = "", keys=None) -> tuple[Path, str]:
+    """Log-log plot of an error against seconds: one line per curve (``curves.curves``: Cycles
+    by spp, each bake (model, aa[, point lights]) by its render samples; a bake row without a
+    sweep is a single point). ``keys``: one panel per error key, side by side (default
+    ``(key,)``); ``noise`` (the truth's penumbra noise) is drawn on the ``shadow_rmse`` panel.
+    Uses matplotlib when importable; otherwise draws a plain raster plot with the same content.
+    Returns ``(path, how)`` where ``how`` says which of the two was drawn and why."""
+    keys = tuple(keys or (key,))
     try:
         import matplotlib
 
         matplotlib.use("Agg")
         import matplotlib.pyplot as plt
     except ImportError as exc:
-        _raster_plot(rows, path, key=key, noise=noise, title=title)
+        _raster_plot(rows, path, keys=keys, noise=noise, title=title)
         return Path(path), (f"matplotlib is not importable here ({exc}); wrote a plain raster "
                             f"plot instead: {path}")
-    fig, ax = plt.subplots(figsize=(7.0, 4.8), dpi=100)
-    cyc = sorted((r for r in rows if r["method"] == "cycles"), key=lambda r: r["seconds"])
-    if cyc:
-        ax.plot([loggable(r["seconds"]) for r in cyc], [loggable(r[key]) for r in cyc], "o-",
-                color="black", label="Cycles (spp)")
-        for r in cyc:
-            ax.annotate(str(r["spp"]), (loggable(r["seconds"]), loggable(r[key])),
-                        textcoords="offset points", xytext=(4, 4), fontsize=8)
+    fig, axes = plt.subplots(1, len(keys), figsize=(7.0 * len(keys), 4.8), dpi=100,
+                             squeeze=False)
     markers = "sD^vP*Xh<>"
-    models = sorted({r["model"] for r in rows if r["method"] == "bake"})
-    for i, m in enumerate(models):
-        pts = sorted((r for r in rows if r["method"] == "bake" and r["model"] == m),
-                     key=lambda r: r["aa"])
-        ax.plot([loggable(r["seconds"]) for r in pts], [loggable(r[key]) for r in pts],
-                markers[i % len(markers)], linestyle="none", label=f"bake {m}", markersize=7)
-        for r in pts:
-            ax.annotate(f"aa{r['aa']}", (loggable(r["seconds"]), loggable(r[key])),
-                        textcoords="offset points", xytext=(4, -10), fontsize=7)
-    if noise:
-        ax.axhline(loggable(noise), color="grey", linestyle=":", label="reference noise")
-    ax.set_xscale("log")
-    ax.set_yscale("log")
-    ax.set_xlabel("seconds (bake: total incl. its shadowless render)")
-    ax.set_ylabel(key.replace("_", " "))
-    ax.set_title(title or f"{key} against time")
-    ax.grid(True, which="both", alpha=0.3)
-    ax.legend(fontsize=8)
+    for ax, k in zip(axes[0], keys, strict=True):
+        for i, (name, pts) in enumerate(curves(rows).items()):
+            xs = [loggable(r["seconds"]) for r in pts]
+            ys = [loggable(r[k]) for r in pts]
+            if name == CYCLES:
+                ax.plot(xs, ys, "o-", color="black", label="Cycles (spp)", linewidth=2)
+                labels = [str(r.get("spp")) for r in pts]
+            else:
+                ax.plot(xs, ys, markers[i % len(markers)] + "-", label=f"bake {name}",
+                        markersize=5, linewidth=1)
+                labels = [f"{r['render_samples']}" if r.get("render_samples") else ""
+                          for r in pts] if len(pts) > 1 else [""] * len(pts)
+            for x, y, text in zip(xs, ys, labels, strict=True):
+                if text:
+                    ax.annotate(text, (x, y), textcoords="offset points", xytext=(3, 3),
+                                fontsize=6)
+        if noise and k == "shadow_rmse":
+            ax.axhline(loggable(noise), color="grey", linestyle=":", label="reference noise")
+        ax.set_xscale("log")
+        ax.set_yscale("log")
+        ax.set_xlabel("seconds (bake: total incl. its shadowless render; labels: samples)")
+        ax.set_ylabel(k.replace("_", " "))
+        ax.set_title((title + ": " if title else "") + f"{k.replace('_', ' ')} vs seconds")
+        ax.grid(True, which="both", alpha=0.3)
+        ax.legend(fontsize=6)
     fig.tight_layout()
     Path(path).parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path)
@@ -70,7 +78,28 @@ def loggable(v, floor: float = 1e-6) -> float:
     return max(v, floor)
 
 
-def _raster_plot(rows, path, *, key, noise, title, size=(640, 440)):
+PALETTE = [(214, 39, 40), (31, 119, 180), (44, 160, 44), (148, 103, 189), (255, 127, 14),
+           (140, 86, 75), (227, 119, 194), (127, 127, 127), (188, 189, 34), (23, 190, 207)]
+
+
+def _raster_plot(rows, path, *, keys, noise, title, size=(640, 440)):
+    """One raster panel of ``size`` per key, side by side, written as one PNG."""
+    panels = [_raster_panel(rows, key=k, noise=noise if k == "shadow_rmse" else None,
+                            title=(title + ": " if title else "") + k.replace("_", " "),
+                            size=size) for k in keys]
+    write_png(path, np.concatenate(panels, axis=1))
+
+
+def _line(img, a, b, colour):
+    n = max(abs(b[0] - a[0]), abs(b[1] - a[1]), 1)
+    h, w = img.shape[:2]
+    for t in np.linspace(0.0, 1.0, n + 1):
+        y, x = int(round(a[1] + t * (b[1] - a[1]))), int(round(a[0] + t * (b[0] - a[0])))
+        if 0 <= y < h and 0 <= x < w:
+            img[y, x] = colour
+
+
+def _raster_panel(rows, *, key, noise, title, size):
     w, h = size
     img = np.full((h, w, 3), 255, np.uint8)
     x0, y0, x1, y1 = 70, 30, w - 20, h - 50
@@ -99,30 +128,24 @@ def _raster_plot(rows, path, *, key, noise, title, size=(640, 440)):
         img[py, x0:x1] = np.minimum(img[py, x0:x1], 225)
         draw_text(img, f"1E{d}", 8, py - 3)
     draw_text(img, "SECONDS (LOG)", (x0 + x1) // 2 - 40, h - 20)
-    draw_text(img, (title or key).upper()[:90], x0, 8)
+    draw_text(img, title.upper()[:90], x0, 8)
     if noise:
         _, py = to_px(10.0 ** xlo, loggable(noise))
         img[py, x0:x1:4] = (120, 120, 120)
-    cyc = sorted((r for r in rows if r["method"] == "cycles"), key=lambda r: r["seconds"])
-    prev = None
-    for r in cyc:
-        p = to_px(loggable(r["seconds"]), loggable(r[key]))
-        if prev is not None:
-            n = max(abs(p[0] - prev[0]), abs(p[1] - prev[1]), 1)
-            for t in np.linspace(0.0, 1.0, n + 1):
-                img[int(round(prev[1] + t * (p[1] - prev[1]))),
-                    int(round(prev[0] + t * (p[0] - prev[0])))] = 0
-        img[p[1] - 2:p[1] + 3, p[0] - 2:p[0] + 3] = 0
-        draw_text(img, f"{r['spp']}", p[0] + 4, p[1] - 10)
-        prev = p
-    palette = [(214, 39, 40), (31, 119, 180), (44, 160, 44), (148, 103, 189), (255, 127, 14)]
-    models = sorted({r["model"] for r in rows if r["method"] == "bake"})
-    for i, m in enumerate(models):
-        col = palette[i % len(palette)]
-        for r in rows:
-            if r["method"] == "bake" and r["model"] == m:
-                p = to_px(loggable(r["seconds"]), loggable(r[key]))
-                img[p[1] - 3:p[1] + 4, p[0] - 3:p[0] + 4] = col
-        draw_text(img, f"BAKE {m}", x1 - 150, y0 + 8 + 10 * i, colour=col)
-    draw_text(img, "CYCLES (SPP)", x1 - 150, y0 + 8 + 10 * len(models))
-    write_png(path, img)
+    legend = 0
+    for i, (name, pts) in enumerate(curves(rows).items()):
+        col = (0, 0, 0) if name == CYCLES else PALETTE[i % len(PALETTE)]
+        prev = None
+        for r in pts:
+            p = to_px(loggable(r["seconds"]), loggable(r[key]))
+            if prev is not None:
+                _line(img, prev, p, col)
+            half = 2 if name == CYCLES else 3
+            img[max(p[1] - half, 0):p[1] + half + 1, max(p[0] - half, 0):p[0] + half + 1] = col
+            if name == CYCLES:
+                draw_text(img, f"{r.get('spp')}", p[0] + 4, p[1] - 10)
+            prev = p
+        text = "CYCLES (SPP)" if name == CYCLES else f"BAKE {name}"
+        draw_text(img, text.upper()[:30], x1 - 170, y0 + 8 + 10 * legend, colour=col)
+        legend += 1
+    return img

@@ -13,6 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .curves import IMAGE_TARGETS, time_table, times_to_error
 from .plots import loggable
 
 _COLUMNS = (("method", "method", "{}"), ("setting", "setting", "{}"),
@@ -145,6 +146,17 @@ def write_report(out_dir, meta: dict, rows, images: dict) -> Path:
         lines += ["## Equal shadow error: Cycles time against bake time", ""]
         lines += ratio_table(ratios, ("bake", "shadow RMSE", "bake s", "Cycles s at that error",
                                       "ratio"), digits=3)
+        lines += ["## Equal whole-frame image error: Cycles time against bake time", ""]
+        lines += ratio_table(equal_error_ratios(rows, "image_rmse"),
+                             ("bake", "image RMSE", "bake s", "Cycles s at that error", "ratio"),
+                             digits=3)
+    targets = meta.get("image_targets") or IMAGE_TARGETS
+    lines += ["## Time to reach an image RMSE, per curve", "",
+              "Each curve is one contender setting over its sample counts (Cycles: spp; a bake "
+              "setting: its render samples), interpolated log-log between measured points; "
+              "'<=' where the curve's fastest point is already below the target (its seconds are "
+              "an upper bound), in brackets Cycles' time over the curve's.", ""]
+    lines += time_table(times_to_error(rows, targets), targets)
     for caption, rel in images.items():
         lines += [f"### {caption}", "", f"![{caption}]({rel})", ""]
     path = out_dir / "report.md"

@@ -300,7 +300,12 @@ def test_cli_has_compare_and_demo(addon):
     assert cli.main(["compare", "missing.blend", "-o", "d"]) == 2
     args = parser.parse_args(["compare", "f.blend", "-o", "d", "--render-samples", "3",
                               "--samples", "5"])
-    assert (args.render_samples, args.samples) == (3, 5)     # the bake's names
+    assert (args.render_samples, args.samples) == ((3,), 5)  # the bake's names
+    args = parser.parse_args(["compare", "f.blend", "-o", "d"])
+    assert args.render_samples == (1, 4, 16, 64) and not args.point_lights   # the sweep
+    args = parser.parse_args(["compare", "f.blend", "-o", "d", "--render-samples", "1,8",
+                              "--point-lights"])
+    assert args.render_samples == (1, 8) and args.point_lights
 
 
 def test_demo_is_offered_only_where_its_sample_exists(addon, tmp_path):

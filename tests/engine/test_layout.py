@@ -272,7 +272,8 @@ LAYOUT = {
     "operators/compare": {"__init__", "commands", "contenders", "coverage", "exact", "options",
                           "pictures", "pipeline", "scene", "truth"},
     "operators/export": {"__init__", "checks", "lights", "missing", "primitives", "scene"},
-    "operators/report": {"__init__", "font", "metrics", "pictures", "plots", "png", "writer"},
+    "operators/report": {"__init__", "curves", "font", "metrics", "pictures", "plots", "png",
+                         "writer"},
     "launcher": {"__init__", "blender", "boot", "build", "children", "flamenco", "main", "system",
                  "testrun", "venvs"},
 }
