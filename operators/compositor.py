@@ -10,18 +10,26 @@ and one output ``Image`` = Image - sum over L of Strength x Light x Density, whi
 light's contribution x (1 - strength x f_sd) plus everything else (the other lights, the world,
 emission). Alpha is the input Image's. The mix nodes never clamp: the composite stays linear.
 
-``composite(...)`` adds the group to the scene's compositor next to the user's nodes (which are
-kept, muted for the run), fed by Image nodes, and writes the result as a 32-bit EXR and a PNG
-(the PNG goes through the scene's view transform). Everything added is removed afterwards.
+``composite(...)`` writes the bake's composite as a 32-bit EXR and a PNG (the PNG goes through
+the scene's view transform). With ``COMPOSE = "numpy"`` (the default since issue 12) the same
+sum is computed in numpy (``composite_array``, float64) and one Image node hands it to the
+File Outputs: equal to the node group's result within 1e-6 (tested), without loading 1 + 2L
+images into the compositor and running the group. With ``"nodes"`` the group is added to the
+scene's compositor next to the user's nodes (which are kept, muted for the run), fed by Image
+nodes. Everything added is removed afterwards. The linked compositor (compositor_link.py)
+always uses the group.
 """
 
 from __future__ import annotations
 
 import bpy
+import numpy as np
 
 from . import compat, render
 
 GROUP_NAME = "Soft Shadows"
+#: how ``composite`` computes the sum: "numpy" (composite_array) or "nodes" (the node group)
+COMPOSE = "numpy"
 
 
 def socket_names(light_name: str) -> tuple[str, str, str]:
@@ -69,15 +77,50 @@ def build_group(light_names, name: str = GROUP_NAME):
     return group
 
 
+def composite_array(combined, lights) -> np.ndarray:
+    """The group's output in numpy: (H, W, 4) float32 = ``combined`` - sum over lights of
+    strength x contribution x density in R, G and B (float64 inside, never clamped); alpha is
+    ``combined``'s. ``lights`` as in ``composite``."""
+    out = np.array(combined, dtype=np.float64)
+    for light in lights:
+        shade = np.asarray(light["contribution"], dtype=np.float64)[..., :3] * np.asarray(
+            light["density"], dtype=np.float64)[..., None]
+        out[..., :3] -= float(light["strength"]) * shade
+    return out.astype(np.float32)
+
+
+def write_image(scene, directory, image, *, exr_name="composite", png_name="composite"):
+    """Write ``image`` ((H, W, 4) float, scene linear, row 0 at the bottom) as a 32-bit RGBA
+    EXR in ``directory`` and an 8-bit RGBA PNG (the scene's view transform) in
+    ``directory/png``, in one compositor run. Returns (exr path, png path)."""
+    png_dir = str(directory) + "/png"
+    with render.temporary_images({"image": image}) as images, \
+            render.isolated_compositor(scene) as tree:
+        img = tree.nodes.new("CompositorNodeImage")
+        img.image = images["image"]
+        _exr, exr_inputs = compat.new_file_output(tree, str(directory), [(exr_name, "RGBA")])
+        _png, png_inputs = compat.new_file_output(tree, png_dir, [(png_name, "RGBA")],
+                                                  file_format="PNG", color_depth="8")
+        tree.links.new(img.outputs["Image"], exr_inputs[exr_name])
+        tree.links.new(img.outputs["Image"], png_inputs[png_name])
+        render.run_compositor(scene)
+    return (render.written_file(directory, exr_name),
+            render.written_file(png_dir, png_name, "png"))
+
+
 def composite(scene, directory, combined, lights, *, exr_name="composite",
-              png_name="composite"):
+              png_name="composite", compose=None):
     """Write the soft-shadow composite of one frame into ``directory``.
 
     ``combined``: (H, W, 4) float array (the full render, scene linear); ``lights``: sequence of
     dicts with ``name``, ``contribution`` ((H, W, 4) array), ``density`` ((H, W) f_sd in [0, 1])
-    and ``strength`` (0..1). Returns (exr path, png path): a 32-bit RGBA EXR and an 8-bit RGBA
-    PNG through the scene's view transform.
+    and ``strength`` (0..1); ``compose``: "numpy" or "nodes" (default COMPOSE). Returns (exr
+    path, png path): a 32-bit RGBA EXR and an 8-bit RGBA PNG through the scene's view
+    transform.
     """
+    if (compose or COMPOSE) == "numpy":
+        return write_image(scene, directory, composite_array(combined, lights),
+                           exr_name=exr_name, png_name=png_name)
     names = [light["name"] for light in lights]
     group = build_group(names)
     arrays = {"combined": combined}
