@@ -5,8 +5,11 @@
 For each ``out/accuracy/<sample>/compare.json`` (made by ``./softshadow compare``, see
 docs/accuracy.md): copies side_by_side.png, accuracy_vs_time.png and two heatmaps to
 ``docs/img/accuracy_<sample>_*.png`` and prints a Markdown section with the run's settings, its
-reference noise, the table of rows and the equal-error time ratios (shadow RMSE; whole-frame
-image RMSE). Nothing is typed in by hand.
+reference noise, the table of rows, the equal-error time ratios (shadow RMSE; whole-frame
+image RMSE) and the time each curve (Cycles by spp; each bake setting by its render samples)
+takes to reach a whole-frame image RMSE. The summary lists, per sample, the bake setting fastest
+against Cycles at equal whole-frame image error and the most accurate one. Nothing is typed in
+by hand.
 """
 
 import json
@@ -52,8 +55,14 @@ def section(run_dir: Path) -> str:
         lines += [f"Equal {what} (Cycles time interpolated log-log along its curve):", ""]
         lines += report.ratio_table(ratios, ("bake", what, "total s", "Cycles s at that error",
                                              "Cycles / bake"), digits=2)
+    targets = data.get("image_targets") or report.IMAGE_TARGETS
+    lines += ["Time to reach a whole-frame image RMSE, per curve (log-log between its measured "
+              "points; '<=': its fastest point is already below; in brackets Cycles' time over "
+              "the curve's):", ""]
+    lines += report.time_table(report.times_to_error(rows, targets), targets)
     lines += [f"![{name}: side by side](img/accuracy_{name}_side.png)", "",
-              f"![{name}: shadow RMSE against seconds](img/accuracy_{name}_time.png)", ""]
+              f"![{name}: shadow RMSE and whole-frame image RMSE against seconds, one line per "
+              f"curve](img/accuracy_{name}_time.png)", ""]
     if "heat_cycles" in pics:
         lines += [f"Error maps (|error|, 0 .. {report.HEAT_MAX}): Cycles {mid['setting']} and "
                   f"the most accurate bake, {best['setting']}:", "",
@@ -92,10 +101,43 @@ def summary(run_dirs) -> str:
     return "\n".join(lines)
 
 
+def image_summary(run_dirs) -> str:
+    """One line per sample: the bake row with the highest Cycles / bake time ratio at equal
+    whole-frame image RMSE (interpolated along Cycles' curve), and the row with the lowest
+    image RMSE with its ratio (or why it has none)."""
+    lines = ["| sample | bake | image RMSE | total s | Cycles s at that error | Cycles / bake |",
+             "| --- | --- | --- | --- | --- | --- |"]
+    for run in run_dirs:
+        rows = json.loads((run / "compare.json").read_text())["rows"]
+        ratios = report.equal_error_ratios(rows, "image_rmse")
+        if not ratios:
+            continue
+        timed = [q for q in ratios if q["time_ratio"] is not None]
+        picks = []
+        if timed:
+            picks.append(max(timed, key=lambda q: q["time_ratio"]))
+        most = min(ratios, key=lambda q: q["error"])
+        if most not in picks:
+            picks.append(most)
+        for q in picks:
+            cs = "-" if q["cycles_seconds"] is None else f"{q['cycles_seconds']:.2f}"
+            ratio = ((q["note"] or "-") if q["time_ratio"] is None
+                     else f"{q['time_ratio']:.2f}x")
+            lines.append(f"| {run.name} | {q['setting']} | {q['error']:.4f} | "
+                         f"{q['bake_seconds']:.2f} | {cs} | {ratio} |")
+    return "\n".join(lines)
+
+
 def main(argv):
     root = Path(argv[0] if argv else "out/accuracy")
     runs = sorted(p for p in root.iterdir() if (p / "compare.json").exists())
     print("## Summary\n")
+    print("At equal whole-frame image RMSE: the bake setting fastest against Cycles, and the "
+          "most accurate one.\n")
+    print(image_summary(runs))
+    print()
+    print("At equal shadow RMSE: the most accurate bake setting, and the fastest within 10 % "
+          "of its error.\n")
     print(summary(runs))
     print()
     print("\n".join(section(p) for p in runs))

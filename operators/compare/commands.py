@@ -25,9 +25,12 @@ from .pipeline import compare_scene
 
 DEMO_SAMPLE = Path(__file__).resolve().parents[2] / "sample_blends" / "spheres.blend"
 
-#: The demo: the default sample at 320x240 against a 1024-spp truth: 122 s on 2 cores (measured).
+#: The demo: the default sample at 320x240 against a 1024-spp truth; Cycles at 1..256 spp, the
+#: bake (paper, physical; aa 1 and 2) as curves over its render samples, with its lights as they
+#: are and as points (see README.md for what it prints).
 DEMO = {"resolution": (320, 240), "spp": (1, 4, 16, 64, 256), "reference_spp": 1024,
-        "models": DEFAULT_MODELS, "aa": (1, 2), "render_samples": 16}
+        "models": ("paper", "physical"), "aa": (1, 2), "render_samples": (1, 4, 16, 64),
+        "point_lights": (False, True)}
 
 
 def _int_list(text: str) -> tuple[int, ...]:
@@ -110,13 +113,38 @@ def _run_demo(args) -> int:
     out = check_output_dir(args.output)
     t0 = time.perf_counter()
     try:
-        compare_scene(path, out, log=_log, quiet=not args.verbose, **DEMO)
+        result = compare_scene(path, out, log=_log, quiet=not args.verbose, **DEMO)
     except CompareError as exc:
         raise CliError(str(exc), prog="softshadow demo") from None
+    for line in fastest_lines(result):
+        _log(line)
     _log(f"demo done in {time.perf_counter() - t0:.0f} s. Pictures: {out / 'side_by_side.png'} "
-         f"(truth, Cycles, each model), {out / 'accuracy_vs_time.png'}, heatmaps in "
-         f"{out / 'heatmaps'}; the table: {out / 'report.md'}")
+         f"(truth, Cycles, each model), {out / 'accuracy_vs_time.png'} (the curves: shadow and "
+         f"image RMSE against seconds), heatmaps in {out / 'heatmaps'}; the table: "
+         f"{out / 'report.md'}")
     return 0
+
+
+def fastest_lines(result: dict) -> list[str]:
+    """Per image RMSE target of ``result["time_to_image"]`` (compare.json): the bake curve that
+    reaches it first, its seconds and Cycles' ("not reached" where no curve does)."""
+    entries = result.get("time_to_image") or []
+    cycles = next((e for e in entries if e["curve"] == "Cycles"), None)
+    lines = []
+    for k, x in enumerate(result.get("image_targets") or []):
+        reached = [(e["times"][k]["seconds"], e) for e in entries
+                   if e["curve"] != "Cycles" and e["times"][k]["seconds"] is not None]
+        c = None if cycles is None else cycles["times"][k]["seconds"]
+        cs = "Cycles: not reached" if c is None else f"Cycles {c:.3g} s"
+        if not reached:
+            lines.append(f"image RMSE {x:g}: no bake setting reaches it; {cs}")
+            continue
+        sec, best = min(reached, key=lambda t: t[0])
+        how = "<= " if best["times"][k]["how"] == "at its fastest point" else ""
+        ratio = "" if c is None else f" ({c / sec:.2f}x faster than Cycles)"
+        lines.append(f"image RMSE {x:g}: fastest bake {best['curve']} in {how}{sec:.3g} s; "
+                     f"{cs}{ratio}")
+    return lines
 
 
 def _log(text: str) -> None:
@@ -130,7 +158,7 @@ def cli_commands(demo_sample: Path = DEMO_SAMPLE) -> dict:
                     _add_compare_arguments, _run_compare),
     }
     if demo_sample.is_file():
-        commands["demo"] = ("bake and compare the default sample at 320x240 (about 2 minutes "
+        commands["demo"] = ("bake and compare the default sample at 320x240 (a few minutes "
                             "on 2 cores)", _add_demo_arguments, _run_demo)
     return commands
 

@@ -321,14 +321,22 @@ def test_demo_compares_the_default_sample_and_says_where_the_pictures_are(
 
     compare = addon.operators.compare
     assert compare.DEMO_SAMPLE.name == "spheres.blend" and compare.DEMO_SAMPLE.exists()
-    monkeypatch.setattr(compare.commands, "DEMO", {"resolution": (32, 24), "spp": (1,),
+    assert compare.DEMO["render_samples"] == (1, 4, 16, 64)      # the demo sweeps: curves
+    monkeypatch.setattr(compare.commands, "DEMO", {"resolution": (32, 24), "spp": (1, 2),
                                                    "reference_spp": 4, "models": ("paper",),
-                                                   "aa": (1,), "render_samples": 1})
+                                                   "aa": (1,), "render_samples": (1, 2),
+                                                   "point_lights": (False, True)})
     assert cli.main(["demo", "-o", str(tmp_path / "demo")]) == 0
     out = capsys.readouterr().out
     assert str(tmp_path / "demo" / "side_by_side.png") in out
+    assert str(tmp_path / "demo" / "accuracy_vs_time.png") in out
+    # the curves: a time-to-error line per curve, and the fastest bake per target
+    assert out.count("softshadow: time to image RMSE: ") == 3
+    assert out.count("softshadow: image RMSE 0.02: ") == 1
     rows = json.loads((tmp_path / "demo" / "compare.json").read_text())["rows"]
-    assert [r["setting"] for r in rows] == ["spp=1", "paper aa=1"]
+    assert [r["setting"] for r in rows] == ["spp=1", "spp=2", "paper aa=1 rs=1",
+                                            "paper aa=1 rs=2", "paper aa=1 point rs=1",
+                                            "paper aa=1 point rs=2"]
 
 
 def test_compare_on_primitives_made_by_the_operators(addon, scene, tmp_path):
