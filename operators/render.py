@@ -282,19 +282,29 @@ def loaded_images(paths: dict, *, data: bool):
             bpy.data.images.remove(image)
 
 
-def write_exrs(scene, directory, arrays: dict) -> dict[str, Path]:
+def write_exrs(scene, directory, arrays: dict, *, png=()) -> dict[str, Path]:
     """Write each {file name: array} as a single-layer 32-bit RGBA EXR in ``directory`` through
-    the compositor (no render). Returns {file name: path}."""
+    the compositor (no render), in one compositor run. ``png``: names of ``arrays`` also written
+    as 8-bit RGBA PNGs through the scene's view transform, into ``directory/png`` (their paths
+    under ``"<name>.png"``). Returns {file name: path}."""
     directory = str(directory)
     os.makedirs(directory, exist_ok=True)
+    png = [n for n in arrays if n in set(png)]
     with temporary_images(arrays) as images, isolated_compositor(scene) as tree:
         node, inputs = compat.new_file_output(tree, directory, [(n, "RGBA") for n in arrays])
+        png_inputs = (compat.new_file_output(tree, directory + "/png", [(n, "RGBA") for n in png],
+                                             file_format="PNG", color_depth="8")[1]
+                      if png else {})
         for name, image in images.items():
             img_node = tree.nodes.new("CompositorNodeImage")
             img_node.image = image
             tree.links.new(img_node.outputs["Image"], inputs[name])
+            if name in png_inputs:
+                tree.links.new(img_node.outputs["Image"], png_inputs[name])
         run_compositor(scene)
-    return {name: written_file(directory, name) for name in arrays}
+    out = {name: written_file(directory, name) for name in arrays}
+    out.update((f"{name}.png", written_file(directory + "/png", name, "png")) for name in png)
+    return out
 
 
 def camera_frame(scene, camera_obj):

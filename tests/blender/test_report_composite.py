@@ -38,3 +38,29 @@ def test_numpy_composite_equals_the_node_group(addon, scene, tmp_path):
     pb = ops.render.read_exr(numpy_png)
     assert np.abs(pa - pb).max() <= 1.0 / 255.0 + 1e-6     # the same 8-bit PNG
     assert ops.compositor.COMPOSE == "numpy"                  # the bake's default
+
+
+def test_a_bake_composed_in_numpy_equals_the_node_group_bake(addon, scene, tmp_path,
+                                                              monkeypatch):
+    """The same bake (same seed) with the composite in numpy, written in the densities'
+    compositor run, and with the node group: composites equal within 1e-6."""
+    import importlib.util
+    from pathlib import Path
+
+    spec = importlib.util.spec_from_file_location(
+        "scene_builders", Path(__file__).with_name("scene_builders.py"))
+    sb = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(sb)
+    ops = addon.operators
+    scene = sb.two_light_scene()
+    out = {}
+    for how in ("nodes", "numpy"):
+        monkeypatch.setattr(ops.compositor, "COMPOSE", how)
+        manifest = ops.bake.bake_scene(scene, str(tmp_path / how), engine="CYCLES",
+                                       model="physical", render_samples=2)
+        entry = manifest["frames"][0]
+        out[how] = [ops.render.read_exr(tmp_path / how / entry["composite"][k])
+                    for k in ("exr", "png")]
+        assert set(entry["timings_s"]) == {"render", "bake", "composite"}
+    assert np.abs(out["nodes"][0] - out["numpy"][0]).max() <= 1e-6
+    assert np.abs(out["nodes"][1] - out["numpy"][1]).max() <= 1.0 / 255.0 + 1e-6
