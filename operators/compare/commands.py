@@ -26,10 +26,10 @@ from .pipeline import compare_scene
 DEMO_SAMPLE = Path(__file__).resolve().parents[2] / "sample_blends" / "spheres.blend"
 
 #: The demo: the default sample at 320x240 against a 1024-spp truth; Cycles at 1..256 spp, the
-#: bake (paper, physical; aa 1 and 2) as curves over its render samples, with its lights as they
-#: are and as points (see README.md for what it prints).
+#: bake (the default model, aa 1) as curves over its render samples, with its lights as they
+#: are and as points (see README.md for what it prints; docs/accuracy.md has every model).
 DEMO = {"resolution": (320, 240), "spp": (1, 4, 16, 64, 256), "reference_spp": 1024,
-        "models": ("paper", "physical"), "aa": (1, 2), "render_samples": (1, 4, 16, 64),
+        "models": ("physical",), "aa": (1,), "render_samples": (1, 4, 16, 64),
         "point_lights": (False, True)}
 
 
