@@ -48,7 +48,8 @@ def section(run_dir: Path) -> str:
              f"receivers, {n['penumbra_rms']:.4f} in penumbrae. Blender {data['blender']}, "
              f"{data['cpus']} CPU threads.", "", report.markdown_table(rows), ""]
     for key, what in (("shadow_rmse", "shadow RMSE"),
-                      ("image_rmse", "whole-frame image RMSE")):
+                      ("image_rmse", "whole-frame image RMSE"),
+                      ("image_rmse_receivers", "receivers' image RMSE")):
         ratios = report.equal_error_ratios(rows, key)
         if not ratios:
             continue
@@ -57,8 +58,8 @@ def section(run_dir: Path) -> str:
                                              "Cycles / bake"), digits=2)
     targets = data.get("image_targets") or report.IMAGE_TARGETS
     lines += ["Time to reach a whole-frame image RMSE, per curve (log-log between its measured "
-              "points; '<=': its fastest point is already below; in brackets Cycles' time over "
-              "the curve's):", ""]
+              "points; '<=': its first point (fewest samples) is already below; in brackets "
+              "Cycles' time over the curve's):", ""]
     lines += report.time_table(report.times_to_error(rows, targets), targets)
     lines += [f"![{name}: side by side](img/accuracy_{name}_side.png)", "",
               f"![{name}: shadow RMSE and whole-frame image RMSE against seconds, one line per "
@@ -101,15 +102,15 @@ def summary(run_dirs) -> str:
     return "\n".join(lines)
 
 
-def image_summary(run_dirs) -> str:
+def image_summary(run_dirs, key="image_rmse") -> str:
     """One line per sample: the bake row with the highest Cycles / bake time ratio at equal
-    whole-frame image RMSE (interpolated along Cycles' curve), and the row with the lowest
-    image RMSE with its ratio (or why it has none)."""
+    ``key`` (whole-frame or receivers' image RMSE, interpolated along Cycles' curve), and the
+    row with the lowest error with its ratio (or why it has none)."""
     lines = ["| sample | bake | image RMSE | total s | Cycles s at that error | Cycles / bake |",
              "| --- | --- | --- | --- | --- | --- |"]
     for run in run_dirs:
         rows = json.loads((run / "compare.json").read_text())["rows"]
-        ratios = report.equal_error_ratios(rows, "image_rmse")
+        ratios = report.equal_error_ratios(rows, key)
         if not ratios:
             continue
         timed = [q for q in ratios if q["time_ratio"] is not None]
@@ -135,6 +136,9 @@ def main(argv):
     print("At equal whole-frame image RMSE: the bake setting fastest against Cycles, and the "
           "most accurate one.\n")
     print(image_summary(runs))
+    print()
+    print("The same on the receivers' pixels only (without the casters' own surfaces):\n")
+    print(image_summary(runs, "image_rmse_receivers"))
     print()
     print("At equal shadow RMSE: the most accurate bake setting, and the fastest within 10 % "
           "of its error.\n")

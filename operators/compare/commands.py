@@ -140,7 +140,7 @@ def fastest_lines(result: dict) -> list[str]:
             lines.append(f"image RMSE {x:g}: no bake setting reaches it; {cs}")
             continue
         sec, best = min(reached, key=lambda t: t[0])
-        how = "<= " if best["times"][k]["how"] == "at its fastest point" else ""
+        how = "<= " if best["times"][k]["how"] == "at its first point" else ""
         ratio = "" if c is None else f" ({c / sec:.2f}x faster than Cycles)"
         lines.append(f"image RMSE {x:g}: fastest bake {best['curve']} in {how}{sec:.3g} s; "
                      f"{cs}{ratio}")

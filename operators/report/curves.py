@@ -29,29 +29,37 @@ def curve_name(row: dict) -> str:
     return row.get("curve") or row["setting"]
 
 
+def _order(row: dict):
+    """A curve's points go by their sample count (Cycles' spp, a bake's render samples), then
+    by seconds: on a loaded machine a point with more samples can come out faster."""
+    n = row.get("spp") if row["method"] == "cycles" else row.get("render_samples")
+    return (0 if n is None else int(n), float(row["seconds"]))
+
+
 def curves(rows) -> dict[str, list[dict]]:
-    """``{curve name: its rows by increasing seconds}`` in the order the curves first appear
-    (Cycles first when present)."""
+    """``{curve name: its rows by increasing sample count (then seconds)}`` in the order the
+    curves first appear (Cycles first when present)."""
     out: dict[str, list[dict]] = {}
     for r in rows:
         out.setdefault(curve_name(r), []).append(r)
-    return {name: sorted(pts, key=lambda r: r["seconds"]) for name, pts in out.items()}
+    return {name: sorted(pts, key=_order) for name, pts in out.items()}
 
 
 def time_to_error(points, target: float, key: str) -> dict:
-    """When a curve (``points``: rows by increasing seconds) first reaches ``key`` <= ``target``.
+    """When a curve (``points``: rows in its order, ``curves``) first reaches ``key`` <=
+    ``target``.
 
     Returns ``{"seconds": s or None, "how": ...}``: "measured" (a point at exactly the target),
     "interpolated" (log-log between the last point above the target and the first at or below
-    it), "at its fastest point" (its fastest point is already at or below the target: the
-    seconds are that point's, an upper bound) or "not reached" (seconds None)."""
+    it), "at its first point" (its first point, the fewest samples, is already at or below
+    the target: the seconds are that point's, an upper bound) or "not reached" (seconds None)."""
     target = float(target)
     prev = None
     for r in points:
         err = _pos(r[key])
         if err <= target:
             if prev is None:
-                return {"seconds": float(r["seconds"]), "how": "at its fastest point"}
+                return {"seconds": float(r["seconds"]), "how": "at its first point"}
             ea, eb = _pos(prev[key]), err
             if eb == target:
                 return {"seconds": float(r["seconds"]), "how": "measured"}
@@ -94,7 +102,7 @@ def time_lines(entries, targets=IMAGE_TARGETS, what: str = "image RMSE") -> list
             if t["seconds"] is None:
                 parts.append(f"{what} {x:g}: not reached")
                 continue
-            mark = "<= " if t["how"] == "at its fastest point" else ""
+            mark = "<= " if t["how"] == "at its first point" else ""
             ratio = ("" if e["curve"] == CYCLES or t["cycles_ratio"] is None
                      else f" (Cycles / this {t['cycles_ratio']:.2f}x)")
             parts.append(f"{what} {x:g}: {mark}{t['seconds']:.3g} s{ratio}")
@@ -105,7 +113,7 @@ def time_lines(entries, targets=IMAGE_TARGETS, what: str = "image RMSE") -> list
 
 def time_table(entries, targets=IMAGE_TARGETS, what: str = "image RMSE") -> list[str]:
     """Markdown lines (ending with a blank) of the time-to-error table: one row per curve, one
-    column per target ("s (Cycles / curve)", "<= s" at its fastest point, "not reached")."""
+    column per target ("s (Cycles / curve)", "<= s" at its first point, "not reached")."""
     head = ["curve", "points", f"best {what}"] + [f"s to {what} {x:g}" for x in targets]
     lines = ["| " + " | ".join(head) + " |", "| " + " | ".join("---" for _ in head) + " |"]
     for e in entries:
@@ -115,7 +123,7 @@ def time_table(entries, targets=IMAGE_TARGETS, what: str = "image RMSE") -> list
             if t["seconds"] is None:
                 cells.append("not reached")
                 continue
-            mark = "<= " if t["how"] == "at its fastest point" else ""
+            mark = "<= " if t["how"] == "at its first point" else ""
             ratio = ("" if e["curve"] == CYCLES or t["cycles_ratio"] is None
                      else f" ({t['cycles_ratio']:.2f}x)")
             cells.append(f"{mark}{t['seconds']:.3g}{ratio}")

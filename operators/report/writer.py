@@ -154,8 +154,8 @@ def write_report(out_dir, meta: dict, rows, images: dict) -> Path:
     lines += ["## Time to reach an image RMSE, per curve", "",
               "Each curve is one contender setting over its sample counts (Cycles: spp; a bake "
               "setting: its render samples), interpolated log-log between measured points; "
-              "'<=' where the curve's fastest point is already below the target (its seconds are "
-              "an upper bound), in brackets Cycles' time over the curve's.", ""]
+              "'<=' where the curve's first point (fewest samples) is already below the target "
+              "(its seconds are an upper bound), in brackets Cycles' time over the curve's.", ""]
     lines += time_table(times_to_error(rows, targets), targets)
     for caption, rel in images.items():
         lines += [f"### {caption}", "", f"![{caption}]({rel})", ""]

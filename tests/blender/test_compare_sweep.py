@@ -52,7 +52,7 @@ def test_time_to_error_interpolates_log_log_and_says_when_not_reached():
                                                               "how": "not reached"}
     best = report.curves(CURVE_ROWS)["physical aa=1"]
     assert report.time_to_error(best, 0.005, "image_rmse") == {"seconds": 0.6,
-                                                               "how": "at its fastest point"}
+                                                               "how": "at its first point"}
 
 
 def test_times_to_error_give_cycles_ratio_and_lines_and_table():
