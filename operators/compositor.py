@@ -109,15 +109,25 @@ def write_image(scene, directory, image, *, exr_name="composite", png_name="comp
 
 
 def composite(scene, directory, combined, lights, *, exr_name="composite",
-              png_name="composite", compose=None):
+              png_name="composite", compose=None, also=None):
     """Write the soft-shadow composite of one frame into ``directory``.
 
     ``combined``: (H, W, 4) float array (the full render, scene linear); ``lights``: sequence of
     dicts with ``name``, ``contribution`` ((H, W, 4) array), ``density`` ((H, W) f_sd in [0, 1])
     and ``strength`` (0..1); ``compose``: "numpy" or "nodes" (default COMPOSE). Returns (exr
     path, png path): a 32-bit RGBA EXR and an 8-bit RGBA PNG through the scene's view
-    transform.
+    transform. ``also`` (numpy only): {file name: array} written as 32-bit EXRs in the same
+    compositor run (``render.write_exrs``); the return is then (exr, png, {file name: path}).
     """
+    if (compose or COMPOSE) == "numpy" and also is not None:
+        if exr_name in also:
+            raise ValueError(f"composite: {exr_name!r} is both the composite and an array")
+        written = render.write_exrs(scene, directory,
+                                    {**also, exr_name: composite_array(combined, lights)},
+                                    png=(exr_name,))
+        return written[exr_name], written[f"{exr_name}.png"], written
+    if also is not None:
+        raise ValueError("composite: also= needs compose='numpy'")
     if (compose or COMPOSE) == "numpy":
         return write_image(scene, directory, composite_array(combined, lights),
                            exr_name=exr_name, png_name=png_name)

@@ -16,7 +16,8 @@ nested calls are listed apart, not subtracted):
 - ``read EXR``: ``render.read_exr`` (load an EXR into an image datablock, copy its pixels out);
 - ``write EXR``: ``render.write_exrs`` (arrays into image datablocks, a compositor run writing
   them), and within it ``images from arrays`` (``render.temporary_images``, every caller);
-- ``composite``: ``compositor.composite`` (the composite EXR and PNG), whichever path;
+- ``composite``: ``compositor.composite`` (the composite EXR and PNG), whichever path; with
+  ``numpy`` it also writes the densities (``write EXR in composite``, part of ``composite``);
 - ``evaluate``: the engine's densities (``bake.frame._evaluate``);
 - ``total``: the whole ``bake_scene`` call; ``other``: total minus render, read, write,
   composite and evaluate (options, manifest, moving files).
@@ -38,16 +39,31 @@ from pathlib import Path
 
 from addon_session import REPO, load_addon  # the folder of this script
 
-PARTS = ("render", "read EXR", "write EXR", "images from arrays", "composite", "evaluate")
+PARTS = ("render", "read EXR", "write EXR", "images from arrays", "composite",
+         "write EXR in composite", "evaluate")
+NESTED = ("images from arrays", "write EXR in composite")  # parts of other parts
 
 
-def _timed(table, part, fn):
+def _timed(table, part, fn, inside=None):
+    """``fn`` timed into ``table[part]``; while ``inside`` (a one-item list) holds a name, into
+    ``table[part + " in " + name]`` instead (a call nested in another timed one)."""
     def wrapper(*args, **kwargs):
         t0 = time.perf_counter()
         try:
             return fn(*args, **kwargs)
         finally:
-            table[part] += time.perf_counter() - t0
+            key = part if not inside or not inside[0] else f"{part} in {inside[0]}"
+            table[key] += time.perf_counter() - t0
+    return wrapper
+
+
+def _marking(inside, name, fn):
+    def wrapper(*args, **kwargs):
+        inside[0] = name
+        try:
+            return fn(*args, **kwargs)
+        finally:
+            inside[0] = None
     return wrapper
 
 
@@ -87,11 +103,12 @@ def main():
     table = defaultdict(float)
     render.render_passes = _timed(table, "render", render.render_passes)
     render.read_exr = _timed(table, "read EXR", render.read_exr)
-    render.write_exrs = _timed(table, "write EXR", render.write_exrs)
+    inside = [None]
+    render.write_exrs = _timed(table, "write EXR", render.write_exrs, inside)
     render.temporary_images = _timed_cm(table, "images from arrays", render.temporary_images)
     bake_frame._evaluate = _timed(table, "evaluate", bake_frame._evaluate)
     composite = compositor.composite
-    compositor.composite = _timed(table, "composite", composite)
+    compositor.composite = _timed(table, "composite", _marking(inside, "composite", composite))
     resolutions = [tuple(int(v) for v in r.split("x")) for r in args.resolutions.split(",")]
     composes = [c.strip() for c in args.compose.split(",") if c.strip()]
     results = defaultdict(list)
@@ -110,10 +127,8 @@ def main():
                                 resolution=res, frames=(frame, frame),
                                 render_samples=args.render_samples)
                 parts = dict(table, total=time.perf_counter() - t0)
-                nested = parts.get("images from arrays", 0.0)
                 parts["other"] = parts["total"] - sum(
-                    parts.get(p, 0.0) for p in PARTS if p != "images from arrays")
-                parts["images from arrays"] = nested
+                    parts.get(p, 0.0) for p in PARTS if p not in NESTED)
                 results[(res, how)].append(parts)
                 print(f"{res[0]}x{res[1]} compose={how}: " + ", ".join(
                     f"{k} {v:.3f}" for k, v in parts.items()), flush=True)

@@ -144,34 +144,28 @@ def bake_frame(job: BakeJob, frame: int, tick):
     passes_only = bool(options.get("passes_only"))  # no composite: the user's render makes it
     comp_lights = [{"name": names[i], "strength": _strength(lights[i])}
                    for i in range(len(lights))]
-    in_numpy = not passes_only and compositor.COMPOSE == "numpy"
-    t_comp = 0.0
-    if in_numpy:  # composed in numpy: written in the same compositor run as the densities
-        t1 = time.perf_counter()
-        arrays["composite"] = compositor.composite_array(
-            render.read_exr(main["image"]),
-            [dict(light, contribution=render.read_exr(contrib[i]), density=densities[i])
-             for i, light in enumerate(comp_lights)])
-        t_comp = time.perf_counter() - t1
-    written = render.write_exrs(scene, work / "out", arrays,
-                                png=("composite",) if in_numpy else ())
-    t_bake = time.perf_counter() - t0 - t_comp
+    one_run = not passes_only and compositor.COMPOSE == "numpy"
+    if not one_run:  # the densities written now; the node group's composite (if any) after
+        written = render.write_exrs(scene, work / "out", arrays)
+    t_bake = time.perf_counter() - t0
     yield tick("composite")
 
     t0 = time.perf_counter()
+    if not passes_only:
+        for i, light in enumerate(comp_lights):
+            light.update(contribution=render.read_exr(contrib[i]), density=densities[i])
+        combined = render.read_exr(main["image"])
+        if one_run:  # composed in numpy, written in one compositor run with the densities
+            exr, png, written = compositor.composite(scene, work / "out", combined,
+                                                     comp_lights, also=arrays)
+        else:
+            exr, png = compositor.composite(scene, work / "comp", combined, comp_lights)
     final = {"position": (written["position"], f"position_{tag}.exr")}
     if not passes_only:
-        if in_numpy:
-            exr, png = written["composite"], written["composite.png"]
-        else:
-            for i, light in enumerate(comp_lights):
-                light.update(contribution=render.read_exr(contrib[i]), density=densities[i])
-            exr, png = compositor.composite(scene, work / "comp",
-                                            render.read_exr(main["image"]), comp_lights)
         final.update(composite_exr=(exr, f"composite_{tag}.exr"),
                      composite_png=(png, f"composite_{tag}.png"),
                      combined=(main["image"], f"combined_{tag}.exr"))
-    t_comp += time.perf_counter() - t0
+    t_comp = time.perf_counter() - t0
     if normals is not None:
         final["normal"] = (written["normal"], f"normal_{tag}.exr")
     for i, safe in enumerate(job.light_files(names)):
