@@ -509,6 +509,24 @@ ROWS = (
       U + "test_union_matches_reference_planned_equals_naive",
       U + "test_half_and_half_gives_the_sum_not_the_max",
       U + "test_sun_union_matches_reference"]),
+    ("Compare sweep", "A comparison's bake settings over several render samples; a curve "
+     "whose first point is already below an image-error target, or that never reaches it",
+     "one row per (model, aa, lights' form, render samples), each setting a curve; time to reach "
+     "the target interpolated log-log, '<=' at its first point, 'not reached'",
+     [B + "test_compare_sweep.py::test_time_to_error_interpolates_log_log_and_says_when_not_"
+          "reached",
+      B + "test_compare_sweep.py::test_compare_sweeps_render_samples_and_bakes_with_point_"
+          "lights"]),
+    ("Compare sweep", "A bake with its lights taken as points (point_lights)",
+     "the lights' radius and angle put back after the bake; the setting recorded in bake.json",
+     [B + "test_compare_sweep.py::test_point_lights_bake_records_the_setting_and_restores_the_"
+          "light"]),
+    ("Compare sweep", "The bake's composite summed in numpy instead of the node group",
+     "equal to the node group's within 1e-6 (EXR) and 1/255 (PNG); a fault in the composite step "
+     "still fails that frame only",
+     [B + "test_report_composite.py::test_numpy_composite_equals_the_node_group",
+      B + "test_report_composite.py::test_a_bake_composed_in_numpy_equals_the_node_group_bake",
+      B + "test_bake.py::test_frame_range_failure_keeps_done_frames_and_resume_skips_them"]),
 )
 
 
