@@ -141,7 +141,7 @@ def fastest_lines(result: dict) -> list[str]:
             continue
         sec, best = min(reached, key=lambda t: t[0])
         how = "<= " if best["times"][k]["how"] == "at its first point" else ""
-        ratio = "" if c is None else f" ({c / sec:.2f}x faster than Cycles)"
+        ratio = "" if c is None else f" (Cycles / bake {c / sec:.2f}x)"
         lines.append(f"image RMSE {x:g}: fastest bake {best['curve']} in {how}{sec:.3g} s; "
                      f"{cs}{ratio}")
     return lines
