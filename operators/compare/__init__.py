@@ -8,8 +8,9 @@ saved) and measures, at one frame and resolution:
    arranged by ``scene.py`` (true sphere lights, direct light only, a 1-pixel box filter, one
    light group per soft-shadowed light). Its own noise is printed and stored.
 2. **Cycles contenders** at each ``spp`` (other seeds), and
-3. **bake contenders** for each model and ``aa`` (``contenders.py``): seconds, shadow-density
-   and final-image errors against the truth.
+3. **bake contenders** for each model and ``aa``, swept over the bake's render samples (each
+   setting a curve; ``contenders.py``): seconds, shadow-density and final-image errors against
+   the truth; per curve the time to reach an image error (``report.times_to_error``).
 4. Outputs in DIR (``pipeline.py``, ``pictures.py``): ``compare.json``, ``side_by_side.png``,
    ``heatmaps/<row>.png``, ``accuracy_vs_time.png``, ``report.md``.
 
