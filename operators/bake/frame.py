@@ -141,20 +141,27 @@ def bake_frame(job: BakeJob, frame: int, tick):
         valid = np.any(normals != 0.0, axis=-1)
         arrays["normal"] = np.concatenate([normals, valid[..., None].astype(np.float64)], axis=-1)
     arrays.update((f"density{i}", dens) for i, dens in enumerate(densities))
-    written = render.write_exrs(scene, work / "out", arrays)
+    passes_only = bool(options.get("passes_only"))  # no composite: the user's render makes it
+    comp_lights = [{"name": names[i], "strength": _strength(lights[i])}
+                   for i in range(len(lights))]
+    one_run = not passes_only and compositor.COMPOSE == "numpy"
+    if not one_run:  # the densities written now; the node group's composite (if any) after
+        written = render.write_exrs(scene, work / "out", arrays)
     t_bake = time.perf_counter() - t0
     yield tick("composite")
 
     t0 = time.perf_counter()
-    passes_only = bool(options.get("passes_only"))  # no composite: the user's render makes it
-    final = {"position": (written["position"], f"position_{tag}.exr")}
-    comp_lights = [{"name": names[i], "strength": _strength(lights[i])}
-                   for i in range(len(lights))]
     if not passes_only:
         for i, light in enumerate(comp_lights):
             light.update(contribution=render.read_exr(contrib[i]), density=densities[i])
-        exr, png = compositor.composite(scene, work / "comp", render.read_exr(main["image"]),
-                                        comp_lights)
+        combined = render.read_exr(main["image"])
+        if one_run:  # composed in numpy, written in one compositor run with the densities
+            exr, png, written = compositor.composite(scene, work / "out", combined,
+                                                     comp_lights, also=arrays)
+        else:
+            exr, png = compositor.composite(scene, work / "comp", combined, comp_lights)
+    final = {"position": (written["position"], f"position_{tag}.exr")}
+    if not passes_only:
         final.update(composite_exr=(exr, f"composite_{tag}.exr"),
                      composite_png=(png, f"composite_{tag}.png"),
                      combined=(main["image"], f"combined_{tag}.exr"))

@@ -300,7 +300,12 @@ def test_cli_has_compare_and_demo(addon):
     assert cli.main(["compare", "missing.blend", "-o", "d"]) == 2
     args = parser.parse_args(["compare", "f.blend", "-o", "d", "--render-samples", "3",
                               "--samples", "5"])
-    assert (args.render_samples, args.samples) == (3, 5)     # the bake's names
+    assert (args.render_samples, args.samples) == ((3,), 5)  # the bake's names
+    args = parser.parse_args(["compare", "f.blend", "-o", "d"])
+    assert args.render_samples == (1, 4, 16, 64) and not args.point_lights   # the sweep
+    args = parser.parse_args(["compare", "f.blend", "-o", "d", "--render-samples", "1,8",
+                              "--point-lights"])
+    assert args.render_samples == (1, 8) and args.point_lights
 
 
 def test_demo_is_offered_only_where_its_sample_exists(addon, tmp_path):
@@ -316,14 +321,22 @@ def test_demo_compares_the_default_sample_and_says_where_the_pictures_are(
 
     compare = addon.operators.compare
     assert compare.DEMO_SAMPLE.name == "spheres.blend" and compare.DEMO_SAMPLE.exists()
-    monkeypatch.setattr(compare.commands, "DEMO", {"resolution": (32, 24), "spp": (1,),
+    assert compare.DEMO["render_samples"] == (1, 4, 16, 64)      # the demo sweeps: curves
+    monkeypatch.setattr(compare.commands, "DEMO", {"resolution": (32, 24), "spp": (1, 2),
                                                    "reference_spp": 4, "models": ("paper",),
-                                                   "aa": (1,), "render_samples": 1})
+                                                   "aa": (1,), "render_samples": (1, 2),
+                                                   "point_lights": (False, True)})
     assert cli.main(["demo", "-o", str(tmp_path / "demo")]) == 0
     out = capsys.readouterr().out
     assert str(tmp_path / "demo" / "side_by_side.png") in out
+    assert str(tmp_path / "demo" / "accuracy_vs_time.png") in out
+    # the curves: a time-to-error line per curve, and the fastest bake per target
+    assert out.count("softshadow: time to image RMSE: ") == 3
+    assert out.count("softshadow: image RMSE 0.02: ") == 1
     rows = json.loads((tmp_path / "demo" / "compare.json").read_text())["rows"]
-    assert [r["setting"] for r in rows] == ["spp=1", "paper aa=1"]
+    assert [r["setting"] for r in rows] == ["spp=1", "spp=2", "paper aa=1 rs=1",
+                                            "paper aa=1 rs=2", "paper aa=1 point rs=1",
+                                            "paper aa=1 point rs=2"]
 
 
 def test_compare_on_primitives_made_by_the_operators(addon, scene, tmp_path):
