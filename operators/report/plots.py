@@ -4,7 +4,8 @@ does not ship it), otherwise a plain raster plot with the same content.
 ``rows`` are compare.json rows: ``method`` ("cycles", "eevee" or "bake"), ``seconds``, the
 error named by ``key``; Cycles rows carry ``spp``, EEVEE rows ``taa`` and ``device``, bake rows
 ``model``, ``aa``, ``render_samples`` and ``curve`` (see ``curves``). One line per curve:
-Cycles' by spp, EEVEE's by TAA samples, each bake setting's by its render samples. Both axes are logarithmic; one panel per error key.
+Cycles' by spp, EEVEE's by TAA samples, each bake setting's by its render samples. Both axes
+are logarithmic; one panel per error key.
 """
 
 from __future__ import annotations
