@@ -4,8 +4,9 @@
 clock) and the error named by ``key`` (shadow density, or relative image RMSE). A Cycles row is
 a point of the curve "Cycles" (by spp), an EEVEE row of EEVEE's (by TAA samples); a bake row
 is a point of the curve named by its ``curve`` field (model, aa and the lights' form; one point
-per render sample count), or of its ``setting`` when it has none (a run without a sweep). Between two measured points a curve is interpolated log-log (a
-power law in time), as the equal-error tables do.
+per render sample count), or of its ``setting`` when it has none (a run without a sweep).
+Between two measured points a curve is interpolated log-log (a power law in time), as the
+equal-error tables do.
 """
 
 from __future__ import annotations
