@@ -13,8 +13,10 @@ cosine-weighted occluded fraction of the emitter's solid angle, the part above t
   with the ellipse's area (its vertices at sqrt(2 pi / (M sin(2 pi / M))) times the ellipse's
   radii); its bias against the true ellipse is measured in docs/method.md.
 - Segment and triangle occluders: the quadrature cells are laid on the emitter itself (a grid
-  of about QUAD_POINTS cells on a rectangle, a sunflower on an ellipse), each weighted by its
-  solid angle (area x emitter cosine / distance^2) times the receiver's mean cosine over it.
+  of about QUAD_POINTS rectangles on a rectangle, a sunflower of squares on an ellipse), each
+  weighted by its solid angle (area x emitter cosine / distance^2) times the receiver's mean
+  cosine over it; each cell's half-axes on the emitter (``cells(..., with_axes=True)``) give its
+  parallelogram of directions for the antialiased coverage (hull_cells.py).
 
 Without normals the models keep reading an area light as the equal-area sphere light of
 ``lights.py`` (unchanged solid-angle results). The emitter's axes and half sizes are
@@ -128,11 +130,10 @@ def sphere_fraction(light, x, normals, occ_axis, kb, omc_b, f_bound) -> np.ndarr
     return out
 
 
-def cells(light, x, m: int = QUAD_POINTS):
-    """Quadrature cells on the emitter seen from x (N, 3): (dirs (N, m, 3) unit, h (N, m) each
-    cell's angular radius (of the disk of its solid angle), solid angles (N, m); 0 for cells
-    seen edge-on or from behind)."""
-    ax = np.asarray(light.emitter_axes, dtype=np.float64)
+def _cell_layout(light, m: int = QUAD_POINTS):
+    """The emitter's cells in its (e1, e2) plane: (pu, pv) (m,) centres, half sizes (du, dv)
+    along e1 and e2 (world units; a sunflower cell is the square of its area), and the cell
+    area. A rectangle: a grid of nu x nv cells near square; an ellipse: a sunflower."""
     h = np.asarray(light.emitter_half_sizes, dtype=np.float64)
     if light.emitter == "rectangle":
         nu = int(np.clip(round(np.sqrt(m * h[0] / max(h[1], 1e-300 + 1e-9 * h[0]))), 1, m))
@@ -140,12 +141,28 @@ def cells(light, x, m: int = QUAD_POINTS):
         gu = (np.arange(nu) + 0.5) / nu * 2.0 - 1.0
         gv = (np.arange(nv) + 0.5) / nv * 2.0 - 1.0
         pu, pv = (g.ravel() for g in np.meshgrid(gu * h[0], gv * h[1], indexing="ij"))
-        area = 4.0 * h[0] * h[1] / (nu * nv)
-    else:
-        j = np.arange(m, dtype=np.float64)
-        rr = np.sqrt((j + 0.5) / m)
-        pu, pv = rr * np.cos(j * _GOLDEN) * h[0], rr * np.sin(j * _GOLDEN) * h[1]
-        area = np.pi * h[0] * h[1] / m
+        return pu, pv, h[0] / nu, h[1] / nv, 4.0 * h[0] * h[1] / (nu * nv)
+    j = np.arange(m, dtype=np.float64)
+    rr = np.sqrt((j + 0.5) / m)
+    pu, pv = rr * np.cos(j * _GOLDEN) * h[0], rr * np.sin(j * _GOLDEN) * h[1]
+    area = np.pi * h[0] * h[1] / m
+    return pu, pv, 0.5 * np.sqrt(area), 0.5 * np.sqrt(area), area
+
+
+def cell_offsets(light, m: int = QUAD_POINTS) -> np.ndarray:
+    """(m, 3) world offsets of the emitter's cell centres from the light's centre."""
+    ax = np.asarray(light.emitter_axes, dtype=np.float64)
+    pu, pv, _du, _dv, _area = _cell_layout(light, m)
+    return pu[:, None] * ax[0] + pv[:, None] * ax[1]
+
+
+def cells(light, x, m: int = QUAD_POINTS, with_axes: bool = False):
+    """Quadrature cells on the emitter seen from x (N, 3): (dirs (N, m, 3) unit, h (N, m) each
+    cell's angular radius (of the disk of its solid angle), solid angles (N, m); 0 for cells
+    seen edge-on or from behind); ``with_axes``: and the cells' two half-axis vectors on the
+    emitter ((m, 3) each, world units)."""
+    ax = np.asarray(light.emitter_axes, dtype=np.float64)
+    pu, pv, du, dv, area = _cell_layout(light, m)
     pts = np.asarray(light.center, dtype=np.float64) + pu[:, None] * ax[0] + pv[:, None] * ax[1]
     rel = pts[None, :, :] - x[:, None, :]
     dist2 = dot(rel, rel)
@@ -153,4 +170,8 @@ def cells(light, x, m: int = QUAD_POINTS):
     dirs = rel / np.where(dist > 0, dist, 1.0)[..., None]
     cos_e = np.maximum(-dot(dirs, np.asarray(light.emitter_normal, dtype=np.float64)), 0.0)
     solid = area * cos_e / np.where(dist2 > 0, dist2, np.inf)
-    return dirs, np.sqrt(np.minimum(solid, np.pi) / np.pi), solid
+    h = np.sqrt(np.minimum(solid, np.pi) / np.pi)
+    if not with_axes:
+        return dirs, h, solid
+    ones = np.ones((len(pu), 1))
+    return dirs, h, solid, (du * ones * ax[0], dv * ones * ax[1])

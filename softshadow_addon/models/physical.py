@@ -9,18 +9,13 @@
 Occluders:
 
 - **sphere**: exact cap-cap intersection (``caps.cap_fraction``), antumbra included.
-- **segment / triangle**: a deterministic *smooth quadrature* over the light cap. The cap is cut
-  into ``QUAD_POINTS`` equal-solid-angle cells (a sunflower pattern, oriented along the
-  primitive's projected first edge so that it turns continuously with the scene); each cell of
-  angular radius h contributes the fraction of a disk of radius h covered by the primitive, with
-  the primitive seen locally as a strip: F((theta - b) / h) - F((theta + b) / h), F the
-  straight-edge coverage, theta the angle from the cell's direction to the centre of the ball of
-  the hull closest to that ray (closed form, ``hull.capsule_min``) and b that ball's angular
-  radius. A triangle: near side delta = min over its edges of (theta_k - b_k), or
-  -(b_face + min theta_k) for a ray through the triangle of centres; far side the second
-  smallest theta_k + b_k; coverage F(delta / h) - F(far / h). The result is continuous in x
-  (up to the pattern's turn where the first edge points at the light) and tends to the hard
-  step as the light shrinks.
+- **segment / triangle**: a quadrature over the light (hull_cells.py, hull_cover.py): the light
+  cut into ``hull_cells.QUAD_POINTS`` cells that tile it, each covered by the fraction of it
+  the primitive's silhouette leaves on the near side of a straight edge at the signed angular
+  distance of the cell's centre (the ball of the hull closest to the cell's ray, closed form),
+  antialiased over the cell's own parallelogram; the density is the cells' weighted coverage.
+  Several segments and triangles (and balls) shadowing one point partly are combined cell by
+  cell (``hull_cover.union_density``, through accumulate.py).
 - x inside the occluder: read on its surface (``models/surface.py``): the part of the light
   behind the tangent plane there, so a primitive's own lit side stays lit.
 - Depth: the cap-cap picture assumes the occluder lies between x and the light. For a sphere
@@ -50,26 +45,23 @@ from .. import vectors as vec
 from ..lights import above_horizon
 from ..vectors import cross, dot, length, length_of
 from . import area
-from .caps import cap_fraction, edge_fraction, one_minus_cos
+from .caps import cap_fraction, one_minus_cos
 from .contract import Model
-from .hull import capsule_min, point_phi, triangle_line_candidates
+from .hull import point_phi
+from .hull_cover import hull_density
 from .irradiance import cap, cosine_fraction, light_above
 from .soft_objects import wyvill
 from .surface import surface_normals
 from .umbra import physical_sphere_umbra
 
-#: cells of the smooth quadrature for segments and triangles
-QUAD_POINTS = 32
 #: opacity levels of the halo for falloff=True
 FALLOFF_NODES = 4
 #: points per chunk: keeps the working arrays in cache (measured: 4x faster than one pass over
-#: 2e6 points); hulls work on CHUNK x QUAD_POINTS arrays, so use smaller chunks there
+#: 2e6 points); hulls chunk their (points, cells) arrays themselves (hull_cover.CHUNK)
 CHUNK = 16384
-HULL_CHUNK = 1024
 #: sin of a light's angular radius below which, wholly above the horizon, the solid-angle
 #: fraction stands for the cosine-weighted one (they differ by O(a) < 1e-5 there)
 TINY_LIGHT = 1e-5
-_GOLDEN = np.pi * (3.0 - np.sqrt(5.0))
 
 
 def _angle(u, v):
@@ -188,131 +180,6 @@ def _sphere_density(center, r, light, x, normals=None):
         g2 = min(max((r - dsp) / max(rs, 1e-12 * r + 1e-300), 0.0), 1.0)
         f = f * np.maximum(g1, g2)
     return np.where(lp <= r, 1.0, f), lp
-
-
-def _frame(axis, hint):
-    """Orthonormal (e1, e2) (N, 3) perpendicular to axis (N, 3); e1 along the part of hint (3,)
-    perpendicular to the axis where that is not tiny, else a fixed fallback."""
-    h = np.broadcast_to(np.asarray(hint, dtype=np.float64), axis.shape)
-    e1 = h - dot(h, axis)[:, None] * axis
-    n1 = length(e1)
-    small = n1 <= 1e-6 * np.maximum(length(h), 1e-300)
-    helper = np.where((np.abs(axis[:, 0]) < 0.9)[:, None], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0])
-    fb = np.cross(helper, axis)
-    fb = fb / length(fb)[:, None]
-    e1 = np.where(small[:, None], fb, e1 / np.where(small, 1.0, n1)[:, None])
-    e2 = np.cross(axis, e1)
-    return e1, e2
-
-
-def quadrature_directions(axis, a, hint, m=QUAD_POINTS):
-    """(N, m, 3) unit directions of m equal-solid-angle cells of the cap (axis, a), and the cells'
-    angular radius h (N,). Sunflower pattern: cell j at 1 - cos rho_j = (j + 1/2)/m (1 - cos a),
-    azimuth j * golden angle from e1."""
-    j = np.arange(m, dtype=np.float64)
-    t = np.sqrt((j + 0.5) / m)                      # relative radius in the equal-area disk
-    sin_half = np.sin(0.5 * a)
-    rho = 2.0 * np.arcsin(np.clip(t[None, :] * sin_half[:, None], 0.0, 1.0))
-    phi = j * _GOLDEN
-    e1, e2 = _frame(axis, hint)
-    sr = np.sin(rho)
-    dirs = (np.cos(rho)[..., None] * axis[:, None, :]
-            + (sr * np.cos(phi))[..., None] * e1[:, None, :]
-            + (sr * np.sin(phi))[..., None] * e2[:, None, :])
-    h = 2.0 * np.arcsin(np.clip(sin_half / np.sqrt(m), 0.0, 1.0))
-    return dirs, h
-
-
-def _strip(theta, b, h):
-    """Fraction of a cell disk of angular radius h covered by a strip of half-width b whose
-    axis passes theta from the cell centre; the hard step where h = 0."""
-    hs = np.maximum(h, 1e-300)
-    soft = edge_fraction((theta - b) / hs) - edge_fraction((theta + b) / hs)
-    return np.where(h > 0, soft, (theta < b).astype(np.float64))
-
-
-def _edge(delta, h):
-    """Fraction of a cell disk of angular radius h beyond an edge at signed angular offset
-    delta (negative: the cell centre is inside); the hard step where h = 0."""
-    hs = np.maximum(h, 1e-300)
-    return np.where(h > 0, edge_fraction(delta / hs), (delta < 0).astype(np.float64))
-
-
-def _ball_view(w, cb, rb, sx, rs):
-    """For rays w (N, m, 3) and balls (centre cb relative to x, radius rb): (theta, b, g)."""
-    d = length(cb)
-    rb = np.maximum(rb, 0.0)       # the face's ball off the triangle (unused there) may be < 0
-    theta = _angle(w, cb)
-    b = np.arcsin(np.clip(rb / np.where(d > 0, d, 1.0), 0.0, 1.0))
-    g = depth_weight(None if sx is None else sx[:, None, :], rs, cb, rb)
-    return theta, b, g
-
-
-def _triangle_cells(crm, r, dirs, hh, sx, rs):
-    """Cell coverages (n, m) of a triangle: near side delta = min_k (theta_k - b_k) over the
-    edges (outside the triangle of centres) or -(b_face + min_k theta_k) (a ray through it);
-    far side the second smallest theta_k + b_k (the other side of a thin triangle, far away for
-    a fat one): F(near / h) - F(far / h). Both sides are continuous where the ray crosses an
-    edge of the triangle of centres."""
-    cands = triangle_line_candidates([crm[0], crm[1], crm[2]], r, dirs)
-    views = [_ball_view(dirs, cb, rb, sx, rs) for cb, rb, _phi in cands]
-    theta = np.stack([v[0] for v in views[:3]])
-    b = np.stack([v[1] for v in views[:3]])
-    g = np.max(np.stack([v[2] for v in views[:3]]), axis=0)
-    near = np.min(theta - b, axis=0)
-    far = np.sort(theta + b, axis=0)[1]
-    cf, _rf, phif = cands[3]
-    inside = np.isfinite(phif) & (dot(dirs, cf) > 0)
-    near = np.where(inside, -(views[3][1] + np.min(theta, axis=0)), near)
-    g = np.where(inside, np.maximum(g, views[3][2]), g)
-    return np.clip(_edge(near, hh) - _edge(far, hh), 0.0, 1.0) * g
-
-
-def cell_cosine(e, h):
-    """The mean of max(0, n . w) over a cell disk of angular radius h whose centre has
-    n . dir = e (flat disk, the cosine linear across it): e F(u0) + 2 h / (3 pi) (1 - u0^2)^1.5,
-    u0 = clip(-e / h, -1, 1), F the straight-edge coverage. It is e for e >= h, 0 for e <= -h,
-    smooth in between, so cells the horizon cuts weigh by the part of them above it."""
-    hs = np.maximum(h, 1e-300)
-    u0 = np.clip(-e / hs, -1.0, 1.0)
-    soft = e * edge_fraction(u0) + (2.0 / (3.0 * np.pi)) * hs * (1.0 - u0 * u0) ** 1.5
-    return np.where(h > 0, np.maximum(soft, 0.0), np.maximum(e, 0.0))
-
-
-def hull_density(kind, c, r, light, x, normals=None):
-    """Smooth-quadrature density (N,) of a segment (c (2, 3)) or triangle (c (3, 3)) with radii
-    r at x (N, 3) (module docstring); with unit ``normals`` (N, 3) each cell weighs by the mean
-    of max(0, n . w) over it (``cell_cosine``; no cell above the horizon: 0)."""
-    out = np.empty(len(x))
-    for lo in range(0, len(x), HULL_CHUNK):
-        xs = x[lo:lo + HULL_CHUNK]
-        cr = np.asarray(c, dtype=np.float64)[:, None, :] - xs[None, :, :]        # (k, n, 3)
-        axis, a, _omc, sx, rs = light_cap(light, xs)
-        ns = None if normals is None else normals[lo:lo + HULL_CHUNK]
-        if ns is not None and area.is_emitter(light):     # cells on the true emitter
-            dirs, hh, solid = area.cells(light, xs)
-        else:
-            dirs, h = quadrature_directions(axis, a, c[1] - c[0])
-            hh, solid = h[:, None], None
-        crm = cr[:, :, None, :]                                                  # (k, n, 1, 3)
-        if kind == "segment":
-            t, _phi = capsule_min(crm[0], crm[1], r[0], r[1], dirs)
-            cb = crm[0] + t[..., None] * (crm[1] - crm[0])
-            rb = r[0] + t * (r[1] - r[0])
-            theta, b, g = _ball_view(dirs, cb, rb, sx, rs)
-            cov = _strip(theta, b, hh) * g
-        else:
-            cov = _triangle_cells(crm, r, dirs, hh, sx, rs)
-        if normals is None:
-            f = cov.mean(axis=1)
-        else:
-            w = cell_cosine(dot(dirs, ns[:, None, :]), hh)
-            w = w if solid is None else w * solid
-            tot = w.sum(axis=1)
-            f = np.where(tot > 0, (cov * w).sum(axis=1) / np.where(tot > 0, tot, 1.0), 0.0)
-        inside_x = point_phi(kind, cr, r) <= 0
-        out[lo:lo + HULL_CHUNK] = np.where(inside_x, 1.0, f)
-    return out
 
 
 def halo_opacity(u) -> np.ndarray:

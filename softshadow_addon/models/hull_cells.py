@@ -1,0 +1,182 @@
+"""The light cut into quadrature cells, for ``physical``'s segments and triangles (docs/method.md).
+
+Seen from a receiver x, the light is cut into cells that tile it; each cell is a small
+parallelogram of directions: its centre direction w (unit), and two half-axis vectors A, B
+perpendicular to w (radians: a direction of the cell is w + s A + t B, s, t in [-1, 1], to
+first order). The cells' weights sum to 1.
+
+- Sphere light or sun (the cap of angular radius a about the light's axis): equal-solid-angle
+  polar cells, ``RINGS`` cells per ring from the centre out (1 + 6 + 12 + 13 = 32). Ring k runs
+  from relative radius t_k = sqrt(n_<k / m) to t_k+1 (t the equal-area radius, the angle
+  rho = 2 asin(t sin(a / 2))); its cells are its n_k equal sectors, turned by k golden angles.
+  A cell's centre is at the ring's area-median radius, A is half its radial extent along the
+  meridian, B half its arc (sin rho pi / n_k) along the parallel; the centre cell is the square
+  of its solid angle. The cells' azimuth 0 is the light's own fixed frame (a sun: the
+  perpendicular basis of its direction; a sphere light: world X across the axis, world Y where
+  the axis is within 1e-6 of X), the same for every primitive, so their coverages combine cell
+  by cell (hull_cover.py's union).
+- Area light with normals (its true emitter, area.py): the cells of ``area.cells``: a grid of
+  rectangles on a rectangle, a sunflower of squares on an ellipse, each cell's half-axes on the
+  emitter projected across w and divided by the distance.
+
+Weights: without normals each cell's solid angle over the light's; with unit normals n, its
+solid angle times the mean of max(0, n . w') over it (``cell_cosine``), over their sum, so a
+cell the horizon cuts weighs by its part above it. ``lit`` is False where no cell is above the
+horizon (the light is wholly below it: density 0).
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+
+from ..vectors import perpendicular_basis
+from . import area
+from .caps import edge_fraction
+
+#: cells per ring of the cap, centre first (their sum is the number of cells)
+RINGS = (1, 6, 12, 13)
+QUAD_POINTS = sum(RINGS)
+_GOLDEN = np.pi * (3.0 - np.sqrt(5.0))
+
+
+class Cells(NamedTuple):
+    """The cells of one light at n receivers, m cells each: ``w``, ``a``, ``b`` are (3,) tuples
+    of (n, m) coordinate columns (centre direction, half-axes); ``h`` (n, m) the angular radius
+    of a disk of the cell's solid angle; ``weight`` (n, m) summing to 1 along m where ``lit``;
+    ``lit`` (n,) bool; ``sx`` (n, 3) the light's centre relative to x (None for a sun) and
+    ``rs`` its radius, for the depth weight."""
+    w: tuple
+    a: tuple
+    b: tuple
+    h: np.ndarray
+    weight: np.ndarray
+    lit: np.ndarray
+    sx: np.ndarray | None
+    rs: float
+
+
+def _ring_table(rings=RINGS):
+    """Per cell (m,) of the unit cap pattern: inner and outer equal-area radii t, azimuth,
+    sectors of its ring (0 for the centre cell)."""
+    m = sum(rings)
+    t_in, t_out, phi, count = [], [], [], []
+    done = 0
+    for k, n in enumerate(rings):
+        lo, hi = np.sqrt(done / m), np.sqrt((done + n) / m)
+        for i in range(n):
+            t_in.append(lo)
+            t_out.append(hi)
+            phi.append(k * _GOLDEN + 2.0 * np.pi * (i + 0.5) / n)
+            count.append(0 if k == 0 else n)
+        done += n
+    return tuple(np.array(v, dtype=np.float64) for v in (t_in, t_out, phi, count))
+
+
+_TABLE = _ring_table()
+
+
+def _cap_frame(light, axis):
+    """Unit (e1, e2) (n, 3) across the unit ``axis`` (n, 3), fixed per light (module docstring)."""
+    if light.kind == "sun":
+        u, _v = perpendicular_basis(-np.asarray(light.direction, dtype=np.float64))
+        hint = np.broadcast_to(u, axis.shape)
+    else:
+        hint = np.broadcast_to(np.array([1.0, 0.0, 0.0]), axis.shape)
+    e1 = hint - np.sum(hint * axis, axis=1)[:, None] * axis
+    n1 = np.sqrt(np.sum(e1 * e1, axis=1))
+    small = n1 <= 1e-6
+    if np.any(small):
+        other = np.array([0.0, 1.0, 0.0])
+        alt = other - axis[small, 1][:, None] * axis[small]
+        e1[small] = alt
+        n1[small] = np.sqrt(np.sum(alt * alt, axis=1))
+    e1 = e1 / n1[:, None]
+    return e1, np.cross(axis, e1)
+
+
+def cap_cells(light, x):
+    """Cells of a sphere light or a sun seen from x (n, 3) (module docstring), uniform weights."""
+    n = len(x)
+    if light.kind == "sun":
+        axis = np.broadcast_to(-np.asarray(light.direction, dtype=np.float64), (n, 3)).copy()
+        sin_half = np.full(n, np.sin(0.5 * float(light.theta)))
+        sx, rs = None, 0.0
+    else:
+        sx = np.asarray(light.center, dtype=np.float64) - x
+        ls = np.sqrt(np.sum(sx * sx, axis=1))
+        rs = float(light.radius)
+        k = np.where(ls > rs, rs / np.where(ls > 0, ls, 1.0), 1.0)
+        # sin(a/2) from sin a = k without acos: sin^2(a/2) = (1 - cos a) / 2
+        sin_half = np.sqrt(0.5 * k * k / (1.0 + np.sqrt(np.maximum(1.0 - k * k, 0.0))))
+        axis = np.where((ls > 0)[:, None], sx / np.where(ls > 0, ls, 1.0)[:, None], [0.0, 0.0, 1.0])
+    e1, e2 = _cap_frame(light, axis)
+    t_in, t_out, phi, count = _TABLE
+    m = len(phi)
+    sh = sin_half[:, None]
+    rho_in = 2.0 * np.arcsin(np.clip(t_in * sh, 0.0, 1.0))
+    rho_out = 2.0 * np.arcsin(np.clip(t_out * sh, 0.0, 1.0))
+    t_mid = np.sqrt(0.5 * (t_in * t_in + t_out * t_out))
+    rho = np.where(count > 0, 2.0 * np.arcsin(np.clip(t_mid * sh, 0.0, 1.0)), 0.0)
+    cr, sr = np.cos(rho), np.sin(rho)
+    cp, sp = np.cos(phi), np.sin(phi)
+    solid = 4.0 * np.pi * sh * sh / m                             # 2 pi (1 - cos a) / m
+    centre_half = 0.5 * np.sqrt(solid)                            # the centre cell's square
+    half_r = np.where(count > 0, 0.5 * (rho_out - rho_in), centre_half)
+    half_t = np.where(count > 0, sr * np.pi / np.maximum(count, 1), centre_half)
+    w, a, b = [], [], []
+    for i in range(3):
+        ai, e1i, e2i = axis[:, i:i + 1], e1[:, i:i + 1], e2[:, i:i + 1]
+        radial = cp * e1i + sp * e2i                                  # (n, m)
+        w.append(cr * ai + sr * radial)
+        a.append(half_r * (cr * radial - sr * ai))
+        b.append(half_t * (cp * e2i - sp * e1i))
+    h = np.broadcast_to(np.sqrt(solid / np.pi), (n, m))
+    weight = np.full((n, m), 1.0 / m)
+    return Cells(tuple(w), tuple(a), tuple(b), h, weight, np.ones(n, bool), sx, rs)
+
+
+def emitter_cells(light, x):
+    """Cells laid on an area light's true emitter seen from x (n, 3) (area.cells), weighted by
+    their solid angles (0 seen edge-on or from behind)."""
+    dirs, h, solid, half_axes = area.cells(light, x, with_axes=True)
+    rel = np.asarray(light.center, dtype=np.float64) + area.cell_offsets(light)[None] - x[:, None]
+    dist = np.sqrt(np.sum(rel * rel, axis=2))
+    inv = 1.0 / np.where(dist > 0, dist, np.inf)
+    out = []
+    for axis in half_axes:                                   # (m, 3) on the emitter, world units
+        along = np.sum(dirs * axis[None], axis=2)
+        across = (axis[None] - along[..., None] * dirs) * inv[..., None]
+        out.append(tuple(np.ascontiguousarray(across[..., i]) for i in range(3)))
+    w = tuple(np.ascontiguousarray(dirs[..., i]) for i in range(3))
+    tot = solid.sum(axis=1)
+    weight = solid / np.where(tot > 0, tot, 1.0)[:, None]
+    sx = np.asarray(light.center, dtype=np.float64) - x
+    return Cells(w, out[0], out[1], h, weight, tot > 0, sx, float(light.radius))
+
+
+def cell_cosine(e, h):
+    """The mean of max(0, n . w) over a cell disk of angular radius h whose centre has
+    n . w = e (flat disk, the cosine linear across it): e F(u0) + 2 h / (3 pi) (1 - u0^2)^1.5,
+    u0 = clip(-e / h, -1, 1), F the straight-edge coverage. It is e for e >= h, 0 for e <= -h,
+    smooth in between, so cells the horizon cuts weigh by the part of them above it."""
+    hs = np.maximum(h, 1e-300)
+    u0 = np.clip(-e / hs, -1.0, 1.0)
+    soft = e * edge_fraction(u0) + (2.0 / (3.0 * np.pi)) * hs * (1.0 - u0 * u0) ** 1.5
+    return np.where(h > 0, np.maximum(soft, 0.0), np.maximum(e, 0.0))
+
+
+def light_cells(light, x, normals=None) -> Cells:
+    """The cells of ``light`` at x (n, 3), weighted by the receivers' unit ``normals`` (n, 3)
+    when given (module docstring)."""
+    emitter = normals is not None and area.is_emitter(light)
+    cells = emitter_cells(light, x) if emitter else cap_cells(light, x)
+    if normals is None:
+        return cells
+    e = sum(cells.w[i] * normals[:, i:i + 1] for i in range(3))
+    wt = cells.weight * cell_cosine(e, cells.h)
+    tot = wt.sum(axis=1)
+    lit = cells.lit & (tot > 0)
+    wt = wt / np.where(lit, tot, 1.0)[:, None]
+    return cells._replace(weight=wt, lit=lit)

@@ -1,0 +1,305 @@
+"""Antialiased cell coverage of balls, segments and triangles, and their union over a light.
+
+``physical``'s segments and triangles (docs/method.md, "Segments and triangles"). The light is
+cut into cells (hull_cells.py: centre direction w, half-axes A, B). Along w the primitive's
+ball closest to the ray is found in closed form (hull.capsule_min's arithmetic, written on
+scalars: every dot product with w, A or B is one of a vertex's c_i . w, c_i . A, c_i . B). Its
+silhouette near the cell is the circle of angular radius beta = asin(r / |c|) about the ball's
+centre c, at angle theta from w: the signed angular distance of the cell's centre to it is
+delta = theta - beta (negative inside), the gradient g the unit vector across w away from c.
+Seen across the cell, the silhouette is a straight edge, and the covered part of the cell
+(parallelogram w + s A + t B, s, t uniform in [-1, 1]) is exactly P(s p1 + t p2 <= -delta),
+p1 = |g . A|, p2 = |g . B|: the CDF of the sum of two uniform variables (``box_fraction``, a
+piecewise quadratic). A ball or a segment is a strip: cov = P(<= -near) - P(<= -far), near =
+theta - beta, far = theta + beta (a thin capsule covers only part of a cell). A triangle: near
+= min over its edges of theta_k - beta_k, or -(beta_face + min theta_k) where w crosses the
+triangle of centres; far the second smallest theta_k + beta_k; p1, p2 of the edge that gives
+each. Angles are read as s(x) = sin x for cos x >= 0, 2 - sin x beyond (monotone, no acos).
+
+The density is sum_j weight_j cov_j (times each cell's depth weight g of the ball it sees, as
+physical.depth_weight). The union of several primitives (``union_density``) takes, per cell,
+the largest coverage: a direction blocked by two primitives counts once. That is exact in every
+cell that at most one silhouette crosses, and where the silhouettes coincide (a ball given
+twice, shared edges); where two different silhouettes cross one cell it counts the larger part.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from . import hull_cells
+from .hull import point_phi
+
+#: receivers per chunk: the (chunk, cells) working arrays stay in cache
+CHUNK = 2048
+_TINY = 1e-300
+
+
+def box_fraction(s, p1, p2):
+    """P(X + Y <= s) (...) for X, Y uniform on [-p1, p1], [-p2, p2] (p1, p2 >= 0): the part of a
+    cell of half-axes p1, p2 (along the edge's normal) below an edge at offset s; the hard step
+    s >= 0 where the cell has no size."""
+    big = np.maximum(p1, p2)
+    p1 = np.maximum(p1, 1e-4 * big)
+    p2 = np.maximum(p2, 1e-4 * big)
+    hi = p1 + p2
+    lo = p1 - p2
+
+    def q(z):
+        z = np.maximum(z, 0.0)
+        return z * z
+
+    with np.errstate(divide="ignore", invalid="ignore"):
+        g = (q(s + hi) - q(s + lo) - q(s - lo) + q(s - hi)) / (8.0 * p1 * p2)
+    g = np.where(big > 0, g, (s >= 0).astype(np.float64))
+    return np.clip(g, 0.0, 1.0)
+
+
+def _mono(sin_x, cos_x):
+    """The monotone reading of an angle x in [-pi/2, pi]: sin x, or 2 - sin x past pi/2."""
+    return np.where(cos_x >= 0, sin_x, 2.0 - sin_x)
+
+
+def _ball(cw, ca, cb, c2, dp2, rb):
+    """Per cell: (near, far, theta, p1, p2) of a ball seen from x: cw, ca, cb its centre's dot
+    products with w, A, B; c2 = |c|^2, dp2 = |c|^2 - cw^2 (the squared distance of the centre
+    from the ray), rb its radius (module docstring)."""
+    c2 = np.maximum(c2, _TINY)
+    dp = np.sqrt(np.maximum(dp2, 0.0))
+    ct = np.sqrt(np.maximum(c2 - rb * rb, 0.0))          # |c| cos(beta)
+    inv = 1.0 / c2
+    a1 = dp * ct
+    a2 = cw * rb
+    b1 = cw * ct
+    b2 = dp * rb
+    near = _mono((a1 - a2) * inv, b1 + b2)
+    far = _mono((a1 + a2) * inv, b1 - b2)
+    theta = _mono(dp / np.sqrt(c2), cw)
+    ok = dp > 1e-12 * np.sqrt(c2)
+    inv_dp = np.where(ok, 1.0 / np.where(ok, dp, 1.0), 0.0)
+    p1 = np.abs(ca) * inv_dp
+    p2 = np.abs(cb) * inv_dp
+    return near, far, theta, p1, p2
+
+
+def _capsule(p0, p1w, a0, a1, b0, b1, c00, c01, c11, r0, r1):
+    """Per cell: the ball of the cone-sphere (c0, c1; r0, r1) closest to the ray w, from the
+    vertices' dot products with w (p), A (a), B (b) and |c0|^2, c0 . c1, |c1|^2 (hull.capsule_min,
+    on scalars). Returns (_ball's tuple, t, its rb)."""
+    q = p1w - p0
+    big_a = c11 - 2.0 * c01 + c00                 # |v|^2, v = c1 - c0
+    big_b = c01 - c00                             # c0 . v
+    dr = r1 - r0
+    aa = big_a - q * q
+    bb = big_b - p0 * q
+    cc = c00 - p0 * p0
+    ok = aa > _TINY
+    a_safe = np.where(ok, aa, 1.0)
+    t0 = np.where(ok, -bb / a_safe, 0.0)
+    m2 = np.maximum(cc - np.where(ok, bb * bb / a_safe, 0.0), 0.0)
+    steep = aa <= dr * dr * (1.0 + 1e-12)
+    den = np.where(steep | ~ok, 1.0, a_safe * (a_safe - dr * dr))
+    tau = np.where(steep | ~ok, 0.0, dr * np.sqrt(m2) / np.sqrt(np.maximum(den, _TINY)))
+    t = np.where(steep, 1.0 if dr > 0 else 0.0, np.clip(t0 + tau, 0.0, 1.0))
+    cw = p0 + t * q
+    c2 = c00 + t * (2.0 * big_b + t * big_a)
+    dp2 = np.where(ok, m2 + aa * (t - t0) ** 2, cc)
+    rb = r0 + t * dr
+    return _ball(cw, a0 + t * (a1 - a0), b0 + t * (b1 - b0), c2, dp2, rb), t, rb
+
+
+def _dots(cells, c):
+    """(c . w, c . A, c . B) (n, m) each for c (n, 3)."""
+    return tuple(sum(col[i] * c[:, i:i + 1] for i in range(3)) for col in (cells.w, cells.a,
+                                                                             cells.b))
+
+
+def _depth(cells, c2, rb, sc):
+    """Per cell the depth weight g (physical.depth_weight) of a ball with |c|^2 = c2, radius rb
+    and sx . c = sc; None where every ball is wholly nearer than the light (g = 1)."""
+    if cells.sx is None:
+        return None
+    ls2 = np.sum(cells.sx * cells.sx, axis=1)[:, None]
+    ls = np.sqrt(ls2)
+    rs = cells.rs
+    lp = np.sqrt(np.maximum(c2, 0.0))
+    g1 = np.clip(((ls + rs) - (lp - rb)) / np.maximum(2.0 * (rs + rb), _TINY), 0.0, 1.0)
+    dsp = np.sqrt(np.maximum(ls2 - 2.0 * sc + c2, 0.0))
+    g2 = np.clip((rb - dsp) / np.maximum(rs, 1e-12 * np.abs(rb) + _TINY), 0.0, 1.0)
+    return np.maximum(g1, g2)
+
+
+def _needs_depth(cells, c, r) -> bool:
+    """Whether some receiver may see a ball of the hull (vertices c (k, n, 3), radii r) not
+    wholly nearer than the light's nearest point (then g < 1 somewhere)."""
+    if cells.sx is None:
+        return False
+    ls = np.sqrt(np.sum(cells.sx * cells.sx, axis=1))
+    far = np.max([np.sqrt(np.sum(c[i] * c[i], axis=1)) + r[i] for i in range(len(r))], axis=0)
+    return bool(np.any(far > ls - cells.rs))
+
+
+def _sx_dot(cells, c):
+    return np.sum(cells.sx * c, axis=1)[:, None]
+
+
+def sphere_cover(cells, c, r):
+    """(n, m) coverage of the cells by a ball (centre c (n, 3) relative to x, radius r)."""
+    cw, ca, cb = _dots(cells, c)
+    c2 = np.sum(c * c, axis=1)[:, None]
+    near, far, _theta, p1, p2 = _ball(cw, ca, cb, c2, c2 - cw * cw, r)
+    cov = box_fraction(-near, p1, p2) - box_fraction(-far, p1, p2)
+    g = _depth(cells, c2, r, _sx_dot(cells, c)) if _needs_depth(cells, [c], [r]) else None
+    return cov if g is None else cov * g
+
+
+def segment_cover(cells, c, r):
+    """(n, m) coverage of the cells by a cone-sphere: end centres c (2, n, 3) relative to x,
+    end radii r (2,)."""
+    p0, a0, b0 = _dots(cells, c[0])
+    p1, a1, b1 = _dots(cells, c[1])
+    c00 = np.sum(c[0] * c[0], axis=1)[:, None]
+    c01 = np.sum(c[0] * c[1], axis=1)[:, None]
+    c11 = np.sum(c[1] * c[1], axis=1)[:, None]
+    (near, far, _th, q1, q2), t, rb = _capsule(p0, p1, a0, a1, b0, b1, c00, c01, c11,
+                                              float(r[0]), float(r[1]))
+    cov = box_fraction(-near, q1, q2) - box_fraction(-far, q1, q2)
+    if _needs_depth(cells, c, r):
+        s0, s1 = _sx_dot(cells, c[0]), _sx_dot(cells, c[1])
+        cov = cov * _depth(cells, c00 + t * (2.0 * (c01 - c00) + t * (c11 - 2.0 * c01 + c00)),
+                           rb, s0 + t * (s1 - s0))
+    return cov
+
+
+def _plane(c):
+    """The centres' plane (constant across receivers): normal N = e1 x e2 and the dual vectors
+    d1, d2 (b1 = (y - c0) . d1, b2 = (y - c0) . d2 for y in the plane), or None if degenerate."""
+    e1 = c[1][0] - c[0][0]
+    e2 = c[2][0] - c[0][0]
+    nrm = np.cross(e1, e2)
+    nn = float(nrm @ nrm)
+    if nn <= 1e-24 * max(float(e1 @ e1) * float(e2 @ e2), _TINY):
+        return None
+    return nrm, np.cross(e2, nrm) / nn, np.cross(nrm, e1) / nn
+
+
+def triangle_cover(cells, c, r):
+    """(n, m) coverage of the cells by the hull of three balls: centres c (3, n, 3) relative to
+    x, radii r (3,) (module docstring)."""
+    dots = [_dots(cells, ci) for ci in c]
+    gram = [[np.sum(c[i] * c[j], axis=1)[:, None] for j in range(3)] for i in range(3)]
+    need = _needs_depth(cells, c, r)
+    near, far, theta, q1, q2, g = [], [], [], [], [], None
+    for k in range(3):
+        i, j = (k + 1) % 3, (k + 2) % 3
+        (n_k, f_k, th_k, p1_k, p2_k), t, rb = _capsule(
+            dots[i][0], dots[j][0], dots[i][1], dots[j][1], dots[i][2], dots[j][2],
+            gram[i][i], gram[i][j], gram[j][j], float(r[i]), float(r[j]))
+        near.append(n_k)
+        far.append(f_k)
+        theta.append(th_k)
+        q1.append(p1_k)
+        q2.append(p2_k)
+        if need:
+            si, sj = _sx_dot(cells, c[i]), _sx_dot(cells, c[j])
+            c2 = gram[i][i] + t * (2.0 * (gram[i][j] - gram[i][i])
+                                   + t * (gram[j][j] - 2.0 * gram[i][j] + gram[i][i]))
+            gk = _depth(cells, c2, rb, si + t * (sj - si))
+            g = gk if g is None else np.maximum(g, gk)
+    near, far, theta = np.stack(near), np.stack(far), np.stack(theta)
+    q1, q2 = np.stack(q1), np.stack(q2)
+    k_near = np.argmin(near, axis=0)
+    k_min, k_max = np.argmin(far, axis=0), np.argmax(far, axis=0)
+    k_far = (3 - k_min - k_max) % 3                           # the second smallest
+    d_near, n1, n2 = pick(near, k_near), pick(q1, k_near), pick(q2, k_near)
+    d_far, f1, f2 = pick(far, k_far), pick(q1, k_far), pick(q2, k_far)
+    plane = _plane(c)
+    if plane is not None:
+        nrm, d1, d2 = plane
+        wn = sum(cells.w[i] * nrm[i] for i in range(3))
+        c0n = np.sum(c[0] * nrm, axis=1)[:, None]
+        ok = np.abs(wn) > 1e-12 * np.sqrt(float(nrm @ nrm))
+        s = np.where(ok, c0n / np.where(ok, wn, 1.0), -1.0)
+        b1 = s * sum(cells.w[i] * d1[i] for i in range(3)) - np.sum(c[0] * d1, axis=1)[:, None]
+        b2 = s * sum(cells.w[i] * d2[i] for i in range(3)) - np.sum(c[0] * d2, axis=1)[:, None]
+        inside = ok & (s > 0) & (b1 >= 0) & (b2 >= 0) & (b1 + b2 <= 1)
+        if np.any(inside):
+            rf = np.maximum(r[0] + b1 * (r[1] - r[0]) + b2 * (r[2] - r[0]), 0.0)
+            beta = np.minimum(rf / np.where(inside, s, 1.0), 1.0)
+            k_th = np.argmin(theta, axis=0)
+            d_near = np.where(inside, -(beta + pick(theta, k_th)), d_near)
+            n1 = np.where(inside, pick(q1, k_th), n1)
+            n2 = np.where(inside, pick(q2, k_th), n2)
+            if need:
+                sw = sum(cells.w[i] * cells.sx[:, i:i + 1] for i in range(3))
+                gf = _depth(cells, s * s, rf, s * sw)
+                g = np.where(inside, np.maximum(g, gf), g)
+    cov = np.clip(box_fraction(-d_near, n1, n2) - box_fraction(-d_far, f1, f2), 0.0, 1.0)
+    return cov if g is None else cov * g
+
+
+def pick(a, k):
+    """a[k] along the first axis, per element (a (3, n, m), k (n, m))."""
+    return np.take_along_axis(a, k[None], axis=0)[0]
+
+
+def cover(kind, cells, c, r):
+    """(n, m) coverage of the cells by a primitive of ``kind`` (centres c (k, n, 3) relative to
+    x, radii r (k,))."""
+    if kind == "sphere":
+        return sphere_cover(cells, c[0], float(r[0]))
+    if kind == "segment":
+        return segment_cover(cells, c, r)
+    return triangle_cover(cells, c, r)
+
+
+def _fraction(cells, cov):
+    f = np.sum(cov * cells.weight, axis=1)
+    return np.where(cells.lit, f, 0.0)
+
+
+def hull_density(kind, c, r, light, x, normals=None):
+    """Density (N,) of a segment (c (2, 3)) or triangle (c (3, 3)) with radii r at x (N, 3): the
+    cells' weighted coverage (module docstring); 1 where x is inside the primitive (physical
+    reads those on the surface)."""
+    c = np.asarray(c, dtype=np.float64)
+    r = np.asarray(r, dtype=np.float64)
+    out = np.empty(len(x))
+    for lo in range(0, len(x), CHUNK):
+        xs = x[lo:lo + CHUNK]
+        rel = c[:, None, :] - xs[None, :, :]                      # (k, n, 3)
+        cells = hull_cells.light_cells(light, xs,
+                                       None if normals is None else normals[lo:lo + CHUNK])
+        f = _fraction(cells, cover(kind, cells, rel, r))
+        out[lo:lo + CHUNK] = np.where(point_phi(kind, rel[:, :, None, :], r)[:, 0] <= 0, 1.0, f)
+    return out
+
+
+def union_density(prims, light, x, members, normals=None):
+    """The union (M,) at x (M, 3) of the primitives ``members`` (M, K) (indices into ``prims``,
+    -1: none): per cell the largest coverage of the members (module docstring). Members with x
+    inside them must be left out by the caller (their densities are read on the surface)."""
+    out = np.zeros(len(x))
+    for lo in range(0, len(x), CHUNK):
+        xs = x[lo:lo + CHUNK]
+        mem = members[lo:lo + CHUNK]
+        cells = hull_cells.light_cells(light, xs,
+                                       None if normals is None else normals[lo:lo + CHUNK])
+        best = np.zeros(cells.h.shape)
+        for j in np.unique(mem[mem >= 0]):
+            rows = np.flatnonzero(np.any(mem == j, axis=1))
+            p = prims[j]
+            pts = np.asarray(p.points, dtype=np.float64).reshape(-1, 3)
+            rad = np.asarray(p.radii, dtype=np.float64).reshape(-1)
+            sub = cells if rows.size == len(xs) else _rows(cells, rows)
+            cov = cover(p.type, sub, pts[:, None, :] - xs[rows][None], rad)
+            best[rows] = np.maximum(best[rows], cov)
+        out[lo:lo + CHUNK] = _fraction(cells, best)
+    return np.clip(out, 0.0, 1.0)
+
+
+def _rows(cells, rows):
+    """The cells of the receivers ``rows`` only."""
+    return hull_cells.Cells(*(tuple(a[rows] for a in cells[i]) for i in range(3)),
+                            cells.h[rows], cells.weight[rows], cells.lit[rows],
+                            None if cells.sx is None else cells.sx[rows], cells.rs)
