@@ -53,6 +53,7 @@ class Accumulator:
         self.exact = exact if ok else None
         self.kept = {}      # set -> [(primitive index, point indices, partial densities)]
         self.rest = {}      # set -> max of the set's densities other than balls'
+        self.hulls = {}     # set -> [(primitive index, point indices, partial densities)]
 
     def rule(self, group: str | None) -> str:
         return self.scene.combine if group is None else self.scene.groups[group].blend
@@ -69,6 +70,9 @@ class Accumulator:
             else:
                 rest = self.rest.setdefault(group, np.zeros(len(acc)))
                 rest[idx] = np.maximum(rest[idx], f)
+                part = (f > 0.0) & (f < 1.0)            # segtri's hook: hull_cover.fold
+                if getattr(self.exact[0], "hull_fold", None) is not None and np.any(part):
+                    self.hulls.setdefault(group, []).append((j, idx[part], f[part]))
         new = compose.combine(self.rule(group), acc[idx], f)
         acc[idx] = new
         self.done[idx] |= new >= 1.0
@@ -122,7 +126,10 @@ class Accumulator:
         batched with other chunks'; ``result`` then leaves those points at their max): (rows,
         x, normals, members, fvals, rest), or None. Only without groups (their rules need the
         union's final values)."""
-        if self.groups or None not in self.kept:
+        if self.groups:
+            return None
+        self._fold_hulls(None, self.union)
+        if None not in self.kept:
             return None
         req = self._request(None)
         del self.kept[None]
@@ -132,7 +139,15 @@ class Accumulator:
         _model, _light, x, normals = self.exact
         return (rows, x[rows], None if normals is None else normals[rows]) + req[1:]
 
+    def _fold_hulls(self, group, values) -> None:
+        """Segments and triangles sharing a point's penumbra with other primitives: the
+        model's cell union there (``Model.hull_fold``, models/hull_cover.fold)."""
+        if self.hulls.get(group):
+            self.exact[0].hull_fold(self, group, values)
+
     def result(self) -> np.ndarray:
+        for group in list(self.hulls):
+            self._fold_hulls(group, self.union if group is None else self.groups[group])
         for group in list(self.kept):
             self._exact_union(group, self.union if group is None else self.groups[group])
             del self.kept[group]

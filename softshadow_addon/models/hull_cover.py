@@ -31,7 +31,7 @@ from . import hull_cells
 from .hull import point_phi
 
 #: receivers per chunk: the (chunk, cells) working arrays stay in cache
-CHUNK = 2048
+CHUNK = 1024
 _TINY = 1e-300
 
 
@@ -275,10 +275,11 @@ def hull_density(kind, c, r, light, x, normals=None):
     return out
 
 
-def union_density(prims, light, x, members, normals=None):
+def union_density(prims, light, x, members, fvals, normals=None):
     """The union (M,) at x (M, 3) of the primitives ``members`` (M, K) (indices into ``prims``,
-    -1: none): per cell the largest coverage of the members (module docstring). Members with x
-    inside them must be left out by the caller (their densities are read on the surface)."""
+    -1: none) whose own densities there are ``fvals`` (M, K): per cell the largest coverage of
+    the members (module docstring); a member with x inside it (its density read on the
+    surface, physical.py) folds in by max instead."""
     out = np.zeros(len(x))
     for lo in range(0, len(x), CHUNK):
         xs = x[lo:lo + CHUNK]
@@ -286,16 +287,63 @@ def union_density(prims, light, x, members, normals=None):
         cells = hull_cells.light_cells(light, xs,
                                        None if normals is None else normals[lo:lo + CHUNK])
         best = np.zeros(cells.h.shape)
+        held = np.zeros(len(xs))
         for j in np.unique(mem[mem >= 0]):
-            rows = np.flatnonzero(np.any(mem == j, axis=1))
+            hit = mem == j
+            rows = np.flatnonzero(np.any(hit, axis=1))
             p = prims[j]
             pts = np.asarray(p.points, dtype=np.float64).reshape(-1, 3)
             rad = np.asarray(p.radii, dtype=np.float64).reshape(-1)
+            rel = pts[:, None, :] - xs[rows][None]
+            inside = point_phi(p.type, rel[:, :, None, :], rad)[:, 0] <= 0
+            if np.any(inside):
+                f_j = np.max(np.where(hit, fvals[lo:lo + CHUNK], 0.0), axis=1)[rows]
+                held[rows[inside]] = np.maximum(held[rows[inside]], f_j[inside])
+                rows, rel = rows[~inside], rel[:, ~inside]
+            if rows.size == 0:
+                continue
             sub = cells if rows.size == len(xs) else _rows(cells, rows)
-            cov = cover(p.type, sub, pts[:, None, :] - xs[rows][None], rad)
-            best[rows] = np.maximum(best[rows], cov)
-        out[lo:lo + CHUNK] = _fraction(cells, best)
+            best[rows] = np.maximum(best[rows], cover(p.type, sub, rel, rad))
+        out[lo:lo + CHUNK] = np.maximum(_fraction(cells, best), held)
     return np.clip(out, 0.0, 1.0)
+
+
+def fold(acc, group, values) -> None:
+    """accumulate.py's hook: where two or more primitives of ``group`` shadow a point partly
+    and one of them is a segment or triangle, replace ``values`` there by ``union_density`` of
+    all of them (balls included, in the same cells) and leave those points out of the balls'
+    exact union. ``acc``: the Accumulator (its ``hulls``, ``kept``, ``done``, ``exact``)."""
+    hulls = acc.hulls.pop(group, None)
+    if not hulls:
+        return
+    balls = acc.kept.get(group, [])
+    entries = hulls + balls
+    js = np.concatenate([np.full(len(i), j) for j, i, _f in entries])
+    pts = np.concatenate([i for _j, i, _f in entries])
+    fs = np.concatenate([f for _j, _i, f in entries])
+    n_hull = sum(len(i) for _j, i, _f in hulls)
+    count = np.bincount(pts, minlength=len(acc.done))
+    with_hull = np.bincount(pts[:n_hull], minlength=len(acc.done)) > 0
+    sel = (count[pts] >= 2) & with_hull[pts] & ~acc.done[pts]
+    if not np.any(sel):
+        return
+    js, pts, fs = js[sel], pts[sel], fs[sel]
+    order = np.argsort(pts, kind="stable")
+    js, pts, fs = js[order], pts[order], fs[order]
+    rows, first, per = np.unique(pts, return_index=True, return_counts=True)
+    slot = np.arange(len(pts)) - np.repeat(first, per)
+    members = np.full((len(rows), int(per.max())), -1)
+    fvals = np.zeros(members.shape)
+    line = np.repeat(np.arange(len(rows)), per)
+    members[line, slot] = js
+    fvals[line, slot] = fs
+    _model, light, x, normals = acc.exact
+    values[rows] = union_density(acc.scene.primitives, light, x[rows], members, fvals,
+                                 None if normals is None else normals[rows])
+    if balls:
+        taken = np.zeros(len(acc.done), bool)
+        taken[rows] = True
+        acc.kept[group] = [(j, i[~taken[i]], f[~taken[i]]) for j, i, f in balls]
 
 
 def _rows(cells, rows):

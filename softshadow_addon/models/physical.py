@@ -48,7 +48,7 @@ from . import area
 from .caps import cap_fraction, one_minus_cos
 from .contract import Model
 from .hull import point_phi
-from .hull_cover import hull_density
+from .hull_cover import fold, hull_density
 from .irradiance import cap, cosine_fraction, light_above
 from .soft_objects import wyvill
 from .surface import surface_normals
@@ -303,3 +303,4 @@ MODEL = Model("physical", density, blend_falloff=False, umbra_fn=physical_sphere
               takes_normals=True, union_fn=_union,
               description="occluded solid-angle fraction (irradiance fraction with normals): "
                           "exact for spheres, smooth quadrature for segments and triangles")
+MODEL.hull_fold = fold    # segments and triangles combined per cell (accumulate.py)
