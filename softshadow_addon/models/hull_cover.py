@@ -43,14 +43,16 @@ def box_fraction(s, p1, p2):
     p1 = np.maximum(p1, 1e-4 * big)
     p2 = np.maximum(p2, 1e-4 * big)
     hi = p1 + p2
-    lo = p1 - p2
+    # u = s + hi in [0, 2 hi]: every term is O(hi^2), so nothing cancels however small the cell
+    u = np.clip(s, -hi, hi) + hi
 
     def q(z):
         z = np.maximum(z, 0.0)
         return z * z
 
     with np.errstate(divide="ignore", invalid="ignore"):
-        g = (q(s + hi) - q(s + lo) - q(s - lo) + q(s - hi)) / (8.0 * p1 * p2)
+        g = (q(u) - q(u - 2.0 * p2) - q(u - 2.0 * p1) + q(u - 2.0 * hi)) / (8.0 * p1 * p2)
+    g = np.where(s >= hi, 1.0, np.where(s <= -hi, 0.0, g))      # exact 0 and 1 outside
     g = np.where(big > 0, g, (s >= 0).astype(np.float64))
     return np.clip(g, 0.0, 1.0)
 
@@ -60,10 +62,13 @@ def _mono(sin_x, cos_x):
     return np.where(cos_x >= 0, sin_x, 2.0 - sin_x)
 
 
-def _ball(cw, ca, cb, c2, dp2, rb):
+def _ball(cw, ca, cb, c2, dp2, rb, h2):
     """Per cell: (near, far, theta, p1, p2) of a ball seen from x: cw, ca, cb its centre's dot
     products with w, A, B; c2 = |c|^2, dp2 = |c|^2 - cw^2 (the squared distance of the centre
-    from the ray), rb its radius (module docstring)."""
+    from the ray), rb its radius, h2 the cell's squared angular radius (module docstring).
+    Where the ray passes within a cell of the centre (eps = h |c|) the gradient's direction
+    is blended into the mean over directions (p^2 = pi h^2 / 8): continuous where the ray
+    goes through the centre itself."""
     c2 = np.maximum(c2, _TINY)
     dp = np.sqrt(np.maximum(dp2, 0.0))
     ct = np.sqrt(np.maximum(c2 - rb * rb, 0.0))          # |c| cos(beta)
@@ -75,14 +80,15 @@ def _ball(cw, ca, cb, c2, dp2, rb):
     near = _mono((a1 - a2) * inv, b1 + b2)
     far = _mono((a1 + a2) * inv, b1 - b2)
     theta = _mono(dp / np.sqrt(c2), cw)
-    ok = dp > 1e-12 * np.sqrt(c2)
-    inv_dp = np.where(ok, 1.0 / np.where(ok, dp, 1.0), 0.0)
-    p1 = np.abs(ca) * inv_dp
-    p2 = np.abs(cb) * inv_dp
+    eps2 = h2 * c2
+    mean = eps2 * (np.pi / 8.0) * h2
+    across = 1.0 / (np.maximum(dp2, 0.0) + eps2 + _TINY)
+    p1 = np.sqrt((ca * ca + mean) * across)
+    p2 = np.sqrt((cb * cb + mean) * across)
     return near, far, theta, p1, p2
 
 
-def _capsule(p0, p1w, a0, a1, b0, b1, c00, c01, c11, r0, r1):
+def _capsule(p0, p1w, a0, a1, b0, b1, c00, c01, c11, r0, r1, h2):
     """Per cell: the ball of the cone-sphere (c0, c1; r0, r1) closest to the ray w, from the
     vertices' dot products with w (p), A (a), B (b) and |c0|^2, c0 . c1, |c1|^2 (hull.capsule_min,
     on scalars). Returns (_ball's tuple, t, its rb)."""
@@ -105,7 +111,7 @@ def _capsule(p0, p1w, a0, a1, b0, b1, c00, c01, c11, r0, r1):
     c2 = c00 + t * (2.0 * big_b + t * big_a)
     dp2 = np.where(ok, m2 + aa * (t - t0) ** 2, cc)
     rb = r0 + t * dr
-    return _ball(cw, a0 + t * (a1 - a0), b0 + t * (b1 - b0), c2, dp2, rb), t, rb
+    return _ball(cw, a0 + t * (a1 - a0), b0 + t * (b1 - b0), c2, dp2, rb, h2), t, rb
 
 
 def _dots(cells, c):
@@ -147,7 +153,7 @@ def sphere_cover(cells, c, r):
     """(n, m) coverage of the cells by a ball (centre c (n, 3) relative to x, radius r)."""
     cw, ca, cb = _dots(cells, c)
     c2 = np.sum(c * c, axis=1)[:, None]
-    near, far, _theta, p1, p2 = _ball(cw, ca, cb, c2, c2 - cw * cw, r)
+    near, far, _theta, p1, p2 = _ball(cw, ca, cb, c2, c2 - cw * cw, r, cells.h * cells.h)
     cov = box_fraction(-near, p1, p2) - box_fraction(-far, p1, p2)
     g = _depth(cells, c2, r, _sx_dot(cells, c)) if _needs_depth(cells, [c], [r]) else None
     return cov if g is None else cov * g
@@ -162,7 +168,7 @@ def segment_cover(cells, c, r):
     c01 = np.sum(c[0] * c[1], axis=1)[:, None]
     c11 = np.sum(c[1] * c[1], axis=1)[:, None]
     (near, far, _th, q1, q2), t, rb = _capsule(p0, p1, a0, a1, b0, b1, c00, c01, c11,
-                                              float(r[0]), float(r[1]))
+                                              float(r[0]), float(r[1]), cells.h * cells.h)
     cov = box_fraction(-near, q1, q2) - box_fraction(-far, q1, q2)
     if _needs_depth(cells, c, r):
         s0, s1 = _sx_dot(cells, c[0]), _sx_dot(cells, c[1])
@@ -189,12 +195,13 @@ def triangle_cover(cells, c, r):
     dots = [_dots(cells, ci) for ci in c]
     gram = [[np.sum(c[i] * c[j], axis=1)[:, None] for j in range(3)] for i in range(3)]
     need = _needs_depth(cells, c, r)
+    h2 = cells.h * cells.h
     near, far, theta, q1, q2, g = [], [], [], [], [], None
     for k in range(3):
         i, j = (k + 1) % 3, (k + 2) % 3
         (n_k, f_k, th_k, p1_k, p2_k), t, rb = _capsule(
             dots[i][0], dots[j][0], dots[i][1], dots[j][1], dots[i][2], dots[j][2],
-            gram[i][i], gram[i][j], gram[j][j], float(r[i]), float(r[j]))
+            gram[i][i], gram[i][j], gram[j][j], float(r[i]), float(r[j]), h2)
         near.append(n_k)
         far.append(f_k)
         theta.append(th_k)
@@ -254,7 +261,9 @@ def cover(kind, cells, c, r):
 
 
 def _fraction(cells, cov):
-    f = np.sum(cov * cells.weight, axis=1)
+    """The weighted coverage (n,): exactly 1 where every cell is covered, 0 where unlit."""
+    f = np.minimum(np.sum(cov * cells.weight, axis=1), 1.0)
+    f = np.where(np.min(cov, axis=1) >= 1.0, 1.0, f)
     return np.where(cells.lit, f, 0.0)
 
 
