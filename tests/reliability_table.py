@@ -509,6 +509,15 @@ ROWS = (
       U + "test_union_matches_reference_planned_equals_naive",
       U + "test_half_and_half_gives_the_sum_not_the_max",
       U + "test_sun_union_matches_reference"]),
+    ("Hull union", "Segments and triangles sharing a penumbra with each other or with a ball "
+     "(crossing capsules, two triangles, a capsule and a ball, a primitive given twice; "
+     "degenerate segment and triangle, occluder beyond the light, receiver inside)",
+     "physical combines them per cell of the light (a direction blocked once): within 0.01 "
+     "RMSE of reference's joint shadow, planned == naive, finite, in [0, 1]",
+     [E + "test_hull_cells.py::test_shared_penumbrae_are_a_union_not_a_max",
+      E + "test_hull_cells.py::test_normals_union_is_planned_equal_naive_and_in_range",
+      E + "test_hull_cells.py::test_a_primitive_given_twice_counts_once",
+      E + "test_hull_cells.py::test_degenerate_hulls_stay_finite_and_close_to_their_balls"]),
 )
 
 
