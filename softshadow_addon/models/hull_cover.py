@@ -170,10 +170,22 @@ def segment_cover(cells, c, r):
     (near, far, _th, q1, q2), t, rb = _capsule(p0, p1, a0, a1, b0, b1, c00, c01, c11,
                                               float(r[0]), float(r[1]), cells.h * cells.h)
     cov = box_fraction(-near, q1, q2) - box_fraction(-far, q1, q2)
-    if _needs_depth(cells, c, r):
+    depth = _needs_depth(cells, c, r)
+    if depth:
         s0, s1 = _sx_dot(cells, c[0]), _sx_dot(cells, c[1])
         cov = cov * _depth(cells, c00 + t * (2.0 * (c01 - c00) + t * (c11 - 2.0 * c01 + c00)),
                            rb, s0 + t * (s1 - s0))
+    # Where a cell's ray runs (nearly) along the axis, the closest ball jumps from one end to
+    # the other (t0 is ill-posed there); each end ball lies inside the capsule, so the larger of
+    # the three coverages is still a lower bound, and it is continuous across that jump.
+    h2 = cells.h * cells.h
+    for pe, ae, be, ce, re, se in ((p0, a0, b0, c00, float(r[0]), 0),
+                                   (p1, a1, b1, c11, float(r[1]), 1)):
+        n_e, f_e, _t, e1, e2 = _ball(pe, ae, be, ce, ce - pe * pe, re, h2)
+        cov_e = box_fraction(-n_e, e1, e2) - box_fraction(-f_e, e1, e2)
+        if depth:
+            cov_e = cov_e * _depth(cells, ce, re, s0 if se == 0 else s1)
+        cov = np.maximum(cov, cov_e)
     return cov
 
 
