@@ -55,6 +55,8 @@ class ChunkResult:
 
 def tile_indices(first: np.ndarray, lengths: np.ndarray) -> np.ndarray:
     """Concatenated ``arange(first[i], first[i] + lengths[i])`` for every i (vectorised)."""
+    if lengths.size and np.all(lengths == lengths[0]):   # whole tiles alike: one broadcast add
+        return (first[:, None] + np.arange(lengths[0])).ravel()
     ends = np.cumsum(lengths)
     return np.arange(ends[-1]) + np.repeat(first - (ends - lengths), lengths)
 
@@ -130,13 +132,16 @@ def planned_chunk(job: LightJob, xs, tiling, tiles, keep, ns=None) -> ChunkResul
             idx = tile_indices(first[kept], counts[kept])
             idx = idx[~acc.done[idx]]
             if idx.size:
-                idx = idx[planner.point_keep(xs[idx], job.centers[j], job.radii[j], job.bound)]
+                pts = np.take(xs, idx, axis=0)      # take: 3x faster than x[idx] on (n, 3)
+                near = planner.point_keep(pts, job.centers[j], job.radii[j], job.bound)
+                idx = idx[near]
+                pts = np.compress(near, pts, axis=0)
         if idx.size == 0:
             continue
         with stages("model"):
-            f = model.density(prim, job.ml, xs[idx], samples=job.samples,
+            f = model.density(prim, job.ml, pts, samples=job.samples,
                               falloff=bool(job.falloff[j]),
-                              normals=None if ns is None else ns[idx])
+                              normals=None if ns is None else np.take(ns, idx, axis=0))
         with stages("compose"):
             acc.add(prim.group, idx, clean(f, idx.size), j)
         evaluations += int(idx.size)
@@ -170,8 +175,8 @@ def planned_light(scene, light, model, ml, x, receivers, image, samples, chunk, 
             continue
         with stages("compose"):
             sel = tiling.points_of(a, b)
-            xs = x[sel]
-            ns = None if normals is None else normals[sel]
+            xs = np.take(x, sel, axis=0)
+            ns = None if normals is None else np.take(normals, sel, axis=0)
         res = planned_chunk(job, xs, tiling, (a, b), keep, ns)
         with stages("compose"):
             out[sel] = res.densities

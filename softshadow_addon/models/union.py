@@ -105,28 +105,36 @@ def _inside(window, row, probes):
     return out
 
 
-def _measure(t0, t1, ck, sk, cosk, u, v, n, z):
-    """(N, P) per piece: n . (integral of w x dw) / 2 (n given) or the solid angle by the
-    1-form about z (n None); module docstring."""
-    half = 0.5 * (t1 - t0)
-    mid = 0.5 * (t0 + t1)
+def _terms(ck, sk, cosk, u, v, n, z):
+    """Circle k's per-row factors of ``_measure`` (N,) each, computed once per circle and
+    gathered per piece: n . ck, n . u, n . v and sin^2, cos sin (n given), or -cos b, psi, k
+    and the 2 (z.c + cos b) / sqrt(A^2 - B^2) of the 1-form (n None)."""
     if n is not None:
-        two_sin = 2.0 * np.sin(half)
-        return 0.5 * ((sk * sk)[:, None] * (t1 - t0) * dot(n, ck)[:, None] - (cosk * sk)[:, None]
-                      * two_sin * (np.cos(mid) * dot(n, u)[:, None]
-                                   + np.sin(mid) * dot(n, v)[:, None]))
+        return sk * sk, dot(n, ck), cosk * sk, dot(n, u), dot(n, v)
     zc = dot(z, ck)
     p, q = dot(z, u), dot(z, v)
     big_a = 1.0 + cosk * zc
     big_b = sk * np.hypot(p, q)
     k = np.sqrt(np.maximum(big_a - big_b, 0.0) / np.maximum(big_a + big_b, 1e-300))
     root = np.sqrt(np.maximum((big_a - big_b) * (big_a + big_b), 1e-300))
-    psi = np.arctan2(q, p)[:, None]
+    return -cosk, np.arctan2(q, p), k, (zc + cosk) * 2.0 / root
+
+
+def _measure(t0, t1, terms, weighted):
+    """(M,) per piece [t0, t1] (M,): n . (integral of w x dw) / 2 (``weighted``) or the solid
+    angle by the 1-form about z; ``terms``: ``_terms`` gathered at the pieces' rows (module
+    docstring)."""
+    half = 0.5 * (t1 - t0)
+    mid = 0.5 * (t0 + t1)
+    if weighted:
+        ss, nc, cs, nu, nv = terms
+        two_sin = 2.0 * np.sin(half)
+        return 0.5 * (ss * (t1 - t0) * nc - cs * two_sin * (np.cos(mid) * nu + np.sin(mid) * nv))
+    neg_cos, psi, kk, coef = terms
     x0, x1 = 0.5 * (t0 - psi), 0.5 * (t1 - psi)
-    kk = k[:, None]
     theta = np.arctan2(kk * np.sin(half),
                        np.cos(x0) * np.cos(x1) + kk * kk * np.sin(x0) * np.sin(x1))
-    return -cosk[:, None] * (t1 - t0) + ((zc + cosk) * 2.0 / root)[:, None] * theta
+    return neg_cos * (t1 - t0) + coef * theta
 
 
 def union_measure(light, occ, present, n=None, horizon=True):
@@ -187,9 +195,9 @@ def union_measure(light, occ, present, n=None, horizon=True):
         if not keep.any():
             continue
         row = row[keep]                                 # the kept pieces only
-        part = _measure(a0[keep][:, None], a1[keep][:, None], ck[row], sk[row],
-                        cosk[row], u[row], v[row], None if n is None else n[row], lz[row])
-        total += np.bincount(row, weights=part[:, 0], minlength=len(total))
+        terms = [t[row] for t in _terms(ck, sk, cosk, u, v, n, lz)]
+        part = _measure(a0[keep], a1[keep], terms, n is not None)
+        total += np.bincount(row, weights=part, minlength=len(total))
     return total
 
 
