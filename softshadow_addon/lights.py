@@ -191,7 +191,9 @@ def above_horizon(light: ModelLight, x, normals) -> np.ndarray:
     if light.kind == "sun":
         up = vec.dot(n, -np.asarray(light.direction, dtype=np.float64))
         return none | (up > -np.sin(min(float(light.theta), 0.5 * np.pi)))
-    height = vec.dot(n, np.asarray(light.center, dtype=np.float64) - x)
+    c = np.asarray(light.center, dtype=np.float64).reshape(3)
+    # n . (c - x) on the columns: no (N, 3) temporary (bit for bit vec.dot(n, c - x))
+    height = n[:, 0] * (c[0] - x[:, 0]) + n[:, 1] * (c[1] - x[:, 1]) + n[:, 2] * (c[2] - x[:, 2])
     if light.emitter in ("rectangle", "ellipse") and light.emitter_axes is not None:
         h = np.asarray(light.emitter_half_sizes, dtype=np.float64)
         ax = np.asarray(light.emitter_axes, dtype=np.float64)

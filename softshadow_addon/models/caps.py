@@ -94,5 +94,5 @@ def cap_fraction(a, b, c, omc_a=None, omc_b=None) -> np.ndarray:
         oa = omc_a[sel]
         omega = 2.0 * (alpha * oa + beta * omc_b[sel] - e)
         out[sel] = omega / (2.0 * np.pi * np.where(oa > 0, oa, 1.0))
-    out = np.clip(np.nan_to_num(out, nan=0.0, posinf=1.0, neginf=0.0), 0.0, 1.0)
-    return out.reshape(shape)
+    # NaN -> 0 (fmax drops it), +inf -> 1, -inf -> 0, clipped to [0, 1]: one pass each
+    return np.minimum(np.fmax(out, 0.0, out=out), 1.0, out=out).reshape(shape)

@@ -100,8 +100,11 @@ def _inside(window, row, probes):
     out = None
     for t in probes:
         d = t - phi
-        ins = np.abs(d - TWO_PI * np.rint(d / TWO_PI)) <= hw       # |t - phi| wrapped to pi
-        out = ins if out is None else out & ins
+        turns = np.rint(d / TWO_PI)     # |t - phi| wrapped to pi, in place (no temporaries)
+        turns *= TWO_PI
+        d -= turns
+        ins = np.abs(d, out=d) <= hw
+        out = ins if out is None else np.logical_and(out, ins, out=out)
     return out
 
 
