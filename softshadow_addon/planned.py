@@ -18,7 +18,8 @@ import numpy as np
 from . import planner
 from .accumulate import Accumulator, UnionBatch, clean, joint_rows, joint_sets, uses_falloff
 from .stages import Stages
-from .tiling import chunk_ranges, make_tiling
+from .tiling import TILE_POINTS, chunk_ranges, make_tiling, sub_offsets
+from .vectors import length
 from .types import Scene
 
 
@@ -88,6 +89,42 @@ def _umbra_tiles(job: LightJob, j: int, tiles: np.ndarray, a: int, tiling) -> np
     return None if sure is None or not np.any(sure) else np.asarray(sure, dtype=bool)
 
 
+def _umbra_sub_tiles(job: LightJob, xs, acc, pending, first, counts, tiling) -> None:
+    """The umbra test one level finer: the sub-tiles (``tiling.sub_offsets``) of the whole
+    tiles still ``pending`` ((j, chunk-local tiles) per primitive) that primitive j proves
+    wholly in umbra are filled with 1, like whole tiles (the value the model gives there), so
+    the points of a tile that an umbra's edge crosses are mostly never evaluated."""
+    umbra = getattr(job.model, "umbra", None)
+    whole = counts == TILE_POINTS
+    if umbra is None or not pending or not whole.any():
+        return
+    need = np.unique(np.concatenate([kept for _j, kept in pending]))
+    need = need[whole[need]]
+    if need.size == 0:
+        return
+    off = sub_offsets(tiling)
+    # gathered point-in-sub-tile first, (s, T, S, 3): the bounds reduce over the leading axis
+    # (streaming; a reduce over an inner axis is several times slower)
+    pts = np.take(xs, (first[need][None, :, None] + off.T[:, None, :]).reshape(-1), axis=0)
+    pts = pts.reshape(off.shape[1], need.size, off.shape[0], 3)
+    lo, hi = np.minimum.reduce(pts, axis=0), np.maximum.reduce(pts, axis=0)
+    centers, radii = 0.5 * (lo + hi), 0.5 * length(hi - lo)          # (T, S, 3), (T, S)
+    slot = np.zeros(len(counts), dtype=np.int64)
+    slot[need] = np.arange(need.size)
+    for j, kept in pending:
+        tiles = kept[whole[kept]]
+        if tiles.size == 0:
+            continue
+        sure = umbra(job.scene.primitives[j], job.ml, centers[slot[tiles]].reshape(-1, 3),
+                     radii[slot[tiles]].reshape(-1), falloff=bool(job.falloff[j]))
+        if sure is None:
+            continue
+        tile, sub = np.nonzero(np.asarray(sure, dtype=bool).reshape(tiles.size, -1))
+        if tile.size:
+            filled = (first[tiles[tile]][:, None] + off[sub]).reshape(-1)
+            acc.fill_umbra(job.scene.primitives[j].group, filled[~acc.done[filled]])
+
+
 def planned_chunk(job: LightJob, xs, tiling, tiles, keep, ns=None) -> ChunkResult:
     """Densities at the points ``xs`` of tile range ``tiles`` (a, b) for the kept primitives.
 
@@ -126,6 +163,8 @@ def planned_chunk(job: LightJob, xs, tiling, tiles, keep, ns=None) -> ChunkResul
             kept = kept[~sure]
         if kept.size:
             pending.append((j, kept))
+    with stages("umbra"):
+        _umbra_sub_tiles(job, xs, acc, pending, first, counts, tiling)
     for j, kept in pending:
         prim = scene.primitives[j]
         with stages("cull_points"):

@@ -17,6 +17,7 @@ from .vectors import length
 
 TILE_POINTS = 256  # points per tile of a point list
 IMAGE_BLOCK = 16  # an image's tiles are IMAGE_BLOCK x IMAGE_BLOCK pixels
+SUB_BLOCK = 4  # a whole image tile's sub-tiles (the finer umbra test) are 4 x 4 pixels
 
 _SPREAD = {  # stride -> ((shift, mask), ...): the classic bit-interleaving steps
     2: ((16, 0x0000FFFF0000FFFF), (8, 0x00FF00FF00FF00FF), (4, 0x0F0F0F0F0F0F0F0F),
@@ -216,3 +217,16 @@ def chunk_ranges(tiling: Tiling, chunk_points: int) -> list[tuple[int, int]]:
     """Consecutive tile ranges [a, b) holding about ``chunk_points`` points each (>= 1 tile)."""
     per = max(1, chunk_points // max(1, int(np.max(np.diff(tiling.starts), initial=1))))
     return [(a, min(a + per, tiling.count)) for a in range(0, tiling.count, per)]
+
+
+def sub_offsets(tiling: Tiling) -> np.ndarray:
+    """(S, s) int: the offsets, inside a whole tile (``TILE_POINTS`` = IMAGE_BLOCK^2 points, in
+    the tiling's order), of the points of each of its S sub-tiles: the ``SUB_BLOCK`` x
+    ``SUB_BLOCK`` pixel blocks of an image's tile (pixels row-major inside the tile), else runs
+    of TILE_POINTS / S consecutive points (compact too: Morton order)."""
+    per = IMAGE_BLOCK // SUB_BLOCK
+    idx = np.arange(TILE_POINTS)
+    if tiling.blocks is None:
+        return idx.reshape(per * per, -1)
+    return (idx.reshape(per, SUB_BLOCK, per, SUB_BLOCK).transpose(0, 2, 1, 3)
+            .reshape(per * per, SUB_BLOCK * SUB_BLOCK))

@@ -26,7 +26,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..vectors import cross_length_of, dot, length
+from ..vectors import cross_length_of, dot, length, length_of
 from .area import bounding_radius, is_emitter
 
 #: relative slack of every comparison (the models' rounding is about 1e-15 relative)
@@ -34,45 +34,53 @@ SLACK = 1e-7
 
 
 def _asin_ratio(num, den):
-    """asin(num / den) for den > num >= 0 (pi/2 elsewhere)."""
+    """asin(num / den) for den > num >= 0 (pi/2 elsewhere); in place on one new array."""
     with np.errstate(divide="ignore", invalid="ignore"):
-        ratio = np.where(den > num, num / den, 1.0)
-    return np.arcsin(np.clip(ratio, 0.0, 1.0))
+        ratio = np.divide(num, den)          # den is an array (T,) at every call
+    ratio[~(den > num)] = 1.0
+    np.clip(ratio, 0.0, 1.0, out=ratio)
+    return np.arcsin(ratio, out=ratio)
 
 
-def _angle(q, w):
-    """Angle (T,) between the rows of q (T, 3) and w ((3,) or (T, 3)), atan2 form."""
-    qc = [q[:, 0], q[:, 1], q[:, 2]]
-    w = np.broadcast_to(w, q.shape)
-    wc = [w[:, 0], w[:, 1], w[:, 2]]
-    return np.arctan2(cross_length_of(qc, wc), dot(q, w))
+def _columns(c, t):
+    """The three columns (T,) of c (3,) - t (T, 3)."""
+    return [c[0] - t[:, 0], c[1] - t[:, 1], c[2] - t[:, 2]]
+
+
+def _angle_of(q, w):
+    """Angle (T,) between vectors given as column triples q and w (atan2 form)."""
+    return np.arctan2(cross_length_of(q, w), q[0] * w[0] + q[1] * w[1] + q[2] * w[2])
 
 
 def physical_sphere_umbra(prim, light, t, rho, *, falloff: bool = False):
-    """The ``physical`` test of the module docstring for a sphere occluder (else None)."""
+    """The ``physical`` test of the module docstring for a sphere occluder (else None).
+    Written on coordinate columns (no (T, 3) temporaries): the planner calls it on every
+    tile and sub-tile a sphere may shadow."""
     if prim.type != "sphere" or falloff:
         return None
     p = np.asarray(prim.points, dtype=np.float64).reshape(-1, 3)[0]
     r = float(np.asarray(prim.radii).reshape(-1)[0])
     t = np.asarray(t, dtype=np.float64).reshape(-1, 3)
     rho = np.asarray(rho, dtype=np.float64).reshape(-1)
-    q = p - t
-    lp = length(q)
+    q = _columns(p, t)
+    lp = length_of(*q)
     outside = lp - rho > r * (1.0 + SLACK)
     b_min = _asin_ratio(r, lp + rho)
     turn_p = _asin_ratio(rho, lp)
     if light.kind == "sun":
         a = float(light.theta)
-        c_max = _angle(q, -np.asarray(light.direction, dtype=np.float64)) + turn_p
+        w = -np.asarray(light.direction, dtype=np.float64).reshape(3)
+        c_max = _angle_of(q, [np.full(len(t), w[0]), np.full(len(t), w[1]),
+                              np.full(len(t), w[2])]) + turn_p
         return outside & (c_max + a < b_min * (1.0 - SLACK) - 1e-12)
-    s = np.asarray(light.center, dtype=np.float64)
+    s = np.asarray(light.center, dtype=np.float64).reshape(3)
     rs = float(light.radius)
     if is_emitter(light):      # with normals physical sees the true emitter: bound it whole
         rs = max(rs, bounding_radius(light))
-    v = s - t
-    ls = length(v)
+    v = _columns(s, t)
+    ls = length_of(*v)
     a_max = _asin_ratio(rs, ls - rho)
-    c_max = _angle(q, v) + turn_p + _asin_ratio(rho, ls)
+    c_max = _angle_of(q, v) + turn_p + _asin_ratio(rho, ls)
     nearer = (ls - rho) - (lp + rho) >= (rs + r) * (1.0 + SLACK)        # depth weight g1 = 1
     away = ls - rho > rs * (1.0 + SLACK) + 1e-300                       # x outside the light
     return outside & nearer & away & (c_max + a_max < b_min * (1.0 - SLACK) - 1e-12)
