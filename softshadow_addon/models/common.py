@@ -138,12 +138,27 @@ def sphere_density(spec: Spec, c, r, r2, light, x) -> np.ndarray:
         d1, d2 = spec.sun_borders(t, r, r2, light.theta)
         return np.where(t > 0, spec.profile(dist, d1, d2), 0.0)
     rs = float(light.radius)
-    w = np.broadcast_to(c - light.center, x.shape)  # light centre -> occluder centre
-    big_d = vec.norm(w)
-    lam, dist = vec.project_on_line(v, w)
+    if c.ndim == 1:         # one occluder: its axis once, not per point (the same arithmetic)
+        w1 = np.asarray(c - light.center, dtype=np.float64).reshape(3)
+        d_one = float(vec.norm(w1))
+        ww = float(vec.dot(w1, w1))
+        lam = (v[:, 0] * w1[0] + v[:, 1] * w1[1] + v[:, 2] * w1[2]) / ww if ww > 0 \
+            else np.zeros(len(x))
+        dist = vec.norm(v - lam[:, None] * w1)
+        big_d = np.full(len(x), d_one)
+        # |v| <= sqrt(3) max |v_i|: where that bound already clears the test, |v| is not needed
+        reach = float(np.max(r, initial=0.0)) + rs + 2.0 * float(np.max(np.abs(v), initial=0.0))
+        coincident = None if d_one > vec.REL_EPS * reach else \
+            big_d <= vec.REL_EPS * (r + rs + vec.norm(v))
+    else:
+        w = np.broadcast_to(c - light.center, x.shape)  # light centre -> occluder centre
+        big_d = vec.norm(w)
+        lam, dist = vec.project_on_line(v, w)
+        coincident = big_d <= vec.REL_EPS * (r + rs + vec.norm(v))
     d1, d2 = spec.sphere_borders(lam, big_d, r, r2, rs)
     f = np.where(lam > 0, spec.profile(dist, d1, d2), 0.0)
-    coincident = big_d <= vec.REL_EPS * (r + rs + vec.norm(v))
+    if coincident is None:
+        return f
     return np.where(coincident, (r > 0).astype(np.float64), f)
 
 
@@ -361,7 +376,8 @@ def density(spec: Spec, prim, light, x, *, falloff: bool = False) -> np.ndarray:
         f = triangle_density(spec, pts, radii, fradii, light, x)
     else:
         raise ValueError(f"primitive {prim.name!r}: unknown type {prim.type!r}")
-    return np.clip(np.nan_to_num(f, nan=0.0), 0.0, 1.0)
+    f = np.array(f, dtype=np.float64)       # NaN -> 0 (fmax drops it), clipped to [0, 1]
+    return np.minimum(np.fmax(f, 0.0, out=f), 1.0, out=f)
 
 
 def make_density_fn(spec: Spec):

@@ -115,7 +115,9 @@ def spec_sphere_umbra(spec, prim, light, t, rho, *, falloff: bool = False):
         lo, hi = lam - rho / big_d, lam + rho / big_d
         ends = [spec.sphere_borders(e, big_d, r, r2, rs) for e in (lo, hi)]
         positive = lo > SLACK * (length(v) + rho + r) / big_d
-    border = np.minimum.reduce([np.broadcast_to(b, dist.shape) for pair in ends for b in pair])
+    border = np.broadcast_to(ends[0][0], dist.shape)     # pairwise: no (4, T) stack
+    for b in (ends[0][1], ends[1][0], ends[1][1]):
+        border = np.minimum(border, b)
     scale = length(v) + rho + r + r2
     return positive & (dist + rho < border - SLACK * scale)
 
