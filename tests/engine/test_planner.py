@@ -373,3 +373,38 @@ def test_profile_reports_every_stage_and_changes_nothing():
     assert list(timed.stats["stage_seconds"]) == list(STAGES)
     assert all(v >= 0 for v in timed.stats["stage_seconds"].values())
     np.testing.assert_array_equal(plain.densities, timed.densities)
+
+
+def test_sub_tiles_are_four_by_four_pixel_blocks_of_a_whole_tile():
+    """sub_offsets cuts a whole image tile (row-major 16 x 16 pixels) into 16 blocks of 4 x 4
+    pixels, every pixel once; a point list's tiles into runs of 16 consecutive points."""
+    from softshadow_addon.tiling import image_tiling, make_tiling, sub_offsets
+
+    shape = (48, 64)
+    tiling = image_tiling(np.zeros((shape[0] * shape[1], 3)), shape)
+    off = sub_offsets(tiling)
+    assert off.shape == (16, 16)
+    np.testing.assert_array_equal(np.sort(off.ravel()), np.arange(256))
+    pix = tiling.points_of(0, 1)[off]                      # (16 sub-tiles, 16 pixels)
+    rows, cols = np.divmod(pix, shape[1])
+    assert np.all(np.ptp(rows, axis=1) == 3) and np.all(np.ptp(cols, axis=1) == 3)
+    listed = make_tiling(np.random.default_rng(0).normal(size=(1000, 3)), None)
+    np.testing.assert_array_equal(sub_offsets(listed), np.arange(256).reshape(16, 16))
+
+
+@pytest.mark.parametrize("model", ["physical", "paper"])
+def test_umbra_sub_tiles_are_filled_not_evaluated(model, monkeypatch):
+    """The umbra test on 4 x 4 sub-tiles: the same rows as without it, and fewer evaluations
+    (the points of tiles an umbra's edge crosses); image and point-list input alike."""
+    from softshadow_addon import planned
+    from softshadow_addon.bench import floor_points, visible_scene
+
+    scene = parse_scene(visible_scene("sphere", 10))
+    points = floor_points(480, 270)
+    for pts, share in ((points, 0.8), (points.reshape(-1, 3), 0.95)):   # 4 x 4 blocks, runs
+        a = evaluate_detailed(scene, pts, model=model)
+        with monkeypatch.context() as m:
+            m.setattr(planned, "_umbra_sub_tiles", lambda *args, **kw: None)
+            c = evaluate_detailed(scene, pts, model=model)
+        np.testing.assert_array_equal(a.densities, c.densities)
+        assert a.stats["evaluations"] < share * c.stats["evaluations"]
