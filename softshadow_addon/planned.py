@@ -165,7 +165,12 @@ def planned_chunk(job: LightJob, xs, tiling, tiles, keep, ns=None) -> ChunkResul
             pending.append((j, kept))
     with stages("umbra"):
         _umbra_sub_tiles(job, xs, acc, pending, first, counts, tiling)
+    if pending and acc.done.any():      # tiles whose every point is done already: not listed
+        full = np.logical_and.reduceat(acc.done, first)
+        pending = [(j, kept[~full[kept]]) for j, kept in pending]
     for j, kept in pending:
+        if kept.size == 0:
+            continue
         prim = scene.primitives[j]
         with stages("cull_points"):
             idx = tile_indices(first[kept], counts[kept])
