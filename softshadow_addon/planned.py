@@ -6,7 +6,9 @@ chunk x primitive, then per chunk tile x primitive and point x primitive (planne
 evaluates the survivors in file order with the early exit of accumulate.py. A model that can
 prove a tile wholly in umbra (``Model.umbra``: density exactly 1 at every point of the tile's
 ball) gets those tiles filled with 1 instead of evaluated, which is the value the model would
-give there, so planning still never changes a result.
+give there, so planning still never changes a result; the whole tiles left are then tested
+again one level finer, as 16 sub-tiles (``tiling.sub_offsets``: 4 x 4 pixel blocks), so that
+the tiles an umbra's edge crosses are mostly filled too.
 """
 
 from __future__ import annotations

@@ -5,7 +5,8 @@ The stages (``STAGES``, in the order the work happens for each light):
 - ``prepare``: the points' checks (finite, within MAX_MAGNITUDE) and each light's receivers;
 - ``tiling``: ordering the points into tiles and the tiles' bounding balls;
 - ``cull_chunks``, ``cull_tiles``, ``cull_points``: the planner's three culling levels;
-- ``umbra``: tiles a model proves wholly in umbra (density 1 without evaluating);
+- ``umbra``: tiles, then 4 x 4 pixel sub-tiles, a model proves wholly in umbra (density 1
+  without evaluating);
 - ``model``: the models' own density calls;
 - ``compose``: combining densities per point (compose.py) and gathering/scattering the chunks.
 
