@@ -21,8 +21,8 @@ from . import planner
 from .accumulate import Accumulator, UnionBatch, clean, joint_rows, joint_sets, uses_falloff
 from .stages import Stages
 from .tiling import TILE_POINTS, chunk_ranges, make_tiling, sub_offsets
-from .vectors import length
 from .types import Scene
+from .vectors import length
 
 
 @dataclass(frozen=True, eq=False)
