@@ -6,7 +6,9 @@ chunk x primitive, then per chunk tile x primitive and point x primitive (planne
 evaluates the survivors in file order with the early exit of accumulate.py. A model that can
 prove a tile wholly in umbra (``Model.umbra``: density exactly 1 at every point of the tile's
 ball) gets those tiles filled with 1 instead of evaluated, which is the value the model would
-give there, so planning still never changes a result.
+give there, so planning still never changes a result; the whole tiles left are then tested
+again one level finer, as 16 sub-tiles (``tiling.sub_offsets``: 4 x 4 pixel blocks), so that
+the tiles an umbra's edge crosses are mostly filled too.
 """
 
 from __future__ import annotations
@@ -18,8 +20,9 @@ import numpy as np
 from . import planner
 from .accumulate import Accumulator, UnionBatch, clean, joint_rows, joint_sets, uses_falloff
 from .stages import Stages
-from .tiling import chunk_ranges, make_tiling
+from .tiling import TILE_POINTS, chunk_ranges, make_tiling, sub_offsets
 from .types import Scene
+from .vectors import length
 
 
 @dataclass(frozen=True, eq=False)
@@ -55,6 +58,8 @@ class ChunkResult:
 
 def tile_indices(first: np.ndarray, lengths: np.ndarray) -> np.ndarray:
     """Concatenated ``arange(first[i], first[i] + lengths[i])`` for every i (vectorised)."""
+    if lengths.size and np.all(lengths == lengths[0]):   # whole tiles alike: one broadcast add
+        return (first[:, None] + np.arange(lengths[0])).ravel()
     ends = np.cumsum(lengths)
     return np.arange(ends[-1]) + np.repeat(first - (ends - lengths), lengths)
 
@@ -84,6 +89,42 @@ def _umbra_tiles(job: LightJob, j: int, tiles: np.ndarray, a: int, tiling) -> np
         sure = umbra(job.scene.primitives[j], job.ml, tiling.centers[a + tiles],
                      tiling.radii[a + tiles], falloff=bool(job.falloff[j]))
     return None if sure is None or not np.any(sure) else np.asarray(sure, dtype=bool)
+
+
+def _umbra_sub_tiles(job: LightJob, xs, acc, pending, first, counts, tiling) -> None:
+    """The umbra test one level finer: the sub-tiles (``tiling.sub_offsets``) of the whole
+    tiles still ``pending`` ((j, chunk-local tiles) per primitive) that primitive j proves
+    wholly in umbra are filled with 1, like whole tiles (the value the model gives there), so
+    the points of a tile that an umbra's edge crosses are mostly never evaluated."""
+    umbra = getattr(job.model, "umbra", None)
+    whole = counts == TILE_POINTS
+    if umbra is None or not pending or not whole.any():
+        return
+    need = np.unique(np.concatenate([kept for _j, kept in pending]))
+    need = need[whole[need]]
+    if need.size == 0:
+        return
+    off = sub_offsets(tiling)
+    # gathered point-in-sub-tile first, (s, T, S, 3): the bounds reduce over the leading axis
+    # (streaming; a reduce over an inner axis is several times slower)
+    pts = np.take(xs, (first[need][None, :, None] + off.T[:, None, :]).reshape(-1), axis=0)
+    pts = pts.reshape(off.shape[1], need.size, off.shape[0], 3)
+    lo, hi = np.minimum.reduce(pts, axis=0), np.maximum.reduce(pts, axis=0)
+    centers, radii = 0.5 * (lo + hi), 0.5 * length(hi - lo)          # (T, S, 3), (T, S)
+    slot = np.zeros(len(counts), dtype=np.int64)
+    slot[need] = np.arange(need.size)
+    for j, kept in pending:
+        tiles = kept[whole[kept]]
+        if tiles.size == 0:
+            continue
+        sure = umbra(job.scene.primitives[j], job.ml, centers[slot[tiles]].reshape(-1, 3),
+                     radii[slot[tiles]].reshape(-1), falloff=bool(job.falloff[j]))
+        if sure is None:
+            continue
+        tile, sub = np.nonzero(np.asarray(sure, dtype=bool).reshape(tiles.size, -1))
+        if tile.size:
+            filled = (first[tiles[tile]][:, None] + off[sub]).reshape(-1)
+            acc.fill_umbra(job.scene.primitives[j].group, filled[~acc.done[filled]])
 
 
 def planned_chunk(job: LightJob, xs, tiling, tiles, keep, ns=None) -> ChunkResult:
@@ -124,19 +165,29 @@ def planned_chunk(job: LightJob, xs, tiling, tiles, keep, ns=None) -> ChunkResul
             kept = kept[~sure]
         if kept.size:
             pending.append((j, kept))
+    with stages("umbra"):
+        _umbra_sub_tiles(job, xs, acc, pending, first, counts, tiling)
+    if pending and acc.done.any():      # tiles whose every point is done already: not listed
+        full = np.logical_and.reduceat(acc.done, first)
+        pending = [(j, kept[~full[kept]]) for j, kept in pending]
     for j, kept in pending:
+        if kept.size == 0:
+            continue
         prim = scene.primitives[j]
         with stages("cull_points"):
             idx = tile_indices(first[kept], counts[kept])
             idx = idx[~acc.done[idx]]
             if idx.size:
-                idx = idx[planner.point_keep(xs[idx], job.centers[j], job.radii[j], job.bound)]
+                pts = np.take(xs, idx, axis=0)      # take: 3x faster than x[idx] on (n, 3)
+                near = planner.point_keep(pts, job.centers[j], job.radii[j], job.bound)
+                idx = idx[near]
+                pts = np.compress(near, pts, axis=0)
         if idx.size == 0:
             continue
         with stages("model"):
-            f = model.density(prim, job.ml, xs[idx], samples=job.samples,
+            f = model.density(prim, job.ml, pts, samples=job.samples,
                               falloff=bool(job.falloff[j]),
-                              normals=None if ns is None else ns[idx])
+                              normals=None if ns is None else np.take(ns, idx, axis=0))
         with stages("compose"):
             acc.add(prim.group, idx, clean(f, idx.size), j)
         evaluations += int(idx.size)
@@ -170,8 +221,8 @@ def planned_light(scene, light, model, ml, x, receivers, image, samples, chunk, 
             continue
         with stages("compose"):
             sel = tiling.points_of(a, b)
-            xs = x[sel]
-            ns = None if normals is None else normals[sel]
+            xs = np.take(x, sel, axis=0)
+            ns = None if normals is None else np.take(normals, sel, axis=0)
         res = planned_chunk(job, xs, tiling, (a, b), keep, ns)
         with stages("compose"):
             out[sel] = res.densities
