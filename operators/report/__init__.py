@@ -21,6 +21,7 @@ from .curves import (
     IMAGE_TARGETS,
     curve_name,
     curves,
+    eevee_label,
     time_lines,
     time_table,
     time_to_error,
@@ -46,7 +47,7 @@ from .png import read_png, write_png
 from .writer import equal_error_ratios, markdown_table, ratio_table, write_json, write_report
 
 __all__ = [
-    "HEAT_MAX", "IMAGE_TARGETS", "LIGHT_FLOOR", "curve_name", "curves", "time_lines",
+    "HEAT_MAX", "IMAGE_TARGETS", "LIGHT_FLOOR", "curve_name", "curves", "eevee_label", "time_lines",
     "time_table", "time_to_error", "times_to_error", "LUMA", "PENUMBRA", "colour_bar",
     "density_image",
     "density_metrics", "draw_text", "equal_error_ratios", "grid", "heatmap", "image_rmse",

@@ -68,5 +68,5 @@ def test_eevee_is_off_by_default_and_bad_counts_are_refused(compare):
     with pytest.raises(compare.CompareError, match="--eevee"):
         eevee.check_taa((16, 0))
     assert eevee.check_taa(("16", 64)) == (16, 64)
-    assert report.curves.eevee_label([{"device": "CPU-emulated"}]) == \
+    assert report.eevee_label([{"device": "CPU-emulated"}]) == \
         "EEVEE (TAA, CPU-emulated)"

@@ -71,12 +71,12 @@ def test_compare_from_the_ui_loads_images_and_the_table_and_a_rerun_replaces_the
     assert table["resolution"] == [48, 36] and table["reference_spp"] == 8
     assert table["heading"][:2] == ["Method", "Setting"]
     methods = [(row[0], row[1]) for row in table["rows"]]
-    assert methods == [("cycles", "spp=2"), ("bake", "physical aa=1")]
+    assert methods == [("cycles", "spp=2"), ("bake", "physical aa=1 rs=1")]
     assert all(float(row[3]) >= 0.0 for row in table["rows"])  # shadow RMSE, readable
     first = compare_images(ops)
     prefix = ops.compare_operator.IMAGE_PREFIX
     assert prefix + "side by side" in first and prefix + "accuracy vs time" in first
-    assert prefix + "error bake physical aa=1" in first
+    assert prefix + "error bake physical aa=1 rs=1" in first
     for name in first:
         img = bpy.data.images[name]
         assert img.packed_file is not None and img.size[0] > 0
