@@ -39,8 +39,27 @@ def clean(f, n: int) -> np.ndarray:
     return np.minimum(np.fmax(f, 0.0), 1.0)      # fmax drops NaN (-> 0); +inf -> 1, -inf -> 0
 
 
+def member_table(js, pts, fs):
+    """Per point, its primitives as table rows: ``js`` primitive indices, ``pts`` point indices,
+    ``fs`` densities (one entry per (point, primitive) pair, any order). Returns (rows (M,) the
+    distinct points ascending, members (M, K) their primitives in the pairs' order (-1: none),
+    fvals (M, K) the matching densities (0 where none))."""
+    order = np.argsort(pts, kind="stable")
+    js, pts, fs = js[order], pts[order], fs[order]
+    rows, first, per = np.unique(pts, return_index=True, return_counts=True)
+    slot = np.arange(len(pts)) - np.repeat(first, per)
+    members = np.full((len(rows), int(per.max())), -1)
+    fvals = np.zeros(members.shape)
+    line = np.repeat(np.arange(len(rows)), per)
+    members[line, slot] = js
+    fvals[line, slot] = fs
+    return rows, members, fvals
+
+
 class Accumulator:
     """Per-point accumulation of the union and the groups for one light, in file order."""
+
+    member_table = staticmethod(member_table)  # for the model's hull fold (hull_cover.fold)
 
     def __init__(self, scene: Scene, n: int, exact=None):
         """``exact``: (model, light, x (n, 3), normals (n, 3) or None) to combine balls by the
@@ -97,16 +116,7 @@ class Accumulator:
         sel = (count[pts] >= 2) & ~self.done[pts]
         if not np.any(sel):
             return None
-        js, pts, fs = js[sel], pts[sel], fs[sel]
-        order = np.argsort(pts, kind="stable")
-        js, pts, fs = js[order], pts[order], fs[order]
-        rows, first, per = np.unique(pts, return_index=True, return_counts=True)
-        slot = np.arange(len(pts)) - np.repeat(first, per)
-        members = np.full((len(rows), int(per.max())), -1)
-        fvals = np.zeros(members.shape)
-        line = np.repeat(np.arange(len(rows)), per)
-        members[line, slot] = js
-        fvals[line, slot] = fs
+        rows, members, fvals = member_table(js[sel], pts[sel], fs[sel])
         rest = self.rest.get(group)
         return rows, members, fvals, None if rest is None else rest[rows]
 

@@ -333,7 +333,8 @@ def fold(acc, group, values) -> None:
     """accumulate.py's hook: where two or more primitives of ``group`` shadow a point partly
     and one of them is a segment or triangle, replace ``values`` there by ``union_density`` of
     all of them (balls included, in the same cells) and leave those points out of the balls'
-    exact union. ``acc``: the Accumulator (its ``hulls``, ``kept``, ``done``, ``exact``)."""
+    exact union. ``acc``: the Accumulator (its ``hulls``, ``kept``, ``done``, ``exact`` and
+    ``member_table``)."""
     hulls = acc.hulls.pop(group, None)
     if not hulls:
         return
@@ -348,16 +349,7 @@ def fold(acc, group, values) -> None:
     sel = (count[pts] >= 2) & with_hull[pts] & ~acc.done[pts]
     if not np.any(sel):
         return
-    js, pts, fs = js[sel], pts[sel], fs[sel]
-    order = np.argsort(pts, kind="stable")
-    js, pts, fs = js[order], pts[order], fs[order]
-    rows, first, per = np.unique(pts, return_index=True, return_counts=True)
-    slot = np.arange(len(pts)) - np.repeat(first, per)
-    members = np.full((len(rows), int(per.max())), -1)
-    fvals = np.zeros(members.shape)
-    line = np.repeat(np.arange(len(rows)), per)
-    members[line, slot] = js
-    fvals[line, slot] = fs
+    rows, members, fvals = acc.member_table(js[sel], pts[sel], fs[sel])
     _model, light, x, normals = acc.exact
     values[rows] = union_density(acc.scene.primitives, light, x[rows], members, fvals,
                                  None if normals is None else normals[rows])
