@@ -44,6 +44,7 @@ from bpy.props import BoolProperty, EnumProperty, IntProperty, StringProperty
 from ..softshadow_addon.models import MODELS
 from . import compat, export, render
 from .bake.child_bake import CANCELLED, ChildBake, ChildBakeError, running
+from .bake.modal import ChildJobModal
 from .bake.options import BakeInputError
 from .bake.pipeline import BakeCancelled
 
@@ -196,7 +197,7 @@ def store_summary(result: dict) -> dict:
 # ------------------------------------------------------------------------------ operator
 
 
-class SOFTSHADOW_OT_compare(bpy.types.Operator):
+class SOFTSHADOW_OT_compare(ChildJobModal, bpy.types.Operator):
     """Compare the bake with Cycles' own soft shadows on this scene: errors, pictures, time"""
 
     bl_idname = "softshadow.compare"
@@ -227,8 +228,12 @@ class SOFTSHADOW_OT_compare(bpy.types.Operator):
         name="Ask for Options", default=True, options={"HIDDEN", "SKIP_SAVE"},
         description="Invoked from a window: show the options first, then compare")
 
-    _timer = None
-    _job = None
+    job_name = "Soft Shadows compare"
+    failed_message = "Compare failed"
+    cancelled_message = "Compare cancelled"
+    starting_text = "comparing"
+    tick_seconds = 0.1
+    redraw = True  # the Compare panel shows the progress
 
     @classmethod
     def poll(cls, context):
@@ -286,63 +291,13 @@ class SOFTSHADOW_OT_compare(bpy.types.Operator):
         if self.ask_options:  # the dialog's OK calls execute, which starts the modal run
             return context.window_manager.invoke_props_dialog(self)
         try:
-            self._job = self.make_job(context)
+            job = self.make_job(context)
         except BakeInputError as exc:
             self.report({"ERROR"}, str(exc))
             return {"CANCELLED"}
-        wm = context.window_manager
-        self._timer = wm.event_timer_add(0.1, window=context.window)
-        wm.progress_begin(0.0, 1.0)
-        wm.modal_handler_add(self)
-        context.workspace.status_text_set("Soft Shadows: comparing (Esc cancels)")
-        return {"RUNNING_MODAL"}
+        return self.start_modal(context, job)
 
-    def _finish(self, context):
-        wm = context.window_manager
-        if self._timer is not None:
-            wm.event_timer_remove(self._timer)
-            self._timer = None
-        wm.progress_end()
-        context.workspace.status_text_set(None)
-
-    def cancel(self, context):
-        """Blender ends the modal operator (a file loaded, the window closed): stop at once."""
-        if self._job is not None:
-            self._job.close()
-        self._finish(context)
-
-    def modal(self, context, event):
-        if event.type == "ESC" and event.value == "PRESS" and not self._job.cancelled:
-            self._job.cancel()
-            context.workspace.status_text_set("Soft Shadows: cancelling the comparison")
-            return {"RUNNING_MODAL"}
-        if event.type != "TIMER":
-            return {"PASS_THROUGH"}
-        try:
-            step = self._job.tick()
-        except BakeCancelled:
-            self._finish(context)
-            self.report({"WARNING"}, "Compare cancelled")
-            return {"CANCELLED"}
-        except (BakeInputError, ChildBakeError) as exc:
-            self._finish(context)
-            self.report({"ERROR"}, f"Compare failed: {exc}")
-            return {"CANCELLED"}
-        except Exception as exc:  # this side failed: never leave a child or its files
-            self._job.close()
-            self._finish(context)
-            self.report({"ERROR"}, f"Compare failed: {type(exc).__name__}: {exc}")
-            return {"CANCELLED"}
-        if step is not None:
-            fraction, text = step
-            context.window_manager.progress_update(fraction)
-            context.workspace.status_text_set(
-                f"Soft Shadows compare: {100 * fraction:.0f}% {text} "
-                + ("(cancelling)" if self._job.cancelled else "(Esc cancels)"))
-            for area in context.screen.areas:
-                area.tag_redraw()
-            return {"RUNNING_MODAL"}
-        self._finish(context)
+    def job_done(self, context):
         self.report({"INFO"}, finish_line())
         return {"FINISHED"}
 

@@ -27,9 +27,10 @@ import bpy
 from bpy.app.translations import pgettext_tip as tip_
 
 from .. import compat, compositor_link, export
-from .child_bake import ChildBake, ChildBakeError, load_results, running
+from .child_bake import ChildBake, load_results, running
+from .modal import ChildJobModal
 from .options import BakeInputError
-from .pipeline import BakeCancelled, bake_scene
+from .pipeline import bake_scene
 
 
 def scene_render_samples(scene) -> int:
@@ -48,15 +49,17 @@ def ui_bake_options(scene) -> dict:
     return {"frames": frames, "render_samples": samples}
 
 
-class SOFTSHADOW_OT_bake(bpy.types.Operator):
+class SOFTSHADOW_OT_bake(ChildJobModal, bpy.types.Operator):
     """Bake primitive soft shadows: render passes, evaluate the shadow densities, composite"""
 
     bl_idname = "softshadow.bake"
     bl_label = "Bake Soft Shadows"
     bl_options = {"REGISTER"}
 
-    _timer = None
-    _job = None
+    job_name = "Soft Shadows"
+    failed_message = "Soft Shadows bake failed"
+    cancelled_message = "Soft Shadows bake cancelled; finished frames kept"
+    starting_text = "baking"
 
     @classmethod
     def poll(cls, context):
@@ -102,62 +105,14 @@ class SOFTSHADOW_OT_bake(bpy.types.Operator):
             return self.execute(context)
         try:
             self._warn_missing(context)
-            self._job = ChildBake(context.scene, self._out_dir(context), screen=context.screen,
-                                  **ui_bake_options(context.scene))
+            job = ChildBake(context.scene, self._out_dir(context), screen=context.screen,
+                            **ui_bake_options(context.scene))
         except BakeInputError as exc:
             self.report({"ERROR"}, str(exc))
             return {"CANCELLED"}
-        wm = context.window_manager
-        self._timer = wm.event_timer_add(0.05, window=context.window)
-        wm.progress_begin(0.0, 1.0)
-        wm.modal_handler_add(self)
-        context.workspace.status_text_set("Soft Shadows: baking (Esc cancels)")
-        return {"RUNNING_MODAL"}
+        return self.start_modal(context, job)
 
-    def _finish(self, context):
-        wm = context.window_manager
-        if self._timer is not None:
-            wm.event_timer_remove(self._timer)
-            self._timer = None
-        wm.progress_end()
-        context.workspace.status_text_set(None)
-
-    def cancel(self, context):
-        """Blender ends the modal operator (a file loaded, the window closed): stop at once."""
-        if self._job is not None:
-            self._job.close()
-        self._finish(context)
-
-    def modal(self, context, event):
-        if event.type == "ESC" and event.value == "PRESS" and not self._job.cancelled:
-            self._job.cancel()
-            context.workspace.status_text_set("Soft Shadows: cancelling")
-            return {"RUNNING_MODAL"}
-        if event.type != "TIMER":
-            return {"PASS_THROUGH"}  # the user's scene is not the one baked: work on
-        try:
-            step = self._job.tick()
-        except BakeCancelled:
-            self._finish(context)
-            self.report({"WARNING"}, "Soft Shadows bake cancelled; finished frames kept")
-            return {"CANCELLED"}
-        except (BakeInputError, ChildBakeError) as exc:  # the child's own one line
-            self._finish(context)
-            self.report({"ERROR"}, f"Soft Shadows bake failed: {exc}")
-            return {"CANCELLED"}
-        except Exception as exc:  # this side failed (a folder, a file): never leave a child
-            self._job.close()
-            self._finish(context)
-            self.report({"ERROR"}, f"Soft Shadows bake failed: {type(exc).__name__}: {exc}")
-            return {"CANCELLED"}
-        if step is not None:
-            fraction, text = step
-            context.window_manager.progress_update(fraction)
-            context.workspace.status_text_set(
-                f"Soft Shadows: {100 * fraction:.0f}% {text} "
-                + ("(cancelling)" if self._job.cancelled else "(Esc cancels)"))
-            return {"RUNNING_MODAL"}
-        self._finish(context)
+    def job_done(self, context):
         manifest = self._job.manifest
         self._link(context, self._job.out_dir, manifest)
         self.report({"INFO"}, tip_("Soft Shadows bake finished: {} frame(s) in {}").format(
