@@ -193,7 +193,8 @@ def evaluate_detailed(scene: Scene, points, *, model=DEFAULT_MODEL, samples: int
             receivers = finite
             if not reaches_everywhere(ml):
                 lit = lit_mask(ml, x)
-                receivers = lit if finite is None else finite & lit
+                if not np.all(lit):  # all lit: the image's tiling serves this light too
+                    receivers = lit if finite is None else finite & lit
             if n is not None:
                 up = above_horizon(ml, x, n)
                 if not np.all(up):

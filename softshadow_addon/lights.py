@@ -162,14 +162,17 @@ def lit_mask(light: ModelLight, x) -> np.ndarray:
     mask = np.ones(len(x), dtype=bool)
     if reaches_everywhere(light):
         return mask
-    rel = x - light.center
     if light.cone_axis is not None and light.cone_half_angle is not None:
         if light.cone_half_angle < np.pi:
+            rel = x - light.center
             along = vec.dot(rel, light.cone_axis)
             across = vec.norm(np.cross(rel, light.cone_axis))
             mask &= np.arctan2(across, along) <= light.cone_half_angle
     if light.emitter in ("rectangle", "ellipse") and light.emitter_normal is not None:
-        mask &= vec.dot(rel, light.emitter_normal) > 0
+        e = np.asarray(light.emitter_normal, dtype=np.float64)
+        c = np.asarray(light.center, dtype=np.float64)
+        # (x - c) . e > 0 written x . e > c . e: no (N, 3) difference over the whole image
+        mask &= vec.dot(x, e) > float(c @ e)
     return mask
 
 

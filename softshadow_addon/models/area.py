@@ -113,12 +113,12 @@ def sphere_fraction(light, x, normals, occ_axis, kb, omc_b, f_bound) -> np.ndarr
     sel = np.flatnonzero((f_bound > 0.0) & (f_bound < 1.0))
     if sel.size == 0:
         return out
-    verts = polygon(light, x[sel])
+    verts = polygon(light, np.take(x, sel, axis=0))
     edges = polygon_arrays(verts)
-    oc = occ_axis[sel]
-    misses = np.any(dot(edges[0], oc[:, None, :]) <= -kb[sel][:, None], axis=1)
-    covers = (omc_b[sel] <= 1.0) & np.all(dot(verts, oc[:, None, :]) >= (1.0 - omc_b[sel])[:, None],
-                                          axis=1)
+    oc = np.take(occ_axis, sel, axis=0)
+    ks, omcs = np.take(kb, sel), np.take(omc_b, sel)
+    misses = np.any(dot(edges[0], oc[:, None, :]) <= -ks[:, None], axis=1)
+    covers = (omcs <= 1.0) & np.all(dot(verts, oc[:, None, :]) >= (1.0 - omcs)[:, None], axis=1)
     out[sel[misses]] = 0.0
     out[sel[covers & ~misses]] = 1.0
     rest = sel[~(misses | covers)]
