@@ -90,6 +90,13 @@ def _gone_within(pid, seconds):
     return True
 
 
+def _sigint_as_at_a_terminal():
+    """preexec_fn: SIGINT back to its default in the process these tests signal. A suite run in
+    the background of a non-interactive shell inherits SIGINT ignored, and Python then leaves
+    it ignored: the SIGINT the tests send (as Ctrl-C would) would be lost."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def _driver(tmp_path, child_source, pipe=False, hold=False, prctl=True):
     child = tmp_path / "child.py"
     child.write_text(child_source)
@@ -97,7 +104,8 @@ def _driver(tmp_path, child_source, pipe=False, hold=False, prctl=True):
     driver.write_text(DRIVER.format(repo=str(REPO), child=str(child), pipe=pipe, hold=hold,
                                     prctl=prctl))
     return subprocess.Popen([sys.executable, str(driver)], stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True, start_new_session=True)
+                            stderr=subprocess.PIPE, text=True, start_new_session=True,
+                            preexec_fn=_sigint_as_at_a_terminal)
 
 
 def _clean_child(tmp_path, sleep_first=0.0):
@@ -237,7 +245,7 @@ def test_softshadow_test_stopped_by_a_signal_exits_130_with_one_line(tmp_path, s
     env = dict(os.environ, TMPDIR=str(tmp), SOFTSHADOW_TEST_MARK=str(mark))
     proc = subprocess.Popen([sys.executable, str(LAUNCHER), "test", "--engine-only", str(test),
                              "-q"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            env=env, start_new_session=True)
+                            env=env, start_new_session=True, preexec_fn=_sigint_as_at_a_terminal)
     try:
         _wait_for(mark, 120)
         os.kill(proc.pid, sig)
