@@ -211,7 +211,8 @@ class SOFTSHADOW_OT_compare(ChildJobModal, bpy.types.Operator):
         name="Reference Samples", default=64, min=2, soft_max=4096,
         description="Cycles samples of the ground truth (two halves)")
     models: EnumProperty(
-        name="Models", items=[(m, m, f"Bake with the {m} model") for m in sorted(MODELS)],
+        name="Models", items=[(m, m.replace("_", " ").title(), f"Bake with the {m} model")
+               for m in sorted(MODELS)],
         options={"ENUM_FLAG"}, default={"physical"}, description="Engine models to bake")
     cycles_spp: StringProperty(
         name="Cycles Samples", default="4,16",

@@ -151,5 +151,5 @@ def test_the_ui_bake_takes_the_scene_range_and_samples(addon, scene):
     sc.engine, sc.use_scene_samples = "EEVEE", True
     scene.eevee.taa_render_samples = 12
     assert operator.ui_bake_options(scene)["render_samples"] == 12
-    src = inspect.getsource(operator.SOFTSHADOW_OT_bake.modal)
+    src = inspect.getsource(operator.SOFTSHADOW_OT_bake.job_done)
     assert "self._job.out_dir" in src  # the finish report names the output folder

@@ -92,9 +92,16 @@ def _wait_until_the_launcher_runs(pid, seconds=60.0):
     raise AssertionError("./softshadow never started its own code")
 
 
+def _sigint_as_at_a_terminal():
+    """preexec_fn: SIGINT back to its default in the launcher these tests signal (a suite run in
+    the background of a non-interactive shell inherits it ignored, and Python keeps it so)."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def _start(argv, env):
     return subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            env=env, start_new_session=True)
+                            env=env, start_new_session=True,
+                            preexec_fn=_sigint_as_at_a_terminal)
 
 
 def _until_frame_2(proc):

@@ -104,7 +104,8 @@ def test_soft_shadows_group_composites_each_light(mods, scene, tmp_path):
     d1, d2 = rng.random((2, h, w)).astype(np.float32)
     exr, png = compositor.composite(scene, tmp_path, combined, [
         {"name": "A", "contribution": c1, "density": d1, "strength": 1.0},
-        {"name": "B.001 x", "contribution": c2, "density": d2, "strength": 0.6}])
+        {"name": "B.001 x", "contribution": c2, "density": d2, "strength": 0.6}],
+        compose="nodes")  # the node group itself (the bake composes in numpy by default)
     out = render.read_exr(exr)
     expected = combined[..., :3] - c1[..., :3] * d1[..., None] - 0.6 * c2[..., :3] * d2[..., None]
     assert np.abs(out[..., :3] - expected).max() < 1e-5
