@@ -3,11 +3,13 @@
 ``load_addon(prefix)`` points Blender's user folders at a new temporary folder (before bpy is
 imported, so nothing of the machine's own configuration is read or written), links the
 checkout there as the package ``softshadow``, registers it and returns (the package, the
-temporary folder). The scripts put their work files under that folder.
+temporary folder). The scripts put their work files under that folder. ``build_sample(name)``
+makes one of sample_blends' scenes in the current file (sample_blends/make_samples.py).
 """
 
 from __future__ import annotations
 
+import importlib.util
 import os
 import sys
 import tempfile
@@ -31,3 +33,12 @@ def load_addon(prefix: str):
 
     softshadow.register()
     return softshadow, user
+
+
+def build_sample(name: str) -> None:
+    """Build sample_blends' scene ``name`` in the current file (after ``load_addon``)."""
+    spec = importlib.util.spec_from_file_location("make_samples",
+                                                  REPO / "sample_blends" / "make_samples.py")
+    samples = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(samples)
+    samples.build(name)

@@ -28,7 +28,6 @@ the medians per (resolution, compose). Nothing is written outside temporary fold
 """
 
 import argparse
-import importlib.util
 import os
 import statistics
 import tempfile
@@ -37,7 +36,7 @@ from collections import defaultdict
 from contextlib import contextmanager
 from pathlib import Path
 
-from addon_session import REPO, load_addon  # the folder of this script
+from addon_session import build_sample, load_addon  # the folder of this script
 
 PARTS = ("render", "read EXR", "write EXR", "images from arrays", "composite",
          "write EXR in composite", "evaluate")
@@ -93,11 +92,7 @@ def main():
     bake, render, compositor = ops.bake, ops.render, ops.compositor
     from softshadow.operators.bake import frame as bake_frame
 
-    spec = importlib.util.spec_from_file_location("make_samples",
-                                                  REPO / "sample_blends" / "make_samples.py")
-    samples = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(samples)
-    samples.build(args.sample)
+    build_sample(args.sample)
     scene = bpy.context.scene
     scene.cycles.device = "CPU"
     table = defaultdict(float)

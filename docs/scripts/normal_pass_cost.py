@@ -12,13 +12,12 @@ bake) and the medians. Nothing is written outside temporary folders.
 """
 
 import argparse
-import importlib.util
 import os
 import statistics
 import tempfile
 import time
 
-from addon_session import REPO, load_addon  # the folder of this script
+from addon_session import build_sample, load_addon  # the folder of this script
 
 
 def main():
@@ -34,11 +33,7 @@ def main():
     softshadow, user = load_addon("softshadow-normals-")
     import bpy  # noqa: E402  (after load_addon set the user folders)
     bake = softshadow.operators.bake
-    spec = importlib.util.spec_from_file_location("make_samples",
-                                                  REPO / "sample_blends" / "make_samples.py")
-    samples = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(samples)
-    samples.build("spheres")
+    build_sample("spheres")
     scene = bpy.context.scene
     rows = {False: [], True: []}
     for _ in range(args.repeats):

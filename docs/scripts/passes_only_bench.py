@@ -18,14 +18,13 @@ temporary folders.
 """
 
 import argparse
-import importlib.util
 import os
 import statistics
 import tempfile
 import time
 from pathlib import Path
 
-from addon_session import REPO, load_addon  # the folder of this script
+from addon_session import build_sample, load_addon  # the folder of this script
 
 
 def main():
@@ -43,11 +42,7 @@ def main():
     bake, export, render = ops.bake, ops.export, ops.render
     from softshadow.operators.bake import passes
 
-    spec = importlib.util.spec_from_file_location("make_samples",
-                                                  REPO / "sample_blends" / "make_samples.py")
-    samples = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(samples)
-    samples.build(args.sample)
+    build_sample(args.sample)
     scene = bpy.context.scene
     scene.render.resolution_x, scene.render.resolution_y = w, h
     scene.render.resolution_percentage = 100
