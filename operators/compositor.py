@@ -93,17 +93,24 @@ def write_image(scene, directory, image, *, exr_name="composite", png_name="comp
     """Write ``image`` ((H, W, 4) float, scene linear, row 0 at the bottom) as a 32-bit RGBA
     EXR in ``directory`` and an 8-bit RGBA PNG (the scene's view transform) in
     ``directory/png``, in one compositor run. Returns (exr path, png path)."""
-    png_dir = str(directory) + "/png"
     with render.temporary_images({"image": image}) as images, \
             render.isolated_compositor(scene) as tree:
         img = tree.nodes.new("CompositorNodeImage")
         img.image = images["image"]
-        _exr, exr_inputs = compat.new_file_output(tree, str(directory), [(exr_name, "RGBA")])
-        _png, png_inputs = compat.new_file_output(tree, png_dir, [(png_name, "RGBA")],
-                                                  file_format="PNG", color_depth="8")
-        tree.links.new(img.outputs["Image"], exr_inputs[exr_name])
-        tree.links.new(img.outputs["Image"], png_inputs[png_name])
-        render.run_compositor(scene)
+        return _write_exr_and_png(scene, tree, img.outputs["Image"], directory, exr_name,
+                                  png_name)
+
+
+def _write_exr_and_png(scene, tree, socket, directory, exr_name, png_name):
+    """Run ``tree`` with ``socket`` written as a 32-bit RGBA EXR ``exr_name`` in ``directory``
+    and an 8-bit RGBA PNG ``png_name`` in ``directory/png``; returns (exr path, png path)."""
+    png_dir = str(directory) + "/png"
+    _exr, exr_inputs = compat.new_file_output(tree, str(directory), [(exr_name, "RGBA")])
+    _png, png_inputs = compat.new_file_output(tree, png_dir, [(png_name, "RGBA")],
+                                              file_format="PNG", color_depth="8")
+    tree.links.new(socket, exr_inputs[exr_name])
+    tree.links.new(socket, png_inputs[png_name])
+    render.run_compositor(scene)
     return (render.written_file(directory, exr_name),
             render.written_file(png_dir, png_name, "png"))
 
@@ -137,7 +144,6 @@ def composite(scene, directory, combined, lights, *, exr_name="composite",
     for i, light in enumerate(lights):
         arrays[f"light{i}"] = light["contribution"]
         arrays[f"density{i}"] = light["density"]
-    png_dir = str(directory) + "/png"
     with render.temporary_images(arrays) as images, render.isolated_compositor(scene) as tree:
         node = tree.nodes.new("CompositorNodeGroup")
         node.node_tree = group
@@ -154,11 +160,5 @@ def composite(scene, directory, combined, lights, *, exr_name="composite",
             feed(f"light{i}", light_in)
             feed(f"density{i}", density_in)
             node.inputs[strength_in].default_value = float(light["strength"])
-        _exr, exr_inputs = compat.new_file_output(tree, str(directory), [(exr_name, "RGBA")])
-        _png, png_inputs = compat.new_file_output(tree, png_dir, [(png_name, "RGBA")],
-                                                  file_format="PNG", color_depth="8")
-        tree.links.new(node.outputs["Image"], exr_inputs[exr_name])
-        tree.links.new(node.outputs["Image"], png_inputs[png_name])
-        render.run_compositor(scene)
-    return (render.written_file(directory, exr_name),
-            render.written_file(png_dir, png_name, "png"))
+        return _write_exr_and_png(scene, tree, node.outputs["Image"], directory, exr_name,
+                                  png_name)
