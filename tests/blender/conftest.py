@@ -77,6 +77,22 @@ def child_bake(addon):
 
 
 @pytest.fixture
+def without_matplotlib(monkeypatch):
+    """matplotlib not importable in this test (Blender does not ship it): the plots' raster
+    fallback is drawn."""
+    import builtins
+
+    real_import = builtins.__import__
+
+    def no_matplotlib(name, *args, **kwargs):
+        if name.startswith("matplotlib"):
+            raise ImportError("No module named 'matplotlib'")
+        return real_import(name, *args, **kwargs)
+
+    monkeypatch.setattr(builtins, "__import__", no_matplotlib)
+
+
+@pytest.fixture
 def scene(addon):
     bpy.ops.wm.read_homefile(use_empty=True)
     return bpy.context.scene

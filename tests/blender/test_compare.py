@@ -131,23 +131,13 @@ def test_png_round_trip_and_labels(tmp_path):
     assert report.text_mask("ab?").shape == (7, 18)
 
 
-def test_accuracy_plot_draws_with_and_without_matplotlib(tmp_path, monkeypatch):
+def test_accuracy_plot_draws_with_and_without_matplotlib(tmp_path, without_matplotlib):
     rows = [
         {"method": "cycles", "setting": "spp=1", "spp": 1, "seconds": 0.5, "shadow_rmse": 0.2},
         {"method": "cycles", "setting": "spp=8", "spp": 8, "seconds": 2.0, "shadow_rmse": 0.05},
         {"method": "bake", "setting": "paper aa=1", "model": "paper", "aa": 1,
          "seconds": 0.8, "shadow_rmse": 0.0},
     ]
-    import builtins
-
-    real_import = builtins.__import__
-
-    def no_matplotlib(name, *args, **kwargs):
-        if name.startswith("matplotlib"):
-            raise ImportError("No module named 'matplotlib'")
-        return real_import(name, *args, **kwargs)
-
-    monkeypatch.setattr(builtins, "__import__", no_matplotlib)
     path, how = report.plot_accuracy_vs_time(rows, tmp_path / "plot.png", noise=0.01)
     assert "matplotlib is not importable" in how and path.exists()
     assert report.read_png(path).shape == (440, 640, 3)

@@ -71,17 +71,7 @@ def test_times_to_error_give_cycles_ratio_and_lines_and_table():
     assert "| physical aa=1 | 1 | 0.0030 | <= 0.6 (3.33x) |" in table
 
 
-def test_the_plot_has_a_panel_per_error_and_a_line_per_curve(tmp_path, monkeypatch):
-    import builtins
-
-    real_import = builtins.__import__
-
-    def no_matplotlib(name, *args, **kwargs):
-        if name.startswith("matplotlib"):
-            raise ImportError("No module named 'matplotlib'")
-        return real_import(name, *args, **kwargs)
-
-    monkeypatch.setattr(builtins, "__import__", no_matplotlib)
+def test_the_plot_has_a_panel_per_error_and_a_line_per_curve(tmp_path, without_matplotlib):
     path, _how = report.plot_accuracy_vs_time(CURVE_ROWS, tmp_path / "p.png",
                                               keys=("shadow_rmse", "image_rmse"))
     img = report.read_png(path)
