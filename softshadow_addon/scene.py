@@ -1,7 +1,8 @@
 """Read, validate and write scene descriptions (format ``softshadow-scene``, version 2).
 
 The reader accepts versions 1 and 2 (READ_VERSIONS); writers write VERSION (2). Version 2 adds
-the optional area-light keys ``tangent`` and ``spread``; a version-1 file reads as before.
+the optional area-light keys ``tangent`` and ``spread`` and the optional ``world`` block (the
+world as a light, its own version: scene_world.py); a version-1 file reads as before.
 
 The format is documented in docs/scene_format.md. Every error is a :class:`SceneError` whose
 message is one line ``<json path>: <what is wrong>, got <value>``, e.g.
@@ -29,6 +30,7 @@ from pathlib import Path
 import numpy as np
 
 from .primitive_columns import read_primitives
+from .scene_world import read_world, world_dict
 from .scene_values import (  # noqa: F401  (SceneError and AREA_SHAPES are this module's API too)
     AREA_SHAPES,
     SceneError,
@@ -241,6 +243,7 @@ def parse_scene(obj) -> Scene:
             raise SceneError(key, f"has {len(items)} items, more than the limit of {limit} "
                                   "(docs/scene_format.md)")
     combine = _field(obj, "combine", "", _choice(COMBINES), "max")
+    world = _field(obj if version >= 2 else {}, "world", "", read_world, None)
     lights = tuple(_light(item, f"lights[{i}]", i, int(version))
                    for i, item in enumerate(lights))
     primitives = read_primitives(prims, groups)
@@ -253,6 +256,7 @@ def parse_scene(obj) -> Scene:
         groups=groups,
         combine=combine,
         version=VERSION,
+        world=world,
     )
 
 
@@ -356,7 +360,7 @@ def _primitive_dict(prim: Primitive) -> dict:
 
 def scene_to_dict(scene: Scene) -> dict:
     """The JSON-ready description of ``scene``; ``parse_scene(scene_to_dict(s))`` equals ``s``."""
-    return {
+    out = {
         "format": FORMAT,
         "version": VERSION,
         "combine": scene.combine,
@@ -364,3 +368,6 @@ def scene_to_dict(scene: Scene) -> dict:
         "primitives": [_primitive_dict(prim) for prim in scene.primitives],
         "groups": {name: {"blend": group.blend} for name, group in scene.groups.items()},
     }
+    if scene.world is not None:          # no world: the file is what it was before
+        out["world"] = world_dict(scene.world)
+    return out

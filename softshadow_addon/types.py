@@ -79,6 +79,30 @@ class Group:
     blend: str = "sum"
 
 
+#: World.type values: a uniform colour, or low-order real spherical harmonics (docs/world.md)
+WORLD_TYPES = ("uniform", "sh")
+
+
+@dataclass(frozen=True)
+class World:
+    """The world (the sky / an environment) as a light: ``type`` one of WORLD_TYPES.
+
+    ``color`` (r, g, b) >= 0: a uniform world's radiance (linear, Blender's Background colour);
+    ``coefficients``: an SH world's ((r, g, b), ...) of order**2 items, real SH in the order
+    (l, m) = (0, 0), (1, -1), (1, 0), (1, 1), (2, -2) ... (2, 2) over world directions (z up);
+    ``order`` 2 (l <= 1, 4 items) or 3 (l <= 2, 9 items). ``strength`` >= 0 scales either.
+    ``enabled`` False: the world is ignored (it costs nothing). ``version``: of the world block.
+    """
+
+    type: str = "uniform"
+    color: tuple = (0.0, 0.0, 0.0)
+    order: int = 0
+    coefficients: tuple = ()
+    strength: float = 1.0
+    enabled: bool = True
+    version: int = 1
+
+
 @dataclass(frozen=True)
 class Scene:
     """A parsed, validated scene description (see docs/scene_format.md)."""
@@ -88,3 +112,4 @@ class Scene:
     groups: dict[str, Group] = field(default_factory=dict)
     combine: str = "max"
     version: int = 2
+    world: World | None = None
