@@ -246,3 +246,44 @@ def new_stats(scene: Scene, model_name: str, planned: bool, n_points: int, non_f
         "evaluations_naive": 0,
         "early_exits": 0,
     }
+
+
+# ---- the world as a light (issue 15; the bound: docs/world.md) -----------------------------
+
+#: a primitive whose world density is provably below this at every point of a tile is culled
+WORLD_CULL = 1.0 / 512.0
+#: slack of the world bound for the hulls' cap quadrature (relative)
+WORLD_SLACK = 0.01
+
+
+def world_skip_reason(scene: Scene, receivers: int) -> str | None:
+    """Why the world needs no evaluation at all (None: it does): the world's density is then 0
+    everywhere at no cost."""
+    from .models.world_sh import is_dark
+
+    world = scene.world
+    table = (
+        (world is None, "no world"),
+        (world is not None and not world.enabled, "disabled"),
+        (world is not None and world.enabled and is_dark(world), "black"),
+        (not scene.primitives, "no caster"),
+        (receivers == 0, "no receiver"),
+    )
+    return next((reason for cond, reason in table if cond), None)
+
+
+def world_keep(centers, radii, t, rho, kappa) -> np.ndarray:
+    """Boolean (T, P): may the ball (centers[j], radii[j]) block WORLD_CULL or more of the world
+    irradiance of some point of the tile ball (t[i], rho[i])?
+
+    The bound: seen from x at distance d > R from the centre, the ball is a cap of sin a = R / d,
+    whose cosine-weighted solid angle above any horizon is at most pi sin^2 a (the sphere's form
+    factor is largest facing it), so f <= kappa (R / d)^2 with kappa = pi L_max / E0 (1 for a
+    uniform world); over the tile d >= |c - t| - rho. Kept: the tile reaches into the ball, or
+    kappa (R / (|c - t| - rho))^2 (1 + WORLD_SLACK) >= WORLD_CULL. ``kappa`` (T,) per tile."""
+    q = _components(centers[None, :, :], t[:, None, :])
+    d = length_of(*q) - rho[:, None]
+    near = d <= radii[None, :] * (1.0 + MARGIN_REL)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        bound = np.asarray(kappa)[:, None] * (radii[None, :] / np.where(near, 1.0, d)) ** 2
+    return near | (bound * (1.0 + WORLD_SLACK) >= WORLD_CULL)

@@ -82,7 +82,13 @@ def _cap(c_rel, radius):
 def _sphere(world, prim, x, n, e0):
     c = prim.points[0] - x
     axis, sin_a, omc, inside = _cap(c, float(prim.radii[0]))
-    area = np.maximum(two_caps(n, (axis, sin_a, omc), horizon_cap(n)), 0.0)
+    up = vec.dot(n, axis)
+    # wholly above the horizon: n . Phi(cap) = pi sin^2 a (n . axis); wholly below: 0
+    area = np.where(up >= sin_a, np.pi * sin_a * sin_a * up, 0.0)
+    cut = np.flatnonzero((np.abs(up) < sin_a) & ~inside)
+    if cut.size:
+        area[cut] = np.maximum(two_caps(n[cut], (axis[cut], sin_a[cut], omc[cut]),
+                                        horizon_cap(n[cut])), 0.0)
     if world.type == "uniform":
         blocked = area * (e0 / np.pi)
     else:

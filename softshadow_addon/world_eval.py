@@ -1,0 +1,129 @@
+"""The world's shadow density at receivers: ``evaluate_world(scene, points, normals)``.
+
+Result: float64 in [0, 1] of the points' leading shape, the fraction of each receiver's world
+irradiance (cosine-weighted over its normal's hemisphere, radiance-weighted) that the scene's
+primitives block (models/world.py; docs/world.md). 0 = the whole sky reaches it.
+
+The world needs normals: ``normals=None`` is refused (ValueError naming ``normals``). A row of
+zero length or with a non-finite component, and a point with a non-finite coordinate, gets 0
+(counted in the report as ``unusable``). Every primitive counts, whatever its group: blend groups
+and ``scene.combine`` are for lights; the world folds its primitives by ``combine``
+(models/world.py COMBINES; default DEFAULT_COMBINE, the most accurate measured).
+
+Planning (``plan=True``): nothing is computed when ``planner.world_skip_reason`` gives a reason
+(no world, disabled, black, no caster, no receiver); else the receivers are cut into tiles
+(tiling.py) and a primitive is dropped at a tile where ``planner.world_keep`` proves its density
+below WORLD_CULL (1/512) at every point. So planned and naive differ at a point by at most the
+sum of the culled primitives' densities there, each < 1/512 (``sum`` and ``multiply`` change by
+at most that sum, ``max`` by at most the largest).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from . import planner
+from .evaluate import _as_normals, _as_points, _usable_rows
+from .models import world as model
+from .models.world_sh import irradiance, radiance_bound
+from .tiling import chunk_ranges, make_tiling
+from .types import Scene
+
+DEFAULT_CHUNK = 16384  # points per chunk (the hull quadrature holds chunk x samples directions)
+
+
+@dataclass(frozen=True)
+class WorldEvaluation:
+    """``density`` (points' leading shape, float64 in [0, 1]) and the report ``stats``."""
+
+    density: np.ndarray
+    stats: dict
+
+
+def _balls(prims):
+    centers = np.zeros((len(prims), 3))
+    radii = np.zeros(len(prims))
+    for j, prim in enumerate(prims):
+        centers[j], radii[j] = model.bounding_ball(prim)
+    return centers, radii
+
+
+def evaluate_world(scene: Scene, points, normals, *, plan: bool = True,
+                   combine: str = model.DEFAULT_COMBINE, samples: int = model.DEFAULT_SAMPLES,
+                   chunk: int = DEFAULT_CHUNK) -> WorldEvaluation:
+    """The world's density at ``points`` ((N, 3) or (H, W, 3) world positions) with receiver
+    ``normals`` (the points' shape, world space, out of the visible side); module docstring.
+    ``samples``: directions of a segment's or triangle's quadrature."""
+    if normals is None:
+        raise ValueError("normals: the world light needs receiver normals (its density is the "
+                         "blocked part of each receiver's cosine-weighted sky); pass normals=")
+    if combine not in model.COMBINES:
+        raise ValueError(f"combine: must be one of {', '.join(model.COMBINES)}, "
+                         f"got {combine!r}")
+    x, lead, image = _as_points(points)
+    n = _as_normals(normals, lead)
+    finite, _tiling = _usable_rows(x, image)
+    usable = np.any(n != 0.0, axis=1)
+    if finite is not None:
+        usable &= finite
+    out = np.zeros(len(x))
+    stats = {"world": None if scene.world is None else scene.world.type, "planned": plan,
+             "points": len(x), "unusable": int(len(x) - np.count_nonzero(usable)),
+             "skipped": None, "combine": combine, "evaluations": 0,
+             "evaluations_naive": int(np.count_nonzero(usable)) * len(scene.primitives),
+             "culled": 0}
+    reason = planner.world_skip_reason(scene, int(np.count_nonzero(usable)))
+    if reason is None and not plan and (scene.world is None or not scene.world.enabled):
+        reason = "disabled"
+    stats["skipped"] = reason
+    if reason is None:
+        world = scene.world
+        e0 = np.zeros(len(x))
+        rows = np.flatnonzero(usable)
+        e0[rows] = irradiance(world, n[rows])
+        run = _planned if plan else _naive
+        run(scene, world, x, n, e0, usable, image, combine, samples, chunk, out, stats)
+    return WorldEvaluation(out.reshape(lead), stats)
+
+
+def _apply(world, prim, idx, x, n, e0, combine, samples, out):
+    f = model.density(world, prim, x[idx], n[idx], e0[idx], samples)
+    out[idx] = model.fold(combine, [out[idx], f], len(idx)) if combine != "sum" else \
+        np.minimum(out[idx] + f, 1.0)
+
+
+def _naive(scene, world, x, n, e0, usable, image, combine, samples, chunk, out, stats):
+    """Every primitive on every usable point, in chunks."""
+    rows = np.flatnonzero(usable)
+    for a in range(0, len(rows), chunk):
+        idx = rows[a:a + chunk]
+        for prim in scene.primitives:
+            _apply(world, prim, idx, x, n, e0, combine, samples, out)
+            stats["evaluations"] += len(idx)
+
+
+def _planned(scene, world, x, n, e0, usable, image, combine, samples, chunk, out, stats):
+    """Tiles of usable points; per tile the primitives ``planner.world_keep`` keeps."""
+    tiling = make_tiling(x, None if np.all(usable) else usable, image)
+    if tiling.count == 0:
+        return
+    centers, radii = _balls(scene.primitives)
+    lbound = radiance_bound(world)
+    for a, b in chunk_ranges(tiling, chunk):
+        idx = tiling.points_of(a, b)
+        sizes = np.diff(tiling.starts[a:b + 1])
+        tile_of = np.repeat(np.arange(b - a), sizes)
+        lit = e0[idx] > 0
+        low = np.full(b - a, np.inf)
+        np.minimum.at(low, tile_of[lit], e0[idx][lit])
+        with np.errstate(divide="ignore"):
+            kappa = np.where(np.isfinite(low), np.pi * lbound / low, 0.0)
+        keep = planner.world_keep(centers, radii, tiling.centers[a:b], tiling.radii[a:b],
+                                  kappa)
+        stats["culled"] += int(np.sum(~keep * sizes[:, None]))
+        for j in np.flatnonzero(keep.any(axis=0)):
+            sel = idx[keep[tile_of, j]]
+            _apply(world, scene.primitives[j], sel, x, n, e0, combine, samples, out)
+            stats["evaluations"] += len(sel)
