@@ -280,6 +280,7 @@ def _targets(points, width, height, quick):
             f"{np.abs(r1.densities - r2.densities).max():.1e}")
     _kinds(target_model)
     irradiance_ratios(points, unit)
+    world_cost(floor_points(480, 270))
     if not quick:
         seconds, mib = bake_peak_rss(3840, 2160, 1000, target_model)
         print(f"3840x2160, 1000 spheres: {seconds:.2f} s, peak resident {mib:.0f} MiB "
@@ -395,3 +396,40 @@ def print_combine_accuracy(model: str = "physical", samples: int = 4096) -> None
           f"sphere light r = 1 at height 10, floor grid 201 x 201 over [-3, 3]^2")
     for row in combine_accuracy(model, samples):
         print(f"{row['case']:<22} {row['combine']:<9} max {row['max']:.4f}  rms {row['rms']:.4f}")
+
+
+# ---- the world as a light (issue 15) ---------------------------------------------------------
+
+#: the target of issue 15: the world's cost per pixel at most this times a sphere light's
+WORLD_TARGET = 3.0
+
+
+def world_cost(points: np.ndarray, model: str = DEFAULT_MODEL) -> dict:
+    """The world's cost per pixel against the sphere light's, on the 100 visible spheres with
+    the floor's normals (+z): ``world_eval.evaluate_world`` with a uniform world, the same with
+    the world disabled (it must cost nothing), and ``evaluate`` of the sphere light (the
+    cosine-weighted ``physical``). CPU seconds, best of 3 interleaved. Printed; returns
+    {name: ns per pixel}."""
+    from .world_eval import evaluate_world
+
+    normals = np.broadcast_to(np.array([0.0, 0.0, 1.0]), points.shape)
+    base = {**visible_scene("sphere", 100), "version": 2}
+    world = {"version": 1, "type": "uniform", "color": [1.0, 1.0, 1.0]}
+    lit = parse_scene({**base, "world": world})
+    off = parse_scene({**base, "world": {**world, "enabled": False}})
+    runs = (("sphere light", lambda: evaluate_detailed(lit, points, model=model,
+                                                       normals=normals)),
+            ("world", lambda: evaluate_world(lit, points, normals)),
+            ("world disabled", lambda: evaluate_world(off, points, normals)))
+    best = {}
+    for _ in range(3):
+        for label, call in runs:
+            cpu = time.process_time()
+            call()
+            best[label] = min(best.get(label, np.inf), time.process_time() - cpu)
+    pixels = points.size // 3
+    ns = {label: 1e9 * seconds / pixels for label, seconds in best.items()}
+    print(f"  world (uniform, 100 spheres, normals +z): {ns['world']:.0f} ns/pixel cpu, sphere "
+          f"light {ns['sphere light']:.0f} ns/pixel = {ns['world'] / ns['sphere light']:.2f}x "
+          f"(target <= {WORLD_TARGET}x); world disabled {ns['world disabled']:.1f} ns/pixel")
+    return ns

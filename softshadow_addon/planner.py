@@ -256,9 +256,9 @@ WORLD_CULL = 1.0 / 512.0
 WORLD_SLACK = 0.01
 
 
-def world_skip_reason(scene: Scene, receivers: int) -> str | None:
+def world_skip_reason(scene: Scene, receivers: int | None) -> str | None:
     """Why the world needs no evaluation at all (None: it does): the world's density is then 0
-    everywhere at no cost."""
+    everywhere at no cost. ``receivers`` None: not known yet (that reason is left out)."""
     from .models.world_sh import is_dark
 
     world = scene.world
@@ -267,7 +267,7 @@ def world_skip_reason(scene: Scene, receivers: int) -> str | None:
         (world is not None and not world.enabled, "disabled"),
         (world is not None and world.enabled and is_dark(world), "black"),
         (not scene.primitives, "no caster"),
-        (receivers == 0, "no receiver"),
+        (receivers is not None and receivers == 0, "no receiver"),
     )
     return next((reason for cond, reason in table if cond), None)
 

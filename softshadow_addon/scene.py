@@ -30,7 +30,6 @@ from pathlib import Path
 import numpy as np
 
 from .primitive_columns import read_primitives
-from .scene_world import read_world, world_dict
 from .scene_values import (  # noqa: F401  (SceneError and AREA_SHAPES are this module's API too)
     AREA_SHAPES,
     SceneError,
@@ -51,6 +50,7 @@ from .scene_values import (  # noqa: F401  (SceneError and AREA_SHAPES are this 
     _string,
     _vec3,
 )
+from .scene_world import read_world, world_dict
 from .types import (
     BLEND_MODES,
     COMBINES,

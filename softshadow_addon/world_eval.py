@@ -63,6 +63,14 @@ def evaluate_world(scene: Scene, points, normals, *, plan: bool = True,
         raise ValueError(f"combine: must be one of {', '.join(model.COMBINES)}, "
                          f"got {combine!r}")
     x, lead, image = _as_points(points)
+    early = planner.world_skip_reason(scene, None) if plan else None
+    if early is not None:        # no world, disabled, black, no caster: nothing is computed
+        if np.shape(normals) != lead + (3,):
+            _as_normals(normals, lead)                   # the same message for a bad shape
+        return WorldEvaluation(np.zeros(lead), {
+            "world": None if scene.world is None else scene.world.type, "planned": plan,
+            "points": len(x), "unusable": 0, "skipped": early, "combine": combine,
+            "evaluations": 0, "evaluations_naive": 0, "culled": 0})
     n = _as_normals(normals, lead)
     finite, _tiling = _usable_rows(x, image)
     usable = np.any(n != 0.0, axis=1)
@@ -94,13 +102,33 @@ def _apply(world, prim, idx, x, n, e0, combine, samples, out):
         np.minimum(out[idx] + f, 1.0)
 
 
+def _batched(scene, world) -> np.ndarray:
+    """(P,) bool: the primitives evaluated together (``world.uniform_spheres``): the spheres
+    under a uniform world; the others one by one."""
+    return np.array([world.type == "uniform" and p.type == "sphere" for p in scene.primitives],
+                    dtype=bool)
+
+
+def _spheres(scene, batch, idx, x, n, combine, out, keep=None):
+    """Fold the batched spheres (``keep`` (P_b, len(idx)) bool, or all) into out[idx]."""
+    centers, radii = _balls([scene.primitives[j] for j in batch])
+    f = model.uniform_spheres(centers, radii, x[idx], n[idx], keep)
+    out[idx] = model.fold(combine, [out[idx], model.REDUCE[combine](f)], len(idx))
+
+
 def _naive(scene, world, x, n, e0, usable, image, combine, samples, chunk, out, stats):
     """Every primitive on every usable point, in chunks."""
     rows = np.flatnonzero(usable)
-    for a in range(0, len(rows), chunk):
-        idx = rows[a:a + chunk]
-        for prim in scene.primitives:
-            _apply(world, prim, idx, x, n, e0, combine, samples, out)
+    batched = _batched(scene, world)
+    batch = np.flatnonzero(batched)
+    step = max(1, chunk // max(1, len(batch) // 16))       # (P, N) temporaries stay small
+    for a in range(0, len(rows), step):
+        idx = rows[a:a + step]
+        if batch.size:
+            _spheres(scene, batch, idx, x, n, combine, out)
+            stats["evaluations"] += len(idx) * len(batch)
+        for j in np.flatnonzero(~batched):
+            _apply(world, scene.primitives[j], idx, x, n, e0, combine, samples, out)
             stats["evaluations"] += len(idx)
 
 
@@ -111,7 +139,9 @@ def _planned(scene, world, x, n, e0, usable, image, combine, samples, chunk, out
         return
     centers, radii = _balls(scene.primitives)
     lbound = radiance_bound(world)
-    for a, b in chunk_ranges(tiling, chunk):
+    batched = _batched(scene, world)
+    per = max(1, chunk // max(1, int(batched.sum()) // 16))   # (P, N) temporaries stay small
+    for a, b in chunk_ranges(tiling, per):
         idx = tiling.points_of(a, b)
         sizes = np.diff(tiling.starts[a:b + 1])
         tile_of = np.repeat(np.arange(b - a), sizes)
@@ -123,7 +153,11 @@ def _planned(scene, world, x, n, e0, usable, image, combine, samples, chunk, out
         keep = planner.world_keep(centers, radii, tiling.centers[a:b], tiling.radii[a:b],
                                   kappa)
         stats["culled"] += int(np.sum(~keep * sizes[:, None]))
-        for j in np.flatnonzero(keep.any(axis=0)):
+        batch = np.flatnonzero(batched & keep.any(axis=0))
+        if batch.size:
+            _spheres(scene, batch, idx, x, n, combine, out, keep[:, batch].T[:, tile_of])
+            stats["evaluations"] += int(np.sum(keep[:, batch] * sizes[:, None]))
+        for j in np.flatnonzero(~batched & keep.any(axis=0)):
             sel = idx[keep[tile_of, j]]
             _apply(world, scene.primitives[j], sel, x, n, e0, combine, samples, out)
             stats["evaluations"] += len(sel)

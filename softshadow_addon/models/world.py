@@ -22,8 +22,9 @@ receiver): 0. A receiver inside P: 1.
   (reference.ray_blocked, exact). A receiver inside the bounding ball (not the hull): the
   same over n's hemisphere with cosine-distributed directions.
 
-Several primitives: ``combine`` folds their densities (COMBINES; compose.py's rules; the default
-``DEFAULT_COMBINE`` was measured against the joint Monte-Carlo ``reference_density``, docs/world.md).
+Several primitives: ``combine`` folds their densities (COMBINES; compose.py's rules). The default
+``DEFAULT_COMBINE`` (multiply) is the most accurate measured against the joint Monte-Carlo
+``reference_density`` (docs/world.md: mean RMSE over the several-blocker cases).
 """
 
 from __future__ import annotations
@@ -38,8 +39,8 @@ from .reference import _basis, _cap_dirs, ray_blocked
 from .world_sh import irradiance, radiance
 
 #: folds of several primitives' world densities (measured in docs/world.md)
-COMBINES = ("sum", "multiply", "max")
-DEFAULT_COMBINE = "sum"
+COMBINES = ("multiply", "sum", "max")
+DEFAULT_COMBINE = "multiply"
 #: directions of a segment's or triangle's cap quadrature (a side x side grid)
 DEFAULT_SAMPLES = 256
 #: directions of a sphere's cap used for an SH world's radiance weighting (a side x side grid)
@@ -146,6 +147,40 @@ def density(world, prim, x, n, e0=None, samples: int = DEFAULT_SAMPLES) -> np.nd
     if prim.type == "sphere":
         return _sphere(world, prim, x, n, e0)
     return _hull(world, prim, x, n, e0, samples)
+
+
+def uniform_spheres(centers, radii, x, n, mask=None) -> np.ndarray:
+    """(P, N) densities of P spheres (centres (P, 3), radii (P,)) under a uniform world at
+    receivers x (N, 3) with unit normals n, at once: R^2 n.(c - x) / d^3 (= sin^2 a n.axis) for
+    a cap wholly above the horizon, 0 wholly below, 1 inside, irradiance.two_caps / pi where
+    the horizon cuts it (those pairs only). ``mask`` (P, N) bool: pairs left 0 where False."""
+    qx, qy, qz = (centers[:, k, None] - x[None, :, k] for k in range(3))
+    d2 = qx * qx + qy * qy + qz * qz
+    up = qx * n[None, :, 0] + qy * n[None, :, 1] + qz * n[None, :, 2]   # n . (c - x)
+    r = radii[:, None]
+    inside = d2 <= r * r
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        f = (r * r) * np.maximum(up, 0.0) / (d2 * np.sqrt(d2))
+    f[inside] = 1.0
+    cut = (np.abs(up) < r) & ~inside
+    if mask is not None:
+        f = np.where(mask, f, 0.0)
+        cut &= mask
+    pj, pi = np.nonzero(cut)
+    if pj.size:
+        d = np.sqrt(d2[pj, pi])
+        axis = np.stack([qx[pj, pi], qy[pj, pi], qz[pj, pi]], axis=1) / d[:, None]
+        k = radii[pj] / d
+        omc = k * k / (1.0 + np.sqrt(np.maximum(1.0 - k * k, 0.0)))
+        f[pj, pi] = np.clip(two_caps(n[pi], (axis, k, omc), horizon_cap(n[pi])) / np.pi,
+                            0.0, 1.0)
+    return np.clip(f, 0.0, 1.0, out=f)          # outside, R^2 n.(c - x) / d^3 <= (R / d)^2 < 1
+
+
+#: combine -> the fold of (P, N) densities along P
+REDUCE = {"sum": lambda f: np.minimum(np.sum(f, axis=0), 1.0),
+          "multiply": lambda f: 1.0 - np.prod(1.0 - f, axis=0),
+          "max": lambda f: np.max(f, axis=0, initial=0.0)}
 
 
 def fold(combine: str, densities, size: int) -> np.ndarray:

@@ -31,7 +31,7 @@ _BAND_GAIN = np.array([np.pi] + [2.0 * np.pi / 3.0] * 3 + [np.pi / 4.0] * 5)
 
 
 def fibonacci_sphere(count: int = SPHERE_POINTS) -> np.ndarray:
-    """(count, 3) unit directions spread evenly over the sphere (each stands for 4 pi / count sr)."""
+    """(count, 3) unit directions spread evenly over the sphere (each 4 pi / count sr)."""
     i = np.arange(count) + 0.5
     z = 1.0 - 2.0 * i / count
     phi = np.pi * (3.0 - np.sqrt(5.0)) * i

@@ -257,7 +257,7 @@ LAYOUT = {
                          "atomic", "bench",
                          "compose", "evaluate", "lights", "planned", "planner", "points_io",
                          "primitive_columns", "scene", "scene_values", "scene_world", "stages",
-                         "tiling", "types", "vectors", "world_eval"},
+                         "tiling", "types", "vectors", "world_accuracy", "world_eval"},
     "softshadow_addon/models": {"__init__", "area", "caps", "common", "contract",
                                 "exact_tangent", "irradiance", "hull", "hull_cells", "hull_cover",
                                 "paper", "physical",
