@@ -562,6 +562,25 @@ ROWS = (
       E + "test_hull_cells.py::test_normals_union_is_planned_equal_naive_and_in_range",
       E + "test_hull_cells.py::test_a_primitive_given_twice_counts_once",
       E + "test_hull_cells.py::test_degenerate_hulls_stay_finite_and_close_to_their_balls"]),
+    ("World light", "Hard cases of the world as a light: a receiver inside a primitive, a normal "
+     "pointing down, a primitive touching the receiver, a black or disabled world, an SH world "
+     "whose radiance goes negative, no normals",
+     "inside: 1; facing away: 0; touching: 1 at the contact, falling off continuously; black or "
+     "disabled: 0 with nothing evaluated; negative SH radiance clamped at 0 and within 0.01 "
+     "RMSE of the Monte Carlo; no normals refused naming normals; finite, in [0, 1]",
+     [E + "test_world.py::test_receiver_inside_a_primitive_is_fully_shadowed",
+      E + "test_world.py::test_normal_pointing_down_sees_nothing_above",
+      E + "test_world.py::test_primitive_touching_the_receiver",
+      E + "test_world.py::test_black_or_disabled_world_costs_nothing",
+      E + "test_world.py::test_negative_sh_radiance_is_clamped",
+      E + "test_world.py::test_no_normals_is_refused_and_unusable_rows_get_zero",
+      E + "test_world.py::test_random_scenes_nan_free_in_unit_range_planned_close_to_naive"]),
+    ("World light", "A distant crowd under the world (900 spheres far from the receivers)",
+     "culled at every tile by the 1/512 bound (each culled primitive provably below 1/512): "
+     "nothing evaluated, the same result as without the crowd",
+     [E + "test_world_cull.py::test_the_bound_holds_for_every_normal",
+      E + "test_world_cull.py::test_world_keep_is_conservative_at_every_point_of_a_tile",
+      E + "test_world_cull.py::test_a_distant_crowd_costs_nothing"]),
 )
 
 

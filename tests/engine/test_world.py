@@ -208,3 +208,11 @@ def test_world_type_dataclass_defaults():
     assert w.type == "uniform" and w.enabled and world_sh.is_dark(w)
     prim = Primitive("sphere", np.zeros((1, 3)), np.ones(1), 2 * np.ones(1))
     assert model.bounding_ball(prim)[1] == 1.0
+
+
+def test_bench_prints_the_world_line(capsys):
+    from softshadow_addon.bench import floor_points, world_cost
+
+    ns = world_cost(floor_points(32, 18))
+    assert set(ns) == {"sphere light", "world", "world disabled"}
+    assert "world disabled" in capsys.readouterr().out
