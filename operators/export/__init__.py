@@ -31,6 +31,7 @@ returned; this package never changes the scene.
 | ``scene``        | what the render sees (objects, instances), :func:`scene_description`,   |
 |                  | the bake's pre-check, the casters and stand-ins the bake hides          |
 | ``missing``      | missing libraries, missing linked data, failed (blocked) drivers        |
+| ``world``        | the scene's world as the engine's ``world`` block (uniform Background)  |
 """
 
 from .checks import ExportError, world_scale

@@ -17,6 +17,7 @@ from ...softshadow_addon.scene import FORMAT, VERSION, parse_scene
 from .checks import ExportError
 from .lights import light_entry
 from .primitives import MAX_PRIMITIVES, Seen, primitive_entries, seen_object
+from .world import world_block
 
 
 def is_generated(obj):
@@ -171,13 +172,14 @@ def _engine_check(desc):
         raise ExportError(msg) from exc
 
 
-def scene_description(scene, depsgraph=None, *, require_lights=True):
+def scene_description(scene, depsgraph=None, *, require_lights=True, with_world=False):
     """The engine's scene description of ``scene`` as a plain dict (JSON-ready).
 
     ``depsgraph`` gives evaluated positions (default: the context's evaluated depsgraph when
     ``scene`` is the context scene); only objects of its view layer are exported. Raises
     ExportError (naming object and field) for bad input, for more than MAX_PRIMITIVES
     primitives, and, with ``require_lights``, when no light casts primitive soft shadows.
+    ``with_world``: also the world's block (export/world.py; docs/world.md), when it has one.
     """
     depsgraph = _depsgraph_for(scene, depsgraph)
     view_layer = getattr(depsgraph, "view_layer", None)
@@ -202,6 +204,9 @@ def scene_description(scene, depsgraph=None, *, require_lights=True):
         "groups": {n: {"blend": settings.get(n, "sum")} for n in names},
         "combine": scene.softshadow.combine,
     }
+    block = world_block(scene) if with_world else None
+    if block is not None:
+        desc["world"] = block
     _engine_check(desc)
     return desc
 

@@ -59,7 +59,7 @@ def test_world_keep_is_conservative_at_every_point_of_a_tile():
 
 def test_a_distant_crowd_costs_nothing():
     g = np.linspace(-2, 2, 9)
-    x = np.stack(np.meshgrid(g, g) + [np.zeros((9, 9))], axis=-1)
+    x = np.stack(list(np.meshgrid(g, g)) + [np.zeros((9, 9))], axis=-1)
     n = np.broadcast_to([0.0, 0.0, 1.0], x.shape)
     crowd = [{"type": "sphere", "center": [40.0 + (i % 30), -15.0 + (i // 30), 1.0],
               "radius": 0.5} for i in range(900)]
