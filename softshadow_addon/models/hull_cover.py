@@ -28,6 +28,7 @@ from __future__ import annotations
 import numpy as np
 
 from . import hull_cells
+from .hull_bound import classify
 from .hull import point_phi
 
 #: receivers per chunk: the (chunk, cells) working arrays stay in cache
@@ -285,14 +286,19 @@ def hull_density(kind, c, r, light, x, normals=None):
     reads those on the surface)."""
     c = np.asarray(c, dtype=np.float64)
     r = np.asarray(r, dtype=np.float64)
+    x = np.asarray(x, dtype=np.float64)
     out = np.empty(len(x))
-    for lo in range(0, len(x), CHUNK):
-        xs = x[lo:lo + CHUNK]
+    zero, one = classify(kind, c[:, None, :] - x[None], r, light, x, normals)
+    out[zero] = 0.0
+    out[one] = 1.0
+    rest = np.flatnonzero(~(zero | one))
+    for lo in range(0, len(rest), CHUNK):
+        sel = rest[lo:lo + CHUNK]
+        xs = x[sel]
         rel = c[:, None, :] - xs[None, :, :]                      # (k, n, 3)
-        cells = hull_cells.light_cells(light, xs,
-                                       None if normals is None else normals[lo:lo + CHUNK])
+        cells = hull_cells.light_cells(light, xs, None if normals is None else normals[sel])
         f = _fraction(cells, cover(kind, cells, rel, r))
-        out[lo:lo + CHUNK] = np.where(point_phi(kind, rel[:, :, None, :], r)[:, 0] <= 0, 1.0, f)
+        out[sel] = np.where(point_phi(kind, rel[:, :, None, :], r)[:, 0] <= 0, 1.0, f)
     return out
 
 

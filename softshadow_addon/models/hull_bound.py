@@ -1,0 +1,143 @@
+"""Receivers where a segment's or triangle's quadrature is exactly 0 or exactly 1, per point.
+
+``physical``'s hulls (hull_cover.py) cost 32 cells of closed forms per point; most of the points
+the planner hands them are lit (the primitive's bounding ball reaches them, its shadow does
+not) or in umbra. ``classify`` proves, from a few per-point quantities and no cells, that every
+cell's coverage would be exactly 0 (``zero``) or exactly 1 with a depth weight of 1 (``one``),
+so hull_cover.hull_density gives those points 0 or 1 without building their cells: the value
+the quadrature gives there, bit for bit (tests/engine/test_hull_bound.py).
+
+Seen from x the light is the cap of angular radius a about ``axis`` (hull_cells.cap_cells);
+every cell's centre w lies within a of the axis, and its antialiasing half-widths satisfy
+p1 + p2 <= P = ``SAFETY`` K sin(a/2) / sqrt(1 - sin^2(a/2)), K read off the ring table
+(``_cell_constant``: p1 <= max(|A|, sqrt(pi / 8) h), p2 likewise with |B|). A cell is wholly
+uncovered where its ball's near angle is >= P, wholly covered where near <= -P and far >= P.
+
+With phi the clearance of the axis line from the hull (hull.capsule_min along the axis, world
+units), L the largest |c_i|, r_min the smallest radius, and each ball of the hull b (centre c_b,
+radius r_b, |c_b| <= L): theta_b - beta_b >= (dp_b - r_b) / |c_b| (asin has slope >= 1), and
+the line clearance moves by at most L delta when the line turns by delta. Hence
+
+- ``zero``: phi / L - a >= asin(P): every cell's ray misses the hull by more than its cell
+  (triangles also: no vertex behind the cells' rays and the axis clear of the triangle of
+  centres, so no cell's ray crosses it);
+- ``one`` (segment, or a triangle's edges): every vertex in front of every cell's ray
+  (c_i . axis > |c_i| a), phi / L + a <= -asin(P), r_min / L >= P (the far side), every ball
+  wholly nearer than the light (the depth weight g = 1: |c_i| + r_i <= |s - x| - r_s); a
+  triangle also where the whole cap lies inside the cone over the triangle of centres (every
+  cell's ray crosses it, at more than a from each edge's great circle). With normals the whole
+  light must lie above the horizon (n . axis > a: every cell weighs, so the point is lit).
+
+Receivers with a light of sin(a/2) < 1e-5 (the cells' rounding), a > 0.5 rad, or an area light
+seen with normals (its emitter's own cells) are not classified (both False).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .area import is_emitter
+from .hull import capsule_min, triangle_barycentric_line
+from .hull_cells import _TABLE, QUAD_POINTS
+
+#: factor on the cells' half-width bound P (rounding of the cells' arithmetic)
+SAFETY = 1.05
+#: relative slack of the comparisons
+SLACK = 1e-7
+#: lights classified: sin(a/2) in [SMALLEST, sin(0.25)]
+SMALLEST = 1e-5
+_LARGEST = float(np.sin(0.25))
+
+
+def _cell_constant() -> float:
+    """K: the largest bound of p1 + p2 over the ring table, in units of sin(a/2) (module
+    docstring)."""
+    t_in, t_out, _phi, count = _TABLE
+    ring = count > 0
+    t_mid = np.sqrt(0.5 * (t_in * t_in + t_out * t_out))
+    centre = np.sqrt(np.pi / QUAD_POINTS)
+    radial = np.where(ring, t_out - t_in, centre)
+    arc = np.where(ring, 2.0 * t_mid * np.pi / np.maximum(count, 1), centre)
+    mean = np.sqrt(np.pi / 8.0) * 2.0 / np.sqrt(QUAD_POINTS)
+    return float(np.max(np.maximum(radial, mean) + np.maximum(arc, mean)))
+
+
+_K = _cell_constant()
+
+
+def _light(light, x):
+    """(axis (n, 3) unit, a (n,), sin(a/2) (n,), |s - x| (n,) or None, r_s) as cap_cells."""
+    n = len(x)
+    if light.kind == "sun":
+        axis = np.broadcast_to(-np.asarray(light.direction, dtype=np.float64), (n, 3))
+        sin_half = np.full(n, np.sin(0.5 * float(light.theta)))
+        return axis, 2.0 * np.arcsin(sin_half), sin_half, None, 0.0
+    sx = np.asarray(light.center, dtype=np.float64) - x
+    ls = np.sqrt(np.einsum("ij,ij->i", sx, sx))
+    rs = float(light.radius)
+    k = np.where(ls > rs, rs / np.where(ls > 0, ls, 1.0), 1.0)
+    sin_half = np.sqrt(0.5 * k * k / (1.0 + np.sqrt(np.maximum(1.0 - k * k, 0.0))))
+    axis = sx / np.where(ls > 0, ls, 1.0)[:, None]
+    return axis, 2.0 * np.arcsin(sin_half), sin_half, ls, rs
+
+
+def _edges(kind):
+    """The (i, j) vertex pairs whose cone-spheres make the hull."""
+    return ((0, 1),) if kind == "segment" else ((1, 2), (2, 0), (0, 1))
+
+
+def _inside_cone(rel, axis, margin):
+    """Whether the cap of angular radius ``margin`` (n,) about ``axis`` lies inside the cone
+    from x over the triangle of centres ``rel`` (3, n, 3), at more than the margin from each
+    edge's great circle."""
+    ok = np.ones(len(axis), dtype=bool)
+    for i, j, k in ((0, 1, 2), (1, 2, 0), (2, 0, 1)):
+        nrm = np.cross(rel[i], rel[j])
+        nn = np.sqrt(np.einsum("ij,ij->i", nrm, nrm))
+        side = np.einsum("ij,ij->i", rel[k], nrm)
+        into = np.sign(side) * np.einsum("ij,ij->i", axis, nrm)
+        ok &= (nn > 0) & (into > np.sin(np.minimum(margin, 0.5 * np.pi)) * nn * (1.0 + SLACK)
+                          + 1e-12 * nn)
+    return ok
+
+
+def classify(kind, rel, r, light, x, normals=None):
+    """(zero, one) (n,) bool for a segment or triangle (centres ``rel`` (k, n, 3) relative to
+    the receivers x (n, 3), radii ``r`` (k,)) under ``light``: True where the quadrature is
+    exactly 0, exactly 1 (module docstring); both False where it must be computed."""
+    n = rel.shape[1]
+    none = np.zeros(n, dtype=bool)
+    if n == 0 or (normals is not None and is_emitter(light)):
+        return none, none
+    axis, a, sin_half, ls, rs = _light(light, x)
+    usable = (sin_half >= SMALLEST) & (sin_half <= _LARGEST)
+    if not usable.any():
+        return none, none
+    p = SAFETY * _K * sin_half / np.sqrt(1.0 - sin_half * sin_half)
+    turn = np.arcsin(np.minimum(p * (1.0 + SLACK), 1.0)) + 1e-12
+    norms = np.sqrt(np.einsum("kij,kij->ki", rel, rel))            # (k, n)
+    big = norms.max(axis=0)
+    r = np.asarray(r, dtype=np.float64)
+    phi = np.full(n, np.inf)
+    for i, j in _edges(kind):
+        phi = np.minimum(phi, capsule_min(rel[i], rel[j], r[i], r[j], axis)[1])
+    scale = np.where(big > 0, big, 1.0)
+    ang_lo = phi / scale - 1e-9                                 # rounding of capsule_min
+    ang_hi = phi / scale + 1e-9
+    front = np.all(np.einsum("kij,ij->ki", rel, axis) > norms * a * (1.0 + SLACK) + 1e-12 * big,
+                   axis=0)
+    zero = usable & (ang_lo - a >= turn)
+    one_edges = front & (ang_hi + a <= -turn)
+    if kind == "triangle":
+        q, s, ok = triangle_barycentric_line(rel, axis)
+        crossing = ok & (s > 0) & np.all(q >= -1e-9, axis=-1)
+        zero &= front & ~crossing
+        one_edges |= _inside_cone(rel, axis, a)
+    one = usable & one_edges & (float(r.min()) / np.where(big > 0, big, np.inf)
+                                >= p * (1.0 + SLACK))
+    if ls is not None:
+        one &= np.max(norms + r[:, None], axis=0) <= (ls - rs) * (1.0 - SLACK)
+    if normals is not None:
+        one &= np.einsum("ij,ij->i", normals, axis) > a * (1.0 + SLACK) + 1e-12
+    return zero, one & ~zero
+

@@ -1,0 +1,83 @@
+"""hull_bound.classify: the points it proves 0 or 1 get exactly the quadrature's value there.
+
+hull_cover.hull_density skips the cells of the points ``classify`` proves wholly lit or wholly
+in umbra; here every point of random segments and triangles, under sphere lights and suns,
+with and without receiver normals, is also computed the long way (cells for every point), and
+the two must agree: bit for bit where a point was classified, to rounding elsewhere.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from softshadow_addon.lights import ModelLight, sphere_light
+from softshadow_addon.models import hull_cells, hull_cover
+from softshadow_addon.models.hull import point_phi
+from softshadow_addon.models.hull_bound import classify
+
+
+def _long_way(kind, c, r, light, x, normals=None):
+    """hull_density with every point's cells computed (no classification)."""
+    rel = c[:, None, :] - x[None]
+    cells = hull_cells.light_cells(light, x, normals)
+    f = hull_cover._fraction(cells, hull_cover.cover(kind, cells, rel, r))
+    return np.where(point_phi(kind, rel[:, :, None, :], r)[:, 0] <= 0, 1.0, f)
+
+
+def _case(rng):
+    kind = str(rng.choice(["segment", "triangle"]))
+    k = 2 if kind == "segment" else 3
+    c = rng.normal(size=(k, 3)) * rng.uniform(0.2, 2.0) + [0.0, 0.0, rng.uniform(0.5, 4.0)]
+    r = rng.uniform(0.02, 0.6, size=k)
+    if rng.random() < 0.5:
+        light = sphere_light(np.array([rng.normal(), rng.normal(), rng.uniform(3.0, 12.0)]),
+                             rng.uniform(0.05, 2.0))
+    else:
+        d = np.array([0.5 * rng.normal(), 0.5 * rng.normal(), -1.0])
+        light = ModelLight(kind="sun", direction=d / np.linalg.norm(d),
+                           theta=rng.uniform(0.001, 0.45))
+    g = np.linspace(-4.0, 4.0, 25)
+    gx, gy = np.meshgrid(g, g)
+    x = np.stack([gx.ravel(), gy.ravel(), np.zeros(gx.size)], axis=1)
+    x += rng.normal(size=3) * [0.1, 0.1, 0.3]
+    normals = None
+    if rng.random() < 0.3:
+        normals = rng.normal(size=(len(x), 3)) * 0.3 + [0.0, 0.0, 1.0]
+        normals /= np.linalg.norm(normals, axis=1)[:, None]
+    return kind, c, r, light, x, normals
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_classified_points_get_the_quadratures_value(seed):
+    rng = np.random.default_rng(seed)
+    counts = np.zeros(3, dtype=int)
+    for _ in range(40):
+        kind, c, r, light, x, normals = _case(rng)
+        fast = hull_cover.hull_density(kind, c, r, light, x, normals)
+        slow = _long_way(kind, c, r, light, x, normals)
+        zero, one = classify(kind, c[:, None, :] - x[None], r, light, x, normals)
+        assert not np.any(zero & one)
+        assert np.all(slow[zero] == 0.0), (kind, light.kind)
+        assert np.all(slow[one] == 1.0), (kind, light.kind)
+        np.testing.assert_allclose(fast, slow, rtol=0, atol=1e-12)
+        counts += [zero.sum(), one.sum(), len(x)]
+    assert counts[0] + counts[1] > 0.3 * counts[2]      # it does classify most lit points
+
+
+def test_umbra_and_lit_of_the_bench_layout_are_classified():
+    """A capsule and a rounded triangle 2 units over the floor under a sphere light 20 units
+    up: the points well inside the shadow are proved 1, those well outside 0."""
+    light = sphere_light(np.array([0.0, -4.0, 20.0]), 1.0)
+    g = np.linspace(-3.0, 3.0, 61)
+    gx, gy = np.meshgrid(g, g)
+    x = np.stack([gx.ravel(), gy.ravel(), np.zeros(gx.size)], axis=1)
+    for kind, c, r in (("segment", np.array([[-0.9, 0.0, 2.0], [0.9, 0.0, 2.0]]), [0.54] * 2),
+                       ("triangle", np.array([[-0.9, -0.54, 2.0], [0.9, -0.54, 2.0],
+                                              [0.0, 1.0, 2.0]]), [0.27] * 3)):
+        r = np.asarray(r)
+        slow = _long_way(kind, c, r, light, x)
+        zero, one = classify(kind, c[:, None, :] - x[None], r, light, x)
+        assert np.all(slow[zero] == 0.0) and np.all(slow[one] == 1.0)
+        assert one.sum() > 0.6 * (slow == 1.0).sum(), kind
+        assert zero.sum() > 0.8 * (slow == 0.0).sum(), kind
