@@ -40,8 +40,8 @@ from .area import is_emitter
 from .hull import capsule_min, triangle_barycentric_line
 from .hull_cells import _TABLE, QUAD_POINTS
 
-#: factor on the cells' half-width bound P (rounding of the cells' arithmetic)
-SAFETY = 1.05
+#: factor on the cells' half-width bound P (p1, p2 floored at 1e-4 of the larger, rounding)
+SAFETY = 1.01
 #: relative slack of the comparisons
 SLACK = 1e-7
 #: lights classified: sin(a/2) in [SMALLEST, sin(0.25)]
@@ -49,20 +49,37 @@ SMALLEST = 1e-5
 _LARGEST = float(np.sin(0.25))
 
 
-def _cell_constant() -> float:
-    """K: the largest bound of p1 + p2 over the ring table, in units of sin(a/2) (module
-    docstring)."""
+def _ring_constants():
+    """Per ring of the table (centre first): (t_mid, C) with the ring's cell centres at the
+    angle 2 asin(t_mid sin(a/2)) from the axis and p1 + p2 <= C sin(a/2) / sqrt(1 - sin^2(a/2))
+    for each of its cells (module docstring): the largest over phi and lambda in [0, 1] of
+    sqrt(lambda A^2 cos^2 phi + (1 - lambda) k^2) + sqrt(lambda B^2 sin^2 phi + (1 - lambda) k^2),
+    A, B the cell's half-axes and k^2 = pi h^2 / 8 in units of sin(a/2), read on a grid and
+    widened by 1 %."""
     t_in, t_out, _phi, count = _TABLE
-    ring = count > 0
-    t_mid = np.sqrt(0.5 * (t_in * t_in + t_out * t_out))
-    centre = np.sqrt(np.pi / QUAD_POINTS)
-    radial = np.where(ring, t_out - t_in, centre)
-    arc = np.where(ring, 2.0 * t_mid * np.pi / np.maximum(count, 1), centre)
-    mean = np.sqrt(np.pi / 8.0) * 2.0 / np.sqrt(QUAD_POINTS)
-    return float(np.max(np.maximum(radial, mean) + np.maximum(arc, mean)))
+    m = QUAD_POINTS
+    kappa2 = (np.pi / 8.0) * 4.0 / m
+    phi = np.linspace(0.0, 0.5 * np.pi, 181)[:, None]
+    lam = np.linspace(0.0, 1.0, 101)[None, :]
+    out, done = [], set()
+    for i in range(len(count)):
+        key = (float(t_in[i]), float(t_out[i]))
+        if key in done:
+            continue
+        done.add(key)
+        if count[i] > 0:
+            t_mid = float(np.sqrt(0.5 * (t_in[i] ** 2 + t_out[i] ** 2)))
+            big_a, big_b = float(t_out[i] - t_in[i]), 2.0 * t_mid * np.pi / float(count[i])
+        else:
+            t_mid, big_a = 0.0, float(np.sqrt(np.pi / m))
+            big_b = big_a
+        total = (np.sqrt(lam * big_a ** 2 * np.cos(phi) ** 2 + (1.0 - lam) * kappa2)
+                 + np.sqrt(lam * big_b ** 2 * np.sin(phi) ** 2 + (1.0 - lam) * kappa2))
+        out.append((t_mid, 1.01 * float(total.max())))
+    return tuple(out)
 
 
-_K = _cell_constant()
+_RINGS = _ring_constants()
 
 
 def _light(light, x):
@@ -113,8 +130,13 @@ def classify(kind, rel, r, light, x, normals=None):
     usable = (sin_half >= SMALLEST) & (sin_half <= _LARGEST)
     if not usable.any():
         return none, none
-    p = SAFETY * _K * sin_half / np.sqrt(1.0 - sin_half * sin_half)
-    turn = np.arcsin(np.minimum(p * (1.0 + SLACK), 1.0)) + 1e-12
+    scale_p = SAFETY * sin_half / np.sqrt(1.0 - sin_half * sin_half)
+    p = max(c for _t, c in _RINGS) * scale_p              # the largest p1 + p2 of any cell
+    reach = np.zeros(n)          # the largest angle from the axis a cell's support reaches
+    for t_mid, c in _RINGS:
+        reach = np.maximum(reach, 2.0 * np.arcsin(np.minimum(t_mid * sin_half, 1.0))
+                           + np.arcsin(np.minimum(c * scale_p * (1.0 + SLACK), 1.0)))
+    reach += 1e-12
     norms = np.sqrt(np.einsum("kij,kij->ki", rel, rel))            # (k, n)
     big = norms.max(axis=0)
     r = np.asarray(r, dtype=np.float64)
@@ -126,8 +148,8 @@ def classify(kind, rel, r, light, x, normals=None):
     ang_hi = phi / scale + 1e-9
     front = np.all(np.einsum("kij,ij->ki", rel, axis) > norms * a * (1.0 + SLACK) + 1e-12 * big,
                    axis=0)
-    zero = usable & (ang_lo - a >= turn)
-    one_edges = front & (ang_hi + a <= -turn)
+    zero = usable & (ang_lo >= reach)
+    one_edges = front & (ang_hi <= -reach)
     if kind == "triangle":
         q, s, ok = triangle_barycentric_line(rel, axis)
         crossing = ok & (s > 0) & np.all(q >= -1e-9, axis=-1)

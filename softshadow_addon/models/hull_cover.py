@@ -28,8 +28,8 @@ from __future__ import annotations
 import numpy as np
 
 from . import hull_cells
-from .hull_bound import classify
 from .hull import point_phi
+from .hull_bound import classify
 
 #: receivers per chunk: the (chunk, cells) working arrays stay in cache
 CHUNK = 1024
