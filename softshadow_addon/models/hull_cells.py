@@ -75,6 +75,11 @@ def _ring_table(rings=RINGS):
 
 
 _TABLE = _ring_table()
+#: the table as cap_cells reads it: t_in, t_out, the area-median t (0 for the centre cell),
+#: cos and sin of the azimuth, the sectors of the ring
+_COLUMNS = (_TABLE[0], _TABLE[1],
+            np.where(_TABLE[3] > 0, np.sqrt(0.5 * (_TABLE[0] ** 2 + _TABLE[1] ** 2)), 0.0),
+            np.cos(_TABLE[2]), np.sin(_TABLE[2]), _TABLE[3])
 
 
 def _cap_frame(light, axis):
@@ -112,26 +117,36 @@ def cap_cells(light, x):
         sin_half = np.sqrt(0.5 * k * k / (1.0 + np.sqrt(np.maximum(1.0 - k * k, 0.0))))
         axis = np.where((ls > 0)[:, None], sx / np.where(ls > 0, ls, 1.0)[:, None], [0.0, 0.0, 1.0])
     e1, e2 = _cap_frame(light, axis)
-    t_in, t_out, phi, count = _TABLE
-    m = len(phi)
+    t_in, t_out, t_mid, cp, sp, count = _COLUMNS
+    m = len(count)
     sh = sin_half[:, None]
-    rho_in = 2.0 * np.arcsin(np.clip(t_in * sh, 0.0, 1.0))
-    rho_out = 2.0 * np.arcsin(np.clip(t_out * sh, 0.0, 1.0))
-    t_mid = np.sqrt(0.5 * (t_in * t_in + t_out * t_out))
-    rho = np.where(count > 0, 2.0 * np.arcsin(np.clip(t_mid * sh, 0.0, 1.0)), 0.0)
-    cr, sr = np.cos(rho), np.sin(rho)
-    cp, sp = np.cos(phi), np.sin(phi)
+    # rho = 2 asin(t sh): cos rho = 1 - 2 (t sh)^2, sin rho = 2 t sh sqrt(1 - (t sh)^2), and
+    # half the radial extent asin(t_out sh) - asin(t_in sh) as one asin (no other trig)
+    u = t_mid * sh                                                # 0 for the centre cell
+    cr = 1.0 - 2.0 * u * u
+    sr = 2.0 * u * np.sqrt(np.maximum(1.0 - u * u, 0.0))
+    uo, ui = np.minimum(t_out * sh, 1.0), t_in * sh
+    diff = uo * np.sqrt(np.maximum(1.0 - ui * ui, 0.0)) - ui * np.sqrt(1.0 - uo * uo)
     solid = 4.0 * np.pi * sh * sh / m                             # 2 pi (1 - cos a) / m
     centre_half = 0.5 * np.sqrt(solid)                            # the centre cell's square
-    half_r = np.where(count > 0, 0.5 * (rho_out - rho_in), centre_half)
-    half_t = np.where(count > 0, sr * np.pi / np.maximum(count, 1), centre_half)
+    half_r = np.where(count > 0, np.arcsin(np.clip(diff, 0.0, 1.0)), centre_half)
+    half_t = np.where(count > 0, sr * (np.pi / np.maximum(count, 1)), centre_half)
     w, a, b = [], [], []
     for i in range(3):
         ai, e1i, e2i = axis[:, i:i + 1], e1[:, i:i + 1], e2[:, i:i + 1]
-        radial = cp * e1i + sp * e2i                                  # (n, m)
-        w.append(cr * ai + sr * radial)
-        a.append(half_r * (cr * radial - sr * ai))
-        b.append(half_t * (cp * e2i - sp * e1i))
+        radial = cp * e1i
+        radial += sp * e2i                                        # (n, m)
+        wi = cr * ai
+        wi += sr * radial
+        w.append(wi)
+        ri = cr * radial
+        ri -= sr * ai
+        ri *= half_r
+        a.append(ri)
+        bi = cp * e2i
+        bi -= sp * e1i
+        bi *= half_t
+        b.append(bi)
     h = np.broadcast_to(np.sqrt(solid / np.pi), (n, m))
     weight = np.full((n, m), 1.0 / m)
     return Cells(tuple(w), tuple(a), tuple(b), h, weight, np.ones(n, bool), sx, rs)

@@ -40,56 +40,114 @@ def box_fraction(s, p1, p2):
     """P(X + Y <= s) (...) for X, Y uniform on [-p1, p1], [-p2, p2] (p1, p2 >= 0): the part of a
     cell of half-axes p1, p2 (along the edge's normal) below an edge at offset s; the hard step
     s >= 0 where the cell has no size."""
-    big = np.maximum(p1, p2)
-    p1 = np.maximum(p1, 1e-4 * big)
-    p2 = np.maximum(p2, 1e-4 * big)
-    hi = p1 + p2
-    # u = s + hi in [0, 2 hi]: every term is O(hi^2), so nothing cancels however small the cell
-    u = np.clip(s, -hi, hi) + hi
+    s = np.asarray(s, dtype=np.float64)
+    box = _Box(np.asarray(p1, dtype=np.float64), np.asarray(p2, dtype=np.float64))
+    return box.below(s)
 
-    def q(z):
-        z = np.maximum(z, 0.0)
-        return z * z
 
-    with np.errstate(divide="ignore", invalid="ignore"):
-        g = (q(u) - q(u - 2.0 * p2) - q(u - 2.0 * p1) + q(u - 2.0 * hi)) / (8.0 * p1 * p2)
-    g = np.where(s >= hi, 1.0, np.where(s <= -hi, 0.0, g))      # exact 0 and 1 outside
-    g = np.where(big > 0, g, (s >= 0).astype(np.float64))
-    return np.clip(g, 0.0, 1.0)
+class _Box:
+    """The parts of box_fraction shared by every offset of one cell's half-axes p1, p2."""
+
+    def __init__(self, p1, p2):
+        big = np.maximum(p1, p2)
+        floor = big * 1e-4
+        self.p1 = np.maximum(p1, floor)
+        self.p2 = np.maximum(p2, floor, out=floor)
+        self.hi = self.p1 + self.p2
+        self.lo = np.negative(self.hi)
+        den = self.p1 * self.p2
+        den *= 8.0
+        with np.errstate(divide="ignore"):
+            self.inv = np.divide(1.0, den, out=den)
+        self.flat = None if big.all() else ~(big > 0)    # cells of no size: the hard step
+
+    def below(self, s):
+        """box_fraction(s, p1, p2). u = s + hi in [0, 2 hi]: every term is O(hi^2), so
+        nothing cancels however small the cell; exactly 0 and 1 outside the cell."""
+        u = np.maximum(s, self.lo)
+        np.minimum(u, self.hi, out=u)
+        u += self.hi
+        g = u * u
+        t = np.empty_like(u)
+        for off, sign in ((self.p2, -1.0), (self.p1, -1.0), (self.hi, 1.0)):
+            np.subtract(u, off, out=t)
+            t -= off
+            np.maximum(t, 0.0, out=t)
+            t *= t
+            if sign > 0:
+                g += t
+            else:
+                g -= t
+        with np.errstate(invalid="ignore"):
+            g *= self.inv
+        np.copyto(g, 1.0, where=s >= self.hi)
+        if self.flat is not None:
+            np.copyto(g, (s >= 0).astype(np.float64), where=self.flat)
+        np.maximum(g, 0.0, out=g)
+        return np.minimum(g, 1.0, out=g)
+
+
+def strip(near, far, p1, p2):
+    """box_fraction(-near, p1, p2) - box_fraction(-far, p1, p2): the part of a cell between a
+    ball's near and far silhouette (near <= far), its shared terms computed once."""
+    box = _Box(p1, p2)
+    out = box.below(np.negative(near))
+    out -= box.below(np.negative(far))
+    return out
 
 
 def _mono(sin_x, cos_x):
-    """The monotone reading of an angle x in [-pi/2, pi]: sin x, or 2 - sin x past pi/2."""
-    return np.where(cos_x >= 0, sin_x, 2.0 - sin_x)
+    """The monotone reading of an angle x in [-pi/2, pi]: sin x, or 2 - sin x past pi/2 (in
+    place on ``sin_x``, returned)."""
+    np.subtract(2.0, sin_x, out=sin_x, where=cos_x < 0)
+    return sin_x
 
 
-def _ball(cw, ca, cb, c2, dp2, rb, h2):
+def _ball(cw, ca, cb, c2, dp2, rb, h2, theta=True):
     """Per cell: (near, far, theta, p1, p2) of a ball seen from x: cw, ca, cb its centre's dot
     products with w, A, B; c2 = |c|^2, dp2 = |c|^2 - cw^2 (the squared distance of the centre
-    from the ray), rb its radius, h2 the cell's squared angular radius (module docstring).
-    Where the ray passes within a cell of the centre (eps = h |c|) the gradient's direction
-    is blended into the mean over directions (p^2 = pi h^2 / 8): continuous where the ray
-    goes through the centre itself."""
+    from the ray), rb its radius, h2 the cell's squared angular radius (module docstring);
+    theta None unless asked for. Where the ray passes within a cell of the centre (eps = h |c|)
+    the gradient's direction is blended into the mean over directions (p^2 = pi h^2 / 8):
+    continuous where the ray goes through the centre itself."""
     c2 = np.maximum(c2, _TINY)
-    dp = np.sqrt(np.maximum(dp2, 0.0))
-    ct = np.sqrt(np.maximum(c2 - rb * rb, 0.0))          # |c| cos(beta)
-    inv = 1.0 / c2
+    dp2 = np.maximum(dp2, 0.0)
+    dp = np.sqrt(dp2)
+    ct = np.subtract(c2, rb * rb)
+    np.maximum(ct, 0.0, out=ct)
+    np.sqrt(ct, out=ct)                                   # |c| cos(beta)
+    inv = np.divide(1.0, c2)
     a1 = dp * ct
     a2 = cw * rb
     b1 = cw * ct
     b2 = dp * rb
-    near = _mono((a1 - a2) * inv, b1 + b2)
-    far = _mono((a1 + a2) * inv, b1 - b2)
-    theta = _mono(dp / np.sqrt(c2), cw)
+    near = np.subtract(a1, a2)
+    near *= inv
+    far = np.add(a1, a2, out=a1)
+    far *= inv
+    _mono(near, np.add(b1, b2, out=a2))
+    _mono(far, np.subtract(b1, b2, out=b1))
+    th = None
+    if theta:
+        th = _mono(np.multiply(dp, np.sqrt(inv, out=b2), out=b2), cw)
     eps2 = h2 * c2
-    mean = eps2 * (np.pi / 8.0) * h2
-    across = 1.0 / (np.maximum(dp2, 0.0) + eps2 + _TINY)
-    p1 = np.sqrt((ca * ca + mean) * across)
-    p2 = np.sqrt((cb * cb + mean) * across)
-    return near, far, theta, p1, p2
+    mean = eps2 * (np.pi / 8.0)
+    mean *= h2
+    across = np.add(dp2, eps2, out=dp)
+    across += _TINY
+    np.divide(1.0, across, out=across)
+    p1 = np.multiply(ca, ca)
+    p1 += mean
+    p1 *= across
+    np.sqrt(p1, out=p1)
+    p2 = cb * cb
+    p2 += mean
+    p2 *= across
+    np.sqrt(p2, out=p2)
+    return near, far, th, p1, p2
 
 
-def _capsule(p0, p1w, a0, a1, b0, b1, c00, c01, c11, r0, r1, h2):
+def _capsule(p0, p1w, a0, a1, b0, b1, c00, c01, c11, r0, r1, h2, theta=True):
     """Per cell: the ball of the cone-sphere (c0, c1; r0, r1) closest to the ray w, from the
     vertices' dot products with w (p), A (a), B (b) and |c0|^2, c0 . c1, |c1|^2 (hull.capsule_min,
     on scalars). Returns (_ball's tuple, t, its rb)."""
@@ -98,21 +156,53 @@ def _capsule(p0, p1w, a0, a1, b0, b1, c00, c01, c11, r0, r1, h2):
     big_b = c01 - c00                             # c0 . v
     dr = r1 - r0
     aa = big_a - q * q
-    bb = big_b - p0 * q
+    bb = p0 * q
+    np.subtract(big_b, bb, out=bb)
     cc = c00 - p0 * p0
     ok = aa > _TINY
     a_safe = np.where(ok, aa, 1.0)
-    t0 = np.where(ok, -bb / a_safe, 0.0)
-    m2 = np.maximum(cc - np.where(ok, bb * bb / a_safe, 0.0), 0.0)
-    steep = aa <= dr * dr * (1.0 + 1e-12)
-    den = np.where(steep | ~ok, 1.0, a_safe * (a_safe - dr * dr))
-    tau = np.where(steep | ~ok, 0.0, dr * np.sqrt(m2) / np.sqrt(np.maximum(den, _TINY)))
-    t = np.where(steep, 1.0 if dr > 0 else 0.0, np.clip(t0 + tau, 0.0, 1.0))
-    cw = p0 + t * q
-    c2 = c00 + t * (2.0 * big_b + t * big_a)
-    dp2 = np.where(ok, m2 + aa * (t - t0) ** 2, cc)
+    t0 = np.divide(bb, a_safe)
+    np.negative(t0, out=t0)
+    t0[~ok] = 0.0
+    m2 = np.multiply(bb, t0, out=bb)              # -b^2 / a where ok, else 0
+    m2 += cc
+    np.maximum(m2, 0.0, out=m2)
+    if dr == 0.0:                                 # equal radii: the closest centre, clipped
+        t = np.clip(t0, 0.0, 1.0)
+        if not ok.all():
+            t[~ok] = 0.0
+    else:
+        steep = aa <= dr * dr * (1.0 + 1e-12)
+        den = np.where(steep | ~ok, 1.0, a_safe * (a_safe - dr * dr))
+        tau = np.where(steep | ~ok, 0.0, dr * np.sqrt(m2) / np.sqrt(np.maximum(den, _TINY)))
+        t = np.where(steep, 1.0 if dr > 0 else 0.0, np.clip(t0 + tau, 0.0, 1.0))
+    cw = t * q
+    cw += p0
+    c2 = 2.0 * big_b + t * big_a
+    c2 *= t
+    c2 += c00
+    dt = t - t0
+    dt *= dt
+    dt *= aa
+    dp2 = np.add(m2, dt, out=dt)
+    if not ok.all():
+        np.copyto(dp2, cc, where=~ok)
     rb = r0 + t * dr
-    return _ball(cw, a0 + t * (a1 - a0), b0 + t * (b1 - b0), c2, dp2, rb, h2), t, rb
+    ca = a1 - a0
+    ca *= t
+    ca += a0
+    cb = b1 - b0
+    cb *= t
+    cb += b0
+    return _ball(cw, ca, cb, c2, dp2, rb, h2, theta), t, rb
+
+
+def _h2(cells):
+    """The cells' squared angular radius: (n, 1) where it is one per receiver (cap cells)."""
+    h = cells.h
+    if h.ndim == 2 and h.strides[1] == 0:
+        h = h[:, :1]
+    return h * h
 
 
 def _dots(cells, c):
@@ -154,8 +244,8 @@ def sphere_cover(cells, c, r):
     """(n, m) coverage of the cells by a ball (centre c (n, 3) relative to x, radius r)."""
     cw, ca, cb = _dots(cells, c)
     c2 = np.sum(c * c, axis=1)[:, None]
-    near, far, _theta, p1, p2 = _ball(cw, ca, cb, c2, c2 - cw * cw, r, cells.h * cells.h)
-    cov = box_fraction(-near, p1, p2) - box_fraction(-far, p1, p2)
+    near, far, _theta, p1, p2 = _ball(cw, ca, cb, c2, c2 - cw * cw, r, _h2(cells), False)
+    cov = strip(near, far, p1, p2)
     g = _depth(cells, c2, r, _sx_dot(cells, c)) if _needs_depth(cells, [c], [r]) else None
     return cov if g is None else cov * g
 
@@ -169,8 +259,8 @@ def segment_cover(cells, c, r):
     c01 = np.sum(c[0] * c[1], axis=1)[:, None]
     c11 = np.sum(c[1] * c[1], axis=1)[:, None]
     (near, far, _th, q1, q2), t, rb = _capsule(p0, p1, a0, a1, b0, b1, c00, c01, c11,
-                                              float(r[0]), float(r[1]), cells.h * cells.h)
-    cov = box_fraction(-near, q1, q2) - box_fraction(-far, q1, q2)
+                                              float(r[0]), float(r[1]), _h2(cells), False)
+    cov = strip(near, far, q1, q2)
     depth = _needs_depth(cells, c, r)
     if depth:
         s0, s1 = _sx_dot(cells, c[0]), _sx_dot(cells, c[1])
@@ -179,11 +269,11 @@ def segment_cover(cells, c, r):
     # Where a cell's ray runs (nearly) along the axis, the closest ball jumps from one end to
     # the other (t0 is ill-posed there); each end ball lies inside the capsule, so the larger of
     # the three coverages is still a lower bound, and it is continuous across that jump.
-    h2 = cells.h * cells.h
+    h2 = _h2(cells)
     for pe, ae, be, ce, re, se in ((p0, a0, b0, c00, float(r[0]), 0),
                                    (p1, a1, b1, c11, float(r[1]), 1)):
-        n_e, f_e, _t, e1, e2 = _ball(pe, ae, be, ce, ce - pe * pe, re, h2)
-        cov_e = box_fraction(-n_e, e1, e2) - box_fraction(-f_e, e1, e2)
+        n_e, f_e, _t, e1, e2 = _ball(pe, ae, be, ce, ce - pe * pe, re, h2, False)
+        cov_e = strip(n_e, f_e, e1, e2)
         if depth:
             cov_e = cov_e * _depth(cells, ce, re, s0 if se == 0 else s1)
         cov = np.maximum(cov, cov_e)
@@ -208,7 +298,7 @@ def triangle_cover(cells, c, r):
     dots = [_dots(cells, ci) for ci in c]
     gram = [[np.sum(c[i] * c[j], axis=1)[:, None] for j in range(3)] for i in range(3)]
     need = _needs_depth(cells, c, r)
-    h2 = cells.h * cells.h
+    h2 = _h2(cells)
     near, far, theta, q1, q2, g = [], [], [], [], [], None
     for k in range(3):
         i, j = (k + 1) % 3, (k + 2) % 3
