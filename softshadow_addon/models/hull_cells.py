@@ -43,8 +43,9 @@ _GOLDEN = np.pi * (3.0 - np.sqrt(5.0))
 
 class Cells(NamedTuple):
     """The cells of one light at n receivers, m cells each: ``w``, ``a``, ``b`` are (3,) tuples
-    of (n, m) coordinate columns (centre direction, half-axes); ``h`` (n, m) the angular radius
-    of a disk of the cell's solid angle; ``weight`` (n, m) summing to 1 along m where ``lit``;
+    of (m, n) coordinate rows (centre direction, half-axes; cells first, so that per-receiver
+    quantities (n,) broadcast along the long contiguous axis); ``h`` (m, n) the angular radius
+    of a disk of the cell's solid angle; ``weight`` (m, n) summing to 1 along m where ``lit``;
     ``lit`` (n,) bool; ``sx`` (n, 3) the light's centre relative to x (None for a sun) and
     ``rs`` its radius, for the depth weight."""
     w: tuple
@@ -77,9 +78,10 @@ def _ring_table(rings=RINGS):
 _TABLE = _ring_table()
 #: the table as cap_cells reads it: t_in, t_out, the area-median t (0 for the centre cell),
 #: cos and sin of the azimuth, the sectors of the ring
-_COLUMNS = (_TABLE[0], _TABLE[1],
-            np.where(_TABLE[3] > 0, np.sqrt(0.5 * (_TABLE[0] ** 2 + _TABLE[1] ** 2)), 0.0),
-            np.cos(_TABLE[2]), np.sin(_TABLE[2]), _TABLE[3])
+_COLUMNS = tuple(v[:, None] for v in (
+    _TABLE[0], _TABLE[1],
+    np.where(_TABLE[3] > 0, np.sqrt(0.5 * (_TABLE[0] ** 2 + _TABLE[1] ** 2)), 0.0),
+    np.cos(_TABLE[2]), np.sin(_TABLE[2]), _TABLE[3]))
 
 
 def _cap_frame(light, axis):
@@ -119,7 +121,7 @@ def cap_cells(light, x):
     e1, e2 = _cap_frame(light, axis)
     t_in, t_out, t_mid, cp, sp, count = _COLUMNS
     m = len(count)
-    sh = sin_half[:, None]
+    sh = sin_half[None, :]
     # rho = 2 asin(t sh): cos rho = 1 - 2 (t sh)^2, sin rho = 2 t sh sqrt(1 - (t sh)^2), and
     # half the radial extent asin(t_out sh) - asin(t_in sh) as one asin (no other trig)
     u = t_mid * sh                                                # 0 for the centre cell
@@ -133,9 +135,9 @@ def cap_cells(light, x):
     half_t = np.where(count > 0, sr * (np.pi / np.maximum(count, 1)), centre_half)
     w, a, b = [], [], []
     for i in range(3):
-        ai, e1i, e2i = axis[:, i:i + 1], e1[:, i:i + 1], e2[:, i:i + 1]
+        ai, e1i, e2i = axis[:, i], e1[:, i], e2[:, i]
         radial = cp * e1i
-        radial += sp * e2i                                        # (n, m)
+        radial += sp * e2i                                        # (m, n)
         wi = cr * ai
         wi += sr * radial
         w.append(wi)
@@ -147,8 +149,8 @@ def cap_cells(light, x):
         bi -= sp * e1i
         bi *= half_t
         b.append(bi)
-    h = np.broadcast_to(np.sqrt(solid / np.pi), (n, m))
-    weight = np.full((n, m), 1.0 / m)
+    h = np.broadcast_to(np.sqrt(solid / np.pi), (m, n))
+    weight = np.full((m, n), 1.0 / m)
     return Cells(tuple(w), tuple(a), tuple(b), h, weight, np.ones(n, bool), sx, rs)
 
 
@@ -163,12 +165,13 @@ def emitter_cells(light, x):
     for axis in half_axes:                                   # (m, 3) on the emitter, world units
         along = np.sum(dirs * axis[None], axis=2)
         across = (axis[None] - along[..., None] * dirs) * inv[..., None]
-        out.append(tuple(np.ascontiguousarray(across[..., i]) for i in range(3)))
-    w = tuple(np.ascontiguousarray(dirs[..., i]) for i in range(3))
+        out.append(tuple(np.ascontiguousarray(across[..., i].T) for i in range(3)))
+    w = tuple(np.ascontiguousarray(dirs[..., i].T) for i in range(3))
     tot = solid.sum(axis=1)
-    weight = solid / np.where(tot > 0, tot, 1.0)[:, None]
+    weight = np.ascontiguousarray((solid / np.where(tot > 0, tot, 1.0)[:, None]).T)
     sx = np.asarray(light.center, dtype=np.float64) - x
-    return Cells(w, out[0], out[1], h, weight, tot > 0, sx, float(light.radius))
+    return Cells(w, out[0], out[1], np.ascontiguousarray(h.T), weight, tot > 0, sx,
+                 float(light.radius))
 
 
 def cell_cosine(e, h):
@@ -189,9 +192,9 @@ def light_cells(light, x, normals=None) -> Cells:
     cells = emitter_cells(light, x) if emitter else cap_cells(light, x)
     if normals is None:
         return cells
-    e = sum(cells.w[i] * normals[:, i:i + 1] for i in range(3))
+    e = sum(cells.w[i] * normals[:, i] for i in range(3))
     wt = cells.weight * cell_cosine(e, cells.h)
-    tot = wt.sum(axis=1)
+    tot = wt.sum(axis=0)
     lit = cells.lit & (tot > 0)
-    wt = wt / np.where(lit, tot, 1.0)[:, None]
+    wt = wt / np.where(lit, tot, 1.0)
     return cells._replace(weight=wt, lit=lit)

@@ -198,16 +198,16 @@ def _capsule(p0, p1w, a0, a1, b0, b1, c00, c01, c11, r0, r1, h2, theta=True):
 
 
 def _h2(cells):
-    """The cells' squared angular radius: (n, 1) where it is one per receiver (cap cells)."""
+    """The cells' squared angular radius: (1, n) where it is one per receiver (cap cells)."""
     h = cells.h
-    if h.ndim == 2 and h.strides[1] == 0:
-        h = h[:, :1]
+    if h.ndim == 2 and h.strides[0] == 0:
+        h = h[:1]
     return h * h
 
 
 def _dots(cells, c):
-    """(c . w, c . A, c . B) (n, m) each for c (n, 3)."""
-    return tuple(sum(col[i] * c[:, i:i + 1] for i in range(3)) for col in (cells.w, cells.a,
+    """(c . w, c . A, c . B) (m, n) each for c (n, 3)."""
+    return tuple(sum(col[i] * c[:, i] for i in range(3)) for col in (cells.w, cells.a,
                                                                              cells.b))
 
 
@@ -216,7 +216,7 @@ def _depth(cells, c2, rb, sc):
     and sx . c = sc; None where every ball is wholly nearer than the light (g = 1)."""
     if cells.sx is None:
         return None
-    ls2 = np.sum(cells.sx * cells.sx, axis=1)[:, None]
+    ls2 = np.sum(cells.sx * cells.sx, axis=1)
     ls = np.sqrt(ls2)
     rs = cells.rs
     lp = np.sqrt(np.maximum(c2, 0.0))
@@ -237,13 +237,13 @@ def _needs_depth(cells, c, r) -> bool:
 
 
 def _sx_dot(cells, c):
-    return np.sum(cells.sx * c, axis=1)[:, None]
+    return np.sum(cells.sx * c, axis=1)
 
 
 def sphere_cover(cells, c, r):
-    """(n, m) coverage of the cells by a ball (centre c (n, 3) relative to x, radius r)."""
+    """(m, n) coverage of the cells by a ball (centre c (n, 3) relative to x, radius r)."""
     cw, ca, cb = _dots(cells, c)
-    c2 = np.sum(c * c, axis=1)[:, None]
+    c2 = np.sum(c * c, axis=1)
     near, far, _theta, p1, p2 = _ball(cw, ca, cb, c2, c2 - cw * cw, r, _h2(cells), False)
     cov = strip(near, far, p1, p2)
     g = _depth(cells, c2, r, _sx_dot(cells, c)) if _needs_depth(cells, [c], [r]) else None
@@ -251,13 +251,13 @@ def sphere_cover(cells, c, r):
 
 
 def segment_cover(cells, c, r):
-    """(n, m) coverage of the cells by a cone-sphere: end centres c (2, n, 3) relative to x,
+    """(m, n) coverage of the cells by a cone-sphere: end centres c (2, n, 3) relative to x,
     end radii r (2,)."""
     p0, a0, b0 = _dots(cells, c[0])
     p1, a1, b1 = _dots(cells, c[1])
-    c00 = np.sum(c[0] * c[0], axis=1)[:, None]
-    c01 = np.sum(c[0] * c[1], axis=1)[:, None]
-    c11 = np.sum(c[1] * c[1], axis=1)[:, None]
+    c00 = np.sum(c[0] * c[0], axis=1)
+    c01 = np.sum(c[0] * c[1], axis=1)
+    c11 = np.sum(c[1] * c[1], axis=1)
     (near, far, _th, q1, q2), t, rb = _capsule(p0, p1, a0, a1, b0, b1, c00, c01, c11,
                                               float(r[0]), float(r[1]), _h2(cells), False)
     cov = strip(near, far, q1, q2)
@@ -293,10 +293,10 @@ def _plane(c):
 
 
 def triangle_cover(cells, c, r):
-    """(n, m) coverage of the cells by the hull of three balls: centres c (3, n, 3) relative to
+    """(m, n) coverage of the cells by the hull of three balls: centres c (3, n, 3) relative to
     x, radii r (3,) (module docstring)."""
     dots = [_dots(cells, ci) for ci in c]
-    gram = [[np.sum(c[i] * c[j], axis=1)[:, None] for j in range(3)] for i in range(3)]
+    gram = [[np.sum(c[i] * c[j], axis=1) for j in range(3)] for i in range(3)]
     need = _needs_depth(cells, c, r)
     h2 = _h2(cells)
     near, far, theta, q1, q2, g = [], [], [], [], [], None
@@ -327,11 +327,11 @@ def triangle_cover(cells, c, r):
     if plane is not None:
         nrm, d1, d2 = plane
         wn = sum(cells.w[i] * nrm[i] for i in range(3))
-        c0n = np.sum(c[0] * nrm, axis=1)[:, None]
+        c0n = np.sum(c[0] * nrm, axis=1)
         ok = np.abs(wn) > 1e-12 * np.sqrt(float(nrm @ nrm))
         s = np.where(ok, c0n / np.where(ok, wn, 1.0), -1.0)
-        b1 = s * sum(cells.w[i] * d1[i] for i in range(3)) - np.sum(c[0] * d1, axis=1)[:, None]
-        b2 = s * sum(cells.w[i] * d2[i] for i in range(3)) - np.sum(c[0] * d2, axis=1)[:, None]
+        b1 = s * sum(cells.w[i] * d1[i] for i in range(3)) - np.sum(c[0] * d1, axis=1)
+        b2 = s * sum(cells.w[i] * d2[i] for i in range(3)) - np.sum(c[0] * d2, axis=1)
         inside = ok & (s > 0) & (b1 >= 0) & (b2 >= 0) & (b1 + b2 <= 1)
         if np.any(inside):
             rf = np.maximum(r[0] + b1 * (r[1] - r[0]) + b2 * (r[2] - r[0]), 0.0)
@@ -341,7 +341,7 @@ def triangle_cover(cells, c, r):
             n1 = np.where(inside, pick(q1, k_th), n1)
             n2 = np.where(inside, pick(q2, k_th), n2)
             if need:
-                sw = sum(cells.w[i] * cells.sx[:, i:i + 1] for i in range(3))
+                sw = sum(cells.w[i] * cells.sx[:, i] for i in range(3))
                 gf = _depth(cells, s * s, rf, s * sw)
                 g = np.where(inside, np.maximum(g, gf), g)
     cov = np.clip(box_fraction(-d_near, n1, n2) - box_fraction(-d_far, f1, f2), 0.0, 1.0)
@@ -349,12 +349,12 @@ def triangle_cover(cells, c, r):
 
 
 def pick(a, k):
-    """a[k] along the first axis, per element (a (3, n, m), k (n, m))."""
+    """a[k] along the first axis, per element (a (3, m, n), k (m, n))."""
     return np.take_along_axis(a, k[None], axis=0)[0]
 
 
 def cover(kind, cells, c, r):
-    """(n, m) coverage of the cells by a primitive of ``kind`` (centres c (k, n, 3) relative to
+    """(m, n) coverage of the cells by a primitive of ``kind`` (centres c (k, n, 3) relative to
     x, radii r (k,))."""
     if kind == "sphere":
         return sphere_cover(cells, c[0], float(r[0]))
@@ -365,8 +365,8 @@ def cover(kind, cells, c, r):
 
 def _fraction(cells, cov):
     """The weighted coverage (n,): exactly 1 where every cell is covered, 0 where unlit."""
-    f = np.minimum(np.sum(cov * cells.weight, axis=1), 1.0)
-    f = np.where(np.min(cov, axis=1) >= 1.0, 1.0, f)
+    f = np.minimum(np.sum(cov * cells.weight, axis=0), 1.0)
+    f = np.where(np.min(cov, axis=0) >= 1.0, 1.0, f)
     return np.where(cells.lit, f, 0.0)
 
 
@@ -420,7 +420,7 @@ def union_density(prims, light, x, members, fvals, normals=None):
             if rows.size == 0:
                 continue
             sub = cells if rows.size == len(xs) else _rows(cells, rows)
-            best[rows] = np.maximum(best[rows], cover(p.type, sub, rel, rad))
+            best[:, rows] = np.maximum(best[:, rows], cover(p.type, sub, rel, rad))
         out[lo:lo + CHUNK] = np.maximum(_fraction(cells, best), held)
     return np.clip(out, 0.0, 1.0)
 
@@ -457,6 +457,6 @@ def fold(acc, group, values) -> None:
 
 def _rows(cells, rows):
     """The cells of the receivers ``rows`` only."""
-    return hull_cells.Cells(*(tuple(a[rows] for a in cells[i]) for i in range(3)),
-                            cells.h[rows], cells.weight[rows], cells.lit[rows],
+    return hull_cells.Cells(*(tuple(a[:, rows] for a in cells[i]) for i in range(3)),
+                            cells.h[:, rows], cells.weight[:, rows], cells.lit[rows],
                             None if cells.sx is None else cells.sx[rows], cells.rs)

@@ -53,15 +53,15 @@ def test_cells_tile_the_light(light):
     ml = model_light(_scene(CROSSING, light).lights[0])
     x = _floor(5)
     cells = hull_cells.light_cells(ml, x)
-    assert cells.weight.shape == (len(x), hull_cells.QUAD_POINTS)
-    assert np.allclose(cells.weight.sum(axis=1), 1.0)
+    assert cells.weight.shape == (hull_cells.QUAD_POINTS, len(x))     # cells first
+    assert np.allclose(cells.weight.sum(axis=0), 1.0)
     w = np.stack(cells.w, axis=-1)
     assert np.allclose(np.linalg.norm(w, axis=-1), 1.0)
     for half in (cells.a, cells.b):       # half-axes lie across the cell's direction
         assert np.max(np.abs(np.sum(np.stack(half, axis=-1) * w, axis=-1))) < 1e-12
     # with normals the weights still sum to 1 where some of the light is above the horizon
     up = hull_cells.light_cells(ml, x, np.tile([0.0, 0.0, 1.0], (len(x), 1)))
-    assert np.allclose(up.weight.sum(axis=1), 1.0) and np.all(up.lit)
+    assert np.allclose(up.weight.sum(axis=0), 1.0) and np.all(up.lit)
 
 
 @pytest.mark.parametrize("prims,tol", [(CROSSING, 0.01), (TRIANGLES, 0.009), (MIXED, 0.01)],
