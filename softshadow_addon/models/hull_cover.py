@@ -54,7 +54,6 @@ class _Box:
         self.p1 = np.maximum(p1, floor)
         self.p2 = np.maximum(p2, floor, out=floor)
         self.hi = self.p1 + self.p2
-        self.lo = np.negative(self.hi)
         den = self.p1 * self.p2
         den *= 8.0
         with np.errstate(divide="ignore"):
@@ -62,29 +61,38 @@ class _Box:
         self.flat = None if big.all() else ~(big > 0)    # cells of no size: the hard step
 
     def below(self, s):
-        """box_fraction(s, p1, p2). u = s + hi in [0, 2 hi]: every term is O(hi^2), so
-        nothing cancels however small the cell; exactly 0 and 1 outside the cell."""
-        u = np.maximum(s, self.lo)
-        np.minimum(u, self.hi, out=u)
-        u += self.hi
-        g = u * u
-        t = np.empty_like(u)
-        for off, sign in ((self.p2, -1.0), (self.p1, -1.0), (self.hi, 1.0)):
-            np.subtract(u, off, out=t)
-            t -= off
-            np.maximum(t, 0.0, out=t)
-            t *= t
-            if sign > 0:
-                g += t
-            else:
-                g -= t
-        with np.errstate(invalid="ignore"):
-            g *= self.inv
-        np.copyto(g, 1.0, where=s >= self.hi)
+        """box_fraction(s, p1, p2): exactly 0 and 1 outside the cell; inside it (computed only
+        on those cells) on u = s + hi in [0, 2 hi], where every term is O(hi^2), so nothing
+        cancels however small the cell."""
+        s = np.asarray(s, dtype=np.float64)
+        shape = np.broadcast_shapes(s.shape, self.hi.shape)
+        hi = np.broadcast_to(self.hi, shape).ravel()
+        sf = np.broadcast_to(s, shape).ravel()
+        g = (sf >= hi).astype(np.float64)
+        idx = np.flatnonzero(np.abs(sf) < hi)
+        if idx.size:
+            hs, u = hi[idx], sf[idx]
+            u += hs                                        # in (0, 2 hi)
+            p1 = np.broadcast_to(self.p1, shape).ravel()[idx]
+            p2 = np.broadcast_to(self.p2, shape).ravel()[idx]
+            part = u * u
+            t = np.empty_like(u)
+            for off, sign in ((p2, -1.0), (p1, -1.0), (hs, 1.0)):
+                np.subtract(u, off, out=t)
+                t -= off
+                np.maximum(t, 0.0, out=t)
+                t *= t
+                if sign > 0:
+                    part += t
+                else:
+                    part -= t
+            part *= np.broadcast_to(self.inv, shape).ravel()[idx]
+            np.maximum(part, 0.0, out=part)
+            g[idx] = np.minimum(part, 1.0, out=part)
         if self.flat is not None:
-            np.copyto(g, (s >= 0).astype(np.float64), where=self.flat)
-        np.maximum(g, 0.0, out=g)
-        return np.minimum(g, 1.0, out=g)
+            flat = np.broadcast_to(self.flat, shape).ravel()
+            np.copyto(g, (sf >= 0).astype(np.float64), where=flat)
+        return g.reshape(shape)
 
 
 def strip(near, far, p1, p2):
@@ -316,11 +324,8 @@ def triangle_cover(cells, c, r):
                                    + t * (gram[j][j] - 2.0 * gram[i][j] + gram[i][i]))
             gk = _depth(cells, c2, rb, si + t * (sj - si))
             g = gk if g is None else np.maximum(g, gk)
-    near, far, theta = np.stack(near), np.stack(far), np.stack(theta)
-    q1, q2 = np.stack(q1), np.stack(q2)
-    k_near = np.argmin(near, axis=0)
-    k_min, k_max = np.argmin(far, axis=0), np.argmax(far, axis=0)
-    k_far = (3 - k_min - k_max) % 3                           # the second smallest
+    k_near = _arg3(near, np.less)
+    k_far = (3 - _arg3(far, np.less) - _arg3(far, np.greater)) % 3      # the second smallest
     d_near, n1, n2 = pick(near, k_near), pick(q1, k_near), pick(q2, k_near)
     d_far, f1, f2 = pick(far, k_far), pick(q1, k_far), pick(q2, k_far)
     plane = _plane(c)
@@ -336,7 +341,7 @@ def triangle_cover(cells, c, r):
         if np.any(inside):
             rf = np.maximum(r[0] + b1 * (r[1] - r[0]) + b2 * (r[2] - r[0]), 0.0)
             beta = np.minimum(rf / np.where(inside, s, 1.0), 1.0)
-            k_th = np.argmin(theta, axis=0)
+            k_th = _arg3(theta, np.less)
             d_near = np.where(inside, -(beta + pick(theta, k_th)), d_near)
             n1 = np.where(inside, pick(q1, k_th), n1)
             n2 = np.where(inside, pick(q2, k_th), n2)
@@ -348,9 +353,19 @@ def triangle_cover(cells, c, r):
     return cov if g is None else cov * g
 
 
+def _arg3(v, better):
+    """The index (m, n) int8 of the first best of three arrays ``v`` (a list of 3 (m, n)) under
+    ``better`` (np.less: argmin, np.greater: argmax), pairwise (an argmin across a stacked
+    first axis is slow)."""
+    take = better(v[1], v[0])
+    k = take.astype(np.int8)
+    k[better(v[2], np.where(take, v[1], v[0]))] = 2
+    return k
+
+
 def pick(a, k):
-    """a[k] along the first axis, per element (a (3, m, n), k (m, n))."""
-    return np.take_along_axis(a, k[None], axis=0)[0]
+    """a[k] per element (a a list of 3 (m, n) arrays, k (m, n) in 0..2)."""
+    return np.where(k == 0, a[0], np.where(k == 1, a[1], a[2]))
 
 
 def cover(kind, cells, c, r):
