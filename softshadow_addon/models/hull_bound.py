@@ -80,6 +80,13 @@ def _ring_constants():
 
 
 _RINGS = _ring_constants()
+_C_MAX = max(c for _t, c in _RINGS)
+
+
+def cell_reach(sin_half):
+    """The largest p1 + p2 (...) of any cap cell of a light with sin(a/2) = ``sin_half``
+    (module docstring), SAFETY included."""
+    return _C_MAX * SAFETY * sin_half / np.sqrt(1.0 - sin_half * sin_half)
 
 
 def _light(light, x):
@@ -131,7 +138,7 @@ def classify(kind, rel, r, light, x, normals=None):
     if not usable.any():
         return none, none
     scale_p = SAFETY * sin_half / np.sqrt(1.0 - sin_half * sin_half)
-    p = max(c for _t, c in _RINGS) * scale_p              # the largest p1 + p2 of any cell
+    p = cell_reach(sin_half)                              # the largest p1 + p2 of any cell
     reach = np.zeros(n)          # the largest angle from the axis a cell's support reaches
     for t_mid, c in _RINGS:
         reach = np.maximum(reach, 2.0 * np.arcsin(np.minimum(t_mid * sin_half, 1.0))

@@ -47,7 +47,8 @@ class Cells(NamedTuple):
     quantities (n,) broadcast along the long contiguous axis); ``h`` (m, n) the angular radius
     of a disk of the cell's solid angle; ``weight`` (m, n) summing to 1 along m where ``lit``;
     ``lit`` (n,) bool; ``sx`` (n, 3) the light's centre relative to x (None for a sun) and
-    ``rs`` its radius, for the depth weight."""
+    ``rs`` its radius, for the depth weight; ``cap``: the polar cells of a cap (``cap_cells``:
+    h = 2 sin(a/2) / sqrt(m), the same in every cell of a receiver)."""
     w: tuple
     a: tuple
     b: tuple
@@ -56,6 +57,7 @@ class Cells(NamedTuple):
     lit: np.ndarray
     sx: np.ndarray | None
     rs: float
+    cap: bool = False
 
 
 def _ring_table(rings=RINGS):
@@ -151,7 +153,7 @@ def cap_cells(light, x):
         b.append(bi)
     h = np.broadcast_to(np.sqrt(solid / np.pi), (m, n))
     weight = np.full((m, n), 1.0 / m)
-    return Cells(tuple(w), tuple(a), tuple(b), h, weight, np.ones(n, bool), sx, rs)
+    return Cells(tuple(w), tuple(a), tuple(b), h, weight, np.ones(n, bool), sx, rs, True)
 
 
 def emitter_cells(light, x):

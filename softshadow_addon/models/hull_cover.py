@@ -29,7 +29,7 @@ import numpy as np
 
 from . import hull_cells
 from .hull import point_phi
-from .hull_bound import classify
+from .hull_bound import SMALLEST, cell_reach, classify
 
 #: receivers per chunk: the (chunk, cells) working arrays stay in cache
 CHUNK = 1024
@@ -159,6 +159,12 @@ def _capsule(p0, p1w, a0, a1, b0, b1, c00, c01, c11, r0, r1, h2, theta=True):
     """Per cell: the ball of the cone-sphere (c0, c1; r0, r1) closest to the ray w, from the
     vertices' dot products with w (p), A (a), B (b) and |c0|^2, c0 . c1, |c1|^2 (hull.capsule_min,
     on scalars). Returns (_ball's tuple, t, its rb)."""
+    args, t = _closest(p0, p1w, a0, a1, b0, b1, c00, c01, c11, r0, r1)
+    return _ball(*args, h2, theta), t, args[5]
+
+
+def _closest(p0, p1w, a0, a1, b0, b1, c00, c01, c11, r0, r1):
+    """_capsule's closest ball: ((cw, ca, cb, c2, dp2, rb) as _ball takes them, t)."""
     q = p1w - p0
     big_a = c11 - 2.0 * c01 + c00                 # |v|^2, v = c1 - c0
     big_b = c01 - c00                             # c0 . v
@@ -202,7 +208,7 @@ def _capsule(p0, p1w, a0, a1, b0, b1, c00, c01, c11, r0, r1, h2, theta=True):
     cb = b1 - b0
     cb *= t
     cb += b0
-    return _ball(cw, ca, cb, c2, dp2, rb, h2, theta), t, rb
+    return (cw, ca, cb, c2, dp2, rb), t
 
 
 def _h2(cells):
@@ -266,10 +272,12 @@ def segment_cover(cells, c, r):
     c00 = np.sum(c[0] * c[0], axis=1)
     c01 = np.sum(c[0] * c[1], axis=1)
     c11 = np.sum(c[1] * c[1], axis=1)
+    depth = _needs_depth(cells, c, r)
+    if not depth and cells.cap:
+        return _open_segment(cells, p0, a0, b0, p1, a1, b1, c00, c01, c11, r)
     (near, far, _th, q1, q2), t, rb = _capsule(p0, p1, a0, a1, b0, b1, c00, c01, c11,
                                               float(r[0]), float(r[1]), _h2(cells), False)
     cov = strip(near, far, q1, q2)
-    depth = _needs_depth(cells, c, r)
     if depth:
         s0, s1 = _sx_dot(cells, c[0]), _sx_dot(cells, c[1])
         cov = cov * _depth(cells, c00 + t * (2.0 * (c01 - c00) + t * (c11 - 2.0 * c01 + c00)),
@@ -285,6 +293,42 @@ def segment_cover(cells, c, r):
         if depth:
             cov_e = cov_e * _depth(cells, ce, re, s0 if se == 0 else s1)
         cov = np.maximum(cov, cov_e)
+    return cov
+
+
+def _open_segment(cells, p0, a0, b0, p1, a1, b1, c00, c01, c11, r):
+    """segment_cover under a cap light with every depth weight 1, its balls and strips computed
+    only in the cells the capsule may touch: elsewhere the closest ball's clearance along the
+    ray (world units) over the farthest end's distance L exceeds asin of the cells' largest
+    p1 + p2, so every ball of the capsule misses the cell (hull_bound.py's argument, per cell)
+    and all three coverages are exactly 0."""
+    (cw, ca, cb, c2, dp2, rb), _t = _closest(p0, p1, a0, a1, b0, b1, c00, c01, c11,
+                                             float(r[0]), float(r[1]))
+    sin_half = cells.h[0] * (0.5 * np.sqrt(cells.h.shape[0]))          # h = 2 sin(a/2) / sqrt(m)
+    reach = np.arcsin(np.minimum(cell_reach(sin_half), 1.0))
+    reach[sin_half < SMALLEST] = np.inf           # below the cells' rounding: every cell open
+    big = np.sqrt(np.maximum(c00, c11))
+    clear = np.sqrt(np.maximum(dp2, 0.0))
+    clear -= rb
+    cov = np.zeros(clear.shape)
+    flat = cov.reshape(-1)
+    idx = np.flatnonzero((clear < big * (reach + 1e-9) + 1e-12 * big).reshape(-1))
+    if idx.size == 0:
+        return cov
+    cols = idx % clear.shape[1]
+    h2 = np.square(cells.h[0])[cols]
+    rb = np.broadcast_to(rb, clear.shape).reshape(-1)[idx]
+
+    def sub(a):
+        return np.broadcast_to(a, clear.shape).reshape(-1)[idx]
+
+    near, far, _th, q1, q2 = _ball(sub(cw), sub(ca), sub(cb), sub(c2), sub(dp2), rb, h2, False)
+    best = strip(near, far, q1, q2)
+    for pe, ae, be, ce, re in ((p0, a0, b0, c00, float(r[0])), (p1, a1, b1, c11, float(r[1]))):
+        pe, ce = sub(pe), ce[cols]
+        n_e, f_e, _t, e1, e2 = _ball(pe, sub(ae), sub(be), ce, ce - pe * pe, re, h2, False)
+        np.maximum(best, strip(n_e, f_e, e1, e2), out=best)
+    flat[idx] = best
     return cov
 
 
@@ -474,4 +518,4 @@ def _rows(cells, rows):
     """The cells of the receivers ``rows`` only."""
     return hull_cells.Cells(*(tuple(a[:, rows] for a in cells[i]) for i in range(3)),
                             cells.h[:, rows], cells.weight[:, rows], cells.lit[rows],
-                            None if cells.sx is None else cells.sx[rows], cells.rs)
+                            None if cells.sx is None else cells.sx[rows], cells.rs, cells.cap)
