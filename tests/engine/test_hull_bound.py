@@ -81,3 +81,21 @@ def test_umbra_and_lit_of_the_bench_layout_are_classified():
         assert np.all(slow[zero] == 0.0) and np.all(slow[one] == 1.0)
         assert one.sum() > 0.6 * (slow == 1.0).sum(), kind
         assert zero.sum() > 0.8 * (slow == 0.0).sum(), kind
+
+
+@pytest.mark.parametrize("seed", range(2))
+def test_segment_cells_skipped_are_exactly_uncovered(seed):
+    """segment_cover computes its balls only in the cells the capsule may touch (cap cells,
+    depth weight 1): the same coverage as every cell computed (``cap=False`` forces that)."""
+    rng = np.random.default_rng(100 + seed)
+    done = 0
+    while done < 25:
+        kind, c, r, light, x, normals = _case(rng)
+        if kind != "segment":
+            continue
+        done += 1
+        cells = hull_cells.light_cells(light, x, normals)
+        rel = c[:, None, :] - x[None]
+        fast = hull_cover.segment_cover(cells, rel, r)
+        slow = hull_cover.segment_cover(cells._replace(cap=False), rel, r)
+        np.testing.assert_array_equal(fast, slow)
