@@ -260,7 +260,7 @@ LAYOUT = {
                          "vectors"},
     "softshadow_addon/models": {"__init__", "area", "caps", "common", "contract",
                                 "exact_tangent", "irradiance", "hull", "hull_bound", "hull_cells",
-                                "hull_cover", "paper", "physical",
+                                "hull_cover", "hull_kernels", "paper", "physical",
                                 "reference", "smooth",
                                 "soft_objects", "surface", "umbra", "union"},
     "operators": {"__init__", "cli", "cli_commands", "cli_farm", "compat", "compare_operator",
