@@ -99,9 +99,7 @@ def _open_segment(cells, p0, a0, b0, p1, a1, b1, c00, c01, c11, r):
     and all three coverages are exactly 0."""
     (cw, ca, cb, c2, dp2, rb), _t = _closest(p0, p1, a0, a1, b0, b1, c00, c01, c11,
                                              float(r[0]), float(r[1]))
-    sin_half = cells.h[0] * (0.5 * np.sqrt(cells.h.shape[0]))          # h = 2 sin(a/2) / sqrt(m)
-    reach = np.arcsin(np.minimum(cell_reach(sin_half), 1.0))
-    reach[sin_half < SMALLEST] = np.inf           # below the cells' rounding: every cell open
+    reach = _reach(cells)
     big = np.sqrt(np.maximum(c00, c11))
     clear = np.sqrt(np.maximum(dp2, 0.0))
     clear -= rb
@@ -145,13 +143,12 @@ def triangle_cover(cells, c, r):
     dots = [_dots(cells, ci) for ci in c]
     gram = [[np.sum(c[i] * c[j], axis=1) for j in range(3)] for i in range(3)]
     need = _needs_depth(cells, c, r)
+    if not need and cells.cap:
+        return _open_triangle(cells, c, r, dots, gram)
     h2 = _h2(cells)
     near, far, theta, q1, q2, g = [], [], [], [], [], None
-    for k in range(3):
-        i, j = (k + 1) % 3, (k + 2) % 3
-        (n_k, f_k, th_k, p1_k, p2_k), t, rb = _capsule(
-            dots[i][0], dots[j][0], dots[i][1], dots[j][1], dots[i][2], dots[j][2],
-            gram[i][i], gram[i][j], gram[j][j], float(r[i]), float(r[j]), h2)
+    for i, j in _EDGES:
+        (n_k, f_k, th_k, p1_k, p2_k), t, rb = _capsule(*_edge_args(dots, gram, r, i, j), h2)
         near.append(n_k)
         far.append(f_k)
         theta.append(th_k)
@@ -163,33 +160,104 @@ def triangle_cover(cells, c, r):
                                    + t * (gram[j][j] - 2.0 * gram[i][j] + gram[i][i]))
             gk = _depth(cells, c2, rb, si + t * (sj - si))
             g = gk if g is None else np.maximum(g, gk)
+    face = _face(cells, c)
+    cov, rf = _combine(near, far, theta, q1, q2, face, r)
+    if need and rf is not None:
+        inside, s = face[0], face[1]
+        sw = sum(cells.w[i] * cells.sx[:, i] for i in range(3))
+        gf = _depth(cells, s * s, rf, s * sw)
+        g = np.where(inside, np.maximum(g, gf), g)
+    return cov if g is None else cov * g
+
+
+_EDGES = ((1, 2), (2, 0), (0, 1))          # edge k joins the two vertices other than k
+
+
+def _edge_args(dots, gram, r, i, j):
+    """_closest's arguments for the edge (i, j)."""
+    return (dots[i][0], dots[j][0], dots[i][1], dots[j][1], dots[i][2], dots[j][2],
+            gram[i][i], gram[i][j], gram[j][j], float(r[i]), float(r[j]))
+
+
+def _face(cells, c):
+    """(inside, s, b1, b2) (m, n): where the cell's ray crosses the triangle of centres, at
+    distance s, barycentrics b1, b2; None for a degenerate triangle."""
+    plane = _plane(c)
+    if plane is None:
+        return None
+    nrm, d1, d2 = plane
+    wn = sum(cells.w[i] * nrm[i] for i in range(3))
+    c0n = np.sum(c[0] * nrm, axis=1)
+    ok = np.abs(wn) > 1e-12 * np.sqrt(float(nrm @ nrm))
+    s = np.where(ok, c0n / np.where(ok, wn, 1.0), -1.0)
+    b1 = s * sum(cells.w[i] * d1[i] for i in range(3)) - np.sum(c[0] * d1, axis=1)
+    b2 = s * sum(cells.w[i] * d2[i] for i in range(3)) - np.sum(c[0] * d2, axis=1)
+    return ok & (s > 0) & (b1 >= 0) & (b2 >= 0) & (b1 + b2 <= 1), s, b1, b2
+
+
+def _combine(near, far, theta, q1, q2, face, r):
+    """The triangle's coverage (clipped to [0, 1]) from its edges' (near, far, theta, p1, p2)
+    and the face crossing (module docstring); and the face ball's radius rf where some cell's
+    ray crosses the triangle of centres (else None)."""
     k_near = _arg3(near, np.less)
     k_far = (3 - _arg3(far, np.less) - _arg3(far, np.greater)) % 3      # the second smallest
     d_near, n1, n2 = pick(near, k_near), pick(q1, k_near), pick(q2, k_near)
     d_far, f1, f2 = pick(far, k_far), pick(q1, k_far), pick(q2, k_far)
-    plane = _plane(c)
-    if plane is not None:
-        nrm, d1, d2 = plane
-        wn = sum(cells.w[i] * nrm[i] for i in range(3))
-        c0n = np.sum(c[0] * nrm, axis=1)
-        ok = np.abs(wn) > 1e-12 * np.sqrt(float(nrm @ nrm))
-        s = np.where(ok, c0n / np.where(ok, wn, 1.0), -1.0)
-        b1 = s * sum(cells.w[i] * d1[i] for i in range(3)) - np.sum(c[0] * d1, axis=1)
-        b2 = s * sum(cells.w[i] * d2[i] for i in range(3)) - np.sum(c[0] * d2, axis=1)
-        inside = ok & (s > 0) & (b1 >= 0) & (b2 >= 0) & (b1 + b2 <= 1)
-        if np.any(inside):
-            rf = np.maximum(r[0] + b1 * (r[1] - r[0]) + b2 * (r[2] - r[0]), 0.0)
-            beta = np.minimum(rf / np.where(inside, s, 1.0), 1.0)
-            k_th = _arg3(theta, np.less)
-            d_near = np.where(inside, -(beta + pick(theta, k_th)), d_near)
-            n1 = np.where(inside, pick(q1, k_th), n1)
-            n2 = np.where(inside, pick(q2, k_th), n2)
-            if need:
-                sw = sum(cells.w[i] * cells.sx[:, i] for i in range(3))
-                gf = _depth(cells, s * s, rf, s * sw)
-                g = np.where(inside, np.maximum(g, gf), g)
+    rf = None
+    if face is not None and np.any(face[0]):
+        inside, s, b1, b2 = face
+        rf = np.maximum(r[0] + b1 * (r[1] - r[0]) + b2 * (r[2] - r[0]), 0.0)
+        beta = np.minimum(rf / np.where(inside, s, 1.0), 1.0)
+        k_th = _arg3(theta, np.less)
+        d_near = np.where(inside, -(beta + pick(theta, k_th)), d_near)
+        n1 = np.where(inside, pick(q1, k_th), n1)
+        n2 = np.where(inside, pick(q2, k_th), n2)
     cov = np.clip(box_fraction(-d_near, n1, n2) - box_fraction(-d_far, f1, f2), 0.0, 1.0)
-    return cov if g is None else cov * g
+    return cov, rf
+
+
+def _open_triangle(cells, c, r, dots, gram):
+    """triangle_cover under a cap light with every depth weight 1, computed only in the cells
+    the triangle may touch: the ray crosses the triangle of centres, or some edge's closest
+    ball is nearer the ray than L asin(max p1 + p2) (as _open_segment); elsewhere every
+    edge's near side is beyond the cell and the coverage is exactly 0."""
+    big = np.sqrt(np.maximum(np.maximum(gram[0][0], gram[1][1]), gram[2][2]))
+    lim = big * (_reach(cells) + 1e-9) + 1e-12 * big
+    edges = []
+    face = _face(cells, c)
+    touch = None if face is None else face[0].copy()
+    for i, j in _EDGES:
+        args, _t = _closest(*_edge_args(dots, gram, r, i, j))
+        clear = np.sqrt(np.maximum(args[4], 0.0))
+        clear -= args[5]
+        near_edge = clear < lim
+        touch = near_edge if touch is None else np.logical_or(touch, near_edge, out=touch)
+        edges.append(args)
+    shape = touch.shape
+    cov = np.zeros(shape)
+    idx = np.flatnonzero(touch.reshape(-1))
+    if idx.size == 0:
+        return cov
+    cols = idx % shape[1]
+    h2 = np.square(cells.h[0])[cols]
+
+    def sub(a):
+        return np.broadcast_to(a, shape).reshape(-1)[idx]
+
+    balls = [_ball(*(sub(a) for a in args), h2, True) for args in edges]
+    near, far, theta, q1, q2 = ([b[k] for b in balls] for k in range(5))
+    cov.reshape(-1)[idx] = _combine(near, far, theta, q1, q2,
+                                    None if face is None else tuple(sub(a) for a in face), r)[0]
+    return cov
+
+
+def _reach(cells):
+    """Per receiver (n,): asin of the largest p1 + p2 of its cap cells (hull_bound.cell_reach);
+    inf below the cells' rounding (every cell is then computed)."""
+    sin_half = cells.h[0] * (0.5 * np.sqrt(cells.h.shape[0]))          # h = 2 sin(a/2) / sqrt(m)
+    reach = np.arcsin(np.minimum(cell_reach(sin_half), 1.0))
+    reach[sin_half < SMALLEST] = np.inf
+    return reach
 
 
 def _arg3(v, better):

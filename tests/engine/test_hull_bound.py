@@ -99,3 +99,21 @@ def test_segment_cells_skipped_are_exactly_uncovered(seed):
         fast = hull_cover.segment_cover(cells, rel, r)
         slow = hull_cover.segment_cover(cells._replace(cap=False), rel, r)
         np.testing.assert_array_equal(fast, slow)
+
+
+@pytest.mark.parametrize("seed", range(2))
+def test_triangle_cells_skipped_are_exactly_uncovered(seed):
+    """triangle_cover likewise (cells its rays cross the triangle of centres or an edge's
+    closest ball comes near): the same coverage as every cell computed."""
+    rng = np.random.default_rng(200 + seed)
+    done = 0
+    while done < 25:
+        kind, c, r, light, x, normals = _case(rng)
+        if kind != "triangle":
+            continue
+        done += 1
+        cells = hull_cells.light_cells(light, x, normals)
+        rel = c[:, None, :] - x[None]
+        fast = hull_cover.triangle_cover(cells, rel, r)
+        slow = hull_cover.triangle_cover(cells._replace(cap=False), rel, r)
+        np.testing.assert_array_equal(fast, slow)
