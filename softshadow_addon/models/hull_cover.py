@@ -37,6 +37,7 @@ from .hull_kernels import (
     _closest,
     _depth,
     _dots,
+    _flat,
     _h2,
     _needs_depth,
     _sx_dot,
@@ -110,10 +111,10 @@ def _open_segment(cells, p0, a0, b0, p1, a1, b1, c00, c01, c11, r):
         return cov
     cols = idx % clear.shape[1]
     h2 = np.square(cells.h[0])[cols]
-    rb = np.broadcast_to(rb, clear.shape).reshape(-1)[idx]
-
     def sub(a):
-        return np.broadcast_to(a, clear.shape).reshape(-1)[idx]
+        return _flat(np.asarray(a), clear.shape)[idx]
+
+    rb = sub(rb)
 
     near, far, _th, q1, q2 = _ball(sub(cw), sub(ca), sub(cb), sub(c2), sub(dp2), rb, h2, False)
     best = strip(near, far, q1, q2)
@@ -242,7 +243,7 @@ def _open_triangle(cells, c, r, dots, gram):
     h2 = np.square(cells.h[0])[cols]
 
     def sub(a):
-        return np.broadcast_to(a, shape).reshape(-1)[idx]
+        return _flat(np.asarray(a), shape)[idx]
 
     balls = [_ball(*(sub(a) for a in args), h2, True) for args in edges]
     near, far, theta, q1, q2 = ([b[k] for b in balls] for k in range(5))

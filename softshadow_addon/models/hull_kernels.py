@@ -42,15 +42,13 @@ class _Box:
         cancels however small the cell."""
         s = np.asarray(s, dtype=np.float64)
         shape = np.broadcast_shapes(s.shape, self.hi.shape)
-        hi = np.broadcast_to(self.hi, shape).ravel()
-        sf = np.broadcast_to(s, shape).ravel()
+        hi, sf = _flat(self.hi, shape), _flat(s, shape)
         g = (sf >= hi).astype(np.float64)
         idx = np.flatnonzero(np.abs(sf) < hi)
         if idx.size:
             hs, u = hi[idx], sf[idx]
             u += hs                                        # in (0, 2 hi)
-            p1 = np.broadcast_to(self.p1, shape).ravel()[idx]
-            p2 = np.broadcast_to(self.p2, shape).ravel()[idx]
+            p1, p2 = _flat(self.p1, shape)[idx], _flat(self.p2, shape)[idx]
             part = u * u
             t = np.empty_like(u)
             for off, sign in ((p2, -1.0), (p1, -1.0), (hs, 1.0)):
@@ -62,13 +60,20 @@ class _Box:
                     part += t
                 else:
                     part -= t
-            part *= np.broadcast_to(self.inv, shape).ravel()[idx]
+            part *= _flat(self.inv, shape)[idx]
             np.maximum(part, 0.0, out=part)
             g[idx] = np.minimum(part, 1.0, out=part)
         if self.flat is not None:
-            flat = np.broadcast_to(self.flat, shape).ravel()
+            flat = _flat(self.flat, shape)
             np.copyto(g, (sf >= 0).astype(np.float64), where=flat)
         return g.reshape(shape)
+
+
+def _flat(a, shape):
+    """``a`` broadcast to ``shape``, raveled (a view where it already has that shape)."""
+    if a.shape == shape:
+        return a.reshape(-1)
+    return np.broadcast_to(a, shape).ravel()
 
 
 def strip(near, far, p1, p2):
