@@ -46,7 +46,7 @@ from .hull_kernels import (
 )
 
 #: receivers per chunk: the (chunk, cells) working arrays stay in cache
-CHUNK = 1024
+CHUNK = 512
 __all__ = ["box_fraction", "cover", "fold", "hull_density", "union_density"]
 
 
