@@ -562,6 +562,14 @@ ROWS = (
       E + "test_hull_cells.py::test_normals_union_is_planned_equal_naive_and_in_range",
       E + "test_hull_cells.py::test_a_primitive_given_twice_counts_once",
       E + "test_hull_cells.py::test_degenerate_hulls_stay_finite_and_close_to_their_balls"]),
+    ("Hull skips", "Segment and triangle receivers wholly lit or in umbra, and cells no ball of "
+     "the hull comes near (random hulls, sphere lights and suns, with and without normals)",
+     "physical proves them exactly 0 or 1 without their cells and gives the quadrature's value "
+     "bit for bit (elsewhere to rounding)",
+     [E + "test_hull_bound.py::test_classified_points_get_the_quadratures_value",
+      E + "test_hull_bound.py::test_umbra_and_lit_of_the_bench_layout_are_classified",
+      E + "test_hull_bound.py::test_segment_cells_skipped_are_exactly_uncovered",
+      E + "test_hull_bound.py::test_triangle_cells_skipped_are_exactly_uncovered"]),
 )
 
 
