@@ -581,6 +581,14 @@ ROWS = (
      [E + "test_world_cull.py::test_the_bound_holds_for_every_normal",
       E + "test_world_cull.py::test_world_keep_is_conservative_at_every_point_of_a_tile",
       E + "test_world_cull.py::test_a_distant_crowd_costs_nothing"]),
+    ("Hull skips", "Segment and triangle receivers wholly lit or in umbra, and cells no ball of "
+     "the hull comes near (random hulls, sphere lights and suns, with and without normals)",
+     "physical proves them exactly 0 or 1 without their cells and gives the quadrature's value "
+     "bit for bit (elsewhere to rounding)",
+     [E + "test_hull_bound.py::test_classified_points_get_the_quadratures_value",
+      E + "test_hull_bound.py::test_umbra_and_lit_of_the_bench_layout_are_classified",
+      E + "test_hull_bound.py::test_segment_cells_skipped_are_exactly_uncovered",
+      E + "test_hull_bound.py::test_triangle_cells_skipped_are_exactly_uncovered"]),
 )
 
 

@@ -29,148 +29,51 @@ import numpy as np
 
 from . import hull_cells
 from .hull import point_phi
+from .hull_bound import SMALLEST, cell_reach, classify
+from .hull_kernels import (
+    _TINY,
+    _ball,
+    _capsule,
+    _closest,
+    _depth,
+    _dots,
+    _flat,
+    _h2,
+    _needs_depth,
+    _sx_dot,
+    box_fraction,
+    strip,
+)
 
 #: receivers per chunk: the (chunk, cells) working arrays stay in cache
-CHUNK = 1024
-_TINY = 1e-300
-
-
-def box_fraction(s, p1, p2):
-    """P(X + Y <= s) (...) for X, Y uniform on [-p1, p1], [-p2, p2] (p1, p2 >= 0): the part of a
-    cell of half-axes p1, p2 (along the edge's normal) below an edge at offset s; the hard step
-    s >= 0 where the cell has no size."""
-    big = np.maximum(p1, p2)
-    p1 = np.maximum(p1, 1e-4 * big)
-    p2 = np.maximum(p2, 1e-4 * big)
-    hi = p1 + p2
-    # u = s + hi in [0, 2 hi]: every term is O(hi^2), so nothing cancels however small the cell
-    u = np.clip(s, -hi, hi) + hi
-
-    def q(z):
-        z = np.maximum(z, 0.0)
-        return z * z
-
-    with np.errstate(divide="ignore", invalid="ignore"):
-        g = (q(u) - q(u - 2.0 * p2) - q(u - 2.0 * p1) + q(u - 2.0 * hi)) / (8.0 * p1 * p2)
-    g = np.where(s >= hi, 1.0, np.where(s <= -hi, 0.0, g))      # exact 0 and 1 outside
-    g = np.where(big > 0, g, (s >= 0).astype(np.float64))
-    return np.clip(g, 0.0, 1.0)
-
-
-def _mono(sin_x, cos_x):
-    """The monotone reading of an angle x in [-pi/2, pi]: sin x, or 2 - sin x past pi/2."""
-    return np.where(cos_x >= 0, sin_x, 2.0 - sin_x)
-
-
-def _ball(cw, ca, cb, c2, dp2, rb, h2):
-    """Per cell: (near, far, theta, p1, p2) of a ball seen from x: cw, ca, cb its centre's dot
-    products with w, A, B; c2 = |c|^2, dp2 = |c|^2 - cw^2 (the squared distance of the centre
-    from the ray), rb its radius, h2 the cell's squared angular radius (module docstring).
-    Where the ray passes within a cell of the centre (eps = h |c|) the gradient's direction
-    is blended into the mean over directions (p^2 = pi h^2 / 8): continuous where the ray
-    goes through the centre itself."""
-    c2 = np.maximum(c2, _TINY)
-    dp = np.sqrt(np.maximum(dp2, 0.0))
-    ct = np.sqrt(np.maximum(c2 - rb * rb, 0.0))          # |c| cos(beta)
-    inv = 1.0 / c2
-    a1 = dp * ct
-    a2 = cw * rb
-    b1 = cw * ct
-    b2 = dp * rb
-    near = _mono((a1 - a2) * inv, b1 + b2)
-    far = _mono((a1 + a2) * inv, b1 - b2)
-    theta = _mono(dp / np.sqrt(c2), cw)
-    eps2 = h2 * c2
-    mean = eps2 * (np.pi / 8.0) * h2
-    across = 1.0 / (np.maximum(dp2, 0.0) + eps2 + _TINY)
-    p1 = np.sqrt((ca * ca + mean) * across)
-    p2 = np.sqrt((cb * cb + mean) * across)
-    return near, far, theta, p1, p2
-
-
-def _capsule(p0, p1w, a0, a1, b0, b1, c00, c01, c11, r0, r1, h2):
-    """Per cell: the ball of the cone-sphere (c0, c1; r0, r1) closest to the ray w, from the
-    vertices' dot products with w (p), A (a), B (b) and |c0|^2, c0 . c1, |c1|^2 (hull.capsule_min,
-    on scalars). Returns (_ball's tuple, t, its rb)."""
-    q = p1w - p0
-    big_a = c11 - 2.0 * c01 + c00                 # |v|^2, v = c1 - c0
-    big_b = c01 - c00                             # c0 . v
-    dr = r1 - r0
-    aa = big_a - q * q
-    bb = big_b - p0 * q
-    cc = c00 - p0 * p0
-    ok = aa > _TINY
-    a_safe = np.where(ok, aa, 1.0)
-    t0 = np.where(ok, -bb / a_safe, 0.0)
-    m2 = np.maximum(cc - np.where(ok, bb * bb / a_safe, 0.0), 0.0)
-    steep = aa <= dr * dr * (1.0 + 1e-12)
-    den = np.where(steep | ~ok, 1.0, a_safe * (a_safe - dr * dr))
-    tau = np.where(steep | ~ok, 0.0, dr * np.sqrt(m2) / np.sqrt(np.maximum(den, _TINY)))
-    t = np.where(steep, 1.0 if dr > 0 else 0.0, np.clip(t0 + tau, 0.0, 1.0))
-    cw = p0 + t * q
-    c2 = c00 + t * (2.0 * big_b + t * big_a)
-    dp2 = np.where(ok, m2 + aa * (t - t0) ** 2, cc)
-    rb = r0 + t * dr
-    return _ball(cw, a0 + t * (a1 - a0), b0 + t * (b1 - b0), c2, dp2, rb, h2), t, rb
-
-
-def _dots(cells, c):
-    """(c . w, c . A, c . B) (n, m) each for c (n, 3)."""
-    return tuple(sum(col[i] * c[:, i:i + 1] for i in range(3)) for col in (cells.w, cells.a,
-                                                                             cells.b))
-
-
-def _depth(cells, c2, rb, sc):
-    """Per cell the depth weight g (physical.depth_weight) of a ball with |c|^2 = c2, radius rb
-    and sx . c = sc; None where every ball is wholly nearer than the light (g = 1)."""
-    if cells.sx is None:
-        return None
-    ls2 = np.sum(cells.sx * cells.sx, axis=1)[:, None]
-    ls = np.sqrt(ls2)
-    rs = cells.rs
-    lp = np.sqrt(np.maximum(c2, 0.0))
-    g1 = np.clip(((ls + rs) - (lp - rb)) / np.maximum(2.0 * (rs + rb), _TINY), 0.0, 1.0)
-    dsp = np.sqrt(np.maximum(ls2 - 2.0 * sc + c2, 0.0))
-    g2 = np.clip((rb - dsp) / np.maximum(rs, 1e-12 * np.abs(rb) + _TINY), 0.0, 1.0)
-    return np.maximum(g1, g2)
-
-
-def _needs_depth(cells, c, r) -> bool:
-    """Whether some receiver may see a ball of the hull (vertices c (k, n, 3), radii r) not
-    wholly nearer than the light's nearest point (then g < 1 somewhere)."""
-    if cells.sx is None:
-        return False
-    ls = np.sqrt(np.sum(cells.sx * cells.sx, axis=1))
-    far = np.max([np.sqrt(np.sum(c[i] * c[i], axis=1)) + r[i] for i in range(len(r))], axis=0)
-    return bool(np.any(far > ls - cells.rs))
-
-
-def _sx_dot(cells, c):
-    return np.sum(cells.sx * c, axis=1)[:, None]
+CHUNK = 512
+__all__ = ["box_fraction", "cover", "fold", "hull_density", "union_density"]
 
 
 def sphere_cover(cells, c, r):
-    """(n, m) coverage of the cells by a ball (centre c (n, 3) relative to x, radius r)."""
+    """(m, n) coverage of the cells by a ball (centre c (n, 3) relative to x, radius r)."""
     cw, ca, cb = _dots(cells, c)
-    c2 = np.sum(c * c, axis=1)[:, None]
-    near, far, _theta, p1, p2 = _ball(cw, ca, cb, c2, c2 - cw * cw, r, cells.h * cells.h)
-    cov = box_fraction(-near, p1, p2) - box_fraction(-far, p1, p2)
+    c2 = np.sum(c * c, axis=1)
+    near, far, _theta, p1, p2 = _ball(cw, ca, cb, c2, c2 - cw * cw, r, _h2(cells), False)
+    cov = strip(near, far, p1, p2)
     g = _depth(cells, c2, r, _sx_dot(cells, c)) if _needs_depth(cells, [c], [r]) else None
     return cov if g is None else cov * g
 
 
 def segment_cover(cells, c, r):
-    """(n, m) coverage of the cells by a cone-sphere: end centres c (2, n, 3) relative to x,
+    """(m, n) coverage of the cells by a cone-sphere: end centres c (2, n, 3) relative to x,
     end radii r (2,)."""
     p0, a0, b0 = _dots(cells, c[0])
     p1, a1, b1 = _dots(cells, c[1])
-    c00 = np.sum(c[0] * c[0], axis=1)[:, None]
-    c01 = np.sum(c[0] * c[1], axis=1)[:, None]
-    c11 = np.sum(c[1] * c[1], axis=1)[:, None]
-    (near, far, _th, q1, q2), t, rb = _capsule(p0, p1, a0, a1, b0, b1, c00, c01, c11,
-                                              float(r[0]), float(r[1]), cells.h * cells.h)
-    cov = box_fraction(-near, q1, q2) - box_fraction(-far, q1, q2)
+    c00 = np.sum(c[0] * c[0], axis=1)
+    c01 = np.sum(c[0] * c[1], axis=1)
+    c11 = np.sum(c[1] * c[1], axis=1)
     depth = _needs_depth(cells, c, r)
+    if not depth and cells.cap:
+        return _open_segment(cells, p0, a0, b0, p1, a1, b1, c00, c01, c11, r)
+    (near, far, _th, q1, q2), t, rb = _capsule(p0, p1, a0, a1, b0, b1, c00, c01, c11,
+                                              float(r[0]), float(r[1]), _h2(cells), False)
+    cov = strip(near, far, q1, q2)
     if depth:
         s0, s1 = _sx_dot(cells, c[0]), _sx_dot(cells, c[1])
         cov = cov * _depth(cells, c00 + t * (2.0 * (c01 - c00) + t * (c11 - 2.0 * c01 + c00)),
@@ -178,14 +81,48 @@ def segment_cover(cells, c, r):
     # Where a cell's ray runs (nearly) along the axis, the closest ball jumps from one end to
     # the other (t0 is ill-posed there); each end ball lies inside the capsule, so the larger of
     # the three coverages is still a lower bound, and it is continuous across that jump.
-    h2 = cells.h * cells.h
+    h2 = _h2(cells)
     for pe, ae, be, ce, re, se in ((p0, a0, b0, c00, float(r[0]), 0),
                                    (p1, a1, b1, c11, float(r[1]), 1)):
-        n_e, f_e, _t, e1, e2 = _ball(pe, ae, be, ce, ce - pe * pe, re, h2)
-        cov_e = box_fraction(-n_e, e1, e2) - box_fraction(-f_e, e1, e2)
+        n_e, f_e, _t, e1, e2 = _ball(pe, ae, be, ce, ce - pe * pe, re, h2, False)
+        cov_e = strip(n_e, f_e, e1, e2)
         if depth:
             cov_e = cov_e * _depth(cells, ce, re, s0 if se == 0 else s1)
         cov = np.maximum(cov, cov_e)
+    return cov
+
+
+def _open_segment(cells, p0, a0, b0, p1, a1, b1, c00, c01, c11, r):
+    """segment_cover under a cap light with every depth weight 1, its balls and strips computed
+    only in the cells the capsule may touch: elsewhere the closest ball's clearance along the
+    ray (world units) over the farthest end's distance L exceeds asin of the cells' largest
+    p1 + p2, so every ball of the capsule misses the cell (hull_bound.py's argument, per cell)
+    and all three coverages are exactly 0."""
+    (cw, ca, cb, c2, dp2, rb), _t = _closest(p0, p1, a0, a1, b0, b1, c00, c01, c11,
+                                             float(r[0]), float(r[1]))
+    reach = _reach(cells)
+    big = np.sqrt(np.maximum(c00, c11))
+    clear = np.sqrt(np.maximum(dp2, 0.0))
+    clear -= rb
+    cov = np.zeros(clear.shape)
+    flat = cov.reshape(-1)
+    idx = np.flatnonzero((clear < big * (reach + 1e-9) + 1e-12 * big).reshape(-1))
+    if idx.size == 0:
+        return cov
+    cols = idx % clear.shape[1]
+    h2 = np.square(cells.h[0])[cols]
+    def sub(a):
+        return _flat(np.asarray(a), clear.shape)[idx]
+
+    rb = sub(rb)
+
+    near, far, _th, q1, q2 = _ball(sub(cw), sub(ca), sub(cb), sub(c2), sub(dp2), rb, h2, False)
+    best = strip(near, far, q1, q2)
+    for pe, ae, be, ce, re in ((p0, a0, b0, c00, float(r[0])), (p1, a1, b1, c11, float(r[1]))):
+        pe, ce = sub(pe), ce[cols]
+        n_e, f_e, _t, e1, e2 = _ball(pe, sub(ae), sub(be), ce, ce - pe * pe, re, h2, False)
+        np.maximum(best, strip(n_e, f_e, e1, e2), out=best)
+    flat[idx] = best
     return cov
 
 
@@ -202,18 +139,17 @@ def _plane(c):
 
 
 def triangle_cover(cells, c, r):
-    """(n, m) coverage of the cells by the hull of three balls: centres c (3, n, 3) relative to
+    """(m, n) coverage of the cells by the hull of three balls: centres c (3, n, 3) relative to
     x, radii r (3,) (module docstring)."""
     dots = [_dots(cells, ci) for ci in c]
-    gram = [[np.sum(c[i] * c[j], axis=1)[:, None] for j in range(3)] for i in range(3)]
+    gram = [[np.sum(c[i] * c[j], axis=1) for j in range(3)] for i in range(3)]
     need = _needs_depth(cells, c, r)
-    h2 = cells.h * cells.h
+    if not need and cells.cap:
+        return _open_triangle(cells, c, r, dots, gram)
+    h2 = _h2(cells)
     near, far, theta, q1, q2, g = [], [], [], [], [], None
-    for k in range(3):
-        i, j = (k + 1) % 3, (k + 2) % 3
-        (n_k, f_k, th_k, p1_k, p2_k), t, rb = _capsule(
-            dots[i][0], dots[j][0], dots[i][1], dots[j][1], dots[i][2], dots[j][2],
-            gram[i][i], gram[i][j], gram[j][j], float(r[i]), float(r[j]), h2)
+    for i, j in _EDGES:
+        (n_k, f_k, th_k, p1_k, p2_k), t, rb = _capsule(*_edge_args(dots, gram, r, i, j), h2)
         near.append(n_k)
         far.append(f_k)
         theta.append(th_k)
@@ -225,45 +161,123 @@ def triangle_cover(cells, c, r):
                                    + t * (gram[j][j] - 2.0 * gram[i][j] + gram[i][i]))
             gk = _depth(cells, c2, rb, si + t * (sj - si))
             g = gk if g is None else np.maximum(g, gk)
-    near, far, theta = np.stack(near), np.stack(far), np.stack(theta)
-    q1, q2 = np.stack(q1), np.stack(q2)
-    k_near = np.argmin(near, axis=0)
-    k_min, k_max = np.argmin(far, axis=0), np.argmax(far, axis=0)
-    k_far = (3 - k_min - k_max) % 3                           # the second smallest
-    d_near, n1, n2 = pick(near, k_near), pick(q1, k_near), pick(q2, k_near)
-    d_far, f1, f2 = pick(far, k_far), pick(q1, k_far), pick(q2, k_far)
-    plane = _plane(c)
-    if plane is not None:
-        nrm, d1, d2 = plane
-        wn = sum(cells.w[i] * nrm[i] for i in range(3))
-        c0n = np.sum(c[0] * nrm, axis=1)[:, None]
-        ok = np.abs(wn) > 1e-12 * np.sqrt(float(nrm @ nrm))
-        s = np.where(ok, c0n / np.where(ok, wn, 1.0), -1.0)
-        b1 = s * sum(cells.w[i] * d1[i] for i in range(3)) - np.sum(c[0] * d1, axis=1)[:, None]
-        b2 = s * sum(cells.w[i] * d2[i] for i in range(3)) - np.sum(c[0] * d2, axis=1)[:, None]
-        inside = ok & (s > 0) & (b1 >= 0) & (b2 >= 0) & (b1 + b2 <= 1)
-        if np.any(inside):
-            rf = np.maximum(r[0] + b1 * (r[1] - r[0]) + b2 * (r[2] - r[0]), 0.0)
-            beta = np.minimum(rf / np.where(inside, s, 1.0), 1.0)
-            k_th = np.argmin(theta, axis=0)
-            d_near = np.where(inside, -(beta + pick(theta, k_th)), d_near)
-            n1 = np.where(inside, pick(q1, k_th), n1)
-            n2 = np.where(inside, pick(q2, k_th), n2)
-            if need:
-                sw = sum(cells.w[i] * cells.sx[:, i:i + 1] for i in range(3))
-                gf = _depth(cells, s * s, rf, s * sw)
-                g = np.where(inside, np.maximum(g, gf), g)
-    cov = np.clip(box_fraction(-d_near, n1, n2) - box_fraction(-d_far, f1, f2), 0.0, 1.0)
+    face = _face(cells, c)
+    cov, rf = _combine(near, far, theta, q1, q2, face, r)
+    if need and rf is not None:
+        inside, s = face[0], face[1]
+        sw = sum(cells.w[i] * cells.sx[:, i] for i in range(3))
+        gf = _depth(cells, s * s, rf, s * sw)
+        g = np.where(inside, np.maximum(g, gf), g)
     return cov if g is None else cov * g
 
 
+_EDGES = ((1, 2), (2, 0), (0, 1))          # edge k joins the two vertices other than k
+
+
+def _edge_args(dots, gram, r, i, j):
+    """_closest's arguments for the edge (i, j)."""
+    return (dots[i][0], dots[j][0], dots[i][1], dots[j][1], dots[i][2], dots[j][2],
+            gram[i][i], gram[i][j], gram[j][j], float(r[i]), float(r[j]))
+
+
+def _face(cells, c):
+    """(inside, s, b1, b2) (m, n): where the cell's ray crosses the triangle of centres, at
+    distance s, barycentrics b1, b2; None for a degenerate triangle."""
+    plane = _plane(c)
+    if plane is None:
+        return None
+    nrm, d1, d2 = plane
+    wn = sum(cells.w[i] * nrm[i] for i in range(3))
+    c0n = np.sum(c[0] * nrm, axis=1)
+    ok = np.abs(wn) > 1e-12 * np.sqrt(float(nrm @ nrm))
+    s = np.where(ok, c0n / np.where(ok, wn, 1.0), -1.0)
+    b1 = s * sum(cells.w[i] * d1[i] for i in range(3)) - np.sum(c[0] * d1, axis=1)
+    b2 = s * sum(cells.w[i] * d2[i] for i in range(3)) - np.sum(c[0] * d2, axis=1)
+    return ok & (s > 0) & (b1 >= 0) & (b2 >= 0) & (b1 + b2 <= 1), s, b1, b2
+
+
+def _combine(near, far, theta, q1, q2, face, r):
+    """The triangle's coverage (clipped to [0, 1]) from its edges' (near, far, theta, p1, p2)
+    and the face crossing (module docstring); and the face ball's radius rf where some cell's
+    ray crosses the triangle of centres (else None)."""
+    k_near = _arg3(near, np.less)
+    k_far = (3 - _arg3(far, np.less) - _arg3(far, np.greater)) % 3      # the second smallest
+    d_near, n1, n2 = pick(near, k_near), pick(q1, k_near), pick(q2, k_near)
+    d_far, f1, f2 = pick(far, k_far), pick(q1, k_far), pick(q2, k_far)
+    rf = None
+    if face is not None and np.any(face[0]):
+        inside, s, b1, b2 = face
+        rf = np.maximum(r[0] + b1 * (r[1] - r[0]) + b2 * (r[2] - r[0]), 0.0)
+        beta = np.minimum(rf / np.where(inside, s, 1.0), 1.0)
+        k_th = _arg3(theta, np.less)
+        d_near = np.where(inside, -(beta + pick(theta, k_th)), d_near)
+        n1 = np.where(inside, pick(q1, k_th), n1)
+        n2 = np.where(inside, pick(q2, k_th), n2)
+    cov = np.clip(box_fraction(-d_near, n1, n2) - box_fraction(-d_far, f1, f2), 0.0, 1.0)
+    return cov, rf
+
+
+def _open_triangle(cells, c, r, dots, gram):
+    """triangle_cover under a cap light with every depth weight 1, computed only in the cells
+    the triangle may touch: the ray crosses the triangle of centres, or some edge's closest
+    ball is nearer the ray than L asin(max p1 + p2) (as _open_segment); elsewhere every
+    edge's near side is beyond the cell and the coverage is exactly 0."""
+    big = np.sqrt(np.maximum(np.maximum(gram[0][0], gram[1][1]), gram[2][2]))
+    lim = big * (_reach(cells) + 1e-9) + 1e-12 * big
+    edges = []
+    face = _face(cells, c)
+    touch = None if face is None else face[0].copy()
+    for i, j in _EDGES:
+        args, _t = _closest(*_edge_args(dots, gram, r, i, j))
+        clear = np.sqrt(np.maximum(args[4], 0.0))
+        clear -= args[5]
+        near_edge = clear < lim
+        touch = near_edge if touch is None else np.logical_or(touch, near_edge, out=touch)
+        edges.append(args)
+    shape = touch.shape
+    cov = np.zeros(shape)
+    idx = np.flatnonzero(touch.reshape(-1))
+    if idx.size == 0:
+        return cov
+    cols = idx % shape[1]
+    h2 = np.square(cells.h[0])[cols]
+
+    def sub(a):
+        return _flat(np.asarray(a), shape)[idx]
+
+    balls = [_ball(*(sub(a) for a in args), h2, True) for args in edges]
+    near, far, theta, q1, q2 = ([b[k] for b in balls] for k in range(5))
+    cov.reshape(-1)[idx] = _combine(near, far, theta, q1, q2,
+                                    None if face is None else tuple(sub(a) for a in face), r)[0]
+    return cov
+
+
+def _reach(cells):
+    """Per receiver (n,): asin of the largest p1 + p2 of its cap cells (hull_bound.cell_reach);
+    inf below the cells' rounding (every cell is then computed)."""
+    sin_half = cells.h[0] * (0.5 * np.sqrt(cells.h.shape[0]))          # h = 2 sin(a/2) / sqrt(m)
+    reach = np.arcsin(np.minimum(cell_reach(sin_half), 1.0))
+    reach[sin_half < SMALLEST] = np.inf
+    return reach
+
+
+def _arg3(v, better):
+    """The index (m, n) int8 of the first best of three arrays ``v`` (a list of 3 (m, n)) under
+    ``better`` (np.less: argmin, np.greater: argmax), pairwise (an argmin across a stacked
+    first axis is slow)."""
+    take = better(v[1], v[0])
+    k = take.astype(np.int8)
+    k[better(v[2], np.where(take, v[1], v[0]))] = 2
+    return k
+
+
 def pick(a, k):
-    """a[k] along the first axis, per element (a (3, n, m), k (n, m))."""
-    return np.take_along_axis(a, k[None], axis=0)[0]
+    """a[k] per element (a a list of 3 (m, n) arrays, k (m, n) in 0..2)."""
+    return np.where(k == 0, a[0], np.where(k == 1, a[1], a[2]))
 
 
 def cover(kind, cells, c, r):
-    """(n, m) coverage of the cells by a primitive of ``kind`` (centres c (k, n, 3) relative to
+    """(m, n) coverage of the cells by a primitive of ``kind`` (centres c (k, n, 3) relative to
     x, radii r (k,))."""
     if kind == "sphere":
         return sphere_cover(cells, c[0], float(r[0]))
@@ -274,8 +288,8 @@ def cover(kind, cells, c, r):
 
 def _fraction(cells, cov):
     """The weighted coverage (n,): exactly 1 where every cell is covered, 0 where unlit."""
-    f = np.minimum(np.sum(cov * cells.weight, axis=1), 1.0)
-    f = np.where(np.min(cov, axis=1) >= 1.0, 1.0, f)
+    f = np.minimum(np.sum(cov * cells.weight, axis=0), 1.0)
+    f = np.where(np.min(cov, axis=0) >= 1.0, 1.0, f)
     return np.where(cells.lit, f, 0.0)
 
 
@@ -285,14 +299,19 @@ def hull_density(kind, c, r, light, x, normals=None):
     reads those on the surface)."""
     c = np.asarray(c, dtype=np.float64)
     r = np.asarray(r, dtype=np.float64)
+    x = np.asarray(x, dtype=np.float64)
     out = np.empty(len(x))
-    for lo in range(0, len(x), CHUNK):
-        xs = x[lo:lo + CHUNK]
+    zero, one = classify(kind, c[:, None, :] - x[None], r, light, x, normals)
+    out[zero] = 0.0
+    out[one] = 1.0
+    rest = np.flatnonzero(~(zero | one))
+    for lo in range(0, len(rest), CHUNK):
+        sel = rest[lo:lo + CHUNK]
+        xs = x[sel]
         rel = c[:, None, :] - xs[None, :, :]                      # (k, n, 3)
-        cells = hull_cells.light_cells(light, xs,
-                                       None if normals is None else normals[lo:lo + CHUNK])
+        cells = hull_cells.light_cells(light, xs, None if normals is None else normals[sel])
         f = _fraction(cells, cover(kind, cells, rel, r))
-        out[lo:lo + CHUNK] = np.where(point_phi(kind, rel[:, :, None, :], r)[:, 0] <= 0, 1.0, f)
+        out[sel] = np.where(point_phi(kind, rel[:, :, None, :], r)[:, 0] <= 0, 1.0, f)
     return out
 
 
@@ -324,7 +343,7 @@ def union_density(prims, light, x, members, fvals, normals=None):
             if rows.size == 0:
                 continue
             sub = cells if rows.size == len(xs) else _rows(cells, rows)
-            best[rows] = np.maximum(best[rows], cover(p.type, sub, rel, rad))
+            best[:, rows] = np.maximum(best[:, rows], cover(p.type, sub, rel, rad))
         out[lo:lo + CHUNK] = np.maximum(_fraction(cells, best), held)
     return np.clip(out, 0.0, 1.0)
 
@@ -361,6 +380,6 @@ def fold(acc, group, values) -> None:
 
 def _rows(cells, rows):
     """The cells of the receivers ``rows`` only."""
-    return hull_cells.Cells(*(tuple(a[rows] for a in cells[i]) for i in range(3)),
-                            cells.h[rows], cells.weight[rows], cells.lit[rows],
-                            None if cells.sx is None else cells.sx[rows], cells.rs)
+    return hull_cells.Cells(*(tuple(a[:, rows] for a in cells[i]) for i in range(3)),
+                            cells.h[:, rows], cells.weight[:, rows], cells.lit[rows],
+                            None if cells.sx is None else cells.sx[rows], cells.rs, cells.cap)
