@@ -80,30 +80,62 @@ def _joint_chunk(job: LightJob, xs, tile_keep, counts, used, ns=None) -> ChunkRe
     return ChunkResult(out, used, evaluations, 0)
 
 
-def _umbra_tiles(job: LightJob, j: int, tiles: np.ndarray, a: int, tiling) -> np.ndarray | None:
-    """Which of ``tiles`` (chunk-local indices) primitive j proves wholly in umbra (or None)."""
-    umbra = getattr(job.model, "umbra", None)
-    if umbra is None:
-        return None
-    with job.stages("umbra"):
-        sure = umbra(job.scene.primitives[j], job.ml, tiling.centers[a + tiles],
-                     tiling.radii[a + tiles], falloff=bool(job.falloff[j]))
-    return None if sure is None or not np.any(sure) else np.asarray(sure, dtype=bool)
+def _fill_by_group(job: LightJob, acc, which: np.ndarray, points: np.ndarray) -> None:
+    """Fill with 1 the chunk-local ``points`` (M,) that primitive ``which`` (M,) proves in
+    umbra, one fill per blend group (the order does not matter: 1 absorbs)."""
+    prims = job.scene.primitives
+    groups = sorted({prims[j].group for j in np.unique(which)}, key=str)
+    if len(groups) == 1:
+        acc.fill_umbra(groups[0], points[~acc.done[points]])
+        return
+    names = [p.group for p in prims]
+    for group in groups:
+        of_group = np.array([name == group for name in names], dtype=bool)
+        sel = points[of_group[which]]
+        acc.fill_umbra(group, sel[~acc.done[sel]])
+
+
+def _umbra_tiles(job: LightJob, acc, tile_keep, cand, a: int, first, counts, tiling):
+    """The whole-tile umbra test of every candidate primitive at once (``Model.umbra_many``):
+    the tiles proved in umbra are filled with 1; returns the pending [(j, chunk-local tiles)]
+    in file order (every kept tile where there is no umbra test)."""
+    cols, rows = np.nonzero(tile_keep.T)           # per primitive, its tiles ascending
+    if rows.size == 0:
+        return []
+    which = cand[cols]
+    sure = None
+    if getattr(job.model, "umbra", None) is not None:
+        with job.stages("umbra"):
+            sure = job.model.umbra_many(job.scene.primitives, which, job.ml,
+                                        tiling.centers[a + rows], tiling.radii[a + rows],
+                                        job.falloff)
+    if sure is not None and sure.any():
+        with job.stages("compose"):
+            hit = np.flatnonzero(sure)
+            _fill_by_group(job, acc, np.repeat(which[hit], counts[rows[hit]]),
+                           tile_indices(first[rows[hit]], counts[rows[hit]]))
+        rows, cols = rows[~sure], cols[~sure]
+    bounds = np.searchsorted(cols, np.arange(len(cand) + 1))
+    return [(int(cand[c]), rows[bounds[c]:bounds[c + 1]]) for c in range(len(cand))
+            if bounds[c + 1] > bounds[c]]
 
 
 def _umbra_sub_tiles(job: LightJob, xs, acc, pending, first, counts, tiling) -> None:
     """The umbra test one level finer: the sub-tiles (``tiling.sub_offsets``) of the whole
     tiles still ``pending`` ((j, chunk-local tiles) per primitive) that primitive j proves
     wholly in umbra are filled with 1, like whole tiles (the value the model gives there), so
-    the points of a tile that an umbra's edge crosses are mostly never evaluated."""
-    umbra = getattr(job.model, "umbra", None)
+    the points of a tile that an umbra's edge crosses are mostly never evaluated. One
+    ``Model.umbra_many`` call for every primitive's sub-tiles."""
     whole = counts == TILE_POINTS
-    if umbra is None or not pending or not whole.any():
+    if getattr(job.model, "umbra", None) is None or not pending or not whole.any():
         return
-    need = np.unique(np.concatenate([kept for _j, kept in pending]))
-    need = need[whole[need]]
-    if need.size == 0:
+    tiles = [kept[whole[kept]] for _j, kept in pending]
+    which = np.concatenate([np.full(len(t), j) for (j, _k), t in zip(pending, tiles,
+                                                                     strict=True)])
+    tiles = np.concatenate(tiles)
+    if tiles.size == 0:
         return
+    need = np.unique(tiles)
     off = sub_offsets(tiling)
     # gathered point-in-sub-tile first, (s, T, S, 3): the bounds reduce over the leading axis
     # (streaming; a reduce over an inner axis is several times slower)
@@ -111,20 +143,39 @@ def _umbra_sub_tiles(job: LightJob, xs, acc, pending, first, counts, tiling) -> 
     pts = pts.reshape(off.shape[1], need.size, off.shape[0], 3)
     lo, hi = np.minimum.reduce(pts, axis=0), np.maximum.reduce(pts, axis=0)
     centers, radii = 0.5 * (lo + hi), 0.5 * length(hi - lo)          # (T, S, 3), (T, S)
-    slot = np.zeros(len(counts), dtype=np.int64)
-    slot[need] = np.arange(need.size)
-    for j, kept in pending:
-        tiles = kept[whole[kept]]
-        if tiles.size == 0:
-            continue
-        sure = umbra(job.scene.primitives[j], job.ml, centers[slot[tiles]].reshape(-1, 3),
-                     radii[slot[tiles]].reshape(-1), falloff=bool(job.falloff[j]))
-        if sure is None:
-            continue
-        tile, sub = np.nonzero(np.asarray(sure, dtype=bool).reshape(tiles.size, -1))
-        if tile.size:
-            filled = (first[tiles[tile]][:, None] + off[sub]).reshape(-1)
-            acc.fill_umbra(job.scene.primitives[j].group, filled[~acc.done[filled]])
+    slot = np.searchsorted(need, tiles)
+    per = off.shape[0]
+    sure = job.model.umbra_many(job.scene.primitives, np.repeat(which, per), job.ml,
+                                centers[slot].reshape(-1, 3), radii[slot].reshape(-1),
+                                job.falloff)
+    if sure is None:
+        return
+    ball = np.flatnonzero(sure)
+    if ball.size:
+        tile, sub = np.divmod(ball, per)
+        filled = (first[tiles[tile]][:, None] + off[sub]).reshape(-1)
+        _fill_by_group(job, acc, np.repeat(which[tile], off.shape[1]), filled)
+
+
+def _near_points(job: LightJob, xs, acc, pending, first, counts):
+    """[(j, chunk-local point indices)]: the points of primitive j's pending tiles, not done
+    yet, that it may shadow (planner.point_keep), every primitive in one call. Points done
+    later (by an earlier primitive's evaluation) are dropped at j's turn: the test is per
+    point, so the order of the two filters does not matter."""
+    if not pending:
+        return []
+    idx = [tile_indices(first[kept], counts[kept]) for _j, kept in pending]
+    idx = [i[~acc.done[i]] for i in idx]
+    sizes = np.array([len(i) for i in idx])
+    flat = np.concatenate(idx)
+    if flat.size == 0:
+        return []
+    owner = np.repeat(np.array([j for j, _k in pending]), sizes)
+    keep = planner.point_keep(np.take(xs, flat, axis=0), job.centers[owner], job.radii[owner],
+                              job.bound)
+    ends = np.cumsum(sizes)
+    return [(j, i[keep[e - len(i):e]]) for (j, _k), i, e in zip(pending, idx, ends, strict=True)
+            if len(i)]
 
 
 def planned_chunk(job: LightJob, xs, tiling, tiles, keep, ns=None) -> ChunkResult:
@@ -152,36 +203,21 @@ def planned_chunk(job: LightJob, xs, tiling, tiles, keep, ns=None) -> ChunkResul
     # umbra first: a density of exactly 1 from any primitive makes the point's result 1 under
     # every rule, whatever comes before or after it, so these tiles are filled before anything
     # is evaluated and the points in them are never evaluated at all
-    pending = []
-    for col, j in enumerate(cand):
-        kept = np.flatnonzero(tile_keep[:, col])
-        if kept.size == 0:
-            continue
-        sure = _umbra_tiles(job, j, kept, a, tiling)
-        if sure is not None:
-            with stages("compose"):
-                filled = tile_indices(first[kept[sure]], counts[kept[sure]])
-                acc.fill_umbra(scene.primitives[j].group, filled[~acc.done[filled]])
-            kept = kept[~sure]
-        if kept.size:
-            pending.append((j, kept))
+    pending = _umbra_tiles(job, acc, tile_keep, cand, a, first, counts, tiling)
     with stages("umbra"):
         _umbra_sub_tiles(job, xs, acc, pending, first, counts, tiling)
     if pending and acc.done.any():      # tiles whose every point is done already: not listed
         full = np.logical_and.reduceat(acc.done, first)
         pending = [(j, kept[~full[kept]]) for j, kept in pending]
-    for j, kept in pending:
-        if kept.size == 0:
-            continue
+        pending = [(j, kept) for j, kept in pending if kept.size]
+    with stages("cull_points"):
+        near = _near_points(job, xs, acc, pending, first, counts)
+    for j, idx in near:
         prim = scene.primitives[j]
         with stages("cull_points"):
-            idx = tile_indices(first[kept], counts[kept])
-            idx = idx[~acc.done[idx]]
+            idx = idx[~acc.done[idx]]       # points done by the primitives before j
             if idx.size:
                 pts = np.take(xs, idx, axis=0)      # take: 3x faster than x[idx] on (n, 3)
-                near = planner.point_keep(pts, job.centers[j], job.radii[j], job.bound)
-                idx = idx[near]
-                pts = np.compress(near, pts, axis=0)
         if idx.size == 0:
             continue
         with stages("model"):

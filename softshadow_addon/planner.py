@@ -193,9 +193,10 @@ def cull_chunks(tiling: Tiling, chunks, centers, radii, bound: LightBound) -> np
     return may_shadow(centers, radii, 0.5 * (lo + hi), 0.5 * length(hi - lo), bound)
 
 
-def point_keep(points: np.ndarray, center: np.ndarray, radius: float,
+def point_keep(points: np.ndarray, center: np.ndarray, radius,
                bound: LightBound) -> np.ndarray:
-    """Boolean (n,): may the ball (center, radius) shadow each point? (the test of
+    """Boolean (n,): may the ball (center (3,), radius), or per point the balls (center (n, 3),
+    radius (n,)) (one call for many primitives, the same arithmetic), shadow each point? (the test of
     :func:`support` with rho = 0, in its algebraic form: no inverse trigonometry per point).
 
     Caps of radii alpha = asin(R / |q|) and beta (the widened light's) about q = c - x and v
@@ -206,9 +207,10 @@ def point_keep(points: np.ndarray, center: np.ndarray, radius: float,
     that :func:`support` keeps up to that slack.
     """
     x = points
-    q = [center[i] - x[:, i] for i in range(3)]
+    center = np.asarray(center, dtype=np.float64)
+    q = [center[..., i] - x[:, i] for i in range(3)]
     lc2 = q[0] * q[0] + q[1] * q[1] + q[2] * q[2]
-    big = float(radius)
+    big = np.asarray(radius, dtype=np.float64)
     big2 = big * big
     if bound.kind == "sun":
         w = bound.to_light

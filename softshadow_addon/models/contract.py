@@ -4,7 +4,9 @@
 1 = umbra) for one primitive; a joint model's ``joint_fn(prims, light, x, *, samples, blend)``
 gives the same for a whole set at once. An optional ``umbra_fn(prim, light, t, rho, *,
 falloff)`` lets the planner skip tiles: (T,) bool, True only where ``density_fn`` gives exactly 1
-at every point of the ball (t[i] (3,), rho[i]) (None: it cannot tell; False is always safe).
+at every point of the ball (t[i] (3,), rho[i]) (None: it cannot tell; False is always safe);
+``Model.umbra_many`` asks it for many primitives at once (``umbra_fn.many`` where the function
+has one: one call per chunk instead of one per primitive, the same answers).
 
 Normals. A model with ``takes_normals`` also takes ``normals=`` (n, 3) float64 world-space unit
 normals of the receivers (pointing out of the receiver's visible side) in ``density_fn`` and
@@ -97,6 +99,22 @@ class Model:
         if self._umbra_fn is None:
             return None
         return self._umbra_fn(prim, light, t, rho, falloff=falloff)
+
+    def umbra_many(self, prims, which, light, t, rho, falloff) -> np.ndarray | None:
+        """(B,) bool: ``umbra`` of ball i (t[i], rho[i]) against ``prims[which[i]]`` (with
+        ``falloff[which[i]]``), False where the model cannot tell; None without a test."""
+        if self._umbra_fn is None:
+            return None
+        many = getattr(self._umbra_fn, "many", None)
+        if many is not None:
+            return np.asarray(many(prims, which, light, t, rho, falloff), dtype=bool)
+        out = np.zeros(len(which), dtype=bool)
+        for j in np.unique(which):
+            sel = np.flatnonzero(which == j)
+            sure = self._umbra_fn(prims[j], light, t[sel], rho[sel], falloff=bool(falloff[j]))
+            if sure is not None:
+                out[sel] = np.asarray(sure, dtype=bool)
+        return out
 
     def union(self, centers, radii, light, x, members, fvals, normals=None) -> np.ndarray:
         """(M,) the exact union at x (M, 3) of the balls ``members`` (M, K) (indices into

@@ -52,17 +52,27 @@ def _angle_of(q, w):
     return np.arctan2(cross_length_of(q, w), q[0] * w[0] + q[1] * w[1] + q[2] * w[2])
 
 
-def physical_sphere_umbra(prim, light, t, rho, *, falloff: bool = False):
-    """The ``physical`` test of the module docstring for a sphere occluder (else None).
-    Written on coordinate columns (no (T, 3) temporaries): the planner calls it on every
-    tile and sub-tile a sphere may shadow."""
-    if prim.type != "sphere" or falloff:
-        return None
-    p = np.asarray(prim.points, dtype=np.float64).reshape(-1, 3)[0]
-    r = float(np.asarray(prim.radii).reshape(-1)[0])
-    t = np.asarray(t, dtype=np.float64).reshape(-1, 3)
-    rho = np.asarray(rho, dtype=np.float64).reshape(-1)
-    q = _columns(p, t)
+def _sphere_arrays(prims, which, falloff, need_falloff_radii: bool):
+    """Per ball (B,) of the primitives ``prims[which]``: (is a sphere, centre (B, 3), radius,
+    penumbra radius (the falloff radius where ``falloff[j]`` and ``need_falloff_radii``))."""
+    sphere = np.array([p.type == "sphere" for p in prims], dtype=bool)
+    centers = np.zeros((len(prims), 3))
+    radii = np.ones(len(prims))
+    outer = np.ones(len(prims))
+    for j in np.flatnonzero(sphere):
+        prim = prims[j]
+        centers[j] = np.asarray(prim.points, dtype=np.float64).reshape(-1, 3)[0]
+        radii[j] = float(np.asarray(prim.radii).reshape(-1)[0])
+        use = need_falloff_radii and bool(falloff[j])
+        outer[j] = float(np.asarray(prim.falloff_radii if use else prim.radii).reshape(-1)[0])
+    return sphere[which], centers[which], radii[which], outer[which]
+
+
+def _physical_test(p, r, light, t, rho):
+    """The ``physical`` umbra test (T,) bool of balls (t, rho) against spheres of centres ``p``
+    ((3,) or (T, 3)) and radii ``r`` (float or (T,)): the same arithmetic either way."""
+    p = np.asarray(p, dtype=np.float64)
+    q = [p[..., 0] - t[:, 0], p[..., 1] - t[:, 1], p[..., 2] - t[:, 2]]
     lp = length_of(*q)
     outside = lp - rho > r * (1.0 + SLACK)
     b_min = _asin_ratio(r, lp + rho)
@@ -86,15 +96,40 @@ def physical_sphere_umbra(prim, light, t, rho, *, falloff: bool = False):
     return outside & nearer & away & (c_max + a_max < b_min * (1.0 - SLACK) - 1e-12)
 
 
-def spec_sphere_umbra(spec, prim, light, t, rho, *, falloff: bool = False):
-    """The paper-family test of the module docstring for a sphere occluder (else None)."""
-    if prim.type != "sphere":
+def physical_sphere_umbra(prim, light, t, rho, *, falloff: bool = False):
+    """The ``physical`` test of the module docstring for a sphere occluder (else None).
+    Written on coordinate columns (no (T, 3) temporaries): the planner calls it on every
+    tile and sub-tile a sphere may shadow."""
+    if prim.type != "sphere" or falloff:
         return None
     p = np.asarray(prim.points, dtype=np.float64).reshape(-1, 3)[0]
     r = float(np.asarray(prim.radii).reshape(-1)[0])
-    r2 = float(np.asarray(prim.falloff_radii if falloff else prim.radii).reshape(-1)[0])
     t = np.asarray(t, dtype=np.float64).reshape(-1, 3)
     rho = np.asarray(rho, dtype=np.float64).reshape(-1)
+    return _physical_test(p, r, light, t, rho)
+
+
+def physical_sphere_umbra_many(prims, which, light, t, rho, falloff):
+    """``physical_sphere_umbra`` of many primitives in one call (``Model.umbra_many``): ball i
+    (t[i], rho[i]) against ``prims[which[i]]`` (False for non-spheres and ``falloff[j]``);
+    the same arithmetic per ball as one primitive at a time, so the same answers."""
+    sphere, p, r, _outer = _sphere_arrays(prims, which, falloff, False)
+    ok = sphere & ~np.asarray(falloff, dtype=bool)[which]
+    if not ok.any():
+        return np.zeros(len(which), dtype=bool)
+    t = np.asarray(t, dtype=np.float64).reshape(-1, 3)
+    rho = np.asarray(rho, dtype=np.float64).reshape(-1)
+    return ok & _physical_test(p, r, light, t, rho)
+
+
+physical_sphere_umbra.many = physical_sphere_umbra_many
+
+
+def _spec_test(spec, p, r, r2, light, t, rho, which=None, groups=1):
+    """The paper-family umbra test (T,) bool against spheres of centres ``p`` ((3,) or (T, 3))
+    and radii ``r``, ``r2`` (floats or (T,)); ``which`` (T,) the ball's sphere among
+    ``groups`` (for the degenerate light-at-the-centre check, per sphere), or None (one)."""
+    p = np.asarray(p, dtype=np.float64)
     v = t - p
     if light.kind == "sun":
         w = np.asarray(light.direction, dtype=np.float64)
@@ -104,12 +139,19 @@ def spec_sphere_umbra(spec, prim, light, t, rho, *, falloff: bool = False):
         lo, hi = along - rho, along + rho
         ends = [spec.sun_borders(e, r, r2, float(light.theta)) for e in (lo, hi)]
         positive = lo > SLACK * (length(v) + rho + r)
+        fine = True
     else:
         w = p - np.asarray(light.center, dtype=np.float64)
-        big_d = float(length(w))
+        big_d = length(w)
         rs = float(light.radius)
-        if not big_d > 1e-9 * (r + rs + float(np.max(length(v) + rho, initial=0.0))):
-            return np.zeros(len(t), dtype=bool)      # light at the occluder's centre
+        reach = length(v) + rho
+        if which is None:
+            far = float(np.max(reach, initial=0.0))
+        else:
+            far = np.zeros(groups)
+            np.maximum.at(far, which, reach)
+            far = far[which]
+        fine = big_d > 1e-9 * (r + rs + far)         # else the light is at the centre
         lam = dot(v, w) / (big_d * big_d)
         dist = length(v - lam[:, None] * w)
         lo, hi = lam - rho / big_d, lam + rho / big_d
@@ -119,7 +161,32 @@ def spec_sphere_umbra(spec, prim, light, t, rho, *, falloff: bool = False):
     for b in (ends[0][1], ends[1][0], ends[1][1]):
         border = np.minimum(border, b)
     scale = length(v) + rho + r + r2
-    return positive & (dist + rho < border - SLACK * scale)
+    return fine & positive & (dist + rho < border - SLACK * scale)
+
+
+def spec_sphere_umbra(spec, prim, light, t, rho, *, falloff: bool = False):
+    """The paper-family test of the module docstring for a sphere occluder (else None)."""
+    if prim.type != "sphere":
+        return None
+    p = np.asarray(prim.points, dtype=np.float64).reshape(-1, 3)[0]
+    r = float(np.asarray(prim.radii).reshape(-1)[0])
+    r2 = float(np.asarray(prim.falloff_radii if falloff else prim.radii).reshape(-1)[0])
+    t = np.asarray(t, dtype=np.float64).reshape(-1, 3)
+    rho = np.asarray(rho, dtype=np.float64).reshape(-1)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return _spec_test(spec, p, r, r2, light, t, rho)
+
+
+def spec_sphere_umbra_many(spec, prims, which, light, t, rho, falloff):
+    """``spec_sphere_umbra`` of many primitives in one call (``Model.umbra_many``; False for
+    non-spheres): the same arithmetic per ball as one primitive at a time."""
+    sphere, p, r, r2 = _sphere_arrays(prims, which, falloff, True)
+    if not sphere.any():
+        return np.zeros(len(which), dtype=bool)
+    t = np.asarray(t, dtype=np.float64).reshape(-1, 3)
+    rho = np.asarray(rho, dtype=np.float64).reshape(-1)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return sphere & _spec_test(spec, p, r, r2, light, t, rho, which, len(prims))
 
 
 def make_spec_umbra_fn(spec):
@@ -128,4 +195,8 @@ def make_spec_umbra_fn(spec):
     def umbra_fn(prim, light, t, rho, *, falloff: bool = False):
         return spec_sphere_umbra(spec, prim, light, t, rho, falloff=falloff)
 
+    def many(prims, which, light, t, rho, falloff):
+        return spec_sphere_umbra_many(spec, prims, which, light, t, rho, falloff)
+
+    umbra_fn.many = many
     return umbra_fn
