@@ -80,9 +80,10 @@ def _joint_chunk(job: LightJob, xs, tile_keep, counts, used, ns=None) -> ChunkRe
     return ChunkResult(out, used, evaluations, 0)
 
 
-def _fill_by_group(job: LightJob, acc, which: np.ndarray, points: np.ndarray) -> None:
-    """Fill with 1 the chunk-local ``points`` (M,) that primitive ``which`` (M,) proves in
-    umbra, one fill per blend group (the order does not matter: 1 absorbs)."""
+def _fill_by_group(job: LightJob, acc, which: np.ndarray, sizes, points: np.ndarray) -> None:
+    """Fill with 1 the chunk-local ``points``: runs of ``sizes`` (R,) points (an int: all alike)
+    that primitive ``which`` (R,) proves in umbra, one fill per blend group (the order does not
+    matter: 1 absorbs)."""
     prims = job.scene.primitives
     groups = sorted({prims[j].group for j in np.unique(which)}, key=str)
     if len(groups) == 1:
@@ -91,7 +92,7 @@ def _fill_by_group(job: LightJob, acc, which: np.ndarray, points: np.ndarray) ->
     names = [p.group for p in prims]
     for group in groups:
         of_group = np.array([name == group for name in names], dtype=bool)
-        sel = points[of_group[which]]
+        sel = points[np.repeat(of_group[which], sizes)]
         acc.fill_umbra(group, sel[~acc.done[sel]])
 
 
@@ -112,7 +113,7 @@ def _umbra_tiles(job: LightJob, acc, tile_keep, cand, a: int, first, counts, til
     if sure is not None and sure.any():
         with job.stages("compose"):
             hit = np.flatnonzero(sure)
-            _fill_by_group(job, acc, np.repeat(which[hit], counts[rows[hit]]),
+            _fill_by_group(job, acc, which[hit], counts[rows[hit]],
                            tile_indices(first[rows[hit]], counts[rows[hit]]))
         rows, cols = rows[~sure], cols[~sure]
     bounds = np.searchsorted(cols, np.arange(len(cand) + 1))
@@ -154,7 +155,7 @@ def _umbra_sub_tiles(job: LightJob, xs, acc, pending, first, counts, tiling) -> 
     if ball.size:
         tile, sub = np.divmod(ball, per)
         filled = (first[tiles[tile]][:, None] + off[sub]).reshape(-1)
-        _fill_by_group(job, acc, np.repeat(which[tile], off.shape[1]), filled)
+        _fill_by_group(job, acc, which[tile], off.shape[1], filled)
 
 
 def _near_points(job: LightJob, xs, acc, pending, first, counts):
