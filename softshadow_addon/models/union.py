@@ -43,23 +43,53 @@ from .irradiance import INSIDE_TOL, _frame, horizon_cap, light_above, weighted_a
 TWO_PI = 2.0 * np.pi
 
 
+def _network(n: int):
+    """Comparator pairs (i, j), i < j, of Batcher's odd-even merge sort of ``n`` inputs (those
+    of the next power of two that touch only indices below n: the rest would compare +inf)."""
+    size = 1
+    while size < n:
+        size *= 2
+    pairs = []
+    p = 1
+    while p < size:
+        k = p
+        while k >= 1:
+            for j in range(k % p, size - k, 2 * k):
+                for i in range(min(k, size - j - k)):
+                    if (i + j) // (2 * p) == (i + j + k) // (2 * p) and i + j + k < n:
+                        pairs.append((i + j, i + j + k))
+            k //= 2
+        p *= 2
+    return pairs
+
+
+def _sort_columns(cols):
+    """The columns (N,) each sorted across, row by row (+inf last), by a sorting network of
+    np.minimum / np.maximum on whole columns: for a few columns many times faster than np.sort
+    along a short axis, and the same values."""
+    cols = list(cols)
+    for i, j in _network(len(cols)):
+        lo = np.minimum(cols[i], cols[j])
+        np.maximum(cols[i], cols[j], out=cols[j])
+        cols[i] = lo
+    return cols
+
+
 def _pieces(crossings):
     """(t0, t1) (N, P): the pieces of circle k cut at its ``crossings`` ((t-, t+, present (N,)
     bool) per other circle, NaN where they do not cross; ``_pair``); empty pieces have
     t0 == t1. No crossing: one piece, the whole circle from t = 0."""
     breaks = []
     for lo, hi, present in crossings:
-        breaks += [np.where(present, lo, np.nan), np.where(present, hi, np.nan)]
-    ts = np.sort(np.mod(np.stack(breaks, axis=1), 2.0 * np.pi), axis=1)    # NaN last
-    valid = np.isfinite(ts)
-    m = valid.sum(axis=1)
-    start = np.where(m > 0, ts[:, 0], 0.0)
-    end = start + 2.0 * np.pi
-    idx = np.arange(ts.shape[1])[None, :]
-    body = np.where(idx < m[:, None], np.where(valid, ts, 0.0), end[:, None])
-    ext = np.concatenate([body, end[:, None]], axis=1)
-    ext[:, 0] = start
-    return ext[:, :-1], ext[:, 1:]
+        for t in (lo, hi):
+            t = np.mod(t, TWO_PI)
+            t[~(present & np.isfinite(t))] = np.inf        # not crossing: sorted last
+            breaks.append(t)
+    ts = _sort_columns(breaks)
+    start = np.where(np.isfinite(ts[0]), ts[0], 0.0)
+    end = start + TWO_PI
+    body = [np.where(np.isfinite(t), t, end) for t in ts[1:]]
+    return np.stack([start] + body, axis=1), np.stack(body + [end], axis=1)
 
 
 def _pair(ck, cosk, sk, ok, u, v, cj, omc_j):
@@ -134,9 +164,11 @@ def _measure(t0, t1, terms, weighted):
         two_sin = 2.0 * np.sin(half)
         return 0.5 * (ss * (t1 - t0) * nc - cs * two_sin * (np.cos(mid) * nu + np.sin(mid) * nv))
     neg_cos, psi, kk, coef = terms
-    x0, x1 = 0.5 * (t0 - psi), 0.5 * (t1 - psi)
+    # cos x0 cos x1 + k^2 sin x0 sin x1, x = (t - psi) / 2, by the product-to-sum identities:
+    # ((1 + k^2) cos(half) + (1 - k^2) cos(mid - psi)) / 2 (three sines and cosines, not five)
+    k2 = kk * kk
     theta = np.arctan2(kk * np.sin(half),
-                       np.cos(x0) * np.cos(x1) + kk * kk * np.sin(x0) * np.sin(x1))
+                       0.5 * ((1.0 + k2) * np.cos(half) + (1.0 - k2) * np.cos(mid - psi)))
     return neg_cos * (t1 - t0) + coef * theta
 
 
