@@ -195,9 +195,10 @@ def cull_chunks(tiling: Tiling, chunks, centers, radii, bound: LightBound) -> np
 
 def point_keep(points: np.ndarray, center: np.ndarray, radius,
                bound: LightBound) -> np.ndarray:
-    """Boolean (n,): may the ball (center (3,), radius), or per point the balls (center (n, 3),
-    radius (n,)) (one call for many primitives, the same arithmetic), shadow each point? (the test of
-    :func:`support` with rho = 0, in its algebraic form: no inverse trigonometry per point).
+    """Boolean (n,): may the ball (center (3,), radius), or per point the balls (center
+    (n, 3), radius (n,): one call for many primitives, the same arithmetic), shadow each
+    point? (the test of :func:`support` with rho = 0, in its algebraic form: no inverse
+    trigonometry per point).
 
     Caps of radii alpha = asin(R / |q|) and beta (the widened light's) about q = c - x and v
     overlap when angle(q, v) <= alpha + beta (<= pi), i.e. when cos(angle) >= cos(alpha + beta):

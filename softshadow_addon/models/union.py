@@ -38,7 +38,7 @@ import numpy as np
 
 from ..vectors import dot
 from . import area
-from .irradiance import INSIDE_TOL, _frame, horizon_cap, light_above, weighted_area
+from .irradiance import INSIDE_TOL, horizon_cap, light_above, weighted_area
 
 TWO_PI = 2.0 * np.pi
 
@@ -82,7 +82,11 @@ def _pieces(crossings):
     breaks = []
     for lo, hi, present in crossings:
         for t in (lo, hi):
-            t = np.mod(t, TWO_PI)
+            # t in [-pi, 2 pi] (phi -/+ half): np.mod(t, 2 pi) exactly (fmod is exact there and
+            # a negative remainder gets 2 pi added), without np.mod's cost
+            t = np.array(t, dtype=np.float64)
+            t[t < 0.0] += TWO_PI
+            t[t >= TWO_PI] -= TWO_PI
             t[~(present & np.isfinite(t))] = np.inf        # not crossing: sorted last
             breaks.append(t)
     ts = _sort_columns(breaks)
@@ -92,6 +96,33 @@ def _pieces(crossings):
     return np.stack([start] + body, axis=1), np.stack(body + [end], axis=1)
 
 
+def _cols(a):
+    """The three contiguous columns (N,) of (N, 3) vectors: arithmetic on them is several
+    times faster than on strided (N, 3) views, with the same results."""
+    return tuple(np.ascontiguousarray(a[..., i]) for i in range(3))
+
+
+def _dot(a, b):
+    """a . b (N,) of vectors given as column triples (vectors.dot's arithmetic)."""
+    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+
+
+def _frame(c):
+    """(u, v) column triples with (u, v, c) right-handed orthonormal, for unit c (a column
+    triple): irradiance's frame (the same helper axis and arithmetic)."""
+    c0, c1, c2 = c
+    hx = (np.abs(c0) < 0.9).astype(np.float64)       # helper (1, 0, 0), else (0, 1, 0)
+    hy = 1.0 - hx
+    u0 = hy * c2 - 0.0 * c1
+    u1 = 0.0 * c0 - hx * c2
+    u2 = hx * c1 - hy * c0
+    norm = np.sqrt(u0 * u0 + u1 * u1 + u2 * u2)
+    u0 /= norm
+    u1 /= norm
+    u2 /= norm
+    return (u0, u1, u2), (c1 * u2 - c2 * u1, c2 * u0 - c0 * u2, c0 * u1 - c1 * u0)
+
+
 def _pair(ck, cosk, sk, ok, u, v, cj, omc_j):
     """Circle k (axis ck, cos, sin, 1 - cos ok, frame u, v) against cap j: (t-, t+, phi, hw)
     (N,) each. t-, t+: where the circles cross, NaN where they do not (irradiance._crossings,
@@ -99,14 +130,14 @@ def _pair(ck, cosk, sk, ok, u, v, cj, omc_j):
     cosine) where t is within hw of phi (hw 4 > pi: everywhere, -1: nowhere); w(t) . cj =
     cosk (ck . cj) + sk rho cos(t - phi), rho and phi the polar form of cj in (u, v), so the
     test at a probe is angular arithmetic, no trigonometry per piece."""
-    p, q = dot(cj, u), dot(cj, v)
+    p, q = _dot(cj, u), _dot(cj, v)
     rho = np.hypot(p, q)
-    diff = cj - ck
-    one_minus_d = 0.5 * dot(diff, diff)
+    diff = (cj[0] - ck[0], cj[1] - ck[1], cj[2] - ck[2])
+    one_minus_d = 0.5 * _dot(diff, diff)
     d = 1.0 - one_minus_d
     num = one_minus_d - omc_j + ok * d              # cos a_j - cos a_k d
     den = sk * rho
-    base = cosk * dot(cj, ck)
+    base = cosk * _dot(cj, ck)
     lim = (1.0 - omc_j) - INSIDE_TOL
     with np.errstate(divide="ignore", invalid="ignore"):
         ratio = num / den
@@ -143,9 +174,9 @@ def _terms(ck, sk, cosk, u, v, n, z):
     gathered per piece: n . ck, n . u, n . v and sin^2, cos sin (n given), or -cos b, psi, k
     and the 2 (z.c + cos b) / sqrt(A^2 - B^2) of the 1-form (n None)."""
     if n is not None:
-        return sk * sk, dot(n, ck), cosk * sk, dot(n, u), dot(n, v)
-    zc = dot(z, ck)
-    p, q = dot(z, u), dot(z, v)
+        return sk * sk, _dot(n, ck), cosk * sk, _dot(n, u), _dot(n, v)
+    zc = _dot(z, ck)
+    p, q = _dot(z, u), _dot(z, v)
     big_a = 1.0 + cosk * zc
     big_b = sk * np.hypot(p, q)
     k = np.sqrt(np.maximum(big_a - big_b, 0.0) / np.maximum(big_a + big_b, 1e-300))
@@ -180,21 +211,27 @@ def union_measure(light, occ, present, n=None, horizon=True):
     lz, ls, lo = light
     oc, osn, oo = occ
     kk = oc.shape[1]
-    big = [(lz, ls, lo, np.ones(len(lz), bool))]
+    lz = _cols(lz)                  # every axis as contiguous columns: faster arithmetic
+    ncol = None if n is None else _cols(n)
+    big = [(lz, ls, lo, np.ones(len(ls), bool))]
     if n is not None and horizon:
-        hz, hs, ho = horizon_cap(n)
-        big.append((hz, np.broadcast_to(hs, lo.shape), np.broadcast_to(ho, lo.shape),
-                    np.ones(len(lz), bool)))
-    circles = big + [tuple(np.ascontiguousarray(a[:, i]) for a in (oc, osn, oo, present))
-                     for i in range(kk)]                 # contiguous: faster arithmetic
+        _axis, hs, ho = horizon_cap(n)      # its axis is n itself (ncol)
+        big.append((ncol, np.broadcast_to(hs, lo.shape), np.broadcast_to(ho, lo.shape),
+                    np.ones(len(ls), bool)))
+    circles = big + [(_cols(oc[:, i]),) + tuple(np.ascontiguousarray(a[:, i])
+                                                for a in (osn, oo, present))
+                     for i in range(kk)]
     same = {}
     for i in range(kk):
         for j in range(i):
+            ci, cj = circles[len(big) + i][0], circles[len(big) + j][0]
+            diff = (ci[0] - cj[0], ci[1] - cj[1], ci[2] - cj[2])
             same[i, j] = same[j, i] = (
-                (0.5 * dot(oc[:, i] - oc[:, j], oc[:, i] - oc[:, j]) <= 1e-12)
-                & (np.abs(oo[:, i] - oo[:, j]) <= 1e-12))
+                (0.5 * _dot(diff, diff) <= 1e-12) & (np.abs(oo[:, i] - oo[:, j]) <= 1e-12))
+    same = {key: val for key, val in same.items() if val.any()}   # a ball given twice: rare
+    everywhere = [bool(c[3].all()) for c in circles]            # present on every row
     nb = len(big)
-    total = np.zeros(len(lz))
+    total = np.zeros(len(ls))
     for k, (ck, sk, ok, live) in enumerate(circles):
         u, v = _frame(ck)
         cosk = 1.0 - ok
@@ -214,23 +251,24 @@ def union_measure(light, occ, present, n=None, horizon=True):
         if k < nb:                          # L or H: inside some occluder
             anyo = np.zeros(keep.shape, bool)
             for i in range(kk):
-                anyo |= present[row, i] & _inside(win[nb + i], row, probes)
+                ins = _inside(win[nb + i], row, probes)
+                anyo |= ins if everywhere[nb + i] else present[row, i] & ins
             keep &= anyo
         else:                               # an occluder: outside every other one
             i = k - nb
             for j in range(kk):
                 if j == i:
                     continue
-                if j < i:
+                if j < i and (i, j) in same:
                     keep &= ~same[i, j][row]            # a ball given twice: the first counts
                 ins = _inside(win[nb + j], row, probes)
-                if j > i:
+                if j > i and (i, j) in same:
                     ins &= ~same[i, j][row]
-                keep &= ~(present[row, j] & ins)
+                keep &= ~ins if everywhere[nb + j] else ~(present[row, j] & ins)
         if not keep.any():
             continue
         row = row[keep]                                 # the kept pieces only
-        terms = [t[row] for t in _terms(ck, sk, cosk, u, v, n, lz)]
+        terms = [t[row] for t in _terms(ck, sk, cosk, u, v, ncol, lz)]
         part = _measure(a0[keep], a1[keep], terms, n is not None)
         total += np.bincount(row, weights=part, minlength=len(total))
     return total
