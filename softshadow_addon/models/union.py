@@ -333,19 +333,24 @@ def sphere_union(centers, radii, light, x, members, fvals, normals=None, tiny=0.
         return out
     axis, a, omc_a, sx, rs = light_cap(light, x)
     b_idx = np.maximum(members, 0)
-    rel = np.asarray(centers, dtype=np.float64)[b_idx] - x[:, None, :]       # (M, K, 3)
+    centers = np.asarray(centers, dtype=np.float64)
+    # (M, K) per coordinate, contiguous: faster than (M, K, 3) strided arithmetic, the same
+    # operations in the same order
+    rel = [centers[:, i][b_idx] - x[:, i, None] for i in range(3)]
     r = np.asarray(radii, dtype=np.float64)[b_idx]
-    lp = np.sqrt(dot(rel, rel))
+    lp = np.sqrt(rel[0] * rel[0] + rel[1] * rel[1] + rel[2] * rel[2])
     ok = (members >= 0) & (lp > r) & (fvals > 0.0) & (fvals < 1.0)
     if sx is not None:
         ls = np.sqrt(dot(sx, sx))[:, None]
         g1 = ((ls + rs) - (lp - r)) / np.maximum(2.0 * (rs + r), 1e-300)
-        dsp = np.sqrt(dot(sx[:, None, :] - rel, sx[:, None, :] - rel))
+        dd = [sx[:, i, None] - rel[i] for i in range(3)]
+        dsp = np.sqrt(dd[0] * dd[0] + dd[1] * dd[1] + dd[2] * dd[2])
         g2 = (r - dsp) / max(rs, 1e-300)
         ok &= (g1 >= 1.0) | (g2 >= 1.0)
     count = ok.sum(axis=1)
-    kb = np.minimum(r / np.where(lp > 0, lp, 1.0), 1.0)
-    occ_axis = rel / np.where(lp > 0, lp, 1.0)[..., None]
+    safe = np.where(lp > 0, lp, 1.0)
+    kb = np.minimum(r / safe, 1.0)
+    occ_axis = np.stack([c / safe for c in rel], axis=-1)
     from .caps import one_minus_cos
 
     for k in np.unique(count[count >= 2]):         # rows of k balls each: no padding
