@@ -89,9 +89,10 @@ def _fill_by_group(job: LightJob, acc, which: np.ndarray, sizes, points: np.ndar
     if len(groups) == 1:
         acc.fill_umbra(groups[0], points[~acc.done[points]])
         return
-    names = [p.group for p in prims]
+    owners = np.unique(which)
     for group in groups:
-        of_group = np.array([name == group for name in names], dtype=bool)
+        of_group = np.zeros(len(prims), dtype=bool)
+        of_group[[j for j in owners if prims[j].group == group]] = True
         sel = points[np.repeat(of_group[which], sizes)]
         acc.fill_umbra(group, sel[~acc.done[sel]])
 
@@ -106,10 +107,10 @@ def _umbra_tiles(job: LightJob, acc, tile_keep, cand, a: int, first, counts, til
     which = cand[cols]
     sure = None
     if getattr(job.model, "umbra", None) is not None:
-        with job.stages("umbra"):
-            sure = job.model.umbra_many(job.scene.primitives, which, job.ml,
+        with job.stages("umbra"):      # the candidates only: a scene may hold many more
+            sure = job.model.umbra_many([job.scene.primitives[j] for j in cand], cols, job.ml,
                                         tiling.centers[a + rows], tiling.radii[a + rows],
-                                        job.falloff)
+                                        job.falloff[cand])
     if sure is not None and sure.any():
         with job.stages("compose"):
             hit = np.flatnonzero(sure)
@@ -131,8 +132,9 @@ def _umbra_sub_tiles(job: LightJob, xs, acc, pending, first, counts, tiling) -> 
     if getattr(job.model, "umbra", None) is None or not pending or not whole.any():
         return
     tiles = [kept[whole[kept]] for _j, kept in pending]
-    which = np.concatenate([np.full(len(t), j) for (j, _k), t in zip(pending, tiles,
-                                                                     strict=True)])
+    local = np.concatenate([np.full(len(t), c) for c, t in enumerate(tiles)])
+    owners = np.array([j for j, _k in pending])
+    which = owners[local]
     tiles = np.concatenate(tiles)
     if tiles.size == 0:
         return
@@ -146,9 +148,9 @@ def _umbra_sub_tiles(job: LightJob, xs, acc, pending, first, counts, tiling) -> 
     centers, radii = 0.5 * (lo + hi), 0.5 * length(hi - lo)          # (T, S, 3), (T, S)
     slot = np.searchsorted(need, tiles)
     per = off.shape[0]
-    sure = job.model.umbra_many(job.scene.primitives, np.repeat(which, per), job.ml,
-                                centers[slot].reshape(-1, 3), radii[slot].reshape(-1),
-                                job.falloff)
+    sure = job.model.umbra_many([job.scene.primitives[j] for j in owners],
+                                np.repeat(local, per), job.ml, centers[slot].reshape(-1, 3),
+                                radii[slot].reshape(-1), job.falloff[owners])
     if sure is None:
         return
     ball = np.flatnonzero(sure)

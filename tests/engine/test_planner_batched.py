@@ -1,0 +1,87 @@
+"""The planner's batched tests (issue 13): one call for every primitive of a chunk gives the
+same answers as one call per primitive, bit for bit, and the union's sorting network sorts."""
+
+import numpy as np
+import pytest
+
+from softshadow_addon.lights import model_light, sun_light
+from softshadow_addon.models import MODELS
+from softshadow_addon.models.union import _network, _sort_columns
+from softshadow_addon.planner import LightBound, light_bound, point_keep
+from softshadow_addon.types import Light, Primitive
+
+UMBRA_MODELS = [name for name, m in MODELS.items() if not m.joint]
+
+
+def _lights(rng):
+    return [model_light(Light("L", "sphere", position=np.array([0, 0, 12.0]),
+                              radius=float(rng.uniform(0.0, 1.5)))),
+            sun_light(rng.normal([0, 0, -1], 0.2), float(rng.uniform(0.0, 0.3)))]
+
+
+def _prims(rng, count=6):
+    """Spheres (one of them twice, one with its centre at the light's) and a segment."""
+    prims = []
+    for _ in range(count):
+        c = rng.uniform([-1, -1, 2], [1, 1, 6])
+        r = float(rng.uniform(0.3, 1.5))
+        prims.append(Primitive("sphere", c[None], np.array([r]), np.array([2 * r])))
+    prims.append(prims[0])
+    prims.append(Primitive("sphere", np.array([[0.0, 0.0, 12.0]]), np.array([0.5]),
+                           np.array([1.0])))
+    prims.append(Primitive("segment", np.array([[0.0, 0.0, 3.0], [1.0, 0.0, 3.0]]),
+                           np.array([0.3, 0.3]), np.array([0.6, 0.6])))
+    return prims
+
+
+@pytest.mark.parametrize("model", UMBRA_MODELS)
+@pytest.mark.parametrize("seed", range(3))
+def test_umbra_many_equals_umbra_per_primitive(model, seed):
+    rng = np.random.default_rng(seed)
+    m = MODELS[model]
+    prims = _prims(rng)
+    falloff = rng.uniform(size=len(prims)) < 0.3
+    for ml in _lights(rng):
+        which = rng.integers(0, len(prims), 2000)
+        t = np.column_stack([rng.uniform(-3, 3, 2000), rng.uniform(-3, 3, 2000),
+                             rng.uniform(-0.5, 0.5, 2000)])
+        rho = rng.uniform(0.0, 0.6, 2000)
+        many = m.umbra_many(prims, which, ml, t, rho, falloff)
+        if m.umbra(prims[0], ml, t[:1], rho[:1]) is None and many is None:
+            continue
+        for j, prim in enumerate(prims):
+            sel = np.flatnonzero(which == j)
+            one = m.umbra(prim, ml, t[sel], rho[sel], falloff=bool(falloff[j]))
+            want = np.zeros(sel.size, bool) if one is None else np.asarray(one, bool)
+            assert np.array_equal(many[sel], want), (model, j)
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_point_keep_per_point_balls_equals_one_ball_at_a_time(seed):
+    rng = np.random.default_rng(seed)
+    lights = [Light("L", "sphere", position=np.array([0, -4, 20.0]), radius=1.0),
+              Light("S", "sun", direction=np.array([0.2, 0.3, -1.0]) / np.sqrt(1.13),
+                    angle=0.1)]
+    x = np.column_stack([rng.uniform(-8, 8, 3000), rng.uniform(-8, 8, 3000),
+                         np.zeros(3000)])
+    centers = rng.uniform([-6, -6, 1], [6, 6, 4], (12, 3))
+    radii = rng.uniform(0.2, 1.2, 12)
+    owner = rng.integers(0, 12, 3000)
+    for light in lights:
+        bound: LightBound = light_bound(light)
+        many = point_keep(x, centers[owner], radii[owner], bound)
+        for j in range(12):
+            sel = np.flatnonzero(owner == j)
+            assert np.array_equal(many[sel], point_keep(x[sel], centers[j], radii[j], bound))
+
+
+@pytest.mark.parametrize("n", range(1, 13))
+def test_sorting_network_sorts_with_inf_last(n):
+    rng = np.random.default_rng(n)
+    assert all(i < j < n for i, j in _network(n))
+    cols = [np.where(rng.uniform(size=400) < 0.3, np.inf, rng.uniform(0, 7, 400))
+            for _ in range(n)]
+    cols[0][:5] = cols[-1][:5]                      # ties
+    want = np.sort(np.stack(cols, axis=1), axis=1)
+    got = np.stack(_sort_columns([c.copy() for c in cols]), axis=1)
+    assert np.array_equal(got, want)
