@@ -38,9 +38,41 @@ import numpy as np
 
 from ..vectors import dot
 from . import area
-from .irradiance import INSIDE_TOL, _frame, horizon_cap, light_above, weighted_area
+from .irradiance import INSIDE_TOL, horizon_cap, light_above, weighted_area
 
 TWO_PI = 2.0 * np.pi
+
+
+def _network(n: int):
+    """Comparator pairs (i, j), i < j, of Batcher's odd-even merge sort of ``n`` inputs (those
+    of the next power of two that touch only indices below n: the rest would compare +inf)."""
+    size = 1
+    while size < n:
+        size *= 2
+    pairs = []
+    p = 1
+    while p < size:
+        k = p
+        while k >= 1:
+            for j in range(k % p, size - k, 2 * k):
+                for i in range(min(k, size - j - k)):
+                    if (i + j) // (2 * p) == (i + j + k) // (2 * p) and i + j + k < n:
+                        pairs.append((i + j, i + j + k))
+            k //= 2
+        p *= 2
+    return pairs
+
+
+def _sort_columns(cols):
+    """The columns (N,) each sorted across, row by row (+inf last), by a sorting network of
+    np.minimum / np.maximum on whole columns: for a few columns many times faster than np.sort
+    along a short axis, and the same values."""
+    cols = list(cols)
+    for i, j in _network(len(cols)):
+        lo = np.minimum(cols[i], cols[j])
+        np.maximum(cols[i], cols[j], out=cols[j])
+        cols[i] = lo
+    return cols
 
 
 def _pieces(crossings):
@@ -49,17 +81,46 @@ def _pieces(crossings):
     t0 == t1. No crossing: one piece, the whole circle from t = 0."""
     breaks = []
     for lo, hi, present in crossings:
-        breaks += [np.where(present, lo, np.nan), np.where(present, hi, np.nan)]
-    ts = np.sort(np.mod(np.stack(breaks, axis=1), 2.0 * np.pi), axis=1)    # NaN last
-    valid = np.isfinite(ts)
-    m = valid.sum(axis=1)
-    start = np.where(m > 0, ts[:, 0], 0.0)
-    end = start + 2.0 * np.pi
-    idx = np.arange(ts.shape[1])[None, :]
-    body = np.where(idx < m[:, None], np.where(valid, ts, 0.0), end[:, None])
-    ext = np.concatenate([body, end[:, None]], axis=1)
-    ext[:, 0] = start
-    return ext[:, :-1], ext[:, 1:]
+        for t in (lo, hi):
+            # t in [-pi, 2 pi] (phi -/+ half): np.mod(t, 2 pi) exactly (fmod is exact there and
+            # a negative remainder gets 2 pi added), without np.mod's cost
+            t = np.array(t, dtype=np.float64)
+            t[t < 0.0] += TWO_PI
+            t[t >= TWO_PI] -= TWO_PI
+            t[~(present & np.isfinite(t))] = np.inf        # not crossing: sorted last
+            breaks.append(t)
+    ts = _sort_columns(breaks)
+    start = np.where(np.isfinite(ts[0]), ts[0], 0.0)
+    end = start + TWO_PI
+    body = [np.where(np.isfinite(t), t, end) for t in ts[1:]]
+    return np.stack([start] + body, axis=1), np.stack(body + [end], axis=1)
+
+
+def _cols(a):
+    """The three contiguous columns (N,) of (N, 3) vectors: arithmetic on them is several
+    times faster than on strided (N, 3) views, with the same results."""
+    return tuple(np.ascontiguousarray(a[..., i]) for i in range(3))
+
+
+def _dot(a, b):
+    """a . b (N,) of vectors given as column triples (vectors.dot's arithmetic)."""
+    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+
+
+def _frame(c):
+    """(u, v) column triples with (u, v, c) right-handed orthonormal, for unit c (a column
+    triple): irradiance's frame (the same helper axis and arithmetic)."""
+    c0, c1, c2 = c
+    hx = (np.abs(c0) < 0.9).astype(np.float64)       # helper (1, 0, 0), else (0, 1, 0)
+    hy = 1.0 - hx
+    u0 = hy * c2 - 0.0 * c1
+    u1 = 0.0 * c0 - hx * c2
+    u2 = hx * c1 - hy * c0
+    norm = np.sqrt(u0 * u0 + u1 * u1 + u2 * u2)
+    u0 /= norm
+    u1 /= norm
+    u2 /= norm
+    return (u0, u1, u2), (c1 * u2 - c2 * u1, c2 * u0 - c0 * u2, c0 * u1 - c1 * u0)
 
 
 def _pair(ck, cosk, sk, ok, u, v, cj, omc_j):
@@ -69,14 +130,14 @@ def _pair(ck, cosk, sk, ok, u, v, cj, omc_j):
     cosine) where t is within hw of phi (hw 4 > pi: everywhere, -1: nowhere); w(t) . cj =
     cosk (ck . cj) + sk rho cos(t - phi), rho and phi the polar form of cj in (u, v), so the
     test at a probe is angular arithmetic, no trigonometry per piece."""
-    p, q = dot(cj, u), dot(cj, v)
+    p, q = _dot(cj, u), _dot(cj, v)
     rho = np.hypot(p, q)
-    diff = cj - ck
-    one_minus_d = 0.5 * dot(diff, diff)
+    diff = (cj[0] - ck[0], cj[1] - ck[1], cj[2] - ck[2])
+    one_minus_d = 0.5 * _dot(diff, diff)
     d = 1.0 - one_minus_d
     num = one_minus_d - omc_j + ok * d              # cos a_j - cos a_k d
     den = sk * rho
-    base = cosk * dot(cj, ck)
+    base = cosk * _dot(cj, ck)
     lim = (1.0 - omc_j) - INSIDE_TOL
     with np.errstate(divide="ignore", invalid="ignore"):
         ratio = num / den
@@ -113,9 +174,9 @@ def _terms(ck, sk, cosk, u, v, n, z):
     gathered per piece: n . ck, n . u, n . v and sin^2, cos sin (n given), or -cos b, psi, k
     and the 2 (z.c + cos b) / sqrt(A^2 - B^2) of the 1-form (n None)."""
     if n is not None:
-        return sk * sk, dot(n, ck), cosk * sk, dot(n, u), dot(n, v)
-    zc = dot(z, ck)
-    p, q = dot(z, u), dot(z, v)
+        return sk * sk, _dot(n, ck), cosk * sk, _dot(n, u), _dot(n, v)
+    zc = _dot(z, ck)
+    p, q = _dot(z, u), _dot(z, v)
     big_a = 1.0 + cosk * zc
     big_b = sk * np.hypot(p, q)
     k = np.sqrt(np.maximum(big_a - big_b, 0.0) / np.maximum(big_a + big_b, 1e-300))
@@ -134,9 +195,11 @@ def _measure(t0, t1, terms, weighted):
         two_sin = 2.0 * np.sin(half)
         return 0.5 * (ss * (t1 - t0) * nc - cs * two_sin * (np.cos(mid) * nu + np.sin(mid) * nv))
     neg_cos, psi, kk, coef = terms
-    x0, x1 = 0.5 * (t0 - psi), 0.5 * (t1 - psi)
+    # cos x0 cos x1 + k^2 sin x0 sin x1, x = (t - psi) / 2, by the product-to-sum identities:
+    # ((1 + k^2) cos(half) + (1 - k^2) cos(mid - psi)) / 2 (three sines and cosines, not five)
+    k2 = kk * kk
     theta = np.arctan2(kk * np.sin(half),
-                       np.cos(x0) * np.cos(x1) + kk * kk * np.sin(x0) * np.sin(x1))
+                       0.5 * ((1.0 + k2) * np.cos(half) + (1.0 - k2) * np.cos(mid - psi)))
     return neg_cos * (t1 - t0) + coef * theta
 
 
@@ -148,21 +211,27 @@ def union_measure(light, occ, present, n=None, horizon=True):
     lz, ls, lo = light
     oc, osn, oo = occ
     kk = oc.shape[1]
-    big = [(lz, ls, lo, np.ones(len(lz), bool))]
+    lz = _cols(lz)                  # every axis as contiguous columns: faster arithmetic
+    ncol = None if n is None else _cols(n)
+    big = [(lz, ls, lo, np.ones(len(ls), bool))]
     if n is not None and horizon:
-        hz, hs, ho = horizon_cap(n)
-        big.append((hz, np.broadcast_to(hs, lo.shape), np.broadcast_to(ho, lo.shape),
-                    np.ones(len(lz), bool)))
-    circles = big + [tuple(np.ascontiguousarray(a[:, i]) for a in (oc, osn, oo, present))
-                     for i in range(kk)]                 # contiguous: faster arithmetic
+        _axis, hs, ho = horizon_cap(n)      # its axis is n itself (ncol)
+        big.append((ncol, np.broadcast_to(hs, lo.shape), np.broadcast_to(ho, lo.shape),
+                    np.ones(len(ls), bool)))
+    circles = big + [(_cols(oc[:, i]),) + tuple(np.ascontiguousarray(a[:, i])
+                                                for a in (osn, oo, present))
+                     for i in range(kk)]
     same = {}
     for i in range(kk):
         for j in range(i):
+            ci, cj = circles[len(big) + i][0], circles[len(big) + j][0]
+            diff = (ci[0] - cj[0], ci[1] - cj[1], ci[2] - cj[2])
             same[i, j] = same[j, i] = (
-                (0.5 * dot(oc[:, i] - oc[:, j], oc[:, i] - oc[:, j]) <= 1e-12)
-                & (np.abs(oo[:, i] - oo[:, j]) <= 1e-12))
+                (0.5 * _dot(diff, diff) <= 1e-12) & (np.abs(oo[:, i] - oo[:, j]) <= 1e-12))
+    same = {key: val for key, val in same.items() if val.any()}   # a ball given twice: rare
+    everywhere = [bool(c[3].all()) for c in circles]            # present on every row
     nb = len(big)
-    total = np.zeros(len(lz))
+    total = np.zeros(len(ls))
     for k, (ck, sk, ok, live) in enumerate(circles):
         u, v = _frame(ck)
         cosk = 1.0 - ok
@@ -182,23 +251,24 @@ def union_measure(light, occ, present, n=None, horizon=True):
         if k < nb:                          # L or H: inside some occluder
             anyo = np.zeros(keep.shape, bool)
             for i in range(kk):
-                anyo |= present[row, i] & _inside(win[nb + i], row, probes)
+                ins = _inside(win[nb + i], row, probes)
+                anyo |= ins if everywhere[nb + i] else present[row, i] & ins
             keep &= anyo
         else:                               # an occluder: outside every other one
             i = k - nb
             for j in range(kk):
                 if j == i:
                     continue
-                if j < i:
+                if j < i and (i, j) in same:
                     keep &= ~same[i, j][row]            # a ball given twice: the first counts
                 ins = _inside(win[nb + j], row, probes)
-                if j > i:
+                if j > i and (i, j) in same:
                     ins &= ~same[i, j][row]
-                keep &= ~(present[row, j] & ins)
+                keep &= ~ins if everywhere[nb + j] else ~(present[row, j] & ins)
         if not keep.any():
             continue
         row = row[keep]                                 # the kept pieces only
-        terms = [t[row] for t in _terms(ck, sk, cosk, u, v, n, lz)]
+        terms = [t[row] for t in _terms(ck, sk, cosk, u, v, ncol, lz)]
         part = _measure(a0[keep], a1[keep], terms, n is not None)
         total += np.bincount(row, weights=part, minlength=len(total))
     return total
@@ -263,19 +333,24 @@ def sphere_union(centers, radii, light, x, members, fvals, normals=None, tiny=0.
         return out
     axis, a, omc_a, sx, rs = light_cap(light, x)
     b_idx = np.maximum(members, 0)
-    rel = np.asarray(centers, dtype=np.float64)[b_idx] - x[:, None, :]       # (M, K, 3)
+    centers = np.asarray(centers, dtype=np.float64)
+    # (M, K) per coordinate, contiguous: faster than (M, K, 3) strided arithmetic, the same
+    # operations in the same order
+    rel = [centers[:, i][b_idx] - x[:, i, None] for i in range(3)]
     r = np.asarray(radii, dtype=np.float64)[b_idx]
-    lp = np.sqrt(dot(rel, rel))
+    lp = np.sqrt(rel[0] * rel[0] + rel[1] * rel[1] + rel[2] * rel[2])
     ok = (members >= 0) & (lp > r) & (fvals > 0.0) & (fvals < 1.0)
     if sx is not None:
         ls = np.sqrt(dot(sx, sx))[:, None]
         g1 = ((ls + rs) - (lp - r)) / np.maximum(2.0 * (rs + r), 1e-300)
-        dsp = np.sqrt(dot(sx[:, None, :] - rel, sx[:, None, :] - rel))
+        dd = [sx[:, i, None] - rel[i] for i in range(3)]
+        dsp = np.sqrt(dd[0] * dd[0] + dd[1] * dd[1] + dd[2] * dd[2])
         g2 = (r - dsp) / max(rs, 1e-300)
         ok &= (g1 >= 1.0) | (g2 >= 1.0)
     count = ok.sum(axis=1)
-    kb = np.minimum(r / np.where(lp > 0, lp, 1.0), 1.0)
-    occ_axis = rel / np.where(lp > 0, lp, 1.0)[..., None]
+    safe = np.where(lp > 0, lp, 1.0)
+    kb = np.minimum(r / safe, 1.0)
+    occ_axis = np.stack([c / safe for c in rel], axis=-1)
     from .caps import one_minus_cos
 
     for k in np.unique(count[count >= 2]):         # rows of k balls each: no padding
