@@ -190,13 +190,19 @@ def above_horizon(light: ModelLight, x, normals) -> np.ndarray:
     """
     x = vec.as_points(x)
     n = np.asarray(normals, dtype=np.float64).reshape(-1, 3)
-    none = (n[:, 0] == 0.0) & (n[:, 1] == 0.0) & (n[:, 2] == 0.0)   # 4x faster than any(axis=1)
     if light.kind == "sun":
+        none = (n[:, 0] == 0.0) & (n[:, 1] == 0.0) & (n[:, 2] == 0.0)   # 4x faster than any()
         up = vec.dot(n, -np.asarray(light.direction, dtype=np.float64))
         return none | (up > -np.sin(min(float(light.theta), 0.5 * np.pi)))
     c = np.asarray(light.center, dtype=np.float64).reshape(3)
     # n . (c - x) on the columns: no (N, 3) temporary (bit for bit vec.dot(n, c - x))
     height = n[:, 0] * (c[0] - x[:, 0]) + n[:, 1] * (c[1] - x[:, 1]) + n[:, 2] * (c[2] - x[:, 2])
+    up = height > 0.0           # the centre above: up whatever the reach (>= 0), normal nonzero
+    if np.all(up):
+        return up
+    low = np.flatnonzero(~up)
+    n, height = n[low], height[low]
+    none = (n[:, 0] == 0.0) & (n[:, 1] == 0.0) & (n[:, 2] == 0.0)   # 4x faster than any(axis=1)
     if light.emitter in ("rectangle", "ellipse") and light.emitter_axes is not None:
         h = np.asarray(light.emitter_half_sizes, dtype=np.float64)
         ax = np.asarray(light.emitter_axes, dtype=np.float64)
@@ -205,4 +211,5 @@ def above_horizon(light: ModelLight, x, normals) -> np.ndarray:
                  else np.sqrt(s1 * s1 + s2 * s2))
     else:
         reach = float(light.radius)
-    return none | (height + reach > 0.0)
+    up[low] = none | (height + reach > 0.0)
+    return up

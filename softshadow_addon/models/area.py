@@ -28,6 +28,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..vectors import dot
+from . import area_columns as cols
 from .irradiance import cap, horizon_cap, polygon_area, polygon_arrays
 
 #: edges of the polygon that stands for a disk or an ellipse
@@ -108,25 +109,46 @@ def sphere_fraction(light, x, normals, occ_axis, kb, omc_b, f_bound) -> np.ndarr
     ``f_bound``, the cap-cap fraction of the emitter's bounding cap: 0 stays 0 (the ball misses
     the emitter), 1 stays 1 (it hides all of it). Of the rest, a cap wholly outside one edge's
     half-space misses the polygon (0), a cap (at most a hemisphere) holding every corner hides
-    it (1); what is left is ``polygon_fraction``."""
+    it (1); what is left is ``polygon_fraction``, on coordinate columns (area_columns.py) where
+    every corner is above the horizon (the horizon left out: Lambert's formula over the clip
+    by the one cap), by ``polygon_fraction`` itself where the horizon cuts the polygon."""
     out = f_bound.copy()
     sel = np.flatnonzero((f_bound > 0.0) & (f_bound < 1.0))
     if sel.size == 0:
         return out
-    verts = polygon(light, np.take(x, sel, axis=0))
-    edges = polygon_arrays(verts)
-    oc = np.take(occ_axis, sel, axis=0)
+    poly = cols.polygon(corners(light), cols.columns(np.take(x, sel, axis=0)))
+    oc = cols.columns(np.take(occ_axis, sel, axis=0))
     ks, omcs = np.take(kb, sel), np.take(omc_b, sel)
-    misses = np.any(dot(edges[0], oc[:, None, :]) <= -ks[:, None], axis=1)
-    covers = (omcs <= 1.0) & np.all(dot(verts, oc[:, None, :]) >= (1.0 - omcs)[:, None], axis=1)
+    misses = np.any(cols.cdot(poly[1], oc) <= -ks, axis=0)
+    covers = (omcs <= 1.0) & np.all(cols.cdot(poly[0], oc) >= 1.0 - omcs, axis=0)
     out[sel[misses]] = 0.0
     out[sel[covers & ~misses]] = 1.0
-    rest = sel[~(misses | covers)]
-    if rest.size:
-        keep = np.flatnonzero(~(misses | covers))
-        out[rest] = polygon_fraction(light, x[rest], normals[rest],
-                                     [cap(occ_axis[rest], kb[rest], omc_b[rest])], verts[keep],
-                                     _rows(edges, keep))
+    keep = np.flatnonzero(~(misses | covers))
+    if keep.size == 0:
+        return out
+    if keep.size < sel.size:
+        poly, oc = cols.take(poly, keep), tuple(c[keep] for c in oc)
+        ks, omcs = ks[keep], omcs[keep]
+    rest = sel[keep]
+    ns = cols.columns(np.take(normals, rest, axis=0))
+    above = np.all(cols.cdot(poly[0], ns) > 0.0, axis=0)
+    f = np.zeros(rest.size)
+    up = np.flatnonzero(above)
+    if up.size:
+        pu, nu, ou, ku, mu = ((poly, ns, oc, ks, omcs) if up.size == rest.size else
+                              (cols.take(poly, up), tuple(c[up] for c in ns),
+                               tuple(c[up] for c in oc), ks[up], omcs[up]))
+        den = cols.lambert(nu, pu)
+        num = cols.cap_area(nu, pu, ou, ku, mu)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            f[up] = np.where(den > 0, num / np.where(den > 0, den, 1.0), 0.0)
+    low = np.flatnonzero(~above)
+    if low.size:
+        verts, axes, ev, lengths = (cols.rows(c, low) for c in poly)
+        f[low] = polygon_fraction(light, x[rest[low]], normals[rest[low]],
+                                  [cap(cols.rows(oc, low), ks[low], omcs[low])], verts,
+                                  (axes, verts, ev, lengths))
+    out[rest] = np.clip(np.nan_to_num(f, nan=0.0), 0.0, 1.0)
     return out
 
 

@@ -258,7 +258,7 @@ LAYOUT = {
                          "compose", "evaluate", "lights", "planned", "planner", "points_io",
                          "primitive_columns", "scene", "scene_values", "stages", "tiling", "types",
                          "vectors"},
-    "softshadow_addon/models": {"__init__", "area", "caps", "common", "contract",
+    "softshadow_addon/models": {"__init__", "area", "area_columns", "caps", "common", "contract",
                                 "exact_tangent", "irradiance", "hull", "hull_cells", "hull_cover",
                                 "paper", "physical",
                                 "reference", "smooth",
