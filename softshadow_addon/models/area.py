@@ -119,8 +119,9 @@ def sphere_fraction(light, x, normals, occ_axis, kb, omc_b, f_bound) -> np.ndarr
     poly = cols.polygon(corners(light), cols.columns(np.take(x, sel, axis=0)))
     oc = cols.columns(np.take(occ_axis, sel, axis=0))
     ks, omcs = np.take(kb, sel), np.take(omc_b, sel)
-    misses = np.any(cols.cdot(poly[1], oc) <= -ks, axis=0)
-    covers = (omcs <= 1.0) & np.all(cols.cdot(poly[0], oc) >= 1.0 - omcs, axis=0)
+    along = (cols.cdot(poly[0], oc), cols.cdot(poly[1], oc))     # corners, edge axes . c
+    misses = np.any(along[1] <= -ks, axis=0)
+    covers = (omcs <= 1.0) & np.all(along[0] >= 1.0 - omcs, axis=0)
     out[sel[misses]] = 0.0
     out[sel[covers & ~misses]] = 1.0
     keep = np.flatnonzero(~(misses | covers))
@@ -128,18 +129,20 @@ def sphere_fraction(light, x, normals, occ_axis, kb, omc_b, f_bound) -> np.ndarr
         return out
     if keep.size < sel.size:
         poly, oc = cols.take(poly, keep), tuple(c[keep] for c in oc)
-        ks, omcs = ks[keep], omcs[keep]
+        ks, omcs, along = ks[keep], omcs[keep], tuple(a[:, keep] for a in along)
     rest = sel[keep]
     ns = cols.columns(np.take(normals, rest, axis=0))
     above = np.all(cols.cdot(poly[0], ns) > 0.0, axis=0)
     f = np.zeros(rest.size)
     up = np.flatnonzero(above)
     if up.size:
-        pu, nu, ou, ku, mu = ((poly, ns, oc, ks, omcs) if up.size == rest.size else
-                              (cols.take(poly, up), tuple(c[up] for c in ns),
-                               tuple(c[up] for c in oc), ks[up], omcs[up]))
-        den = cols.lambert(nu, pu)
-        num = cols.cap_area(nu, pu, ou, ku, mu)
+        pu, nu, ou, ku, mu, au = ((poly, ns, oc, ks, omcs, along) if up.size == rest.size else
+                                  (cols.take(poly, up), tuple(c[up] for c in ns),
+                                   tuple(c[up] for c in oc), ks[up], omcs[up],
+                                   tuple(a[:, up] for a in along)))
+        facing = cols.cdot(pu[1], nu)
+        den = 0.5 * np.sum(facing * pu[3], axis=0)                  # Lambert's formula
+        num = cols.cap_area(nu, pu, ou, ku, mu, facing, au)
         with np.errstate(divide="ignore", invalid="ignore"):
             f[up] = np.where(den > 0, num / np.where(den > 0, den, 1.0), 0.0)
     low = np.flatnonzero(~above)

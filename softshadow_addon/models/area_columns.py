@@ -91,56 +91,63 @@ def _frame(c) -> tuple:
     return u, ccross(c, u)
 
 
-def cap_area(n, poly, axis, sin_a, omc_a, facing=None) -> np.ndarray:
+def cap_area(n, poly, axis, sin_a, omc_a, facing=None, along=None) -> np.ndarray:
     """n . Phi(polygon & cap) (N,) for the cap (unit ``axis`` triple, sin a, 1 - cos a (N,),
     a <= pi/2), for unit normals n (a triple): ``irradiance.polygon_area(n, poly, [cap])``
-    without the sort (module docstring). ``poly``: ``polygon``; ``facing``: cdot(axes, n)
-    when the caller has it."""
+    without the sort (module docstring). ``poly``: ``polygon``; ``facing``: cdot(axes, n),
+    ``along``: (cdot(verts, axis), cdot(axes, axis)), when the caller has them."""
     verts, axes, ev, lengths = poly
     facing = cdot(axes, n) if facing is None else facing
+    p, d = (cdot(verts, axis), cdot(axes, axis)) if along is None else along
+    q = cdot(ev, axis)
     cosk = 1.0 - omc_a
-    p, q = cdot(verts, axis), cdot(ev, axis)
+    # the edges inside the cap: on edge i's circle (angle s from v_i) the cap's inside is
+    # s in phi -+ h, phi the azimuth of the axis, cos h = cos a / rho (irradiance._clip_span)
     rho = np.sqrt(p * p + q * q)
     with np.errstate(divide="ignore", invalid="ignore"):
-        inv = 1.0 / rho
-    ratio = cosk * inv                      # >= 0: the circle meets the edge's where < 1
-    clipped = np.minimum(ratio, 1.0)
+        ratio = cosk / rho                          # >= 0: the circles cross where < 1
     phi = np.arctan2(q, p)
     phi -= (2.0 * np.pi) * np.round((phi - 0.5 * lengths) * (0.5 / np.pi))
-    half = np.arccos(clipped)
+    half = np.arccos(np.minimum(ratio, 1.0))
     s_in, s_out = phi - half, phi + half            # the edge enters, leaves the cap
     inside = np.minimum(lengths, s_out) - np.maximum(0.0, s_in)
     total = 0.5 * np.sum(facing * np.maximum(inside, 0.0), axis=0)
-    # the crossings w = cos s v_i + sin s ev_i, from cos and sin of phi and h
-    meets = ratio < 1.0
-    cphi, sphi = p * inv, q * inv
-    sh = np.sqrt(1.0 - clipped * clipped)
-    cc, ss, sc, cs = cphi * clipped, sphi * sh, sphi * clipped, cphi * sh
+    # the circle: the same crossings at t = phi_c +- h_c about the axis (u, v), where axis_i . w
+    # = cos a d + sin a rho_c cos(t - phi_c) goes through 0: the circle leaves the polygon
+    # (+) where the edge enters the cap, and enters it (-) where the edge leaves
     u, v = _frame(axis)
-    g = ccross(axis, n)
-    va, ea = (cdot(verts, u), cdot(verts, v), cdot(verts, g)), (cdot(ev, u), cdot(ev, v),
-                                                                  cdot(ev, g))
-    turn = np.zeros(len(cosk))
-    wg = np.zeros(len(cosk))
-    count = np.zeros(len(cosk))
-    crossed = np.zeros(len(cosk), dtype=bool)
-    for s, cos_s, sin_s, sign in ((s_in, cc + ss, sc - cs, 1.0), (s_out, cc - ss, sc + cs, -1.0)):
-        # the circle leaves the polygon at s_in (+), enters it at s_out (-)
-        on = meets & (s >= -INSIDE_TOL) & (s <= lengths + INSIDE_TOL)
-        t = np.arctan2(cos_s * va[1] + sin_s * ea[1], cos_s * va[0] + sin_s * ea[0])
-        turn += sign * np.sum(on * t, axis=0)
-        wg += sign * np.sum(on * (cos_s * va[2] + sin_s * ea[2]), axis=0)
-        hits = np.count_nonzero(on, axis=0)
-        count += sign * hits
-        crossed |= hits > 0
-    far = tuple(cosk * c - sin_a * b for c, b in zip(axis, u, strict=True))   # t = pi
-    whole = np.all(cdot(axes, far) >= -INSIDE_TOL, axis=0)
+    au, av = cdot(axes, u), cdot(axes, v)
+    rho_c = np.sqrt(au * au + av * av)
+    low = cosk * d                                   # sin a rho_c cos h_c = -cos a d
+    with np.errstate(divide="ignore", invalid="ignore"):    # rho_c = 0: odd rows below
+        inv_c = 1.0 / rho_c
+        ch = np.clip(-low * inv_c / sin_a, -1.0, 1.0)
+        cph, sph = au * inv_c, av * inv_c
+    phi_c = np.arctan2(av, au)
+    half_c = np.arccos(ch)
+    sh = np.sqrt(1.0 - ch * ch)
+    cc, ss, sc, cs = cph * ch, sph * sh, sph * ch, cph * sh
+    meets = ratio < 1.0
+    tol = INSIDE_TOL
+    leave = meets & (s_in >= -tol) & (s_in <= lengths + tol)
+    enter = meets & (s_out >= -tol) & (s_out <= lengths + tol)
+    turn = (np.sum(leave * (phi_c + half_c), axis=0)
+            - np.sum(enter * (phi_c - half_c), axis=0))
+    d_cos = np.sum(leave * (cc - ss), axis=0) - np.sum(enter * (cc + ss), axis=0)
+    d_sin = np.sum(leave * (sc + cs), axis=0) - np.sum(enter * (sc - cs), axis=0)
+    n_leave, n_enter = np.count_nonzero(leave, axis=0), np.count_nonzero(enter, axis=0)
+    crossed = (n_leave + n_enter) > 0
+    # no crossing: the circle is inside the polygon iff inside every edge's half-space
+    whole = np.all(low - sin_a * rho_c >= -tol, axis=0)
     turn = np.where(crossed, np.mod(turn, 2.0 * np.pi), np.where(whole, 2.0 * np.pi, 0.0))
+    # sum w_leave - w_enter against c x n: w . (c x n) = sin a (cos t (u . g) + sin t (v . g))
+    g = ccross(axis, n)
+    wg = sin_a * (cdot(u, g) * d_cos + cdot(v, g) * d_sin)
     arc = sin_a * sin_a * cdot(n, axis) * turn - cosk * wg
     total += 0.5 * np.where(sin_a > 0.0, arc, 0.0)
-    odd = (count != 0.0) | (crossed & ((turn < AMBIGUOUS_TURN)
-                                       | (turn > 2.0 * np.pi - AMBIGUOUS_TURN)))
-    odd |= ~np.all(rho > 0.0, axis=0) | (cosk < 0.0)
+    odd = (n_leave != n_enter) | (crossed & ((turn < AMBIGUOUS_TURN)
+                                             | (turn > 2.0 * np.pi - AMBIGUOUS_TURN)))
+    odd |= ~np.all((rho > 0.0) & (rho_c > 0.0), axis=0) | (cosk < 0.0) | ~(sin_a > 0.0)
     odd = np.flatnonzero(odd)
     if odd.size:
         total[odd] = polygon_area(rows(n, odd), tuple(rows(c, odd) for c in (axes, verts, ev,
