@@ -116,41 +116,43 @@ def sphere_fraction(light, x, normals, occ_axis, kb, omc_b, f_bound) -> np.ndarr
     sel = np.flatnonzero((f_bound > 0.0) & (f_bound < 1.0))
     if sel.size == 0:
         return out
-    poly = cols.polygon(corners(light), cols.columns(np.take(x, sel, axis=0)))
-    oc = cols.columns(np.take(occ_axis, sel, axis=0))
+    poly = cols.polygon(corners(light), cols.columns(x, sel))
+    oc = cols.columns(occ_axis, sel)
     ks, omcs = np.take(kb, sel), np.take(omc_b, sel)
-    along = (cols.cdot(poly[0], oc), cols.cdot(poly[1], oc))     # corners, edge axes . c
+    along = (cols.cdot(poly.ring, oc), cols.cdot(poly.axes, oc))    # corners, edge axes . c
     misses = np.any(along[1] <= -ks, axis=0)
-    covers = (omcs <= 1.0) & np.all(along[0] >= 1.0 - omcs, axis=0)
+    covers = (omcs <= 1.0) & np.all(along[0][:-1] >= 1.0 - omcs, axis=0)
     out[sel[misses]] = 0.0
     out[sel[covers & ~misses]] = 1.0
     keep = np.flatnonzero(~(misses | covers))
     if keep.size == 0:
         return out
     if keep.size < sel.size:
-        poly, oc = cols.take(poly, keep), tuple(c[keep] for c in oc)
+        poly, oc = poly.take(keep), tuple(c[keep] for c in oc)
         ks, omcs, along = ks[keep], omcs[keep], tuple(a[:, keep] for a in along)
     rest = sel[keep]
-    ns = cols.columns(np.take(normals, rest, axis=0))
-    above = np.all(cols.cdot(poly[0], ns) > 0.0, axis=0)
+    ns = cols.columns(normals, rest)
+    above = np.all(cols.cdot(poly.verts, ns) > 0.0, axis=0)
     f = np.zeros(rest.size)
     up = np.flatnonzero(above)
     if up.size:
         pu, nu, ou, ku, mu, au = ((poly, ns, oc, ks, omcs, along) if up.size == rest.size else
-                                  (cols.take(poly, up), tuple(c[up] for c in ns),
+                                  (poly.take(up), tuple(c[up] for c in ns),
                                    tuple(c[up] for c in oc), ks[up], omcs[up],
                                    tuple(a[:, up] for a in along)))
-        facing = cols.cdot(pu[1], nu)
-        den = 0.5 * np.sum(facing * pu[3], axis=0)                  # Lambert's formula
+        facing = cols.cdot(pu.axes, nu)
+        den = cols.lambert(nu, pu, facing)
         num = cols.cap_area(nu, pu, ou, ku, mu, facing, au)
         with np.errstate(divide="ignore", invalid="ignore"):
             f[up] = np.where(den > 0, num / np.where(den > 0, den, 1.0), 0.0)
     low = np.flatnonzero(~above)
     if low.size:
-        verts, axes, ev, lengths = (cols.rows(c, low) for c in poly)
+        sub = poly.take(low)
+        verts = cols.rows(sub.verts, slice(None))
+        edges = tuple(cols.rows(c, slice(None)) for c in (sub.axes, sub.verts, sub.frames(),
+                                                           sub.lengths))
         f[low] = polygon_fraction(light, x[rest[low]], normals[rest[low]],
-                                  [cap(cols.rows(oc, low), ks[low], omcs[low])], verts,
-                                  (axes, verts, ev, lengths))
+                                  [cap(cols.rows(oc, low), ks[low], omcs[low])], verts, edges)
     out[rest] = np.clip(np.nan_to_num(f, nan=0.0), 0.0, 1.0)
     return out
 

@@ -25,6 +25,8 @@ the crossings do not pair up (a circle through a corner, to rounding) or |D| < A
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
 
 from .irradiance import INSIDE_TOL, polygon_area
@@ -34,10 +36,12 @@ from .irradiance import INSIDE_TOL, polygon_area
 AMBIGUOUS_TURN = 1e-9
 
 
-def columns(a) -> tuple:
-    """(N, 3) -> three contiguous (N,) coordinate arrays."""
+def columns(a, sel=None) -> tuple:
+    """(N, 3) -> three contiguous (N,) coordinate arrays (of the rows ``sel`` only, indices)."""
     a = np.asarray(a, dtype=np.float64)
-    return tuple(np.ascontiguousarray(a[:, k]) for k in range(3))
+    if sel is None:
+        return tuple(np.ascontiguousarray(a[:, k]) for k in range(3))
+    return tuple(a[:, k].take(sel) for k in range(3))
 
 
 def cdot(a, b):
@@ -50,12 +54,38 @@ def ccross(a, b) -> tuple:
     return (a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
 
 
-def polygon(corners, x) -> tuple:
-    """The convex spherical polygon of the world ``corners`` (M, 3) seen from x (a triple of
-    (N,)): (verts, axes, ev, lengths), verts / axes / ev triples of (M, N) (the unit corner
-    directions; each edge's great-circle axis unit(v_i x v_i+1); axis x v_i) and the edges'
-    lengths (M, N) (the angle from v_i to v_i+1), as ``irradiance.polygon_arrays``."""
-    ring = np.concatenate([corners, corners[:1]])   # v_i+1 as a view of the next row
+class Polygon(NamedTuple):
+    """The convex spherical polygon of an emitter's M corners seen from N receivers, on
+    columns: ``ring`` the unit corner directions, a triple of (M + 1, N) with the first corner
+    again at the end (so that v_i+1 is a view of the next row), ``axes`` each edge's
+    great-circle axis unit(v_i x v_i+1) (a triple of (M, N)), ``lengths`` the edges' angles
+    (M, N), ``cos_len`` v_i . v_i+1 and ``sin_len`` |v_i x v_i+1| (1 where 0) (M, N)."""
+
+    ring: tuple
+    axes: tuple
+    lengths: np.ndarray
+    cos_len: np.ndarray
+    sin_len: np.ndarray
+
+    @property
+    def verts(self) -> tuple:
+        """The M corner directions v_i, a triple of (M, N) views."""
+        return tuple(c[:-1] for c in self.ring)
+
+    def frames(self) -> tuple:
+        """ev_i = axis_i x v_i (a triple of (M, N)): with v_i the frame of edge i's circle."""
+        return ccross(self.axes, self.verts)
+
+    def take(self, keep) -> Polygon:
+        """The receivers ``keep`` (indices) only."""
+        return Polygon(*(tuple(c[:, keep] for c in f) if isinstance(f, tuple) else f[:, keep]
+                         for f in self))
+
+
+def polygon(corners, x) -> Polygon:
+    """The emitter's polygon (``Polygon``) of its world ``corners`` (M, 3) seen from x (a triple
+    of (N,)): the same numbers as ``area.polygon`` and ``irradiance.polygon_arrays``."""
+    ring = np.concatenate([corners, corners[:1]])
     rel = tuple(ring[:, k:k + 1] - x[k][None, :] for k in range(3))
     r = np.sqrt(cdot(rel, rel))
     full = tuple(c / r for c in rel)
@@ -63,20 +93,15 @@ def polygon(corners, x) -> tuple:
     cr = ccross(verts, nxt)
     size = np.sqrt(cdot(cr, cr))
     safe = np.where(size > 0, size, 1.0)
-    axes = tuple(c / safe for c in cr)
-    return verts, axes, ccross(axes, verts), np.arctan2(size, cdot(verts, nxt))
+    cos_len = cdot(verts, nxt)
+    return Polygon(full, tuple(c / safe for c in cr), np.arctan2(size, cos_len), cos_len, safe)
 
 
-def take(poly, keep) -> tuple:
-    """``polygon`` output restricted to the receivers ``keep`` (indices)."""
-    verts, axes, ev, lengths = poly
-    return (tuple(c[:, keep] for c in verts), tuple(c[:, keep] for c in axes),
-            tuple(c[:, keep] for c in ev), lengths[:, keep])
-
-
-def lambert(n, poly):
-    """n . Phi(polygon) (N,): Lambert's formula, half the sum of (n . axis_i) length_i."""
-    return 0.5 * np.sum(cdot(poly[1], n) * poly[3], axis=0)
+def lambert(n, poly: Polygon, facing=None):
+    """n . Phi(polygon) (N,): Lambert's formula, half the sum of (n . axis_i) length_i
+    (``facing``: cdot(poly.axes, n) when the caller has it)."""
+    facing = cdot(poly.axes, n) if facing is None else facing
+    return 0.5 * np.sum(facing * poly.lengths, axis=0)
 
 
 def _frame(c) -> tuple:
@@ -91,15 +116,17 @@ def _frame(c) -> tuple:
     return u, ccross(c, u)
 
 
-def cap_area(n, poly, axis, sin_a, omc_a, facing=None, along=None) -> np.ndarray:
+def cap_area(n, poly: Polygon, axis, sin_a, omc_a, facing=None, along=None) -> np.ndarray:
     """n . Phi(polygon & cap) (N,) for the cap (unit ``axis`` triple, sin a, 1 - cos a (N,),
     a <= pi/2), for unit normals n (a triple): ``irradiance.polygon_area(n, poly, [cap])``
-    without the sort (module docstring). ``poly``: ``polygon``; ``facing``: cdot(axes, n),
-    ``along``: (cdot(verts, axis), cdot(axes, axis)), when the caller has them."""
-    verts, axes, ev, lengths = poly
+    without the sort (module docstring). ``facing``: cdot(poly.axes, n), ``along``:
+    (cdot(poly.ring, axis), cdot(poly.axes, axis)), when the caller has them."""
+    axes, lengths = poly.axes, poly.lengths
     facing = cdot(axes, n) if facing is None else facing
-    p, d = (cdot(verts, axis), cdot(axes, axis)) if along is None else along
-    q = cdot(ev, axis)
+    p_ring, d = (cdot(poly.ring, axis), cdot(axes, axis)) if along is None else along
+    # c . ev_i with ev_i = axis_i x v_i = (v_i+1 - cos l_i v_i) / sin l_i (no ev needed)
+    p = p_ring[:-1]
+    q = (p_ring[1:] - poly.cos_len * p) / poly.sin_len
     cosk = 1.0 - omc_a
     # the edges inside the cap: on edge i's circle (angle s from v_i) the cap's inside is
     # s in phi -+ h, phi the azimuth of the axis, cos h = cos a / rho (irradiance._clip_span)
@@ -147,11 +174,13 @@ def cap_area(n, poly, axis, sin_a, omc_a, facing=None, along=None) -> np.ndarray
     total += 0.5 * np.where(sin_a > 0.0, arc, 0.0)
     odd = (n_leave != n_enter) | (crossed & ((turn < AMBIGUOUS_TURN)
                                              | (turn > 2.0 * np.pi - AMBIGUOUS_TURN)))
-    odd |= ~np.all((rho > 0.0) & (rho_c > 0.0), axis=0) | (cosk < 0.0) | ~(sin_a > 0.0)
+    odd |= ~np.all((rho > 0.0) & (rho_c > 0.0) & (lengths > 0.0), axis=0) | (cosk < 0.0) \
+        | ~(sin_a > 0.0)
     odd = np.flatnonzero(odd)
     if odd.size:
-        total[odd] = polygon_area(rows(n, odd), tuple(rows(c, odd) for c in (axes, verts, ev,
-                                                                              lengths)),
+        sub = poly.take(odd)
+        total[odd] = polygon_area(rows(n, odd), tuple(rows(c, slice(None)) for c in (
+            sub.axes, sub.verts, sub.frames(), sub.lengths)),
                                   [(rows(axis, odd), sin_a[odd], omc_a[odd])])
     return total
 

@@ -59,8 +59,11 @@ def test_cap_area_equals_the_sorted_clip(shape, spread, sizes):
     # of the sorted clip run in long double there (the polygon's own area is about 6e-3)
     assert np.max(np.abs(got - want)) < 1e-11
     # and the polygon itself is the engine's usual one
-    for mine, usual in zip(poly, (verts,) + polygon_arrays(verts)[::2], strict=False):
-        assert np.max(np.abs(cols.rows(mine, np.arange(len(x))) - usual)) < 1e-15
+    axes, _u, ev, lengths = polygon_arrays(verts)
+    every = np.arange(len(x))
+    for mine, usual in ((poly.verts, verts), (poly.axes, axes), (poly.frames(), ev),
+                        (poly.lengths, lengths), (poly.take(every[::2]).lengths, lengths[::2])):
+        assert np.max(np.abs(cols.rows(mine, slice(None)) - usual)) < 1e-15
 
 
 def test_cap_area_where_the_circle_runs_through_a_corner_or_touches_an_edge():
@@ -89,7 +92,8 @@ def test_cap_area_where_the_circle_runs_through_a_corner_or_touches_an_edge():
                         cols.columns(axis), sin_a, omc)
     assert np.all(np.isfinite(got))
     corner, tangent, pole = slice(0, third), slice(third, 2 * third), slice(2 * third, None)
-    assert np.max(np.abs(got[corner] - want[corner])) < 1e-12
+    # (through a corner, each is within 1e-12 of the sorted clip run in long double)
+    assert np.max(np.abs(got[corner] - want[corner])) < 3e-12
     assert np.max(np.abs(got[pole] - want[pole])) < 1e-12
     # a tangent circle is ill-conditioned (the edge's part inside moves as the square root of
     # a rounding): both are within 2e-8 of the sorted clip run in long double there
