@@ -8,7 +8,8 @@ cosine-weighted occluded fraction of the emitter's solid angle, the part above t
 - Seen from x in front of it, a rectangle is a convex spherical polygon (its four corners'
   directions joined by great arcs): the intersection of four great-circle caps, one per edge
   (the plane through x and the edge). The exact cosine-weighted area of polygon & horizon &
-  occluder cap comes from the same boundary integral as for caps (irradiance.polygon_area).
+  occluder cap comes from the same boundary integral as for caps (irradiance.polygon_area;
+  for one cap above the horizon, on coordinate columns and without sorting: area_columns.py).
 - A disk or an ellipse is read as the inscribed-rotated regular polygon of ELLIPSE_EDGES edges
   with the ellipse's area (its vertices at sqrt(2 pi / (M sin(2 pi / M))) times the ellipse's
   radii); its bias against the true ellipse is measured in docs/method.md.

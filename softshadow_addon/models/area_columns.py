@@ -7,20 +7,24 @@ that broadcast against them), so that every product and every sum over the edges
 contiguous rows: the (N, M, 3) arrays' strided components and their sums over the middle axis
 took most of the time. Directions are unit vectors, angles radians.
 
-``cap_area`` clips the polygon by one cap without sorting the pieces of its circle. Where the
-circle crosses an edge's great circle, the two crossings w(s) = cos s u_i + sin s v_i at
-s = phi -+ h (u_i the edge's first corner, v_i = axis_i x u_i; ``irradiance._clip_span``) are
-where the edge enters and leaves the cap, that is where the circle leaves and enters the
-polygon; those with s on the edge ([0, length]) bound the circle's pieces inside it. With t
-each crossing's angle about the cap's axis c (in [0, 2 pi), from any direction across c), the
-pieces' total angle is D = sum t_leave - sum t_enter, plus 2 pi when D < 0 (a piece runs over
-t = 0), and as w x c = sin a (sin t u - cos t v) their integral is
+``cap_area`` clips the polygon by one cap without sorting the pieces of its circle. Edge i's
+part inside the cap is one span s in phi -+ h of its great circle (s the angle from v_i; as
+``irradiance._clip_span``), cut to [0, length]. The cap's circle (axis c, radius a, t its angle
+about c from any direction u across it, v = c x u) crosses that great circle where
+axis_i . w = cos a (c . axis_i) + sin a rho_c cos(t - phi_c) is 0: it leaves the polygon at
+t = phi_c + h_c (where the edge enters the cap, s = phi - h) and enters it at t = phi_c - h_c
+(s = phi + h); a crossing counts where its s lies on the edge. The pieces of the circle inside
+the polygon then total D = sum t_leave - sum t_enter (mod 2 pi), and since w x c = sin a
+(sin t u - cos t v), their integral is
 
-    n . integral of w x dw = sin^2 a (n . c) D - cos a (c x n) . (sum w_leave - sum w_enter);
+    n . integral of w x dw = sin^2 a (n . c) D - cos a (c x n) . (sum w_leave - sum w_enter)
 
+(with w . (c x n) = sin a (cos t (u . (c x n)) + sin t (v . (c x n))), no point in 3D needed);
 with no crossing the circle is wholly inside the polygon (2 pi) or outside it (0). Rows where
-the crossings do not pair up (a circle through a corner, to rounding) or |D| < AMBIGUOUS_TURN
-(inside or outside left open) are handed to ``irradiance.polygon_area``, which sorts.
+the crossings do not pair up (a circle through a corner, to rounding), where D is within
+AMBIGUOUS_TURN of 0 or 2 pi (inside or outside left open), or that are degenerate (a cap's
+axis on an edge's pole, an edge of length 0, a cap of radius 0) go to
+``irradiance.polygon_area``, which sorts and tests each piece.
 """
 
 from __future__ import annotations
@@ -31,8 +35,8 @@ import numpy as np
 
 from .irradiance import INSIDE_TOL, polygon_area
 
-#: a turn |D| this close to 0 leaves open whether the circle is almost wholly inside or
-#: almost wholly outside the polygon: such rows go to ``irradiance.polygon_area``
+#: a turn D this close to 0 or 2 pi leaves open whether the circle is almost wholly outside or
+#: almost wholly inside the polygon: such rows go to ``irradiance.polygon_area``
 AMBIGUOUS_TURN = 1e-9
 
 
