@@ -258,7 +258,7 @@ LAYOUT = {
                          "compose", "evaluate", "lights", "planned", "planner", "points_io",
                          "primitive_columns", "scene", "scene_values", "scene_world", "stages",
                          "tiling", "types", "vectors", "world_accuracy", "world_eval"},
-    "softshadow_addon/models": {"__init__", "area", "caps", "common", "contract",
+    "softshadow_addon/models": {"__init__", "area", "area_columns", "caps", "common", "contract",
                                 "exact_tangent", "irradiance", "hull", "hull_bound", "hull_cells",
                                 "hull_cover", "hull_kernels", "paper", "physical",
                                 "reference", "smooth",
