@@ -197,6 +197,8 @@ def light_cells(light, x, normals=None) -> Cells:
     e = sum(cells.w[i] * normals[:, i] for i in range(3))
     wt = cells.weight * cell_cosine(e, cells.h)
     tot = wt.sum(axis=0)
-    lit = cells.lit & (tot > 0)
-    wt = wt / np.where(lit, tot, 1.0)
+    # a zero row (an unusable normal, evaluate._as_normals) keeps the solid-angle weights exactly
+    usable = np.any(normals != 0.0, axis=1)
+    lit = cells.lit & ((tot > 0) | ~usable)
+    wt = np.where(usable, wt / np.where(lit & usable, tot, 1.0), cells.weight)
     return cells._replace(weight=wt, lit=lit)
