@@ -10,21 +10,11 @@ spheres both run the sphere light and the bench's rotated, tilted 4:1 rectangle
 """
 
 import importlib
-import importlib.util
 import sys
 import time
 
 import numpy as np
-
-
-def _load(name, root):
-    spec = importlib.util.spec_from_file_location(
-        name, f"{root}/softshadow_addon/__init__.py",
-        submodule_search_locations=[f"{root}/softshadow_addon"])
-    mod = importlib.util.module_from_spec(spec)
-    sys.modules[name] = mod
-    spec.loader.exec_module(mod)
-    return mod
+from engine_ab import _load  # each checkout under its own package name (this folder is on sys.path)
 
 
 def main(before, after, rounds=3):
