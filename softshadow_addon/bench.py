@@ -313,13 +313,18 @@ COSINE_TARGET = 1.5
 AREA_TARGET = 2.0
 
 
+#: runs per configuration of the cost ratios: a best of 3 moved the ratios by +-0.1 between
+#: runs on a quiet 2-core machine (the solid-angle run alone by 15 %), a best of 5 by less
+RATIO_REPEATS = 5
+
+
 def irradiance_ratios(points: np.ndarray, unit: float, model: str = DEFAULT_MODEL) -> dict:
     """Issue 11's two ratios, measured here in one process on the 100 visible spheres:
     ``physical`` with the floor's normals (+z, the irradiance fraction) against without (the
     solid-angle fraction), and the rotated, tilted 4:1 rectangle ``AREA_LIGHT`` against the
     sphere light, both with normals. The ratios are of CPU seconds (the engine is one thread:
-    its CPU time is its own work, whatever else loads the machine), each the best of 3
-    interleaved runs. Printed; returns {name: ratio}."""
+    its CPU time is its own work, whatever else loads the machine), each the best of
+    RATIO_REPEATS interleaved runs. Printed; returns {name: ratio}."""
     normals = np.broadcast_to(np.array([0.0, 0.0, 1.0]), points.shape)
     base = visible_scene("sphere", 100)
     sphere = parse_scene(base)
@@ -327,7 +332,7 @@ def irradiance_ratios(points: np.ndarray, unit: float, model: str = DEFAULT_MODE
     configs = (("solid angle", sphere, None), ("cosine-weighted", sphere, normals),
                ("area light, cosine-weighted", panel, normals))
     runs = {}
-    for _ in range(3):              # interleaved, so that the machine's load hits all alike
+    for _ in range(RATIO_REPEATS):  # interleaved, so that the machine's load hits all alike
         for label, scene, n in configs:
             start, cpu = time.perf_counter(), time.process_time()
             result = evaluate_detailed(scene, points, model=model, normals=n, profile=True)
