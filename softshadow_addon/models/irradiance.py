@@ -221,21 +221,40 @@ def _arc_inside(n, ck, sk, ok, cj, omc_j):
 def two_caps(n, first, second) -> np.ndarray:
     """n . Phi(A & B) (N,) of two caps in closed form (``weighted_area`` of [A, B], faster):
     where the circles cross, the two arcs of ``_arc_inside``; where they do not, the smaller
-    cap if its axis lies in the larger (nested), else 0 (disjoint)."""
+    cap if its axis lies in the larger (nested), else 0 (disjoint).
+
+    Written on (N,) columns: with d = c_a . c_b (from 1 - d = |c_a - c_b|^2 / 2, exact for close
+    axes), rho = |c_b - d c_a| = |c_a - d c_b| = sqrt((1 - d)(1 + d)) and n . e_a =
+    (n . c_b - d n . c_a) / rho, so each arc needs only n . c_a, n . c_b and d."""
     (ca, sa, oa), (cb, sb, ob) = first, second
-    arc_a, crosses = _arc_inside(n, ca, sa, oa, cb, ob)
-    arc_b, _ = _arc_inside(n, cb, sb, ob, ca, oa)
+    diff = ca - cb
+    omd = 0.5 * dot(diff, diff)                 # 1 - d
+    d = 1.0 - omd
+    rho = np.sqrt(np.maximum(omd * (2.0 - omd), 0.0))
+    na, nb = dot(n, ca), dot(n, cb)
+    safe = np.where(rho > 0, rho, 1.0)
+
+    def arc(s_k, o_k, o_j, n_k, n_j):           # _arc_inside of circle k inside cap j
+        den = s_k * rho
+        with np.errstate(divide="ignore", invalid="ignore"):
+            ratio = np.where(den > 0, (omd - o_j + o_k * d) / np.where(den > 0, den, 1.0), 2.0)
+        r = np.clip(ratio, -1.0, 1.0)
+        h = np.arccos(r)
+        ne = (n_j - d * n_k) / safe
+        return (2.0 * h * s_k * s_k * n_k - 2.0 * (1.0 - o_k) * s_k
+                * np.sqrt(np.maximum(1.0 - r * r, 0.0)) * ne), np.abs(ratio) < 1.0
+
+    arc_a, crosses = arc(sa, oa, ob, na, nb)
+    arc_b, _ = arc(sb, ob, oa, nb, na)
     out = 0.5 * (arc_a + arc_b)
     apart = np.flatnonzero(~crosses)
     if apart.size:
         a_small = oa[apart] <= ob[apart]
-        pick = a_small[:, None]
-        cs = np.where(pick, ca[apart], cb[apart])
         ss = np.where(a_small, sa[apart], sb[apart])
-        cl = np.where(pick, cb[apart], ca[apart])
         ol = np.where(a_small, ob[apart], oa[apart])
-        nested = dot(cs, cl) >= 1.0 - ol
-        out[apart] = np.where(nested, np.pi * ss * ss * dot(n[apart], cs), 0.0)
+        nested = d[apart] >= 1.0 - ol
+        out[apart] = np.where(nested, np.pi * ss * ss * np.where(a_small, na[apart], nb[apart]),
+                              0.0)
     return out
 
 
