@@ -46,6 +46,16 @@ def tick_to_end(job, stop_when=None):
     raise AssertionError(f"the comparison did not end in {LIMIT_S} s")
 
 
+@pytest.fixture(autouse=True)
+def private_tmp(tmp_path, monkeypatch):
+    """The operator's work folders go to a temporary folder of this test's own, so that
+    ``leftovers`` sees only this test's (another test run at the same time shares /tmp)."""
+    own = tmp_path / "tmp"
+    own.mkdir()
+    monkeypatch.setattr(tempfile, "tempdir", str(own))
+    return own
+
+
 def leftovers() -> list:
     return sorted(p.name for p in Path(tempfile.gettempdir()).glob("softshadow-compare-*"))
 
