@@ -109,9 +109,9 @@ def _batched(scene, world) -> np.ndarray:
                     dtype=bool)
 
 
-def _spheres(scene, batch, idx, x, n, combine, out, keep=None):
-    """Fold the batched spheres (``keep`` (P_b, len(idx)) bool, or all) into out[idx]."""
-    centers, radii = _balls([scene.primitives[j] for j in batch])
+def _spheres(centers, radii, idx, x, n, combine, out, keep=None):
+    """Fold the batched spheres (bounding balls ``centers`` (P_b, 3), ``radii`` (P_b,);
+    ``keep`` (P_b, len(idx)) bool, or all) into out[idx]."""
     f = model.uniform_spheres(centers, radii, x[idx], n[idx], keep)
     out[idx] = model.fold(combine, [out[idx], model.REDUCE[combine](f)], len(idx))
 
@@ -121,11 +121,12 @@ def _naive(scene, world, x, n, e0, usable, image, combine, samples, chunk, out, 
     rows = np.flatnonzero(usable)
     batched = _batched(scene, world)
     batch = np.flatnonzero(batched)
+    centers, radii = _balls([scene.primitives[j] for j in batch])
     step = max(1, chunk // max(1, len(batch) // 16))       # (P, N) temporaries stay small
     for a in range(0, len(rows), step):
         idx = rows[a:a + step]
         if batch.size:
-            _spheres(scene, batch, idx, x, n, combine, out)
+            _spheres(centers, radii, idx, x, n, combine, out)
             stats["evaluations"] += len(idx) * len(batch)
         for j in np.flatnonzero(~batched):
             _apply(world, scene.primitives[j], idx, x, n, e0, combine, samples, out)
@@ -155,7 +156,8 @@ def _planned(scene, world, x, n, e0, usable, image, combine, samples, chunk, out
         stats["culled"] += int(np.sum(~keep * sizes[:, None]))
         batch = np.flatnonzero(batched & keep.any(axis=0))
         if batch.size:
-            _spheres(scene, batch, idx, x, n, combine, out, keep[:, batch].T[:, tile_of])
+            _spheres(centers[batch], radii[batch], idx, x, n, combine, out,
+                     keep[:, batch].T[:, tile_of])
             stats["evaluations"] += int(np.sum(keep[:, batch] * sizes[:, None]))
         for j in np.flatnonzero(~batched & keep.any(axis=0)):
             sel = idx[keep[tile_of, j]]

@@ -154,13 +154,23 @@ def uniform_spheres(centers, radii, x, n, mask=None) -> np.ndarray:
     receivers x (N, 3) with unit normals n, at once: R^2 n.(c - x) / d^3 (= sin^2 a n.axis) for
     a cap wholly above the horizon, 0 wholly below, 1 inside, irradiance.two_caps / pi where
     the horizon cuts it (those pairs only). ``mask`` (P, N) bool: pairs left 0 where False."""
-    qx, qy, qz = (centers[:, k, None] - x[None, :, k] for k in range(3))
-    d2 = qx * qx + qy * qy + qz * qz
-    up = qx * n[None, :, 0] + qy * n[None, :, 1] + qz * n[None, :, 2]   # n . (c - x)
+    xc = [np.ascontiguousarray(x[:, k]) for k in range(3)]   # columns, not strided (N, 3)
+    nc = [np.ascontiguousarray(n[:, k]) for k in range(3)]
+    qx, qy, qz = (centers[:, k, None] - xc[k] for k in range(3))
+    d2, t = qx * qx, qy * qy                            # in place: no (P, N) temporaries
+    d2 += t
+    d2 += np.multiply(qz, qz, out=t)
+    up = qx * nc[0]
+    up += np.multiply(qy, nc[1], out=t)
+    up += np.multiply(qz, nc[2], out=t)                 # n . (c - x)
     r = radii[:, None]
     inside = d2 <= r * r
     with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-        f = (r * r) * np.maximum(up, 0.0) / (d2 * np.sqrt(d2))
+        np.sqrt(d2, out=t)
+        t *= d2                                         # d^3
+        f = np.maximum(up, 0.0)
+        f *= r * r
+        f /= t
     f[inside] = 1.0
     cut = (np.abs(up) < r) & ~inside
     if mask is not None:
