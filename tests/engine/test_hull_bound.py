@@ -83,37 +83,31 @@ def test_umbra_and_lit_of_the_bench_layout_are_classified():
         assert zero.sum() > 0.8 * (slow == 0.0).sum(), kind
 
 
-@pytest.mark.parametrize("seed", range(2))
-def test_segment_cells_skipped_are_exactly_uncovered(seed):
-    """segment_cover computes its balls only in the cells the capsule may touch (cap cells,
-    depth weight 1): the same coverage as every cell computed (``cap=False`` forces that)."""
-    rng = np.random.default_rng(100 + seed)
+def _skipped_cells_equal_every_cell(want, seed, cover):
+    """``cover`` (segment_cover or triangle_cover) of 25 random ``want`` hulls with its cell
+    skips (cap cells) equals the coverage with every cell computed (``cap=False`` forces that)."""
+    rng = np.random.default_rng(seed)
     done = 0
     while done < 25:
         kind, c, r, light, x, normals = _case(rng)
-        if kind != "segment":
+        if kind != want:
             continue
         done += 1
         cells = hull_cells.light_cells(light, x, normals)
         rel = c[:, None, :] - x[None]
-        fast = hull_cover.segment_cover(cells, rel, r)
-        slow = hull_cover.segment_cover(cells._replace(cap=False), rel, r)
-        np.testing.assert_array_equal(fast, slow)
+        np.testing.assert_array_equal(cover(cells, rel, r),
+                                      cover(cells._replace(cap=False), rel, r))
+
+
+@pytest.mark.parametrize("seed", range(2))
+def test_segment_cells_skipped_are_exactly_uncovered(seed):
+    """segment_cover computes its balls only in the cells the capsule may touch (cap cells,
+    depth weight 1): the same coverage as every cell computed."""
+    _skipped_cells_equal_every_cell("segment", 100 + seed, hull_cover.segment_cover)
 
 
 @pytest.mark.parametrize("seed", range(2))
 def test_triangle_cells_skipped_are_exactly_uncovered(seed):
     """triangle_cover likewise (cells its rays cross the triangle of centres or an edge's
     closest ball comes near): the same coverage as every cell computed."""
-    rng = np.random.default_rng(200 + seed)
-    done = 0
-    while done < 25:
-        kind, c, r, light, x, normals = _case(rng)
-        if kind != "triangle":
-            continue
-        done += 1
-        cells = hull_cells.light_cells(light, x, normals)
-        rel = c[:, None, :] - x[None]
-        fast = hull_cover.triangle_cover(cells, rel, r)
-        slow = hull_cover.triangle_cover(cells._replace(cap=False), rel, r)
-        np.testing.assert_array_equal(fast, slow)
+    _skipped_cells_equal_every_cell("triangle", 200 + seed, hull_cover.triangle_cover)
