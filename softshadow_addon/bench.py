@@ -413,8 +413,8 @@ def world_cost(points: np.ndarray, model: str = DEFAULT_MODEL) -> dict:
     """The world's cost per pixel against the sphere light's, on the 100 visible spheres with
     the floor's normals (+z): ``world_eval.evaluate_world`` with a uniform world, the same with
     the world disabled (it must cost nothing), and ``evaluate`` of the sphere light (the
-    cosine-weighted ``physical``). CPU seconds, best of 3 interleaved. Printed; returns
-    {name: ns per pixel}."""
+    cosine-weighted ``physical``). CPU seconds, best of RATIO_REPEATS interleaved. Printed;
+    returns {name: ns per pixel}."""
     from .world_eval import evaluate_world
 
     normals = np.broadcast_to(np.array([0.0, 0.0, 1.0]), points.shape)
@@ -427,7 +427,7 @@ def world_cost(points: np.ndarray, model: str = DEFAULT_MODEL) -> dict:
             ("world", lambda: evaluate_world(lit, points, normals)),
             ("world disabled", lambda: evaluate_world(off, points, normals)))
     best = {}
-    for _ in range(3):
+    for _ in range(RATIO_REPEATS):
         for label, call in runs:
             cpu = time.process_time()
             call()

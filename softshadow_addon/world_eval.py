@@ -32,6 +32,9 @@ from .tiling import chunk_ranges, make_tiling
 from .types import Scene
 
 DEFAULT_CHUNK = 16384  # points per chunk (the hull quadrature holds chunk x samples directions)
+#: (point, sphere) pairs per chunk of the batched spheres: their (P, N) buffers stay in cache
+SPHERE_BLOCK = 65536
+IMAGE_TILE = 256  # the fewest points per chunk (one tile)
 
 
 @dataclass(frozen=True)
@@ -133,33 +136,53 @@ def _naive(scene, world, x, n, e0, usable, image, combine, samples, chunk, out, 
             stats["evaluations"] += len(idx)
 
 
+def _columns(a, idx):
+    """The rows ``idx`` of an (N, 3) array as three contiguous (len(idx),) columns."""
+    return tuple(a[idx, k] for k in range(3))
+
+
 def _planned(scene, world, x, n, e0, usable, image, combine, samples, chunk, out, stats):
-    """Tiles of usable points; per tile the primitives ``planner.world_keep`` keeps."""
+    """Tiles of usable points; per tile the primitives ``planner.world_keep`` keeps. Chunks of
+    tiles hold about SPHERE_BLOCK (point, sphere) pairs: a batched sphere kept at every tile of
+    the chunk goes through ``world.fold_spheres`` (reused buffers, no mask), one kept at some
+    of its tiles through ``world.uniform_spheres`` with the tiles' mask."""
     tiling = make_tiling(x, None if np.all(usable) else usable, image)
     if tiling.count == 0:
         return
     centers, radii = _balls(scene.primitives)
     lbound = radiance_bound(world)
     batched = _batched(scene, world)
-    per = max(1, chunk // max(1, int(batched.sum()) // 16))   # (P, N) temporaries stay small
+    batch_all = np.flatnonzero(batched)
+    hulls = np.flatnonzero(~batched)
+    per = min(chunk, max(IMAGE_TILE, SPHERE_BLOCK // max(1, len(batch_all))))
     for a, b in chunk_ranges(tiling, per):
         idx = tiling.points_of(a, b)
         sizes = np.diff(tiling.starts[a:b + 1])
-        tile_of = np.repeat(np.arange(b - a), sizes)
-        lit = e0[idx] > 0
-        low = np.full(b - a, np.inf)
-        np.minimum.at(low, tile_of[lit], e0[idx][lit])
+        first = np.concatenate([[0], np.cumsum(sizes)[:-1]])
+        lit = e0[idx]
+        low = np.minimum.reduceat(np.where(lit > 0, lit, np.inf), first)
         with np.errstate(divide="ignore"):
             kappa = np.where(np.isfinite(low), np.pi * lbound / low, 0.0)
         keep = planner.world_keep(centers, radii, tiling.centers[a:b], tiling.radii[a:b],
                                   kappa)
         stats["culled"] += int(np.sum(~keep * sizes[:, None]))
-        batch = np.flatnonzero(batched & keep.any(axis=0))
-        if batch.size:
-            _spheres(centers[batch], radii[batch], idx, x, n, combine, out,
-                     keep[:, batch].T[:, tile_of])
-            stats["evaluations"] += int(np.sum(keep[:, batch] * sizes[:, None]))
-        for j in np.flatnonzero(~batched & keep.any(axis=0)):
+        tile_of = None
+        if batch_all.size:
+            kb = keep[:, batch_all]
+            every, some = kb.all(axis=0), kb.any(axis=0)
+            full, part = batch_all[every], batch_all[some & ~every]
+            f = model.fold_spheres(centers[full], radii[full], _columns(x, idx),
+                                   _columns(n, idx), combine)
+            if part.size:
+                tile_of = np.repeat(np.arange(b - a), sizes)
+                rest = model.uniform_spheres(centers[part], radii[part], x[idx], n[idx],
+                                             keep[:, part].T[:, tile_of])
+                f = model.fold(combine, [f, model.REDUCE[combine](rest)], len(idx))
+            out[idx] = model.fold(combine, [out[idx], f], len(idx))
+            stats["evaluations"] += int(np.sum(kb * sizes[:, None]))
+        for j in hulls[keep[:, hulls].any(axis=0)]:
+            if tile_of is None:
+                tile_of = np.repeat(np.arange(b - a), sizes)
             sel = idx[keep[tile_of, j]]
             _apply(world, scene.primitives[j], sel, x, n, e0, combine, samples, out)
             stats["evaluations"] += len(sel)

@@ -192,6 +192,55 @@ REDUCE = {"sum": lambda f: np.minimum(np.sum(f, axis=0), 1.0),
           "multiply": lambda f: 1.0 - np.prod(1.0 - f, axis=0),
           "max": lambda f: np.max(f, axis=0, initial=0.0)}
 
+#: combine -> (what a pair that adds nothing holds, the fold of those (P, N) terms along P,
+#: the (N,) folded density from it): the terms are the densities f, or 1 - f for multiply
+_FOLD_TERMS = {
+    "sum": (0.0, lambda t: np.sum(t, axis=0), lambda s: np.minimum(s, 1.0)),
+    "multiply": (1.0, lambda t: np.prod(t, axis=0), lambda p: 1.0 - p),
+    "max": (0.0, lambda t: np.max(t, axis=0, initial=0.0), lambda m: m),
+}
+
+
+def fold_spheres(centers, radii, xc, nc, combine: str = DEFAULT_COMBINE) -> np.ndarray:
+    """(N,) the densities of P spheres (centres (P, 3), radii (P,)) under a uniform world,
+    folded along P by ``combine``, at receivers given as contiguous columns ``xc`` = (x, y, z)
+    and unit normals ``nc`` = (n_x, n_y, n_z), each (N,) float64. Equal to
+    ``REDUCE[combine](uniform_spheres(...))`` within rounding (1e-15), at a third of the cost:
+    each (P, N) term is one pass into reused buffers, and a sphere whose cap every receiver
+    sees wholly above its horizon (min over the receivers of n.(c - x) > R: then no receiver
+    is inside it and the horizon cuts no cap) needs only the closed form R^2 n.(c - x) / d^3
+    (no two_caps, no masks). The other spheres go through ``uniform_spheres``."""
+    size = len(xc[0])
+    if len(radii) == 0 or size == 0:
+        return np.zeros(size)
+    empty, reduce, finish = _FOLD_TERMS[combine]
+    q, d2, up, t = (np.empty((len(radii), size)) for _ in range(4))
+    for k in range(3):                          # d2 = |c - x|^2, up = n . (c - x)
+        np.subtract(centers[:, k, None], xc[k], out=q)
+        if k == 0:
+            np.multiply(q, q, out=d2)
+            np.multiply(q, nc[0], out=up)
+            continue
+        d2 += np.multiply(q, q, out=t)
+        up += np.multiply(q, nc[k], out=t)
+    r = np.asarray(radii, dtype=np.float64)[:, None]
+    other = np.flatnonzero(up.min(axis=1) <= radii)     # some receiver cut, below or inside
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        np.sqrt(d2, out=t)
+        t *= d2                                         # d^3
+        up *= r * r
+        up /= t                                         # f = R^2 n.(c - x) / d^3, in [0, 1)
+    if combine == "multiply":
+        np.subtract(1.0, up, out=up)
+    if other.size:
+        up[other] = empty
+    folded = finish(reduce(up))
+    if other.size:
+        x = np.stack(xc, axis=1)
+        rest = uniform_spheres(centers[other], radii[other], x, np.stack(nc, axis=1))
+        folded = compose.combine(combine, folded, REDUCE[combine](rest))
+    return np.clip(folded, 0.0, 1.0)
+
 
 def fold(combine: str, densities, size: int) -> np.ndarray:
     """The primitives' densities folded by ``combine`` (one of COMBINES); zeros for none."""
