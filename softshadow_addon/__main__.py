@@ -1,11 +1,13 @@
 """Command line: ``python -m softshadow_addon evaluate|validate|bench`` (run from the repo root).
 
 - ``evaluate --scene S.json --points P.npy --out F.npy [--model M] [--samples N] [--no-plan]
-  [--stats STATS.json] [--normals N.npy]``: P.npy holds (N, 3) (or (..., 3)) world positions;
-  F.npy gets float32 (L, N), one row per light in file order, 0 = lit, 1 = umbra. The number
-  of rows of P with a non-finite coordinate (they get 0) is printed on stderr. N.npy (the
-  points' shape) holds the receivers' world normals: models that take normals then give the
-  irradiance fraction (``evaluate.evaluate_detailed``).
+  [--stats STATS.json] [--normals N.npy] [--world]``: P.npy holds (N, 3) (or (..., 3)) world
+  positions; F.npy gets float32 (L, N), one row per light in file order, 0 = lit, 1 = umbra.
+  The number of rows of P with a non-finite coordinate (they get 0) is printed on stderr. N.npy
+  (the points' shape) holds the receivers' world normals: models that take normals then give
+  the irradiance fraction (``evaluate.evaluate_detailed``). ``--world`` (needs ``--normals``):
+  F.npy gets one more row, last, with the world's density when the scene has a world
+  (docs/world.md); without a world block it is (L, N) as before.
 - ``validate --scene S.json``: check a scene file, print a one-line summary.
 - ``bench [--naive] [--quick] [--models M1,M2] [--only table|targets|combine]``: the
   benchmark of bench.py.
@@ -67,6 +69,9 @@ def _parser() -> argparse.ArgumentParser:
     ev.add_argument("--stats", help="write the planner's report to this JSON file")
     ev.add_argument("--normals", help=".npy file of the receivers' world normals, the points' "
                                       "shape (irradiance fraction instead of solid angle)")
+    ev.add_argument("--world", action="store_true",
+                    help="one more row, last: the world's density (a scene with a world "
+                         "block; needs --normals)")
     va = sub.add_parser("validate", help="check a scene file", epilog=limits)
     va.add_argument("--scene", required=True)
     be = sub.add_parser("bench", help="benchmark fixed synthetic workloads")
@@ -92,7 +97,8 @@ def _evaluate_chunks(args, scene, points, out, normals=None):
         try:
             result = evaluate_detailed(scene, points.read(a, b), model=args.model,
                                        samples=args.samples, plan=not args.no_plan,
-                                       normals=None if normals is None else normals.read(a, b))
+                                       normals=None if normals is None else normals.read(a, b),
+                                       world=args.world)
         except ValueError as exc:  # unknown model name
             raise SceneError("--model", str(exc).split(": ", 1)[-1]) from None
         except MemoryError:
@@ -101,7 +107,7 @@ def _evaluate_chunks(args, scene, points, out, normals=None):
                                           f"{len(scene.lights)} lights need more than {need} "
                                           "bytes of float64; evaluate fewer points per call"
                              ) from None
-        out.write(a, result.densities.reshape(len(scene.lights), b - a))
+        out.write(a, result.densities.reshape(out.rows, b - a))
         non_finite += result.non_finite
         parts.append(result.stats)
     return non_finite, merge_stats(parts)
@@ -109,7 +115,7 @@ def _evaluate_chunks(args, scene, points, out, normals=None):
 
 # per-light report keys that are not summed over chunks: the smallest, or the same in all
 _PER_LIGHT_MIN = ("primitives_culled",)
-_CONSTANT = ("lights", "primitives")
+_CONSTANT = ("lights", "primitives", "world_row")
 
 
 def merge_stats(parts: list) -> dict:
@@ -129,6 +135,8 @@ def merge_stats(parts: list) -> dict:
                         for i in range(len(first["per_light"]))]
     out["lights_skipped"] = [{"light": r["light"], "reason": r["skipped"]}
                              for r in out["per_light"] if r.get("skipped") is not None]
+    if first.get("world") is not None:
+        out["world"] = _merge_light([part["world"] for part in parts])
     out["chunks"] = len(parts)
     return out
 
@@ -153,10 +161,14 @@ def _cmd_evaluate(args) -> int:
     normals = open_normals(args.normals, points) if args.normals else None
     if args.samples < 1:
         raise SceneError("--samples", f"must be >= 1, got {args.samples}")
+    if args.world and normals is None:
+        raise SceneError("--world", "needs --normals (the world's density is defined for "
+                                    "receivers with a normal)")
     _check_model(args.model)
+    rows = len(scene.lights) + (1 if args.world and scene.world is not None else 0)
     stats_tmp = temporary_path(args.stats) if args.stats else None
     try:
-        with _writing(args.out), RowsFile(args.out, len(scene.lights), len(points)) as out:
+        with _writing(args.out), RowsFile(args.out, rows, len(points)) as out:
             non_finite, stats = _evaluate_chunks(args, scene, points, out, normals)
             if stats_tmp is not None:  # written before either is renamed: both or neither
                 with _writing(args.stats):

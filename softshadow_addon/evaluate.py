@@ -1,6 +1,7 @@
 """Shadow densities of a scene at world positions: ``evaluate(scene, points) -> (L, ...)``.
 
-Result convention: float64 in [0, 1], one row per light in file order, 0 = lit, 1 = umbra.
+Result convention: float64 in [0, 1], one row per light in file order, 0 = lit, 1 = umbra
+(``world=True``, a scene with a world and normals: one more row, last, the world's density).
 Rows of ``points`` with a non-finite coordinate get 0 (their count is in
 ``Evaluation.non_finite``); points a light cannot reach at all (outside a spot's cone, behind
 an area light: ``lights.lit_mask``) get 0 for that light; a light of energy 0 shadows nothing
@@ -151,7 +152,7 @@ def _naive_light(scene, model, ml, x, samples, chunk, stats, normals=None) -> np
 
 def evaluate_detailed(scene: Scene, points, *, model=DEFAULT_MODEL, samples: int = 64,
                       plan: bool = True, chunk: int = DEFAULT_CHUNK,
-                      profile: bool = False, normals=None) -> Evaluation:
+                      profile: bool = False, normals=None, world: bool = False) -> Evaluation:
     """Shadow densities of every light of ``scene`` at ``points``, with counts and the report.
 
     ``points``: (N, 3) or (H, W, 3) world positions, any real dtype (float32 is converted to
@@ -160,6 +161,9 @@ def evaluate_detailed(scene: Scene, points, *, model=DEFAULT_MODEL, samples: int
     non-finite coordinate, or one beyond +-MAX_MAGNITUDE (1e12), get 0 and are counted as
     ``non_finite``. ``profile``: also report the seconds per stage (``stage_seconds``).
     ``normals``: None, or the receivers' normals in the points' shape (module docstring).
+    ``world``: when the scene has a world and ``normals`` are given, one more row after the
+    lights' with the world's density (``world_eval.evaluate_world``, docs/world.md); the
+    report then says ``world_row`` (that row's index, or None) and ``world`` (its report).
     """
     if isinstance(samples, bool) or not isinstance(samples, (int, np.integer)) or samples < 1:
         raise ValueError(f"samples: must be an integer >= 1, got {samples!r}")
@@ -203,7 +207,23 @@ def evaluate_detailed(scene: Scene, points, *, model=DEFAULT_MODEL, samples: int
                    stats, stages, rows[i], tiling if receivers is None else None, n)
     if profile:
         stats["stage_seconds"] = stages.report()
-    return Evaluation(rows.reshape((len(scene.lights),) + lead), non_finite, stats)
+    out = rows.reshape((len(scene.lights),) + lead)
+    if world:
+        out = _world_row(scene, points, normals, plan, out, stats)
+    return Evaluation(out, non_finite, stats)
+
+
+def _world_row(scene: Scene, points, normals, plan: bool, rows, stats) -> np.ndarray:
+    """``rows`` with the world's density appended (a scene with a world, normals given),
+    else unchanged; ``stats`` gains ``world_row`` and ``world``."""
+    stats["world_row"], stats["world"] = None, None
+    if scene.world is None or normals is None:
+        return rows
+    from .world_eval import evaluate_world  # world_eval imports this module
+
+    result = evaluate_world(scene, points, normals, plan=plan)
+    stats["world_row"], stats["world"] = len(rows), result.stats
+    return np.concatenate([rows, result.density[None]], axis=0)
 
 
 def _light_row(scene, light: Light, model, ml, x, receivers, image, samples, chunk, plan, stats,
@@ -240,7 +260,8 @@ def _light_row(scene, light: Light, model, ml, x, receivers, image, samples, chu
 
 
 def evaluate(scene: Scene, points, *, model=DEFAULT_MODEL, samples: int = 64, plan: bool = True,
-             chunk: int = DEFAULT_CHUNK, normals=None) -> np.ndarray:
-    """Shadow densities ((L,) + points.shape[:-1], float64 in [0, 1]); see evaluate_detailed."""
+             chunk: int = DEFAULT_CHUNK, normals=None, world: bool = False) -> np.ndarray:
+    """Shadow densities ((L,) + points.shape[:-1], float64 in [0, 1], one more row for the
+    world with ``world=True``); see evaluate_detailed."""
     return evaluate_detailed(scene, points, model=model, samples=samples, plan=plan,
-                             chunk=chunk, normals=normals).densities
+                             chunk=chunk, normals=normals, world=world).densities
