@@ -589,6 +589,20 @@ ROWS = (
       E + "test_hull_bound.py::test_umbra_and_lit_of_the_bench_layout_are_classified",
       E + "test_hull_bound.py::test_segment_cells_skipped_are_exactly_uncovered",
       E + "test_hull_bound.py::test_triangle_cells_skipped_are_exactly_uncovered"]),
+    ("World light", "The world's cheaper sphere path: spheres wholly above every horizon, cut "
+     "by horizons, below them and holding a receiver, folded by each combine",
+     "the densities of the per-pair uniform_spheres within 1e-12; planned equals naive within "
+     "1e-12 where nothing is culled; finite, in [0, 1]",
+     [E + "test_world_speed.py::test_fold_spheres_equals_the_per_pair_fold",
+      E + "test_world_speed.py::test_planned_chunks_match_naive_where_nothing_is_culled"]),
+    ("World light", "The world as a row of the output (evaluate world=True, the CLI's --world), "
+     "a scene without a world, no normals, a disabled world, --world without --normals",
+     "one more row, last, equal to evaluate_world; no row without a world or normals; a "
+     "disabled world's row is 0; --world without --normals exits 2 naming --world, no file",
+     [E + "test_world_row.py::test_the_world_row_follows_the_lights",
+      E + "test_world_row.py::test_no_row_without_a_world_or_normals",
+      E + "test_world_row.py::test_cli_world_writes_the_last_row",
+      E + "test_world_row.py::test_cli_world_needs_normals"]),
 )
 
 
