@@ -178,6 +178,14 @@ class SOFTSHADOW_PG_scene(bpy.types.PropertyGroup):
         name="Data Passes Only", default=False, options=set(),
         description="Render only Position, Depth and Normal (one sample, no lighting) and "
                     "write the densities; the linked compositor composites them (Cycles)")
+    world_shadows: BoolProperty(
+        name="World Shadows", default=False, options=set(),
+        description="Bake the world's (sky's) occlusion by the primitives as one more density "
+                    "pass and take it out of the world's light in the composite (a uniform "
+                    "Background colour; off: the world is left as it renders)")
+    world_strength: FloatProperty(
+        name="World Strength", default=1.0, min=0.0, max=1.0, subtype="FACTOR", options=set(),
+        description="Scales the world's shadow density in the composite: 0 = none, 1 = full")
     combine: EnumProperty(name="Combine", items=COMBINE_ITEMS, default="max",
                           description="How densities of separate occluders combine")
     groups: CollectionProperty(type=SOFTSHADOW_PG_group, name="Groups",

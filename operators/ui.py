@@ -183,6 +183,10 @@ def draw_scene_settings(layout, scene):
     sub.active = not sc.use_scene_frames
     sub.prop(sc, "frame_start")
     sub.prop(sc, "frame_end")
+    col.prop(sc, "world_shadows")
+    sub = col.column()
+    sub.active = sc.world_shadows
+    sub.prop(sc, "world_strength")
     col.prop(sc, "output_dir")
     col.prop(sc, "passes_only")
     col.prop(sc, "link_compositor")
