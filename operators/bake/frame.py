@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from .. import compositor, export, files, render
-from . import passes
+from . import passes, world_pass
 from .options import BakeInputError, engine_model, unique_names
 
 
@@ -41,10 +41,11 @@ class BakeJob:
         return self._names[key]
 
 
-def describe(scene) -> dict:
-    """The engine's scene description of the current frame; BakeInputError for bad data."""
+def describe(scene, with_world=False) -> dict:
+    """The engine's scene description of the current frame (``with_world``: with the world's
+    block, docs/world.md); BakeInputError for bad data (a refused world names its node)."""
     try:
-        return export.scene_description(scene)
+        return export.scene_description(scene, with_world=with_world)
     except export.ExportError as exc:
         raise BakeInputError(str(exc)) from None
 
@@ -122,7 +123,9 @@ def bake_frame(job: BakeJob, frame: int, tick):
     scene, options = job.scene, job.options
     work = job.work_root / f"{frame:04d}"
     scene.frame_set(frame)
-    desc = describe(scene)
+    desc = describe(scene, with_world=world_pass.wanted(options))
+    world_skip = world_pass.skip_reason(options, desc)
+    options = world_pass.frame_options(options, world_skip)  # "world" only with a world pass
     lights = _light_objects(scene, desc)
     names = [obj.name for obj in lights]
     tag = f"{frame:04d}"
@@ -135,15 +138,24 @@ def bake_frame(job: BakeJob, frame: int, tick):
     t0 = time.perf_counter()
     pos, mask, non_finite = passes.positions(scene, options, pos_files)
     normals = passes.normals(scene, options, pos_files, mask)
-    densities, report = _densities(job, desc, pos, normals, mask, len(lights), k)
+    densities, report = _densities(job, desc, pos, normals if options["normals"] else None,
+                                   mask, len(lights), k)
+    world_on = world_pass.wanted(options)
+    if world_on:
+        world_density, world_stats = world_pass.density(desc, pos, normals, mask, k)
     arrays = {"position": np.concatenate([pos, mask[..., None].astype(np.float64)], axis=-1)}
     if normals is not None:
         valid = np.any(normals != 0.0, axis=-1)
         arrays["normal"] = np.concatenate([normals, valid[..., None].astype(np.float64)], axis=-1)
     arrays.update((f"density{i}", dens) for i, dens in enumerate(densities))
+    if world_on:
+        arrays["density_world"] = world_density
     passes_only = bool(options.get("passes_only"))  # no composite: the user's render makes it
     comp_lights = [{"name": names[i], "strength": _strength(lights[i])}
                    for i in range(len(lights))]
+    if world_on:  # one more entry of the composite: strength x world light x world density
+        comp_lights.append({"name": world_pass.label(names),
+                            "strength": world_pass.strength(scene), "key": "world"})
     one_run = not passes_only and compositor.COMPOSE == "numpy"
     if not one_run:  # the densities written now; the node group's composite (if any) after
         written = render.write_exrs(scene, work / "out", arrays)
@@ -153,7 +165,11 @@ def bake_frame(job: BakeJob, frame: int, tick):
     t0 = time.perf_counter()
     if not passes_only:
         for i, light in enumerate(comp_lights):
-            light.update(contribution=render.read_exr(contrib[i]), density=densities[i])
+            if light.get("key") == "world":
+                light.update(contribution=render.read_exr(contrib["world"]),
+                             density=world_density)
+            else:
+                light.update(contribution=render.read_exr(contrib[i]), density=densities[i])
         combined = render.read_exr(main["image"])
         if one_run:  # composed in numpy, written in one compositor run with the densities
             exr, png, written = compositor.composite(scene, work / "out", combined,
@@ -172,6 +188,10 @@ def bake_frame(job: BakeJob, frame: int, tick):
         final[f"density{i}"] = (written[f"density{i}"], f"shadow_density_{safe}_{tag}.exr")
         if not passes_only:
             final[f"light{i}"] = (contrib[i], f"light_{safe}_{tag}.exr")
+    if world_on:
+        final["density_world"] = (written["density_world"], f"density_world_{tag}.exr")
+        if not passes_only:
+            final["world"] = (contrib["world"], f"world_{tag}.exr")
     _move_into_place(final, job.out_dir)
     shutil.rmtree(work, ignore_errors=True)
     stats = _stats(options, desc, mask, len(lights), report, non_finite)
@@ -196,4 +216,10 @@ def bake_frame(job: BakeJob, frame: int, tick):
     })
     if normals is not None:
         entry["normal"] = final["normal"][1]
+    if world_on:
+        entry["world"] = world_pass.entry(final["density_world"][1],
+                                          final["world"][1] if "world" in final else None,
+                                          comp_lights[-1]["strength"], world_stats)
+    elif world_skip != "off":
+        entry["world"] = {"skipped": world_skip}
     return entry

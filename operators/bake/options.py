@@ -126,9 +126,19 @@ def _passes_only(scene, engine: str, passes_only) -> bool:
     return passes_only
 
 
+def _world(scene, world) -> bool:
+    """Whether the bake has the world pass (bake/world_pass.py): default the scene's
+    ``world_shadows`` (off)."""
+    if world is None:
+        world = bool(getattr(getattr(scene, "softshadow", None), "world_shadows", False))
+    if not isinstance(world, bool):
+        raise BakeInputError(f"world: must be True, False or None, got {world!r}")
+    return world
+
+
 def resolve_options(scene, *, engine=None, model=None, samples=None, resolution=None,
                     frames=None, aa=None, render_samples=None, normals=None,
-                    passes_only=None, point_lights=None) -> dict:
+                    passes_only=None, point_lights=None, world=None) -> dict:
     """The bake's options, defaults from ``scene.softshadow`` and the render settings; raises
     BakeInputError naming the field for bad values.
 
@@ -136,8 +146,9 @@ def resolve_options(scene, *, engine=None, model=None, samples=None, resolution=
     pixels, aa: k, frames: [first, last] inclusive, normals: bool (the Normal pass rendered and
     handed to the engine; default: when the model takes normals)}, and ``passes_only: True``
     for a data-pass bake, ``point_lights: True`` when the shadowless render takes its
-    soft-shadowed point, spot and sun lights as points (the keys only then, so other bakes'
-    settings are as before): what bake.json's ``settings`` records (without ``frames``).
+    soft-shadowed point, spot and sun lights as points, ``world: True`` with the world pass
+    (the keys only then, so other bakes' settings are as before): what bake.json's
+    ``settings`` records (without ``frames``).
     """
     settings = getattr(scene, "softshadow", None)
     engine = engine or (settings.engine if settings else "CYCLES")
@@ -157,6 +168,8 @@ def resolve_options(scene, *, engine=None, model=None, samples=None, resolution=
         options["passes_only"] = True
     if point_lights:
         options["point_lights"] = True
+    if _world(scene, world):
+        options["world"] = True
     return options
 
 

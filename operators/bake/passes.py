@@ -8,6 +8,8 @@
   group per light (``render.add_light_groups``); EEVEE has no light groups, so each light is
   rendered alone without the world, and when a material emits, the emission-only render is
   subtracted from each (emission is in every light-alone render);
+- with the world pass (``world_pass``): Cycles' world in a light group of its own, EEVEE's
+  world rendered alone (every light hidden); the Normal pass always;
 - a data-pass bake (``options["passes_only"]``, Cycles) renders only ``data_render``: the data
   passes, one sample, no lights, no world, no bounces; no image and no contributions;
 - with anti-aliasing k > 1, or more than one render sample with EEVEE or with normals, a
@@ -28,6 +30,7 @@ import bpy
 import numpy as np
 
 from .. import compat, export, render
+from . import world_pass
 
 LIGHTGROUP_PREFIX = "softshadow_"
 #: node types that emit, with their (strength, colour) input names; a linked input counts as
@@ -62,9 +65,12 @@ def _prepare(scene, options, view_layer, casters):
     r.use_border = False
     view_layer.use = True
     render.enable_passes(view_layer, position=True, depth=True,
-                         normal=options["normals"] and not positions_render_needed(options))
+                         normal=world_pass.needs_normals(options)
+                         and not positions_render_needed(options))
     for obj in casters:
         obj.visible_shadow = False
+    if world_pass.wanted(options) and options["engine"] == "CYCLES":
+        world_pass.hide_from_sky(casters)  # visible_shadow alone leaves them blocking the sky
     for obj in export.stand_ins_to_hide(scene):
         obj.visible_camera = False
     _set_samples(scene, options, options["render_samples"])
@@ -94,16 +100,16 @@ def lights_as_points(lights):
 
 def _data_slots(options, normal=True) -> list:
     """The data passes the densities are taken from: Depth, Position (and Normal, when the bake
-    uses normals and ``normal``)."""
+    uses normals, or the world pass, and ``normal``)."""
     return [render.DEPTH, render.POSITION] + (
-        [render.NORMAL] if options["normals"] and normal else [])
+        [render.NORMAL] if world_pass.needs_normals(options) and normal else [])
 
 
 def positions_render_needed(options) -> bool:
     """Do the positions (and normals) come from a render of their own (one sample, aa x the
     resolution)? With aa > 1; with EEVEE or normals and more than one render sample (EEVEE's
     data passes are jittered, Cycles' Normal pass is averaged)."""
-    one_sample_only = options["engine"] == "EEVEE" or options["normals"]
+    one_sample_only = options["engine"] == "EEVEE" or world_pass.needs_normals(options)
     return options["aa"] > 1 or (one_sample_only and options["render_samples"] > 1)
 
 
@@ -118,8 +124,13 @@ def _cycles_main(scene, options, lights, work, view_layer):
     groups = render.add_light_groups(view_layer, lights, LIGHTGROUP_PREFIX)
     slots = [render.IMAGE] + _data_slots(options, not positions_render_needed(options))
     slots += [render.light_pass(f"light{i}", g) for i, g in enumerate(groups)]
+    if world_pass.wanted(options):  # the world alone in a light group of its own
+        slots.append(render.light_pass("world", world_pass.add_lightgroup(scene, view_layer)))
     main = render.render_passes(scene, work / "main", slots, view_layer=view_layer)
-    return main, {i: main[f"light{i}"] for i in range(len(lights))}
+    contrib = {i: main[f"light{i}"] for i in range(len(lights))}
+    if world_pass.wanted(options):
+        contrib["world"] = main["world"]
+    return main, contrib
 
 
 def _render_image(scene, work, view_layer):
@@ -128,7 +139,8 @@ def _render_image(scene, work, view_layer):
 
 def _eevee_main(scene, options, lights, work, view_layer):
     """The main render, then each light alone with no world (emission taken out): (main files,
-    {light index: its contribution})."""
+    {light index: its contribution}); with the world pass also the world alone (every light
+    hidden; emission taken out), under the key "world"."""
     main = render.render_passes(
         scene, work / "main",
         [render.IMAGE] + _data_slots(options, not positions_render_needed(options)),
@@ -140,6 +152,12 @@ def _eevee_main(scene, options, lights, work, view_layer):
         for other in all_lights:
             other.hide_render = other is not obj
         contrib[i] = _render_image(scene, work / f"light{i}", view_layer)
+    if world_pass.wanted(options):
+        for other in all_lights:
+            other.hide_render = True
+        scene.world = world
+        contrib["world"] = _render_image(scene, work / "world", view_layer)
+        scene.world = None
     if has_emission(scene):  # emission is in every light-alone render: take it out once
         for other in all_lights:
             other.hide_render = True
@@ -158,7 +176,7 @@ def _position_render(scene, options, work, view_layer):
     aa, r = options["aa"], scene.render
     r.resolution_x, r.resolution_y = w * aa, h * aa
     _set_samples(scene, options, 1)
-    render.enable_passes(view_layer, normal=options["normals"])  # (only here when it is used)
+    render.enable_passes(view_layer, normal=world_pass.needs_normals(options))  # (only here)
     files = render.render_passes(scene, work / "positions", _data_slots(options),
                                  view_layer=view_layer)
     r.resolution_x, r.resolution_y = w, h
@@ -187,7 +205,7 @@ def data_render(scene, options, work, view_layer):
         if obj.type == "LIGHT":
             obj.hide_render = True
     scene.world = None
-    render.enable_passes(view_layer, normal=options["normals"])
+    render.enable_passes(view_layer, normal=world_pass.needs_normals(options))
     return render.render_passes(scene, work / "positions", _data_slots(options),
                                 view_layer=view_layer)
 
@@ -235,7 +253,7 @@ def normals(scene, options, files, mask):
     pass holds no normal (the engine then takes the solid-angle fraction there); None when the
     bake renders no Normal pass. The pass's space per engine and version:
     ``compat.normal_pass_space``."""
-    if not options["normals"]:
+    if not world_pass.needs_normals(options):
         return None
     space = compat.normal_pass_space(options["engine"])
     return render.world_normals(render.read_exr(files["normal"]), space, scene.camera, mask)

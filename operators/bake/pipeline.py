@@ -56,7 +56,7 @@ def _failed(frame: int, exc: BaseException) -> dict:
 def bake_steps(scene, out_dir, *, engine=None, model=None, samples=None, resolution=None,
                frames=None, aa=None, resume=False, render_samples=None, force=False,
                allow_missing=False, normals=None, source=None, passes_only=None,
-               point_lights=None):
+               point_lights=None, world=None):
     """The bake as a generator: yields (fraction in [0, 1], message) after each step and returns
     the bake.json dict. Closing it (``.close()``) cancels: state is restored, finished frames
     stay in bake.json. Arguments as in ``bake_scene``; the input is checked (BakeInputError)
@@ -68,8 +68,10 @@ def bake_steps(scene, out_dir, *, engine=None, model=None, samples=None, resolut
     options = resolve_options(scene, engine=engine, model=model, samples=samples,
                               resolution=resolution, frames=frames, aa=aa,
                               render_samples=render_samples, normals=normals,
-                              passes_only=passes_only, point_lights=point_lights)
-    describe(scene)  # bad primitive or light data: refuse before making or writing anything
+                              passes_only=passes_only, point_lights=point_lights,
+                              world=world)
+    # bad primitive, light or world data: refuse before making or writing anything
+    describe(scene, with_world=bool(options.get("world")))
     warnings = [line for obj in export.light_objects(scene, view_layer_of(scene))
                 for line in export.light_warnings(obj)]
     out_dir = check_output_dir(out_dir)
@@ -189,7 +191,7 @@ def drive(steps, *, progress=None, cancel=None, count=None):
 def bake_scene(scene, out_dir, *, engine=None, model=None, samples=None, resolution=None,
                frames=None, aa=None, progress=None, resume=False, render_samples=None,
                cancel=None, force=False, allow_missing=False, normals=None,
-               source=None, passes_only=None, point_lights=None) -> dict:
+               source=None, passes_only=None, point_lights=None, world=None) -> dict:
     """Bake soft shadows of ``scene`` into the folder ``out_dir``; returns the bake.json dict.
 
     - ``engine``: 'CYCLES' or 'EEVEE' (default ``scene.softshadow.engine``);
@@ -224,6 +226,9 @@ def bake_scene(scene, out_dir, *, engine=None, model=None, samples=None, resolut
       light-sampling noise at any sample count. Exact for Lambertian receivers wholly above the
       light's horizon (the unoccluded irradiance of a sphere equals a point's of the same power
       at its centre); glossy highlights change shape (docs/accuracy.md).
+    - ``world``: the world pass (bake/world_pass.py, docs/world.md "Blender: the bake"): the
+      world's occlusion by the primitives as one more density, taken out of the world's light
+      in the composite; default ``scene.softshadow.world_shadows`` (off).
 
     Raises BakeInputError (nothing changed, nothing written) for bad input, BakeCancelled when
     cancelled (``cancel`` or Ctrl-C); any other error in a frame marks it failed in bake.json
@@ -233,7 +238,7 @@ def bake_scene(scene, out_dir, *, engine=None, model=None, samples=None, resolut
                        resolution=resolution, frames=frames, aa=aa, resume=resume,
                        render_samples=render_samples, force=force,
                        allow_missing=allow_missing, normals=normals, source=source,
-                       passes_only=passes_only, point_lights=point_lights)
+                       passes_only=passes_only, point_lights=point_lights, world=world)
     try:
         return drive(steps, progress=progress, cancel=cancel)
     except KeyboardInterrupt:  # Ctrl-C in a batch bake: state restored, finished frames kept

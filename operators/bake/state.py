@@ -11,6 +11,8 @@ from __future__ import annotations
 
 from contextlib import contextmanager
 
+import bpy
+
 from .. import compat
 
 #: (group, the datablock of the scene holding the settings, setting names); restored in
@@ -25,8 +27,13 @@ SCENE_SETTINGS = (
 )
 #: per view layer: its passes and whether it renders (its light groups are kept by name too)
 VIEW_LAYER_SETTINGS = ("use_pass_position", "use_pass_z", "use_pass_normal", "use")
-#: per object (``lightgroup`` where the object has one)
-OBJECT_SETTINGS = ("hide_render", "visible_shadow", "visible_camera", "lightgroup")
+#: per object (``lightgroup`` where the object has one); the ray visibilities are the world
+#: pass's (bake/world_pass.py HIDE_FROM_SKY)
+OBJECT_SETTINGS = ("hide_render", "visible_shadow", "visible_camera", "lightgroup",
+                   "visible_diffuse", "visible_glossy", "visible_transmission",
+                   "visible_volume_scatter")
+#: per world datablock (the scene's world): the world pass puts it in a light group
+WORLD_SETTINGS = ("lightgroup",)
 #: per light datablock of the scene's light objects: (settings group of the datablock, name)
 LIGHT_SETTINGS = (("cycles", "use_multiple_importance_sampling"),)
 
@@ -43,6 +50,8 @@ def snapshot(scene) -> dict:
            for group, owner, keys in SCENE_SETTINGS},
         "frame": (scene.frame_current, scene.frame_subframe),
         "world": scene.world,
+        "world_settings": {} if scene.world is None else {
+            scene.world.name: {key: getattr(scene.world, key) for key in WORLD_SETTINGS}},
         "view_layers": {vl.name: {**{key: getattr(vl, key) for key in VIEW_LAYER_SETTINGS},
                                   "lightgroups": [lg.name for lg in vl.lightgroups]}
                         for vl in scene.view_layers},
@@ -76,6 +85,10 @@ def restore(scene, snap: dict) -> None:
             for group, key in LIGHT_SETTINGS:
                 _set_changed(getattr(lights[name], group), {key: values[f"{group}.{key}"]})
     scene.world = snap["world"]
+    for name, values in snap["world_settings"].items():
+        world = bpy.data.worlds.get(name)
+        if world is not None:
+            _set_changed(world, values)
     for group, owner, _keys in reversed(SCENE_SETTINGS):
         _set_changed(owner(scene), snap[group])
     if (scene.frame_current, scene.frame_subframe) != snap["frame"]:

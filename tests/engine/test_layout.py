@@ -271,7 +271,7 @@ LAYOUT = {
     "operators/bake": {"__init__", "child", "child_bake", "child_boot", "claims", "frame",
                        "manifest", "modal", "operator", "options", "passes", "pipeline",
                        "records",
-                       "state", "workdir"},
+                       "state", "workdir", "world_pass"},
     "operators/compare": {"__init__", "commands", "contenders", "coverage", "eevee", "exact",
                           "options",
                           "pictures", "pipeline", "scene", "truth"},
