@@ -9,6 +9,8 @@ The group (a CompositorNodeTree named GROUP_NAME, rebuilt for the bake's lights)
 and one output ``Image`` = Image - sum over L of Strength x Light x Density, which is each
 light's contribution x (1 - strength x f_sd) plus everything else (the other lights, the world,
 emission). Alpha is the input Image's. The mix nodes never clamp: the composite stays linear.
+The bake's world pass (bake/world_pass.py) is one more such entry, named ``world_label``: the
+world's own light, its density, ``Scene.softshadow.world_strength``.
 
 ``composite(...)`` writes the bake's composite as a 32-bit EXR and a PNG (the PNG goes through
 the scene's view transform). With ``COMPOSE = "numpy"`` (the default since issue 12) the same
@@ -28,8 +30,21 @@ import numpy as np
 from . import compat, render
 
 GROUP_NAME = "Soft Shadows"
+#: the world's entry in the group (``world_label``) and in bake.json's frames (``world``)
+WORLD_NAME = "World"
+#: the ray visibilities a world pass turns off on the casters (the bake's render and a linked
+#: compositor's): ``visible_shadow = False`` alone leaves a mesh blocking the sky in Cycles,
+#: whose world light comes through BSDF-sampled rays too (docs/world.md "Blender: the bake")
+HIDE_FROM_SKY = ("visible_diffuse", "visible_glossy", "visible_transmission",
+                 "visible_volume_scatter")
 #: how ``composite`` computes the sum: "numpy" (composite_array) or "nodes" (the node group)
 COMPOSE = "numpy"
+
+
+def world_label(light_names) -> str:
+    """The world's name in the group: WORLD_NAME, or ``WORLD_NAME (world)`` when a light of
+    ``light_names`` is called WORLD_NAME."""
+    return WORLD_NAME if WORLD_NAME not in set(light_names) else f"{WORLD_NAME} (world)"
 
 
 def socket_names(light_name: str) -> tuple[str, str, str]:

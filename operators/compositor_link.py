@@ -10,7 +10,13 @@ Image output. The group is fed by
 - EEVEE (no light groups): Image nodes reading the bake's per-light renders
   (``light_<light>_####.exr``, each light alone, emission taken out), as an image sequence;
 - both: Image nodes reading the baked densities ``shadow_density_<light>_####.exr`` as image
-  sequences (frame F reads file F), non-colour; each light's strength from bake.json.
+  sequences (frame F reads file F), non-colour; each light's strength from bake.json;
+- a bake with the world pass (bake.json frames' ``world``): the world is one more entry of the
+  group (``compositor.world_label``), its density ``density_world_####.exr``, its light the
+  world's own light group ``Combined_<LIGHTGROUP_PREFIX>world`` (Cycles; ``World.lightgroup``
+  recorded and put back) or the bake's world-only renders ``world_####.exr`` (EEVEE), its
+  strength the baked ``world_strength``; the casters' ray visibilities
+  (``compositor.HIDE_FROM_SKY``) are off, as in the bake's render, so they hide no sky.
 
 What F12 needs to match the bake's own render is applied and recorded too: the bake's engine,
 compositing on, the casters' own engine shadows off (``visible_shadow``), the stand-ins hidden
@@ -153,7 +159,56 @@ def _owner(scene, key):
     if kind == "light":  # a light datablock's Cycles settings
         data = bpy.data.lights.get(name)
         return data.cycles if data is not None else None
+    if kind == "world":
+        return bpy.data.worlds.get(name)
     return None
+
+
+def baked_world(manifest, out_dir, engine, light_names) -> dict | None:
+    """The world entry of a bake with the world pass, as ``baked_lights``' lights (``name``:
+    ``compositor.world_label``, ``strength``, ``density`` and ``contribution`` {frame: path},
+    ``frames``: the frames that have it), or None when no done frame has one. LinkError naming
+    the folder for a missing file."""
+    out_dir = Path(out_dir)
+    world = {"name": compositor.world_label(light_names), "strength": 1.0, "density": {},
+             "contribution": {}, "frames": []}
+    for entry in manifest.get("frames", []):
+        got = entry.get("world") if isinstance(entry, dict) and entry.get(
+            "status") == "done" else None
+        if not isinstance(got, dict) or "shadow_density" not in got:
+            continue
+        world["strength"] = got.get("strength", 1.0)
+        world["density"][entry["frame"]] = str(out_dir / got["shadow_density"])
+        if got.get("contribution"):
+            world["contribution"][entry["frame"]] = str(out_dir / got["contribution"])
+        world["frames"].append(int(entry["frame"]))
+    if not world["frames"]:
+        return None
+    world["frames"].sort()
+    if engine == "EEVEE" and len(world["contribution"]) < len(world["frames"]):
+        raise LinkError(f"{out_dir}: the world has no world-only renders (an EEVEE link reads "
+                        "them)")
+    paths = list(world["density"].values()) + list(world["contribution"].values())
+    missing = [p for p in paths if not Path(p).is_file()]
+    if missing:
+        raise LinkError(f"{out_dir}: the world: missing {missing[0]}")
+    return world
+
+
+def _apply_world_settings(scene, record, engine, view_layer):
+    """The world pass's settings: the casters hide no sky; Cycles: the world alone in the light
+    group ``<LIGHTGROUP_PREFIX>world``. Returns that group's name (EEVEE: None)."""
+    for obj in export.shadow_casters_to_hide(scene):
+        for attr in compositor.HIDE_FROM_SKY:
+            _set(record, f"object:{obj.name}", obj, attr, False)
+    if engine != "CYCLES":
+        return None
+    name = f"{LIGHTGROUP_PREFIX}world"
+    if view_layer.lightgroups.get(name) is None:
+        view_layer.lightgroups.add(name=name)
+        record["lightgroups"].append(name)
+    _set(record, f"world:{scene.world.name}", scene.world, "lightgroup", name)
+    return name
 
 
 def _apply_render_settings(scene, record, engine, light_objs, view_layer):
@@ -202,7 +257,8 @@ def _render_layers(tree, scene, record, view_layer):
 
 
 def _insert_group(tree, scene, record, rl, group, lights, groups, frames):
-    """The group node between ``rl``'s Image and what it fed (or the composite output)."""
+    """The group node between ``rl``'s Image and what it fed (or the composite output);
+    returns it."""
     node = _new_node(tree, record, "CompositorNodeGroup", "")
     node.node_tree = group
     node.location = (rl.location.x + 300, rl.location.y - 200)
@@ -236,6 +292,23 @@ def _insert_group(tree, scene, record, rl, group, lights, groups, frames):
                                  light["contribution"], frames).outputs["Image"]
         tree.links.new(out, node.inputs[light_in])
         node.inputs[strength_in].default_value = float(light["strength"])
+    return node
+
+
+def _insert_world(tree, record, rl, node, world, lightgroup):
+    """Feed the group ``node`` of ``rl`` the world's density sequence, its light
+    (``lightgroup``'s pass of ``rl``, or the world-only renders) and its strength."""
+    light_in, density_in, strength_in = compositor.socket_names(world["name"])
+    dens = _sequence_node(tree, record, f"{world['name']} density", world["density"],
+                          world["frames"])
+    tree.links.new(dens.outputs["Image"], node.inputs[density_in])
+    if lightgroup is not None:
+        out = compat.render_layer_output(rl, f"Combined_{lightgroup}")
+    else:
+        out = _sequence_node(tree, record, f"{world['name']} light", world["contribution"],
+                             world["frames"]).outputs["Image"]
+    tree.links.new(out, node.inputs[light_in])
+    node.inputs[strength_in].default_value = float(world["strength"])
 
 
 def link(scene, out_dir, manifest, *, view_layer=None) -> dict:
@@ -245,6 +318,10 @@ def link(scene, out_dir, manifest, *, view_layer=None) -> dict:
     (what ``unlink`` undoes). LinkError naming the folder, light or setting when it cannot be
     linked; nothing is changed then."""
     engine, lights, frames = baked_lights(manifest, out_dir)
+    world = baked_world(manifest, out_dir, engine, [light["name"] for light in lights])
+    if world is not None and scene.world is None:
+        raise LinkError(f"{out_dir}: baked with the world pass, but scene '{scene.name}' has "
+                        "no world")
     vl = _view_layer(scene, view_layer)
     light_objs = []
     for light in lights:
@@ -267,9 +344,14 @@ def link(scene, out_dir, manifest, *, view_layer=None) -> dict:
     record["nodes"].extend(made)
     try:
         groups = _apply_render_settings(scene, record, engine, light_objs, vl)
-        group = compositor.build_group([light["name"] for light in lights])
+        group = compositor.build_group([light["name"] for light in lights]
+                                       + ([world["name"]] if world is not None else []))
+        world_group = None if world is None else _apply_world_settings(scene, record, engine,
+                                                                       vl)
         for rl in _render_layers(tree, scene, record, vl):
-            _insert_group(tree, scene, record, rl, group, lights, groups, frames)
+            node = _insert_group(tree, scene, record, rl, group, lights, groups, frames)
+            if world is not None:
+                _insert_world(tree, record, rl, node, world, world_group)
     except Exception:
         scene[RECORD_KEY] = json.dumps(record)
         unlink(scene)

@@ -29,17 +29,14 @@ from __future__ import annotations
 
 import numpy as np
 
-from .. import render
+from .. import compositor, render
 
 #: the Cycles light group the world is put in for the bake's render
 WORLD_LIGHTGROUP = "softshadow_world"
 #: what the world's density is (bake.json's ``quantity``)
 QUANTITY = "world irradiance fraction"
-#: the entry's name in the "Soft Shadows" group and in bake.json (``label`` de-duplicates it)
-NAME = "World"
 #: the ray visibilities switched off on the casters so that they do not block the sky in Cycles
-HIDE_FROM_SKY = ("visible_diffuse", "visible_glossy", "visible_transmission",
-                 "visible_volume_scatter")
+HIDE_FROM_SKY = compositor.HIDE_FROM_SKY
 
 
 def wanted(options) -> bool:
@@ -109,9 +106,8 @@ def density(desc, pos, normals, mask, k):
 
 
 def label(light_names) -> str:
-    """The world's name in the "Soft Shadows" group: NAME, or ``NAME (world)`` when a baked
-    light is called NAME."""
-    return NAME if NAME not in set(light_names) else f"{NAME} (world)"
+    """The world's name in the "Soft Shadows" group (``compositor.world_label``)."""
+    return compositor.world_label(light_names)
 
 
 def strength(scene) -> float:

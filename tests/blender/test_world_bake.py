@@ -188,3 +188,45 @@ def test_a_refused_world_node_is_named_and_nothing_is_written(mods, scene, tmp_p
     assert bake.state_signature(scene) == before
     scene.softshadow.world_shadows = False  # the toggle off: the world is not read
     bake.bake_scene(scene, tmp_path / "y", render_samples=1)
+
+
+_lspec = importlib.util.spec_from_file_location(
+    "compositor_link_tests", Path(__file__).with_name("test_compositor_link.py"))
+lt = importlib.util.module_from_spec(_lspec)
+_lspec.loader.exec_module(lt)
+
+
+@pytest.mark.parametrize("engine", ["CYCLES", "EEVEE"])
+def test_the_linked_compositor_takes_the_world_pass_and_unlink_gives_all_back(
+        mods, scene, tmp_path, engine):
+    bake, link, render, compat = mods
+    scene = world_scene(engine, mesh=True)
+    manifest = bake.bake_scene(scene, tmp_path / "bake", render_samples=4)
+    entry = manifest["frames"][0]
+    lt.user_tree(scene, compat)
+    before = lt.tree_signature(scene, compat)
+    ray_vis = {o.name: tuple(getattr(o, a) for a in ("visible_diffuse", "visible_glossy"))
+               for o in scene.objects}
+    record = link.link(scene, tmp_path / "bake", bake.read_manifest(tmp_path / "bake"))
+    if engine == "CYCLES":
+        assert scene.world.lightgroup == "softshadow_link_world"
+        assert "softshadow_link_world" in record["lightgroups"]
+    assert scene.objects["BallMesh"].visible_diffuse is False  # hides no sky, as baked
+    group = bpy.data.node_groups["Soft Shadows"]
+    names = {s.name for s in group.interface.items_tree if getattr(s, "in_out", "") == "INPUT"}
+    assert {"World Light", "World Density", "World Strength"} <= names
+    link.unlink(scene)  # the user's tree, the world's light group, the ray visibilities back
+    assert lt.tree_signature(scene, compat) == before
+    assert scene.world.lightgroup == ""
+    assert {o.name: tuple(getattr(o, a) for a in ("visible_diffuse", "visible_glossy"))
+            for o in scene.objects} == ray_vis
+    # with no chain of the user's (an empty tree): F12 gives the bake's composite within 1e-3
+    tree = compat.scene_compositor(scene)
+    for node in list(tree.nodes):
+        tree.nodes.remove(node)
+    link.link(scene, tmp_path / "bake", bake.read_manifest(tmp_path / "bake"))
+    image = lt.f12(scene, render, compat, tmp_path / "plain")[scene.frame_current]
+    expected = render.read_exr(tmp_path / "bake" / entry["composite"]["exr"])
+    assert np.abs(image - expected).max() <= TOLERANCE
+    link.unlink(scene)
+    assert scene.world.lightgroup == ""
