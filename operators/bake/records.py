@@ -52,6 +52,9 @@ def frame_files(entry: dict):
         yield entry["normal"]
     for light in entry["lights"].values():
         yield light["shadow_density"]
+    world = entry.get("world") or {}  # the world pass (bake/world_pass.py); skipped: no file
+    if "shadow_density" in world:
+        yield world["shadow_density"]
 
 
 def files_complete(out_dir: Path, entry: dict) -> bool:
