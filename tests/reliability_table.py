@@ -589,6 +589,21 @@ ROWS = (
       E + "test_hull_bound.py::test_umbra_and_lit_of_the_bench_layout_are_classified",
       E + "test_hull_bound.py::test_segment_cells_skipped_are_exactly_uncovered",
       E + "test_hull_bound.py::test_triangle_cells_skipped_are_exactly_uncovered"]),
+    ("World bake", "A world node the export refuses (a Sky Texture) with World Shadows on",
+     "refused before anything changes or is written, naming the world and the node; with the "
+     "toggle off the world is not read and the bake runs",
+     [B + "test_world_bake.py::test_a_refused_world_node_is_named_and_nothing_is_written"]),
+    ("World bake", "World Shadows on with a black world; World Shadows off",
+     "the world pass is skipped and the frame is baked bit for bit as without the toggle",
+     [B + "test_world_bake.py::test_toggle_off_and_a_black_world_bake_as_without_the_world"]),
+    ("World bake", "A failure inside the world pass (injected)",
+     "every setting the world pass changed (ray visibilities, World.lightgroup, the light "
+     "group) is restored",
+     [B + "test_world_bake.py::test_every_setting_is_restored_after_an_error"]),
+    ("World bake", "A mesh the primitive stands in for, under the world (Cycles and EEVEE)",
+     "the mesh hides no sky in the world's own light (visible_shadow alone does not stop it "
+     "in Cycles): the sky is shadowed once, by the baked density",
+     [B + "test_world_bake.py::test_the_mesh_a_primitive_stands_in_for_hides_no_sky"]),
 )
 
 

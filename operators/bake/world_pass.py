@@ -30,6 +30,7 @@ from __future__ import annotations
 import numpy as np
 
 from .. import compositor, render
+from .options import BakeInputError
 
 #: the Cycles light group the world is put in for the bake's render
 WORLD_LIGHTGROUP = "softshadow_world"
@@ -82,9 +83,15 @@ def hide_from_sky(casters) -> None:
 def add_lightgroup(scene, view_layer) -> str:
     """Cycles: the world alone in the light group WORLD_LIGHTGROUP of ``view_layer`` (added
     when missing); returns the group's name (its pass: ``render.light_pass``)."""
+    world = scene.world
+    try:
+        world.lightgroup = WORLD_LIGHTGROUP
+    except (AttributeError, TypeError, RuntimeError) as exc:  # a linked world is read-only
+        raise BakeInputError(f"World '{world.name}': cannot be put in the light group "
+                             f"'{WORLD_LIGHTGROUP}' ({exc}); make it local or turn World "
+                             "Shadows off") from None
     if view_layer.lightgroups.get(WORLD_LIGHTGROUP) is None:
         view_layer.lightgroups.add(name=WORLD_LIGHTGROUP)
-    scene.world.lightgroup = WORLD_LIGHTGROUP
     return WORLD_LIGHTGROUP
 
 
