@@ -230,3 +230,20 @@ def test_the_linked_compositor_takes_the_world_pass_and_unlink_gives_all_back(
     assert np.abs(image - expected).max() <= TOLERANCE
     link.unlink(scene)
     assert scene.world.lightgroup == ""
+
+
+def test_a_data_pass_bake_writes_the_world_density_and_links_it(mods, scene, tmp_path):
+    bake, link, render, compat = mods
+    scene = world_scene(mesh=True)
+    full = bake.bake_scene(scene, tmp_path / "full", render_samples=4)["frames"][0]
+    data = bake.bake_scene(scene, tmp_path / "data", render_samples=4, passes_only=True)
+    world = data["frames"][0]["world"]
+    assert "contribution" not in world and world["shadow_density"] == "density_world_0001.exr"
+    assert np.array_equal(read(render, tmp_path / "data", world["shadow_density"]),
+                          read(render, tmp_path / "full", full["world"]["shadow_density"]))
+    link.link(scene, tmp_path / "data", bake.read_manifest(tmp_path / "data"))
+    scene.cycles.samples = 4  # the full bake's render samples
+    image = lt.f12(scene, render, compat, tmp_path / "f12")[scene.frame_current]
+    link.unlink(scene)
+    expected = render.read_exr(tmp_path / "full" / full["composite"]["exr"])
+    assert np.abs(image - expected).max() <= TOLERANCE
