@@ -277,7 +277,7 @@ LAYOUT = {
                           "options",
                           "pictures", "pipeline", "scene", "truth"},
     "operators/export": {"__init__", "checks", "lights", "missing", "primitives", "scene",
-                         "world"},
+                         "world", "world_image"},
     "operators/report": {"__init__", "curves", "font", "metrics", "pictures", "plots", "png",
                          "writer"},
     "launcher": {"__init__", "blender", "boot", "build", "children", "flamenco", "main", "system",
