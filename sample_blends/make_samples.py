@@ -6,13 +6,13 @@ writes ``DIR/<NAME>.blend`` (default: this folder, every sample; the accuracy sc
 ``accuracy_samples.py`` go to ``DIR/accuracy/``). Files saved by 4.2 open in 4.2, 4.5 and 5.0,
 so the committed files are made with 4.2.
 
-Every sample has a camera, a floor (a plain mesh: a receiver, not a primitive), a dim world and
-tiny render settings (64x48 px, Cycles CPU 4 samples, no denoising, no adaptive sampling, EEVEE
-4 samples), so that tests and a first bake run in seconds. The engine's shadows come from the
-primitives; the meshes that show those primitives in the render are linked with
-``Object.softshadow.shadow_of`` (the capsule-shadow proxy workflow), so the bake turns their own
-shadows off; primitives that render themselves (curves, the metaball, the canopy mesh) have
-``visible_shadow`` off in the file.
+Every sample has a camera, a floor (a plain mesh: a receiver, not a primitive), a dim world
+(``sky``: an HDRI-like one) and tiny render settings (64x48 px, Cycles CPU 4 samples, no
+denoising, no adaptive sampling, EEVEE 4 samples), so that tests and a first bake run in
+seconds. The engine's shadows come from the primitives; the meshes that show those primitives in
+the render are linked with ``Object.softshadow.shadow_of`` (the capsule-shadow proxy workflow),
+so the bake turns their own shadows off; primitives that render themselves (curves, the
+metaball, the canopy mesh) have ``visible_shadow`` off in the file.
 
 Samples (primitives; soft-shadowed lights):
 
@@ -25,6 +25,9 @@ Samples (primitives; soft-shadowed lights):
 - ``hard_cases``: a light inside a sphere, a light almost touching one, a light on a segment's
   line, a 1e-3 sphere (scale 1e-4), a sphere of radius 400 (scale 100) far away; three point
   lights and a sun.
+- ``sky``: the stick figure and three capsules under an HDRI-like world (an Environment
+  Texture of a sky generated here with numpy, packed into the file) and a sun; the world
+  shadows on.
 
 The building blocks (floor, camera, lights, primitives, proxy meshes, tiny render settings)
 are in ``sample_builders.py`` next to this file; this one holds the samples and the script.
@@ -59,6 +62,8 @@ from sample_builders import (  # noqa: E402  (this folder is on sys.path from he
     make_material,
     mesh_object,
     poly_curve,
+    sky_pixels,
+    sky_world,
     sphere_primitive,
     start,
     uv_sphere,
@@ -79,10 +84,9 @@ def make_spheres():
     camera((0.0, -6.5, 3.6), (0.0, 0.3, 0.5))
 
 
-def make_stick_figure():
-    """A capsule stick figure (one bevelled poly curve: spine, arms, legs) with a sphere head,
-    under a sun (angle 0.1 rad) and a point light (radius 0.3)."""
-    start("stick_figure")
+def stick_figure():
+    """The capsule stick figure (one bevelled poly curve "Figure": spine, arms, legs) with a
+    sphere head ("Head" and its primitive), standing on the floor at the origin; the curve."""
     skin = make_material("Skin", (0.8, 0.55, 0.4))
     limbs = [
         [(0.0, 0.0, 0.95), (0.0, 0.0, 1.55)],                        # spine
@@ -94,6 +98,14 @@ def make_stick_figure():
     figure = poly_curve("Figure", limbs, bevel=0.06, material=skin)
     figure.softshadow.falloff_scale = 2.0
     visible_sphere("Head", (0.0, 0.0, 1.75), 0.16, skin)
+    return figure
+
+
+def make_stick_figure():
+    """A capsule stick figure (one bevelled poly curve: spine, arms, legs) with a sphere head,
+    under a sun (angle 0.1 rad) and a point light (radius 0.3)."""
+    start("stick_figure")
+    stick_figure()
     light("Sun", "SUN", (2.0, -2.0, 5.0), energy=3.0, angle=0.1, target=(0.0, 0.0, 0.0))
     light("Lamp", "POINT", (-1.8, -1.2, 2.4), energy=250.0, radius=0.3)
     camera((0.0, -4.5, 2.2), (0.0, 0.3, 0.8))
@@ -234,6 +246,33 @@ def make_hard_cases():
     camera((0.0, -6.0, 3.5), (0.0, 0.3, 0.6))
 
 
+#: the sky sample's sun: the direction towards it (elevation about 48 degrees), the warm lobe
+#: of its sky and the sun light both
+SKY_SUN = (0.5, -0.45, 0.74)
+
+
+def make_sky():
+    """The world as a light (issue 15): the stick figure and three capsules on the floor (one
+    lying on it, one leaning, one upright) under an HDRI-like sky generated here
+    (``sample_builders.sky_pixels``: a smooth gradient, a warm soft sun region, a darker ground;
+    128 x 64 float pixels packed into the file as an Environment Texture world) and a sun
+    light (angle 0.1 rad) from the sky's warm lobe. The scene's world shadows are on where the
+    add-on has the toggle (``Scene.softshadow.world_shadows``)."""
+    scene = start("sky")
+    sky_world(sky_pixels(SKY_SUN), strength=1.0)
+    stick_figure()
+    stone = make_material("Stone", (0.55, 0.55, 0.6))
+    poly_curve("Capsules", [[(0.7, -0.5, 0.1), (1.4, -0.2, 0.1)],      # lying on the floor
+                            [(-0.95, -0.45, 0.1), (-0.65, -0.25, 0.8)],  # leaning
+                            [(-0.8, 0.6, 0.1), (-0.8, 0.6, 1.0)]],     # upright
+               bevel=0.1, material=stone)
+    sun = tuple(5.0 * c / math.hypot(*SKY_SUN) for c in SKY_SUN)
+    light("Sun", "SUN", sun, energy=2.5, angle=0.1, target=(0.0, 0.0, 0.0))
+    camera((0.2, -4.6, 2.3), (0.1, 0.2, 0.6))
+    if hasattr(scene.softshadow, "world_shadows"):  # the bake's world pass (branch worldbake)
+        scene.softshadow.world_shadows = True
+
+
 SAMPLES = {
     "spheres": make_spheres,
     "stick_figure": make_stick_figure,
@@ -241,6 +280,7 @@ SAMPLES = {
     "blends": make_blends,
     "crowd": make_crowd,
     "hard_cases": make_hard_cases,
+    "sky": make_sky,
 }
 DEFAULT_SAMPLE = "spheres"
 

@@ -208,3 +208,67 @@ def start(name):
     tiny_render(scene)
     floor()
     return scene
+
+
+# ------------------------------------------------------------------------------ an HDRI-like sky
+
+SKY_SIZE = (128, 64)    # the generated sky's pixels, W x H (2:1, equirectangular)
+
+
+def sky_pixels(sun, size=SKY_SIZE):
+    """(H, W, 4) float32 linear radiance of a smooth HDRI-like sky, row 0 at the bottom (as
+    ``Image.pixels`` holds it), in Blender's equirectangular convention (the centre column looks
+    along +X; softshadow_addon/world_project.py). Per direction w (z up):
+
+        sky    = (1 - z+) (0.6, 0.7, 0.85) + z+ (0.2, 0.35, 0.8)     a pale horizon to a blue zenith
+        above  = (1 + tanh(z / 0.5)) / 2                           the horizon, blended softly
+        warm   = 1.2 ((1 + w . sun) / 2)^3 (1.0, 0.75, 0.45)        a soft sun region around ``sun``
+        L      = above (sky + warm) + (1 - above) (0.18, 0.15, 0.12)   a darker ground half
+
+    (z+ = max(z, 0); ``sun`` a direction towards the sun, normalised here). Smooth on purpose:
+    its order-3 SH (world_project) stays positive (lowest channel 0.026) and misses it by an
+    RMS of 11 % of its mean luminance (both weighted by solid angle; 128 x 64 pixels)."""
+    import numpy as np
+
+    width, height = size
+    elevation = ((np.arange(height) + 0.5) / height - 0.5) * np.pi
+    phi = (0.5 - (np.arange(width) + 0.5) / width) * 2.0 * np.pi
+    ce = np.cos(elevation)[:, None]
+    w = np.stack([ce * np.cos(phi), ce * np.sin(phi),
+                  np.broadcast_to(np.sin(elevation)[:, None], (height, width))], axis=-1)
+    z = w[..., 2:3]
+    up = np.clip(z, 0.0, 1.0)
+    sky = (1.0 - up) * np.array([0.6, 0.7, 0.85]) + up * np.array([0.2, 0.35, 0.8])
+    above = 0.5 * (1.0 + np.tanh(z / 0.5))
+    sun = np.asarray(sun, dtype=float) / np.linalg.norm(sun)
+    warm = 1.2 * ((1.0 + w @ sun) / 2.0)[..., None] ** 3 * np.array([1.0, 0.75, 0.45])
+    rgb = above * (sky + warm) + (1.0 - above) * np.array([0.18, 0.15, 0.12])
+    out = np.ones((height, width, 4), dtype=np.float32)
+    out[..., :3] = rgb
+    return out
+
+
+def sky_world(pixels, *, strength=1.0, name="Sky"):
+    """A world lit by ``pixels`` (H, W, 4, row 0 at the bottom) through an Environment Texture
+    (Equirectangular) on the Background's Color, the image packed into the .blend as a float
+    EXR (image "<name> HDRI", node "<name> HDRI"); the scene's world."""
+    bpy = bpy_module()
+    height, width = pixels.shape[:2]
+    image = bpy.data.images.new(f"{name} HDRI", width, height, float_buffer=True, alpha=False)
+    image.pixels.foreach_set(pixels.ravel())
+    image.file_format = "OPEN_EXR"
+    image.pack()
+    world = bpy.data.worlds.new(name)
+    world.color = tuple(float(c) for c in pixels[..., :3].mean(axis=(0, 1)))
+    if bpy.app.version < (5, 0):  # 5.0 always renders with the node tree (and warns on use_nodes)
+        world.use_nodes = True
+    tree = world.node_tree
+    background = next(n for n in tree.nodes if n.type == "BACKGROUND")
+    background.inputs["Strength"].default_value = strength
+    env = tree.nodes.new("ShaderNodeTexEnvironment")
+    env.name = env.label = f"{name} HDRI"
+    env.image = image
+    env.location = (background.location.x - 300.0, background.location.y)
+    tree.links.new(env.outputs["Color"], background.inputs["Color"])
+    bpy.context.scene.world = world
+    return world

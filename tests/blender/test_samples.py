@@ -14,7 +14,7 @@ import pytest
 
 REPO = Path(__file__).resolve().parents[2]
 SAMPLES = REPO / "sample_blends"
-NAMES = ("spheres", "stick_figure", "canopy", "blends", "crowd", "hard_cases")
+NAMES = ("spheres", "stick_figure", "canopy", "blends", "crowd", "hard_cases", "sky")
 # EEVEE renders headless through software GL: about 9 s per 32x24 render here (2 cores, loaded),
 # and a bake renders once plus once per light. Every sample is baked with both engines (the
 # bake issue's "done when"; about three minutes of EEVEE per Blender version);
