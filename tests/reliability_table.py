@@ -589,6 +589,37 @@ ROWS = (
       E + "test_hull_bound.py::test_umbra_and_lit_of_the_bench_layout_are_classified",
       E + "test_hull_bound.py::test_segment_cells_skipped_are_exactly_uncovered",
       E + "test_hull_bound.py::test_triangle_cells_skipped_are_exactly_uncovered"]),
+    # issue 15 (worldsky): an Environment Texture projected into SH, the sky sample
+    ("World export", "An environment image projected into SH: a constant image, a low-order "
+     "function, a bright small sun, bad images",
+     "constant: a uniform world (E0 = pi L); an order-2/3 function: its coefficients within 2e-3; "
+     "a sun disc: the SH rings negative and that is reported (the engine clamps it); a bad "
+     "shape, a NaN/inf or negative pixel, a bad order: ValueError naming the pixel or argument",
+     [E + "test_world_project.py::test_a_constant_image_is_a_uniform_world",
+      E + "test_world_project.py::test_a_low_order_function_reprojects_to_its_coefficients",
+      E + "test_world_project.py::test_a_bright_blob_rings_negative_and_the_clamp_is_reported",
+      E + "test_world_project.py::test_bad_shapes_are_refused",
+      E + "test_world_project.py::test_bad_pixels_are_refused_naming_the_pixel",
+      E + "test_world_project.py::test_bad_arguments_are_refused"]),
+    ("World export", "A world whose Background Color comes from an Environment Texture "
+     "(packed, on disk, 8-bit sRGB; through a neutral Mapping)",
+     "projected into SH order 3 as Cycles looks the image up (checked by a render); a rotating "
+     "Mapping, a Mirror Ball, a Sky Texture, a linked Strength, a missing image or file: "
+     "refused naming the world, the node (and the image)",
+     [B + "test_world_export.py::test_an_environment_texture_is_projected_into_sh",
+      B + "test_world_export.py::test_a_neutral_mapping_and_texture_coordinate_read_the_same",
+      B + "test_world_export.py::test_other_world_setups_are_refused_naming_the_node",
+      B + "test_world_export.py::"
+          "test_an_image_on_disk_reads_like_the_packed_one_and_a_missing_one_is_named",
+      B + "test_world_export.py::test_no_image_is_refused_naming_the_node",
+      B + "test_world_export.py::test_cycles_looks_up_the_image_as_the_projection_assumes"]),
+    ("World export", "The sky sample (an HDRI-like world made by the generator, packed)",
+     "opens, exports an SH world that does not ring negative, its packed sky is the "
+     "generator's; with the world toggle it bakes with Cycles and EEVEE",
+     [B + "test_world_sample.py::"
+          "test_the_sky_sample_opens_with_an_sh_world_a_sun_and_its_primitives",
+      B + "test_world_sample.py::test_the_packed_sky_is_the_generators",
+      B + "test_world_sample.py::test_the_sky_sample_bakes_with_its_world"]),
 )
 
 
