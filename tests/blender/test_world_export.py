@@ -200,14 +200,14 @@ def test_a_reroute_is_followed(export, scene):
     assert _describe(export, scene)["world"] == plain
 
 
-def test_an_image_on_disk_reads_like_the_packed_one_and_a_missing_one_is_named(export, scene,
-                                                                           tmp_path):
+def test_an_image_on_disk_reads_like_the_packed_one_and_a_missing_one_is_named(addon, export,
+                                                                           scene, tmp_path):
     pixels = _sky_pixels()
-    image = _image("Sky.exr", pixels)
-    image.filepath_raw = str(tmp_path / "sky.exr")
-    image.file_format = "OPEN_EXR"
-    image.save()
-    bpy.data.images.remove(image)
+    rgba = np.concatenate([pixels, np.ones(pixels.shape[:2] + (1,))], axis=-1)
+    # a 32-bit EXR through the compositor (4.2's Image.save() of a float image as EXR writes
+    # sRGB-encoded values)
+    written = addon.operators.render.write_exrs(scene, tmp_path, {"sky": rgba.astype(np.float32)})
+    (tmp_path / "sky.exr").write_bytes(written["sky"].read_bytes())
     loaded = bpy.data.images.load(str(tmp_path / "sky.exr"))
     _environment(scene, image=loaded, strength=1.0)
     block = _describe(export, scene)["world"]
