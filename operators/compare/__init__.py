@@ -23,6 +23,7 @@ saved) and measures, at one frame and resolution:
 | ``truth``       | the ground truth per light, its receiver mask and noise                 |
 | ``contenders``  | Cycles and bake contenders (frozen objects) and their rows              |
 | ``eevee``       | EEVEE's own soft shadows per TAA count (``--eevee``), CPU-emulated rows |
+| ``world``       | the World row: the world-only Cycles truth, the world at the receivers   |
 | ``pictures``    | side_by_side.png and the heatmaps                                       |
 | ``pipeline``    | :func:`compare_scene`: everything above in order, compare.json          |
 | ``commands``    | the ``compare`` and ``demo`` commands (``CLI_COMMANDS``)                |
@@ -31,7 +32,7 @@ Settings carry the bake's names: ``samples`` (light samples of the reference mod
 ``render_samples`` (samples of the bake's own Cycles render).
 """
 
-from . import coverage, exact
+from . import coverage, exact, world
 from .commands import CLI_COMMANDS, DEMO, DEMO_SAMPLE, cli_commands
 from .contenders import (
     CONTENDER_SEED,
@@ -70,7 +71,7 @@ __all__ = [
     "DEFAULT_REFERENCE_SPP", "DEFAULT_RENDER_SAMPLES", "DEFAULT_SPP", "DEMO", "DEMO_SAMPLE",
     "REFERENCE_SEEDS", "BakeContender", "Bench", "CompareError", "CyclesContender", "Frame",
     "Setup", "Truth", "bake_contenders", "blender_output_hidden", "check_options",
-    "cli_commands", "compare_scene", "coverage", "cycles_contenders", "dilate", "exact",
+    "cli_commands", "compare_scene", "coverage", "world", "cycles_contenders", "dilate", "exact",
     "ground_truth",
     "measured_row", "prepare_scene", "render_frame", "set_shadows", "write_pictures",
 ]

@@ -13,6 +13,13 @@ together as one :class:`Bench`.
   takes its soft-shadowed lights as points (``bake_scene(point_lights=True)``); the truth is
   unchanged.
 
+With a world that lights the scene (``Setup.world``), each density stack has one more row, the
+world's (``world.py``): a Cycles contender renders world-only at its spp and seed (with the
+casters; density against the truth's world-only render without them), a bake contender's world
+density is ``evaluate_world`` at the bake's receiver positions and normals. Their seconds are
+the row's ``world_seconds`` (not in ``seconds``). A contender without a world density (a bake
+without normals, EEVEE) is measured on the lights' rows only.
+
 With ``repeat`` > 1 the same contender (same seed, same pixels) runs that many times and its row
 keeps the fastest wall clock (other work on a shared machine only ever adds time). Every row is
 measured in this run; nothing is copied from elsewhere.
@@ -33,6 +40,7 @@ from .. import render, report
 from .options import CompareError
 from .scene import Setup, blender_output_hidden, render_frame
 from .truth import Truth
+from .world import bake_world_density, render_world
 
 CONTENDER_SEED = 31            # Cycles contender k renders with seed CONTENDER_SEED + k
 BAKE_SEED = CONTENDER_SEED + 100  # the Cycles seed of every bake's own render
@@ -54,10 +62,14 @@ class Bench:
 
 def measured_row(method, setting, seconds, truth: Truth, density, image, **extra) -> dict:
     """A compare.json row: errors of ``density`` ((L, H, W)) and ``image`` against ``truth``;
-    ``lights``: per light its penumbra RMSE, mean penumbra bias and penumbra pixels."""
-    m = report.density_metrics(truth.density, density, truth.valid)
-    per_light = report.light_metrics(truth.density, density, truth.valid)
-    names = [n["light"] for n in truth.noise.get("lights", [])] or list(range(len(per_light)))
+    ``lights``: per light its penumbra RMSE, mean penumbra bias and penumbra pixels. A
+    ``density`` with fewer rows than the truth (no world row) is measured on its rows."""
+    rows = len(density)
+    true, valid = truth.density[:rows], truth.valid[:rows]
+    m = report.density_metrics(true, density, valid)
+    per_light = report.light_metrics(true, density, valid)
+    names = [n["light"] for n in truth.noise.get("lights", [])][:rows] or \
+        list(range(len(per_light)))
     row = {"method": method, "setting": setting, "seconds": float(seconds),
            "bake_seconds": None, **m,
            "lights": [{"light": name, **x} for name, x in zip(names, per_light, strict=True)],
@@ -90,9 +102,16 @@ class CyclesContender:
         for i in range(len(bench.setup.lights)):
             d, _ = report.true_density(f.lights[i], truth.unlit[i], truth.valid[i])
             dens.append(d)
+        extra = {}
+        if bench.setup.world is not None:
+            w = render_world(bench.scene, bench.setup, bench.work_dir, spp=self.spp,
+                             seed=self.seed, casters=True)
+            d, _ = report.true_density(w.image, truth.unlit[-1], truth.valid[-1])
+            dens.append(d)
+            extra["world_seconds"] = float(w.seconds)
         dens = np.stack(dens)
         row = measured_row("cycles", self.setting, f.seconds, truth, dens, f.image,
-                           spp=int(self.spp), model=None, aa=None)
+                           spp=int(self.spp), model=None, aa=None, **extra)
         bench.log(f"cycles {self.spp} spp: {f.seconds:.3f} s, shadow RMSE "
                   f"{row['shadow_rmse']:.4f}, image RMSE {row['image_rmse']:.4f}")
         return row, (dens, f.image)
@@ -196,6 +215,9 @@ class BakeContender:
         for name in bench.setup.lights:
             arr = render.read_exr(out / _light_density_path(entry, name))[::-1, :, 0]
             dens.append(np.clip(np.nan_to_num(arr.astype(np.float64)), 0.0, 1.0))
+        world = bake_world_density(bench.setup, out, entry) if bench.setup.world else None
+        if world is not None:
+            dens.append(world[0])
         dens = np.stack(dens)
         image = render.read_exr(out / _composite_path(entry))[::-1].astype(np.float64)
         row = measured_row("bake", self.setting, total, bench.truth, dens, image,
@@ -204,7 +226,8 @@ class BakeContender:
                            point_lights=self.point_lights,
                            bake_seconds=float(timings.get("bake", float("nan"))),
                            timings_s={key: float(v) for key, v in timings.items()
-                                      if isinstance(v, (int, float))})
+                                      if isinstance(v, (int, float))},
+                           **({} if world is None else {"world_seconds": world[1]}))
         bench.log(f"bake {self.setting}: {total:.3f} s total, "
                   f"{row['bake_seconds']:.3f} s evaluation, shadow RMSE "
                   f"{row['shadow_rmse']:.4f}, image RMSE {row['image_rmse']:.4f}")

@@ -39,11 +39,12 @@ def write_pictures(out_dir: Path, setup: Setup, truth: Truth, rows, pictures) ->
     tiles_img += [report.label(report.to_srgb8(pictures[r["setting"]][1], exposure),
                                _short(r), min_lines=n) for r in shown]
     blocks = [report.label(report.grid(tiles_img, cols=4), "FINAL IMAGE", scale=2)]
-    for i, name in enumerate(setup.lights):
+    for i, name in enumerate(truth.names or setup.lights):
         tiles = [report.label(report.density_image(truth.density[i], truth.valid[i]), names[0],
                               min_lines=n)]
         tiles += [report.label(report.density_image(pictures[r["setting"]][0][i], truth.valid[i]),
-                               _short(r), min_lines=n) for r in shown]
+                               _short(r), min_lines=n) for r in shown
+                  if i < len(pictures[r["setting"]][0])]
         blocks.append(report.label(report.grid(tiles, cols=4),
                                    f"SHADOW DENSITY: {name}", scale=2))
     width = max(b.shape[1] for b in blocks)
@@ -62,8 +63,9 @@ def write_pictures(out_dir: Path, setup: Setup, truth: Truth, rows, pictures) ->
 
 
 def _heatmap(out_dir, setup, truth, row, dens, suffix, vmax) -> str:
+    names = (truth.names or setup.lights)[:len(dens)]
     tiles = [report.label(report.heatmap(dens[i] - truth.density[i], truth.valid[i], vmax=vmax),
-                          f"{name[:18]}") for i, name in enumerate(setup.lights)]
+                          f"{name[:18]}") for i, name in enumerate(names)]
     tiles.append(report.colour_bar(max(120, tiles[0].shape[1]), vmax=vmax))
     rel = f"heatmaps/{_slug(row['setting'])}{suffix}.png"
     report.write_png(out_dir / rel, report.label(report.grid(tiles, cols=len(tiles)),

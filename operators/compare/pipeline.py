@@ -34,6 +34,7 @@ from .options import (
 from .pictures import write_pictures
 from .scene import prepare_scene, render_frame
 from .truth import ground_truth
+from .world import WORLD_ROW
 
 
 def compare_scene(blend_path, out_dir, *, spp=DEFAULT_SPP, models=DEFAULT_MODELS,
@@ -41,7 +42,7 @@ def compare_scene(blend_path, out_dir, *, spp=DEFAULT_SPP, models=DEFAULT_MODELS
                   render_samples=DEFAULT_RENDER_SAMPLES, samples=None, scene_name=None,
                   repeat: int = 1, quiet: bool = False, reference_per_render=None,
                   eevee=DEFAULT_EEVEE, log=print, point_lights=(False,),
-                  image_targets=report.IMAGE_TARGETS) -> dict:
+                  image_targets=report.IMAGE_TARGETS, world: bool = True) -> dict:
     """Compare the bake with Cycles on ``blend_path``; write the outputs into ``out_dir``.
 
     ``spp``: Cycles contender sample counts; ``models``: engine model names; ``aa``: the bake's
@@ -57,7 +58,8 @@ def compare_scene(blend_path, out_dir, *, spp=DEFAULT_SPP, models=DEFAULT_MODELS
     ``point_lights``: the forms of the bake's shadowless render (False: its lights as they are;
     True: its soft-shadowed lights as points, ``bake_scene(point_lights=True)``), each a curve;
     ``image_targets``: the image RMSEs whose time to reach per curve is listed (printed, in
-    compare.json's ``time_to_image`` and report.md).
+    compare.json's ``time_to_image`` and report.md); ``world``: a world that lights the scene
+    is one more row, "World" (``world.py``; False: none).
     Returns the content of compare.json. Raises CompareError for bad input.
     """
     blend_path = Path(blend_path).resolve()
@@ -69,11 +71,12 @@ def compare_scene(blend_path, out_dir, *, spp=DEFAULT_SPP, models=DEFAULT_MODELS
         scene = open_blend(blend_path, scene_name)
     except CliError as exc:
         raise CompareError(str(exc)) from None
-    setup = prepare_scene(scene, resolution)
+    setup = prepare_scene(scene, resolution, world=world, log=log)
     setup.quiet = bool(quiet)
     log(f"compare {blend_path.name}: {setup.resolution[0]}x{setup.resolution[1]} px, "
         f"{len(setup.lights)} soft-shadowed light(s), "
-        f"{len(setup.description['primitives'])} primitives, casters {setup.casters}")
+        f"{len(setup.description['primitives'])} primitives, casters {setup.casters}"
+        + (f", the world ({setup.world['type']}) as the row {WORLD_ROW!r}" if setup.world else ""))
     out_dir.mkdir(parents=True, exist_ok=True)
     work = Path(tempfile.mkdtemp(prefix=".compare-work-", dir=out_dir))
     try:
@@ -114,7 +117,12 @@ def compare_scene(blend_path, out_dir, *, spp=DEFAULT_SPP, models=DEFAULT_MODELS
             "reference_spp": truth.spp, "reference_seconds": truth.seconds,
             "reference_noise": truth.noise, "receiver_pixels": int(truth.valid.any(0).sum()),
             "penumbra_pixels": int(report.penumbra_mask(truth.density, truth.valid).sum()),
-            "lights": setup.lights, "casters": setup.casters, "hidden": setup.hidden,
+            "lights": setup.lights, "world": setup.world,
+            "rows_of_truth": list(truth.names or setup.lights),
+            "world_truth": (None if setup.world is None else
+                            "Cycles world-only (every lamp hide_render), with and without the "
+                            "casters (hide_render), the lights' bounces and seeds"),
+            "casters": setup.casters, "hidden": setup.hidden,
             "truth_geometry": geometry,
             "render_samples": (int(render_samples) if isinstance(render_samples, (int, float))
                                else [int(v) for v in render_samples]),

@@ -52,6 +52,7 @@ class Setup:
     description: dict = field(default_factory=dict)
     geometry: dict = field(default_factory=dict)   # kind -> the truth's objects (exact.py)
     quiet: bool = False          # hide Blender's own lines ("Saved: ...") while rendering
+    world: dict | None = None    # the world block when the world lights the scene (world.py)
 
 
 @contextmanager
@@ -82,14 +83,15 @@ def blender_output_hidden(enabled: bool):
 # ------------------------------------------------------------------------------ scene setup
 
 
-def prepare_scene(scene, resolution=None) -> Setup:
+def prepare_scene(scene, resolution=None, *, world=True, log=print) -> Setup:
     """Arrange ``scene`` (an opened file that is never saved) for the comparison renders.
 
     Makes the generated geometry, switches sphere lights to true spheres, sets Cycles CPU with
     no denoising, no adaptive sampling, direct light only and a 1 px box filter, adds one light
     group per soft-shadowed light, marks the casters with an object pass index and takes the
     meshes the primitives stand in for out of every ray. Raises CompareError for scenes the
-    comparison cannot handle (no camera, no soft-shadowed light, no primitive).
+    comparison cannot handle (no camera, no soft-shadowed light, no primitive). ``world``: find
+    whether the world lights the scene (``Setup.world``; compare's World row, ``world.py``).
     """
     if scene.camera is None:
         raise CompareError(f"scene {scene.name!r} has no camera (set Scene > Camera)")
@@ -99,6 +101,9 @@ def prepare_scene(scene, resolution=None) -> Setup:
         raise CompareError(str(exc)) from None
     if not desc["primitives"]:
         raise CompareError(f"scene {scene.name!r} has no soft-shadow primitive")
+    from .world import lighting_world
+
+    world_light = lighting_world(scene, desc, log) if world else None
     scene.softshadow.auto_geometry = False   # no handler rebuilds hulls behind our back
     built = generated.update_geometry(scene, bpy.context.evaluated_depsgraph_get())
     if built["errors"]:
@@ -155,7 +160,7 @@ def prepare_scene(scene, resolution=None) -> Setup:
     return Setup(lights=[o.name for o in light_objs], lightgroups=lightgroups,
                  casters=[o.name for o in casters], hidden=[o.name for o in hidden],
                  resolution=(r.resolution_x, r.resolution_y), description=desc,
-                 geometry=geometry)
+                 geometry=geometry, world=world_light)
 
 
 #: what the casters are hidden from in the shadowless render: every ray but the camera's. Shadow

@@ -21,6 +21,7 @@ import numpy as np
 
 from .. import render, report
 from .scene import CASTER_INDEX, Setup, dilate, render_frame
+from .world import WORLD_ROW, render_world
 
 REFERENCE_SEEDS = (1009, 2003)  # the two half-sample reference renders
 SEED_STEP = 7919                # render j of a half (``per_render``) has seed + j * SEED_STEP
@@ -39,16 +40,23 @@ class Truth:
     seconds: float
     spp: int
     casters: np.ndarray | None = None    # (H, W) bool: the casters' own pixels (Object Index)
+    names: list[str] | None = None       # the rows: the lights, then world.WORLD_ROW if any
 
 
-def _half(scene, setup, work_dir, spp, seed, shadows, per_render):
+def _half(scene, setup, work_dir, spp, seed, shadows, per_render, render=render_frame):
     """One half of the reference: one render of ``spp`` samples, or the mean of renders of at
-    most ``per_render`` samples (seeds seed + j SEED_STEP), weighted by their samples."""
+    most ``per_render`` samples (seeds seed + j SEED_STEP), weighted by their samples.
+    ``render``: ``render_frame`` (``shadows``: with the casters' shadows) or
+    ``world.render_world`` (``shadows``: with the casters)."""
+    key = "shadows" if render is render_frame else "casters"
+
+    def one(n, s):
+        return render(scene, setup, work_dir, spp=n, seed=s, **{key: shadows})
+
     if not per_render or per_render >= spp:
-        return render_frame(scene, setup, work_dir, spp=spp, seed=seed, shadows=shadows)
+        return one(spp, seed)
     counts = [per_render] * (spp // per_render) + ([spp % per_render] if spp % per_render else [])
-    frames = [render_frame(scene, setup, work_dir, spp=n, seed=seed + j * SEED_STEP,
-                           shadows=shadows) for j, n in enumerate(counts)]
+    frames = [one(n, seed + j * SEED_STEP) for j, n in enumerate(counts)]
     w = np.array(counts, float) / spp
     first = frames[0]
     first.image = sum(wi * f.image for wi, f in zip(w, frames, strict=True))
@@ -68,18 +76,29 @@ def ground_truth(scene, setup: Setup, work_dir, reference_spp: int, log=print, *
         lit.append(_half(scene, setup, work_dir, half, seed, True, per_render))
         log(f"reference: half {k + 1}/2, {half} spp, without the primitives' shadows")
         unlit.append(_half(scene, setup, work_dir, half, seed, False, per_render))
+    world_lit, world_unlit = [], []
+    if setup.world is not None:
+        for k, seed in enumerate(REFERENCE_SEEDS):
+            for casters, out in ((True, world_lit), (False, world_unlit)):
+                log(f"reference: half {k + 1}/2, {half} spp, world only, "
+                    f"{'with' if casters else 'without'} the casters")
+                out.append(_half(scene, setup, work_dir, half, seed, casters, per_render,
+                                 render=render_world))
     seconds = time.perf_counter() - t0
     fg = render.foreground_mask(lit[0].depth, scene.camera)
     casters = np.round(lit[0].index) == CASTER_INDEX
     receiver = fg & ~dilate(casters)
     receiver &= ~dilate(~fg)
     dens, valid, un_mean, halves = [], [], [], []
-    for i in range(len(setup.lights)):
-        lit_i = 0.5 * (lit[0].lights[i] + lit[1].lights[i])
-        un_i = 0.5 * (unlit[0].lights[i] + unlit[1].lights[i])
+    rows = [(lit, unlit, i) for i in range(len(setup.lights))]
+    rows += [(world_lit, world_unlit, 0)] if world_lit else []
+    names = list(setup.lights) + ([WORLD_ROW] if world_lit else [])
+    for with_, without, i in rows:
+        lit_i = 0.5 * (with_[0].lights[i] + with_[1].lights[i])
+        un_i = 0.5 * (without[0].lights[i] + without[1].lights[i])
         d, v = report.true_density(lit_i, un_i, receiver)
-        da, _ = report.true_density(lit[0].lights[i], unlit[0].lights[i], v)
-        db, _ = report.true_density(lit[1].lights[i], unlit[1].lights[i], v)
+        da, _ = report.true_density(with_[0].lights[i], without[0].lights[i], v)
+        db, _ = report.true_density(with_[1].lights[i], without[1].lights[i], v)
         dens.append(d)
         valid.append(v)
         un_mean.append(un_i)
@@ -89,9 +108,9 @@ def ground_truth(scene, setup: Setup, work_dir, reference_spp: int, log=print, *
     penumbra = report.penumbra_mask(density, valid_arr)
     noise = report.reference_noise(half_a, half_b, valid_arr, penumbra)
     noise["lights"] = [{"light": name, **n} for name, n in
-                       zip(setup.lights, report.light_noise(half_a, half_b, valid_arr, penumbra),
+                       zip(names, report.light_noise(half_a, half_b, valid_arr, penumbra),
                            strict=True)]
     image = 0.5 * (lit[0].image + lit[1].image)
     return Truth(density=density, valid=valid_arr, image=image, unlit=un_mean, receiver=receiver,
                  noise=noise, seconds=seconds, spp=2 * half,
-                 casters=casters & ~dilate(~casters))
+                 casters=casters & ~dilate(~casters), names=names)

@@ -274,7 +274,7 @@ LAYOUT = {
                        "state", "workdir"},
     "operators/compare": {"__init__", "commands", "contenders", "coverage", "eevee", "exact",
                           "options",
-                          "pictures", "pipeline", "scene", "truth"},
+                          "pictures", "pipeline", "scene", "truth", "world"},
     "operators/export": {"__init__", "checks", "lights", "missing", "primitives", "scene",
                          "world"},
     "operators/report": {"__init__", "curves", "font", "metrics", "pictures", "plots", "png",
