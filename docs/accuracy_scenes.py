@@ -4,13 +4,16 @@
     python3 docs/accuracy_scenes.py write OUT            print the section's Markdown; copy the
                                                          pictures to docs/img/accuracy_scene_*
 
-``run`` compares each scene of sample_blends/accuracy/ (default: all seven) at 160x120 against a
+``run`` compares each scene of sample_blends/accuracy/ (default: the seven of issue 11; the world
+scenes of issue 15, ``WORLD_NAMES``, by name) at 160x120 against a
 truth of two halves of 512 spp, with the default model (``physical``) at ``--aa 4`` and Cycles
 at 16 spp for scale (the command each runs is printed first). ``write`` reads
 OUT/<scene>/compare.json and prints, per light, the bake's penumbra RMSE and mean penumbra
 bias, the truth's penumbra noise and the standard error of its mean, whether issue 11's
 "Done when" holds, and how the truth was made with its coverage bias; then the pictures
-(side by side, the bake's fine error map, |error| 0 .. 0.05). Standard library only.
+(side by side, the bake's fine error map, |error| 0 .. 0.05); then the world scenes' World row
+(its RMSE over the receivers against the Cycles world-only truth, the truth's own noise, issue
+15's bound per scene, ``WORLD_BOUNDS``) and their pictures. Standard library only.
 """
 
 from __future__ import annotations
@@ -26,6 +29,11 @@ REPO = DOCS.parent
 SCENES = REPO / "sample_blends" / "accuracy"
 NAMES = ("accuracy_sphere_light", "accuracy_big_light", "accuracy_low_light",
          "accuracy_rectangle", "accuracy_disk", "accuracy_capsule", "accuracy_triangle")
+# issue 15's "Done when": the world row's RMSE over its receivers against the Cycles world-only
+# truth, per scene (uniform world: spheres 0.01, capsules and triangles 0.02; SH world 0.03)
+WORLD_BOUNDS = {"accuracy_world_sphere": 0.01, "accuracy_world_capsule": 0.02,
+                "accuracy_world_triangle": 0.02, "accuracy_world_sh": 0.03}
+WORLD_NAMES = tuple(WORLD_BOUNDS)
 # the issue's "Done when" covers sphere lights and area lights; capsules and triangles have
 # their own bound (penumbra RMSE <= 0.01 against the best truth available)
 CAPSULE_TRIANGLE = ("accuracy_capsule", "accuracy_triangle")
@@ -95,7 +103,49 @@ def write(out: Path) -> int:
                      f"![{short} side by side](img/accuracy_scene_{short}_side.png)",
                      f"![{short} error map](img/accuracy_scene_{short}_error.png)", ""]
     print("\n".join(lines + [""] + pictures))
+    write_world(out, img)
     return 0
+
+
+def world_verdict(name, rmse) -> str:
+    """Whether issue 15's bound holds for the world row of scene ``name``."""
+    bound = WORLD_BOUNDS[name]
+    return "yes" if rmse <= bound else f"no (RMSE > {bound})"
+
+
+def write_world(out: Path, img: Path) -> None:
+    """The world section: per world scene the bake's World row over the receivers, the truth's
+    own noise there, the bound, and the pictures (side by side, the bake's fine error map)."""
+    lines = ["| scene | world | bake | World RMSE (receivers) | mean bias | truth noise (RMS) | "
+             "truth spp | receivers | bound | done when | Cycles 16 spp World RMSE |",
+             "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
+    pictures = []
+    for name in WORLD_NAMES:
+        path = out / name / "compare.json"
+        if not path.is_file():
+            continue
+        data = json.loads(path.read_text())
+        noise = next(n for n in data["reference_noise"]["lights"] if n["light"] == "World")
+        bake = next(r for r in data["rows"] if r["method"] == "bake")
+        cyc = next((r for r in data["rows"] if r["method"] == "cycles"), None)
+        x = next(w for w in bake["lights"] if w["light"] == "World")
+        c = next((w for w in cyc["lights"] if w["light"] == "World"), None) if cyc else None
+        short = name.removeprefix("accuracy_")
+        cycles = f"{c['rmse']:.4f}" if c else "-"
+        lines.append(
+            f"| {short} | {data['world']['type']} | {bake['setting']} | {x['rmse']:.4f} | "
+            f"{x['bias']:+.4f} | {noise['rms']:.4f} | {data['reference_spp']} | "
+            f"{data['receiver_pixels']} | {WORLD_BOUNDS[name]} | "
+            f"{world_verdict(name, x['rmse'])} | {cycles} |")
+        for key, rel in (("side", "side_by_side.png"),
+                         ("error", bake.get("heatmap_fine") or bake["heatmap"])):
+            shutil.copyfile(out / name / rel, img / f"accuracy_scene_{short}_{key}.png")
+        pictures += [f"#### {short}: {bake['setting']}, Blender {data['blender']}", "",
+                     f"![{short} side by side](img/accuracy_scene_{short}_side.png)",
+                     f"![{short} error map](img/accuracy_scene_{short}_error.png)", ""]
+    if len(lines) > 2:
+        print("\n".join(["", "### The world as a light (issue 15)", ""] + lines + [""]
+                        + pictures))
 
 
 def main(argv=None) -> int:

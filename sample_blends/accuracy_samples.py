@@ -10,6 +10,11 @@ light, a camera. A
 POINT light is a true sphere light (``use_soft_falloff`` off); an AREA light is rotated about
 its normal by ``spin`` and then tilted about X by ``tilt`` (rotation mode ZXY), both degrees.
 Files render at 96 x 72 px (the tests' size; docs/accuracy.md uses ``--resolution 160x120``).
+
+The world scenes of issue 15 (``accuracy_world_*``, :data:`WORLD_SCENES`) are lit by a uniform
+grey world (``world``: its colour, no node tree, strength 1) with the primitives close to the
+floor, so that the contact shadow under the sky shows; their lamp (compare needs a
+soft-shadowed light) is dim and is hidden from compare's World row (world-only renders).
 """
 
 from __future__ import annotations
@@ -78,7 +83,34 @@ ACCURACY = {
         "light": ("POINT", (0.4, -0.6, 5.0), 2000.0, {"radius": 0.8}),
         "camera": ((0.0, -3.8, 4.2), (0.0, 0.4, 0.0)),
     },
+    "accuracy_world_sphere": {
+        "doc": "2 spheres just above the floor under a uniform grey world (and a dim lamp)",
+        "spheres": [((-0.5, 0.0, 0.6), 0.5), ((1.0, 0.6, 0.4), 0.3)],
+        "world": (0.5, 0.5, 0.5),
+        "light": ("POINT", (2.0, -1.5, 5.0), 300.0, {"radius": 0.8}),
+        "camera": ((0.0, -3.8, 4.2), (0.0, 0.4, 0.0)),
+    },
+    "accuracy_world_capsule": {
+        "doc": "2 capsules (radius 0.225) low over the floor under a uniform grey world",
+        "capsules": [[(-1.2, -0.3, 0.35), (1.0, 0.4, 0.45)], [(0.2, 0.9, 0.3), (0.5, -0.9, 0.8)]],
+        "bevel": 0.25,
+        "world": (0.5, 0.5, 0.5),
+        "light": ("POINT", (2.0, -1.5, 5.0), 300.0, {"radius": 0.8}),
+        "camera": ((0.0, -3.8, 4.2), (0.0, 0.4, 0.0)),
+    },
+    "accuracy_world_triangle": {
+        "doc": "2 rounded triangles (mesh radius 0.08) low over the floor under a uniform grey "
+               "world",
+        "triangles": [[(-1.4, -0.6, 0.3), (0.6, -0.3, 0.6), (-0.5, 0.9, 0.2)],
+                      [(0.5, 0.4, 0.25), (1.6, 0.2, 0.5), (1.2, 1.3, 0.8)]],
+        "mesh_radius": 0.08,
+        "world": (0.5, 0.5, 0.5),
+        "light": ("POINT", (2.0, -1.5, 5.0), 300.0, {"radius": 0.8}),
+        "camera": ((0.0, -3.8, 4.2), (0.0, 0.4, 0.0)),
+    },
 }
+#: the accuracy scenes lit by the world (compare's World row, issue 15)
+WORLD_SCENES = tuple(name for name, spec in ACCURACY.items() if "world" in spec)
 
 
 def _light(spec):
@@ -116,7 +148,7 @@ def make_accuracy(name):
     """Fill a fresh file with accuracy scene ``name`` (a key of ACCURACY)."""
     spec = ACCURACY[name]
     scene = start(name)
-    scene.world.color = (0.0, 0.0, 0.0)   # direct light only
+    scene.world.color = spec.get("world", (0.0, 0.0, 0.0))   # black: direct light only
     scene.render.resolution_x, scene.render.resolution_y = RESOLUTION
     grey = make_material("Grey", (0.6, 0.6, 0.6))
     for k, (center, radius) in enumerate(spec.get("spheres", ())):

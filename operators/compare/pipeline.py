@@ -91,6 +91,10 @@ def compare_scene(blend_path, out_dir, *, spp=DEFAULT_SPP, models=DEFAULT_MODELS
         log(f"reference noise ({truth.spp} spp, shadow density RMS): "
             f"{truth.noise['rms']:.5f} over receivers, {truth.noise['penumbra_rms']:.5f} in "
             f"penumbrae (max {truth.noise['max']:.4f})")
+        for n in truth.noise["lights"]:
+            if n["light"] == WORLD_ROW:
+                log(f"reference noise of the world row: {n['rms']:.5f} over its receivers, "
+                    f"{n['penumbra_rms']:.5f} in its penumbrae")
         bench = Bench(scene=scene, setup=setup, work_dir=work, truth=truth, repeat=int(repeat),
                       log=log)
         rows, pictures = cycles_contenders(bench, spp)

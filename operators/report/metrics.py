@@ -126,8 +126,9 @@ def reference_noise(density_a, density_b, valid, penumbra=None) -> dict:
 
 def light_metrics(truth, estimate, valid, penumbra=None) -> list[dict]:
     """Per light (first axis of (L, H, W) arrays): ``penumbra_rmse``, ``penumbra_bias`` (the mean
-    signed error estimate - truth over the light's penumbra pixels: > 0 means too dark) and
-    ``penumbra_pixels``. Empty penumbrae give 0."""
+    signed error estimate - truth over the light's penumbra pixels: > 0 means too dark),
+    ``penumbra_pixels``, and ``rmse`` and ``bias`` over all the light's valid (receiver) pixels
+    (the world row's figure: its density is rarely exactly 0 or 1). Empty masks give 0."""
     t = np.nan_to_num(np.asarray(truth, dtype=np.float64))
     e = np.nan_to_num(np.asarray(estimate, dtype=np.float64))
     v = np.asarray(valid, bool)
@@ -135,9 +136,11 @@ def light_metrics(truth, estimate, valid, penumbra=None) -> list[dict]:
     out = []
     for i in range(t.shape[0]):
         err = (e[i] - t[i])[p[i]]
+        every = (e[i] - t[i])[v[i]]
         out.append({"penumbra_rmse": _rms(err),
                     "penumbra_bias": float(err.mean()) if err.size else 0.0,
-                    "penumbra_pixels": int(err.size)})
+                    "penumbra_pixels": int(err.size), "rmse": _rms(every),
+                    "bias": float(every.mean()) if every.size else 0.0})
     return out
 
 
