@@ -113,6 +113,16 @@ ACCURACY = {
 WORLD_SCENES = tuple(name for name, spec in ACCURACY.items() if "world" in spec)
 
 
+def _world_colour(world, color):
+    """The world's colour, also on its Background node where a new world has nodes (5.0; 4.2,
+    which makes the committed files, gives a new world none: ``world.color`` is what renders)."""
+    world.color = color
+    tree = getattr(world, "node_tree", None)
+    for node in (tree.nodes if tree is not None else ()):
+        if node.type == "BACKGROUND":
+            node.inputs["Color"].default_value = (*color, 1.0)
+
+
 def _light(spec):
     kind, location, energy, fields = spec
     if kind == "POINT":
@@ -148,7 +158,7 @@ def make_accuracy(name):
     """Fill a fresh file with accuracy scene ``name`` (a key of ACCURACY)."""
     spec = ACCURACY[name]
     scene = start(name)
-    scene.world.color = spec.get("world", (0.0, 0.0, 0.0))   # black: direct light only
+    _world_colour(scene.world, spec.get("world", (0.0, 0.0, 0.0)))  # black: direct light only
     scene.render.resolution_x, scene.render.resolution_y = RESOLUTION
     grey = make_material("Grey", (0.6, 0.6, 0.6))
     for k, (center, radius) in enumerate(spec.get("spheres", ())):

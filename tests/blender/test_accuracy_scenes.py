@@ -9,6 +9,10 @@ The criterion (issue 11), per soft-shadowed light, for the default model (``phys
 (the standard error is the truth's penumbra noise / sqrt(penumbra pixels), ``report.light_noise``).
 Tiny size: 96 x 72 pixels, every render at most 8 samples; the truth's two halves are each the
 mean of 32 renders of 8 samples with their own seeds (512 spp in all), the bake's own render 8.
+
+The world scenes of issue 15 (``WORLD_NAMES``) are checked the same way against issue 15's
+bound on the World row's RMSE over its receivers (compare's Cycles world-only truth):
+0.01 for spheres, 0.02 for capsules and triangles under a uniform world, 0.03 for an SH world.
 """
 
 import json
@@ -21,6 +25,9 @@ REPO = Path(__file__).resolve().parents[2]
 ACCURACY = REPO / "sample_blends" / "accuracy"
 NAMES = ("accuracy_sphere_light", "accuracy_big_light", "accuracy_low_light",
          "accuracy_rectangle", "accuracy_disk", "accuracy_capsule", "accuracy_triangle")
+WORLD_BOUNDS = {"accuracy_world_sphere": 0.01, "accuracy_world_capsule": 0.02,
+                "accuracy_world_triangle": 0.02}
+WORLD_NAMES = tuple(WORLD_BOUNDS)
 TINY = {"resolution": (96, 72), "reference_per_render": 8, "render_samples": 8}
 
 
@@ -33,11 +40,11 @@ def _open(name):
 
 
 def test_generator_lists_every_committed_accuracy_scene(make_samples):
-    assert tuple(make_samples.ACCURACY) == NAMES
-    assert sorted(p.stem for p in ACCURACY.glob("*.blend")) == sorted(NAMES)
+    assert tuple(make_samples.ACCURACY) == NAMES + WORLD_NAMES
+    assert sorted(p.stem for p in ACCURACY.glob("*.blend")) == sorted(NAMES + WORLD_NAMES)
 
 
-@pytest.mark.parametrize("name", NAMES)
+@pytest.mark.parametrize("name", NAMES + WORLD_NAMES)
 def test_accuracy_scene_is_what_the_generator_makes(addon, make_samples, name):
     import bpy
 
@@ -47,12 +54,17 @@ def test_accuracy_scene_is_what_the_generator_makes(addon, make_samples, name):
     made = export.scene_description(scene, bpy.context.evaluated_depsgraph_get())
     assert json.dumps(committed, sort_keys=True) == json.dumps(made, sort_keys=True) or \
         committed == pytest.approx(made)
-    assert tuple(scene.world.color) == (0.0, 0.0, 0.0)             # direct light only
+    lit = (0.5, 0.5, 0.5) if name in WORLD_NAMES else (0.0, 0.0, 0.0)  # else direct light only
+    assert tuple(scene.world.color) == pytest.approx(lit)
     lamp = scene.objects["Lamp"].data
     if lamp.type == "POINT":
         assert lamp.use_soft_falloff is False                       # a true sphere light
     r = scene.render
     assert (r.resolution_x, r.resolution_y) == (96, 72) and scene.cycles.samples <= 8
+    world = addon.operators.export.world.world_block       # the world the render sees
+    made = world(scene)
+    assert world(_open(name)) == made
+    assert made["color"] == pytest.approx(list(lit)) and made["strength"] == 1.0
 
 
 def test_the_accuracy_lights_are_the_issues(addon):
@@ -146,3 +158,18 @@ def test_done_when_criterion_at_tiny_size(addon, tmp_path, name):
         if rmse > rmse_max or bias > bias_max:
             failures.append((rmse, rmse_max, bias, bias_max))
     assert not failures, failures
+
+
+@pytest.mark.parametrize("name", WORLD_NAMES)
+def test_world_done_when_at_tiny_size(addon, tmp_path, name):
+    """Issue 15's "Done when" on the world scenes: the bake's World row (evaluate_world at its
+    receivers) against Cycles world-only with and without the casters, RMSE over the receivers
+    within the scene's bound; the truth's own noise is reported beside it."""
+    result = _compare(addon, name, tmp_path / name)
+    noise = next(n for n in result["reference_noise"]["lights"] if n["light"] == "World")
+    bake = next(r for r in result["rows"] if r["method"] == "bake")
+    world = next(x for x in bake["lights"] if x["light"] == "World")
+    print(f"{name}: World RMSE {world['rmse']:.4f} (<= {WORLD_BOUNDS[name]}), bias "
+          f"{world['bias']:+.4f}, truth noise {noise['rms']:.4f} ({result['reference_spp']} spp)")
+    assert 0.0 < noise["rms"] < WORLD_BOUNDS[name]      # measured, and fine enough to judge by
+    assert world["rmse"] <= WORLD_BOUNDS[name], (world, noise)
