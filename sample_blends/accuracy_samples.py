@@ -12,9 +12,11 @@ its normal by ``spin`` and then tilted about X by ``tilt`` (rotation mode ZXY), 
 Files render at 96 x 72 px (the tests' size; docs/accuracy.md uses ``--resolution 160x120``).
 
 The world scenes of issue 15 (``accuracy_world_*``, :data:`WORLD_SCENES`) are lit by a uniform
-grey world (``world``: its colour, no node tree, strength 1) with the primitives close to the
-floor, so that the contact shadow under the sky shows; their lamp (compare needs a
-soft-shadowed light) is dim and is hidden from compare's World row (world-only renders).
+grey world (``world``: its colour, no node tree, strength 1), or (``sky``) the generator's
+HDRI-like sky (``sample_builders.sky_world``, an Environment Texture the export projects into
+SH), with the primitives close to the floor, so that the contact shadow under the sky shows;
+their lamp (compare needs a soft-shadowed light) is dim and is hidden from compare's World row
+(world-only renders).
 """
 
 from __future__ import annotations
@@ -28,6 +30,8 @@ from sample_builders import (
     link,
     make_material,
     poly_curve,
+    sky_pixels,
+    sky_world,
     sphere_primitive,
     start,
 )
@@ -108,9 +112,19 @@ ACCURACY = {
         "light": ("POINT", (2.0, -1.5, 5.0), 300.0, {"radius": 0.8}),
         "camera": ((0.0, -3.8, 4.2), (0.0, 0.4, 0.0)),
     },
+    "accuracy_world_sh": {
+        "doc": "2 spheres and a capsule low over the floor under the generator's HDRI-like sky "
+               "(an Environment Texture: the export projects it into SH order 3)",
+        "spheres": [((-0.5, 0.0, 0.6), 0.5), ((1.0, 0.6, 0.4), 0.3)],
+        "capsules": [[(-1.3, 1.0, 0.35), (0.3, 1.4, 0.45)]],
+        "bevel": 0.25,
+        "sky": (0.6, -0.5, 0.6),       # towards the sky's warm sun region
+        "light": ("POINT", (2.0, -1.5, 5.0), 300.0, {"radius": 0.8}),
+        "camera": ((0.0, -3.8, 4.2), (0.0, 0.4, 0.0)),
+    },
 }
 #: the accuracy scenes lit by the world (compare's World row, issue 15)
-WORLD_SCENES = tuple(name for name, spec in ACCURACY.items() if "world" in spec)
+WORLD_SCENES = tuple(name for name, spec in ACCURACY.items() if "world" in spec or "sky" in spec)
 
 
 def _world_colour(world, color):
@@ -159,6 +173,8 @@ def make_accuracy(name):
     spec = ACCURACY[name]
     scene = start(name)
     _world_colour(scene.world, spec.get("world", (0.0, 0.0, 0.0)))  # black: direct light only
+    if "sky" in spec:
+        sky_world(sky_pixels(spec["sky"]))
     scene.render.resolution_x, scene.render.resolution_y = RESOLUTION
     grey = make_material("Grey", (0.6, 0.6, 0.6))
     for k, (center, radius) in enumerate(spec.get("spheres", ())):

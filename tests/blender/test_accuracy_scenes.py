@@ -26,7 +26,7 @@ ACCURACY = REPO / "sample_blends" / "accuracy"
 NAMES = ("accuracy_sphere_light", "accuracy_big_light", "accuracy_low_light",
          "accuracy_rectangle", "accuracy_disk", "accuracy_capsule", "accuracy_triangle")
 WORLD_BOUNDS = {"accuracy_world_sphere": 0.01, "accuracy_world_capsule": 0.02,
-                "accuracy_world_triangle": 0.02}
+                "accuracy_world_triangle": 0.02, "accuracy_world_sh": 0.03}
 WORLD_NAMES = tuple(WORLD_BOUNDS)
 TINY = {"resolution": (96, 72), "reference_per_render": 8, "render_samples": 8}
 
@@ -54,8 +54,8 @@ def test_accuracy_scene_is_what_the_generator_makes(addon, make_samples, name):
     made = export.scene_description(scene, bpy.context.evaluated_depsgraph_get())
     assert json.dumps(committed, sort_keys=True) == json.dumps(made, sort_keys=True) or \
         committed == pytest.approx(made)
-    lit = (0.5, 0.5, 0.5) if name in WORLD_NAMES else (0.0, 0.0, 0.0)  # else direct light only
-    assert tuple(scene.world.color) == pytest.approx(lit)
+    uniform = {"accuracy_world_sh": None}.get(name, (0.5, 0.5, 0.5) if name in WORLD_NAMES
+                                               else (0.0, 0.0, 0.0))  # black: direct light only
     lamp = scene.objects["Lamp"].data
     if lamp.type == "POINT":
         assert lamp.use_soft_falloff is False                       # a true sphere light
@@ -63,8 +63,13 @@ def test_accuracy_scene_is_what_the_generator_makes(addon, make_samples, name):
     assert (r.resolution_x, r.resolution_y) == (96, 72) and scene.cycles.samples <= 8
     world = addon.operators.export.world.world_block       # the world the render sees
     made = world(scene)
-    assert world(_open(name)) == made
-    assert made["color"] == pytest.approx(list(lit)) and made["strength"] == 1.0
+    committed = world(_open(name))
+    assert made["type"] == committed["type"] == ("uniform" if uniform else "sh")
+    if uniform:
+        assert made == committed and made["strength"] == 1.0
+        assert made["color"] == pytest.approx(list(uniform))
+    else:                      # the packed image's pixels, projected (export/world.py)
+        assert made["coefficients"] == pytest.approx(committed["coefficients"], abs=1e-3)
 
 
 def test_the_accuracy_lights_are_the_issues(addon):
