@@ -620,6 +620,18 @@ ROWS = (
           "test_the_sky_sample_opens_with_an_sh_world_a_sun_and_its_primitives",
       B + "test_world_sample.py::test_the_packed_sky_is_the_generators",
       B + "test_world_sample.py::test_the_sky_sample_bakes_with_its_world"]),
+    # issue 15 (worldcmp): compare's World row and its Cycles world-only truth
+    ("Compare world", "A scene lit by a uniform world (compare's World row)",
+     "one more row, 'World', in the truth (world-only Cycles with and without the casters, "
+     "two seeded halves: its noise reported) and in the Cycles and bake rows; densities in "
+     "[0, 1], NaN-free; a black or absent world, or world=False: no row",
+     [B + "test_compare_world.py::test_a_lighting_world_is_a_row_with_its_truth_noise",
+      B + "test_compare_world.py::test_a_black_or_absent_world_has_no_row",
+      B + "test_compare_world.py::test_the_world_row_can_be_left_out"]),
+    ("Compare world", "Issue 15's Done when at tiny size: the world accuracy scenes",
+     "World RMSE over the receivers against the Cycles truth: spheres <= 0.01, capsules and "
+     "triangles <= 0.02 (uniform world), the HDRI-like sky as SH <= 0.03",
+     [B + "test_accuracy_scenes.py::test_world_done_when_at_tiny_size"]),
 )
 
 

@@ -104,7 +104,8 @@ def truth_lines(meta: dict) -> list[str]:
 
 def light_lines(meta: dict, rows) -> list[str]:
     """Markdown lines (ending with a blank): per light and row, the penumbra RMSE and mean
-    penumbra bias, with the truth's penumbra noise and the standard error of its mean."""
+    penumbra bias, with the truth's penumbra noise and the standard error of its mean; with a
+    "World" row (compare's world, issue 15) its RMSE and bias over all its receivers too."""
     noise = {n["light"]: n for n in (meta.get("reference_noise") or {}).get("lights", [])}
     if not noise:
         return []
@@ -119,6 +120,17 @@ def light_lines(meta: dict, rows) -> list[str]:
                          f"{x['penumbra_rmse']:.4f} | {x['penumbra_bias']:+.4f} | "
                          f"{n.get('penumbra_rms', 0.0):.4f} | {n.get('penumbra_mean_se', 0.0):.4f}"
                          f" | {x['penumbra_pixels']} |")
+    world = noise.get("World")
+    if world is None:
+        return lines + [""]
+    lines += ["", "## The world row: errors over its receivers (issue 15)", "",
+              "| method | setting | World RMSE | mean bias | truth noise (RMS) |",
+              "| --- | --- | --- | --- | --- |"]
+    for r in rows:
+        for x in r.get("lights") or []:
+            if x["light"] == "World" and "rmse" in x:
+                lines.append(f"| {r['method']} | {r['setting']} | {x['rmse']:.4f} | "
+                             f"{x['bias']:+.4f} | {world.get('rms', 0.0):.4f} |")
     return lines + [""]
 
 

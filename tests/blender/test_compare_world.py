@@ -89,6 +89,8 @@ def test_a_lighting_world_is_a_row_with_its_truth_noise(addon, tmp_path, monkeyp
     rmse = float(np.sqrt(np.mean((bake - truth.density[-1])[truth.valid[-1]] ** 2)))
     assert rmse < 0.1                     # measured 5.0.1: a few hundredths at 16 spp
     assert (tmp_path / "cmp" / bake_row["heatmap"]).is_file()
+    text = (tmp_path / "cmp" / "report.md").read_text()
+    assert "## The world row" in text and f"{bake_row['lights'][-1]['rmse']:.4f}" in text
 
 
 @pytest.mark.parametrize("color", [(0.0, 0.0, 0.0), None], ids=["black", "absent"])
