@@ -19,6 +19,7 @@ import json
 import math
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 REPO = Path(__file__).resolve().parents[2]
@@ -69,7 +70,7 @@ def test_accuracy_scene_is_what_the_generator_makes(addon, make_samples, name):
         assert made == committed and made["strength"] == 1.0
         assert made["color"] == pytest.approx(list(uniform))
     else:                      # the packed image's pixels, projected (export/world.py)
-        assert made["coefficients"] == pytest.approx(committed["coefficients"], abs=1e-3)
+        assert np.allclose(made["coefficients"], committed["coefficients"], atol=1e-3)
 
 
 def test_the_accuracy_lights_are_the_issues(addon):
