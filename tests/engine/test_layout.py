@@ -275,7 +275,7 @@ LAYOUT = {
                        "state", "workdir", "world_pass"},
     "operators/compare": {"__init__", "commands", "contenders", "coverage", "eevee", "exact",
                           "options",
-                          "pictures", "pipeline", "scene", "truth"},
+                          "pictures", "pipeline", "scene", "truth", "world"},
     "operators/export": {"__init__", "checks", "lights", "missing", "primitives", "scene",
                          "world", "world_image"},
     "operators/report": {"__init__", "curves", "font", "metrics", "pictures", "plots", "png",
