@@ -175,6 +175,8 @@ def make_accuracy(name):
     _world_colour(scene.world, spec.get("world", (0.0, 0.0, 0.0)))  # black: direct light only
     if "sky" in spec:
         sky_world(sky_pixels(spec["sky"]))
+    # the world scenes bake (and compare) with the world pass: World Shadows on
+    scene.softshadow.world_shadows = name in WORLD_SCENES
     scene.render.resolution_x, scene.render.resolution_y = RESOLUTION
     grey = make_material("Grey", (0.6, 0.6, 0.6))
     for k, (center, radius) in enumerate(spec.get("spheres", ())):

@@ -256,8 +256,8 @@ def make_sky():
     lying on it, one leaning, one upright) under an HDRI-like sky generated here
     (``sample_builders.sky_pixels``: a smooth gradient, a warm soft sun region, a darker ground;
     128 x 64 float pixels packed into the file as an Environment Texture world) and a sun
-    light (angle 0.1 rad) from the sky's warm lobe. The scene's world shadows are on where the
-    add-on has the toggle (``Scene.softshadow.world_shadows``)."""
+    light (angle 0.1 rad) from the sky's warm lobe. The scene's World Shadows toggle
+    (``Scene.softshadow.world_shadows``) is on."""
     scene = start("sky")
     sky_world(sky_pixels(SKY_SUN), strength=1.0)
     stick_figure()
@@ -269,8 +269,7 @@ def make_sky():
     sun = tuple(5.0 * c / math.hypot(*SKY_SUN) for c in SKY_SUN)
     light("Sun", "SUN", sun, energy=2.5, angle=0.1, target=(0.0, 0.0, 0.0))
     camera((0.2, -4.6, 2.3), (0.1, 0.2, 0.6))
-    if hasattr(scene.softshadow, "world_shadows"):  # the bake's world pass (branch worldbake)
-        scene.softshadow.world_shadows = True
+    scene.softshadow.world_shadows = True           # the bake's world pass
 
 
 SAMPLES = {

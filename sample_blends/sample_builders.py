@@ -270,5 +270,9 @@ def sky_world(pixels, *, strength=1.0, name="Sky"):
     env.image = image
     env.location = (background.location.x - 300.0, background.location.y)
     tree.links.new(env.outputs["Color"], background.inputs["Color"])
+    # the light's importance map at the image's own size: Cycles' automatic 1024 builds a far
+    # larger map (about 2 s per render here) for a 128 x 64 sky, and converges to the same image
+    world.cycles.sampling_method = "MANUAL"
+    world.cycles.sample_map_resolution = max(width, height)
     bpy.context.scene.world = world
     return world

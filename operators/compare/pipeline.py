@@ -42,7 +42,7 @@ def compare_scene(blend_path, out_dir, *, spp=DEFAULT_SPP, models=DEFAULT_MODELS
                   render_samples=DEFAULT_RENDER_SAMPLES, samples=None, scene_name=None,
                   repeat: int = 1, quiet: bool = False, reference_per_render=None,
                   eevee=DEFAULT_EEVEE, log=print, point_lights=(False,),
-                  image_targets=report.IMAGE_TARGETS, world: bool = True) -> dict:
+                  image_targets=report.IMAGE_TARGETS, world: bool | None = None) -> dict:
     """Compare the bake with Cycles on ``blend_path``; write the outputs into ``out_dir``.
 
     ``spp``: Cycles contender sample counts; ``models``: engine model names; ``aa``: the bake's
@@ -59,7 +59,8 @@ def compare_scene(blend_path, out_dir, *, spp=DEFAULT_SPP, models=DEFAULT_MODELS
     True: its soft-shadowed lights as points, ``bake_scene(point_lights=True)``), each a curve;
     ``image_targets``: the image RMSEs whose time to reach per curve is listed (printed, in
     compare.json's ``time_to_image`` and report.md); ``world``: a world that lights the scene
-    is one more row, "World" (``world.py``; False: none).
+    is one more row, "World" (``world.py``; False: none; None, the default: as the scene's
+    World Shadows toggle says, so compare measures the bake the artist set up).
     Returns the content of compare.json. Raises CompareError for bad input.
     """
     blend_path = Path(blend_path).resolve()
@@ -71,6 +72,8 @@ def compare_scene(blend_path, out_dir, *, spp=DEFAULT_SPP, models=DEFAULT_MODELS
         scene = open_blend(blend_path, scene_name)
     except CliError as exc:
         raise CompareError(str(exc)) from None
+    if world is None:
+        world = bool(getattr(scene.softshadow, "world_shadows", False))
     setup = prepare_scene(scene, resolution, world=world, log=log)
     setup.quiet = bool(quiet)
     log(f"compare {blend_path.name}: {setup.resolution[0]}x{setup.resolution[1]} px, "

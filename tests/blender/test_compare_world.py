@@ -34,7 +34,8 @@ def _set_world(scene, color, strength=1.0):
     scene.world = world
 
 
-def _world_scene(tmp_path, color, name="world.blend"):
+def _world_scene(tmp_path, color, name="world.blend", toggle=True):
+    """A tiny file with a sphere, a lamp and the world ``color``; World Shadows ``toggle``."""
     import bpy
 
     bpy.ops.wm.read_homefile(use_empty=True)
@@ -42,6 +43,7 @@ def _world_scene(tmp_path, color, name="world.blend"):
     sb.add_sphere_primitive(scene, "Ball", (0.0, 0.0, 0.7), 0.5)
     sb.add_point_light(scene, "Lamp", (1.0, -1.0, 4.0), radius=0.5, energy=60.0)
     _set_world(scene, color)
+    scene.softshadow.world_shadows = toggle
     blend = tmp_path / name
     bpy.ops.wm.save_as_mainfile(filepath=str(blend), copy=True)
     return blend
@@ -109,3 +111,15 @@ def test_the_world_row_can_be_left_out(addon, tmp_path, monkeypatch):
     result, truth, _ = _run(addon, blend, tmp_path / "cmp", monkeypatch, reference_spp=2,
                             spp=(1,), aa=(1,), render_samples=1, world=False)
     assert result["world"] is None and truth.names == ["Lamp"]
+
+
+def test_the_world_row_follows_the_scenes_world_shadows_toggle(addon, tmp_path, monkeypatch):
+    """compare measures the bake the artist set up: with World Shadows off (the default of a new
+    scene) a lighting world gives no row unless ``world=True`` asks for it."""
+    blend = _world_scene(tmp_path, (0.5, 0.5, 0.5), toggle=False)
+    result, truth, _ = _run(addon, blend, tmp_path / "off", monkeypatch, reference_spp=2,
+                            spp=(1,), aa=(1,), render_samples=1)
+    assert result["world"] is None and truth.names == ["Lamp"]
+    result, truth, _ = _run(addon, blend, tmp_path / "asked", monkeypatch, reference_spp=2,
+                            spp=(1,), aa=(1,), render_samples=1, world=True)
+    assert result["world"]["type"] == "uniform" and truth.names[-1] == "World"
