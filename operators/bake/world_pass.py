@@ -100,15 +100,19 @@ def density(desc, pos, normals, mask, k):
     background) and the engine's report, at the positions ``pos`` (H k, W k, 3) with their
     ``normals`` where ``mask``."""
     from ... import softshadow_addon as engine
+    from ...softshadow_addon.models import world_sh
     from ...softshadow_addon.world_eval import evaluate_world
 
     full = np.zeros(mask.shape, dtype=np.float64)
+    parsed = engine.parse_scene(desc)
     if mask.any():
-        result = evaluate_world(engine.parse_scene(desc), pos[mask], normals[mask])
+        result = evaluate_world(parsed, pos[mask], normals[mask])
         full[mask] = result.density
         stats = dict(result.stats)
     else:
         stats = {"skipped": "no receiver"}
+    # an SH sky whose projection rings below 0 is clamped there (docs/world.md): say so
+    stats["clamped"] = world_sh.clamps(parsed.world)
     return np.clip(render.box_filter(full, k), 0.0, 1.0).astype(np.float32), stats
 
 
@@ -125,13 +129,14 @@ def strength(scene) -> float:
 def entry(density_file, contribution_file, strength_value, stats) -> dict:
     """The frame's bake.json ``world`` entry: its files (``contribution`` only when the bake
     rendered it), strength, quantity, normals (always true) and the engine's ``skipped`` /
-    ``evaluations`` / ``culled``."""
+    ``evaluations`` / ``culled``, and ``clamped``: whether the SH sky's radiance went below 0
+    somewhere and was clamped at 0 there."""
     out = {"shadow_density": density_file}
     if contribution_file is not None:
         out["contribution"] = contribution_file
     out.update(strength=strength_value, quantity=QUANTITY, normals=True,
                stats={key: _plain(stats.get(key)) for key in ("skipped", "evaluations",
-                                                               "culled")})
+                                                               "culled", "clamped")})
     return out
 
 

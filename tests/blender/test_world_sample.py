@@ -107,3 +107,5 @@ def test_the_sky_sample_bakes_with_its_world(addon, tmp_path, engine):
     assert report["settings"]["engine"] == engine.upper()
     assert sorted(p.name for p in out.rglob("density_world_*.exr")), sorted(
         p.name for p in out.rglob("*"))
+    world = report["frames"][0]["world"]
+    assert world["stats"]["clamped"] is False        # the generated sky's SH stays positive
