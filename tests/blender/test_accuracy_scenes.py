@@ -12,7 +12,8 @@ mean of 32 renders of 8 samples with their own seeds (512 spp in all), the bake'
 
 The world scenes of issue 15 (``WORLD_NAMES``) are checked the same way against issue 15's
 bound on the World row's RMSE over its receivers (compare's Cycles world-only truth):
-0.01 for spheres, 0.02 for capsules and triangles under a uniform world, 0.03 for an SH world.
+0.01 for spheres, 0.02 for capsules and triangles under a uniform world, 0.03 for an SH world;
+the bake at ``--aa 4`` for the spheres and 2 for the others (``WORLD_AA``).
 """
 
 import json
@@ -29,6 +30,10 @@ NAMES = ("accuracy_sphere_light", "accuracy_big_light", "accuracy_low_light",
 WORLD_BOUNDS = {"accuracy_world_sphere": 0.01, "accuracy_world_capsule": 0.02,
                 "accuracy_world_triangle": 0.02, "accuracy_world_sh": 0.03}
 WORLD_NAMES = tuple(WORLD_BOUNDS)
+# the bake's sub-pixels per scene at tiny size: the hulls' world quadrature at 4 x 4 was most of
+# those cases' time (the triangles 216 s on 5.0), and their figures sit far inside the bounds
+WORLD_AA = {"accuracy_world_sphere": 4, "accuracy_world_capsule": 2,
+            "accuracy_world_triangle": 2, "accuracy_world_sh": 2}
 TINY = {"resolution": (96, 72), "reference_per_render": 8, "render_samples": 8}
 
 
@@ -171,7 +176,7 @@ def test_world_done_when_at_tiny_size(addon, tmp_path, name):
     """Issue 15's "Done when" on the world scenes: the bake's World row (evaluate_world at its
     receivers) against Cycles world-only with and without the casters, RMSE over the receivers
     within the scene's bound; the truth's own noise is reported beside it."""
-    result = _compare(addon, name, tmp_path / name)
+    result = _compare(addon, name, tmp_path / name, aa=(WORLD_AA[name],))
     noise = next(n for n in result["reference_noise"]["lights"] if n["light"] == "World")
     bake = next(r for r in result["rows"] if r["method"] == "bake")
     world = next(x for x in bake["lights"] if x["light"] == "World")
