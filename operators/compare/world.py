@@ -10,10 +10,11 @@
   (../shared/notes/blender.md). The meshes the primitives stand in for (``Setup.hidden``) are
   ``hide_render`` in both. Same bounces, filter and seeds as the lights' truth (``truth.py``):
   density = 1 - L(with) / L(without) on the receivers.
-- Engine side (:func:`bake_world_density`): ``softshadow_addon.world_eval.evaluate_world`` on
-  the bake's own receiver positions and normals (its ``position_*.exr`` and ``normal_*.exr``, at
-  ``aa`` x ``aa`` sub-pixels), box-filtered to pixels as the lights' densities are. A bake without
-  normals (a model that takes none) has no world density.
+- Engine side (:func:`bake_world_density`): the bake's own world pass
+  (``bake/world_pass.density``: ``evaluate_world``) on the bake's receiver positions and
+  normals (its ``position_*.exr`` and ``normal_*.exr``, at ``aa`` x ``aa`` sub-pixels),
+  box-filtered to pixels as the lights' densities are. A bake without normals (a model that
+  takes none) has no world density.
 
 Densities are 0 (the whole sky reaches the receiver) .. 1; arrays row 0 at the top.
 """
@@ -28,8 +29,8 @@ import numpy as np
 
 from ... import softshadow_addon as engine
 from ...softshadow_addon import planner
-from ...softshadow_addon.world_eval import evaluate_world
 from .. import export, render
+from ..bake import world_pass
 from ..export.world import world_block
 from .scene import Frame, Setup, render_frame
 
@@ -77,26 +78,19 @@ def render_world(scene, setup: Setup, work_dir, *, spp: int, seed: int, casters:
     return frame
 
 
-def world_scene(setup: Setup):
-    """The engine's scene of ``setup.description`` with its world block."""
-    return engine.parse_scene({**setup.description, "world": setup.world})
-
-
 def bake_world_density(setup: Setup, out_dir, entry: dict):
     """``(density (H, W) float64 in [0, 1] row 0 at the top, seconds)`` of the world at the bake's
-    receivers (``entry``: its bake.json frame entry in ``out_dir``), or None without normals."""
+    receivers (``entry``: its bake.json frame entry in ``out_dir``), or None without normals:
+    the bake's own world pass (``bake/world_pass.density``) on its positions and normals."""
     if not entry.get("normal") or not entry.get("position"):
         return None
     pos = render.read_exr(out_dir / entry["position"]).astype(np.float64)
     nrm = render.read_exr(out_dir / entry["normal"]).astype(np.float64)
     mask = pos[..., 3] > 0.5
     normals = np.where((nrm[..., 3] > 0.5)[..., None], nrm[..., :3], 0.0)
-    t0 = time.perf_counter()
-    full = np.zeros(mask.shape)
-    if mask.any():
-        result = evaluate_world(world_scene(setup), pos[..., :3][mask], normals[mask])
-        full[mask] = result.density
-    seconds = time.perf_counter() - t0
     k = max(1, mask.shape[0] // setup.resolution[1])
-    dens = np.clip(np.nan_to_num(render.box_filter(full, k)), 0.0, 1.0)
-    return np.ascontiguousarray(dens[::-1]), seconds
+    t0 = time.perf_counter()
+    dens, _stats = world_pass.density({**setup.description, "world": setup.world},
+                                      pos[..., :3], normals, mask, k)
+    seconds = time.perf_counter() - t0
+    return np.ascontiguousarray(dens[::-1], dtype=np.float64), seconds
