@@ -151,13 +151,16 @@ def _pair(ck, cosk, sk, ok, u, v, cj, omc_j):
     return np.where(cross, phi - half, np.nan), np.where(cross, phi + half, np.nan), phi, hw
 
 
-def _inside(window, row, probes):
-    """(M,) bool: the pieces of circle k on rows ``row`` (M,) lie in cap j (its ``_pair``),
-    tested at both ``probes`` (angles (M,) each), a third and two thirds along the piece: a
-    piece lies wholly inside or wholly outside every other circle, except at a point where they
-    touch, and one probe there cannot decide alone (a piece of A touching B at its middle, as
-    when A and B touch on the light's axis, is outside B)."""
-    phi, hw = window[2][row], window[3][row]
+def _inside(window, probes, row=None):
+    """(N, P) bool: the piece slots of circle k lie in cap j (its ``_pair``), tested at both
+    ``probes`` (angles (N, P) each; or (M,) pieces on rows ``row`` (M,)), a third and two thirds along the piece: a piece lies
+    wholly inside or wholly outside every other circle, except at a point where they touch,
+    and one probe there cannot decide alone (a piece of A touching B at its middle, as when A
+    and B touch on the light's axis, is outside B)."""
+    if row is None:
+        phi, hw = window[2][:, None], window[3][:, None]
+    else:
+        phi, hw = window[2][row], window[3][row]
     out = None
     for t in probes:
         d = t - phi
@@ -239,19 +242,24 @@ def union_measure(light, occ, present, n=None, horizon=True):
                for j, c in enumerate(circles) if j != k}
         t0, t1 = _pieces([(win[j][0], win[j][1], c[3])
                           for j, c in enumerate(circles) if j != k])
-        row, col = np.nonzero((t1 > t0) & (live & (sk > 0))[:, None])   # the pieces only
-        if row.size == 0:
+        # every piece slot (N, P) at once against L and H (no gathers per piece; an empty
+        # slot has t0 == t1), then the slots left, gathered, against the occluders
+        keep = (t1 > t0) & (live & (sk > 0))[:, None]
+        if not keep.any():
             continue
-        a0, a1 = t0[row, col], t1[row, col]
-        probes = ((2 * a0 + a1) / 3, (a0 + 2 * a1) / 3)
-        keep = np.ones(row.size, bool)
+        probes = ((2 * t0 + t1) / 3, (t0 + 2 * t1) / 3)
         for j in range(nb):                 # inside L and H (but not its own circle)
             if j != k:
-                keep &= _inside(win[j], row, probes)
+                keep &= _inside(win[j], probes)
+        row, col = np.nonzero(keep)
+        if row.size == 0:
+            continue
+        probes = tuple(p[row, col] for p in probes)
+        keep = np.ones(row.size, bool)
         if k < nb:                          # L or H: inside some occluder
             anyo = np.zeros(keep.shape, bool)
             for i in range(kk):
-                ins = _inside(win[nb + i], row, probes)
+                ins = _inside(win[nb + i], probes, row)
                 anyo |= ins if everywhere[nb + i] else present[row, i] & ins
             keep &= anyo
         else:                               # an occluder: outside every other one
@@ -261,15 +269,15 @@ def union_measure(light, occ, present, n=None, horizon=True):
                     continue
                 if j < i and (i, j) in same:
                     keep &= ~same[i, j][row]            # a ball given twice: the first counts
-                ins = _inside(win[nb + j], row, probes)
+                ins = _inside(win[nb + j], probes, row)
                 if j > i and (i, j) in same:
                     ins &= ~same[i, j][row]
                 keep &= ~ins if everywhere[nb + j] else ~(present[row, j] & ins)
         if not keep.any():
             continue
-        row = row[keep]                                 # the kept pieces only
+        row, col = row[keep], col[keep]                 # the kept pieces only
         terms = [t[row] for t in _terms(ck, sk, cosk, u, v, ncol, lz)]
-        part = _measure(a0[keep], a1[keep], terms, n is not None)
+        part = _measure(t0[row, col], t1[row, col], terms, n is not None)
         total += np.bincount(row, weights=part, minlength=len(total))
     return total
 
