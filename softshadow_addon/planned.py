@@ -122,7 +122,8 @@ def _umbra_tiles(job: LightJob, acc, tile_keep, cand, a: int, first, counts, til
             if bounds[c + 1] > bounds[c]]
 
 
-def _umbra_sub_tiles(job: LightJob, xs, acc, pending, first, counts, tiling) -> None:
+def _umbra_sub_tiles(job: LightJob, xs, acc, pending, a: int, first, counts,
+                     tiling) -> None:
     """The umbra test one level finer: the sub-tiles (``tiling.sub_offsets``) of the whole
     tiles still ``pending`` ((j, chunk-local tiles) per primitive) that primitive j proves
     wholly in umbra are filled with 1, like whole tiles (the value the model gives there), so
@@ -134,10 +135,18 @@ def _umbra_sub_tiles(job: LightJob, xs, acc, pending, first, counts, tiling) -> 
     tiles = [kept[whole[kept]] for _j, kept in pending]
     local = np.concatenate([np.full(len(t), c) for c, t in enumerate(tiles)])
     owners = np.array([j for j, _k in pending])
-    which = owners[local]
     tiles = np.concatenate(tiles)
     if tiles.size == 0:
         return
+    # the tiles that hold no point a sub-tile test could prove in umbra: not split (one test
+    # per tile instead of 16; their sub-tiles' answer would be False)
+    prims = [job.scene.primitives[j] for j in owners]
+    reach = job.model.umbra_reach(prims, local, job.ml, tiling.centers[a + tiles],
+                                  tiling.radii[a + tiles], job.falloff[owners])
+    tiles, local = tiles[reach], local[reach]
+    if tiles.size == 0:
+        return
+    which = owners[local]
     need = np.unique(tiles)
     off = sub_offsets(tiling)
     # gathered point-in-sub-tile first, (s, T, S, 3): the bounds reduce over the leading axis
@@ -148,9 +157,9 @@ def _umbra_sub_tiles(job: LightJob, xs, acc, pending, first, counts, tiling) -> 
     centers, radii = 0.5 * (lo + hi), 0.5 * length(hi - lo)          # (T, S, 3), (T, S)
     slot = np.searchsorted(need, tiles)
     per = off.shape[0]
-    sure = job.model.umbra_many([job.scene.primitives[j] for j in owners],
-                                np.repeat(local, per), job.ml, centers[slot].reshape(-1, 3),
-                                radii[slot].reshape(-1), job.falloff[owners])
+    sure = job.model.umbra_many(prims, np.repeat(local, per), job.ml,
+                                centers[slot].reshape(-1, 3), radii[slot].reshape(-1),
+                                job.falloff[owners])
     if sure is None:
         return
     ball = np.flatnonzero(sure)
@@ -208,7 +217,7 @@ def planned_chunk(job: LightJob, xs, tiling, tiles, keep, ns=None) -> ChunkResul
     # is evaluated and the points in them are never evaluated at all
     pending = _umbra_tiles(job, acc, tile_keep, cand, a, first, counts, tiling)
     with stages("umbra"):
-        _umbra_sub_tiles(job, xs, acc, pending, first, counts, tiling)
+        _umbra_sub_tiles(job, xs, acc, pending, a, first, counts, tiling)
     if pending and acc.done.any():      # tiles whose every point is done already: not listed
         full = np.logical_and.reduceat(acc.done, first)
         pending = [(j, kept[~full[kept]]) for j, kept in pending]

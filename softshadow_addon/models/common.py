@@ -122,6 +122,58 @@ def exact_sun_borders(t, r, r2, theta):
 
 # ---- the sphere kernel --------------------------------------------------------------------------
 
+def _norm_of(e0, e1, e2) -> np.ndarray:
+    """``vec.norm`` of the vectors given as their component columns, the same arithmetic
+    (scaled by the largest |component|, summed in the same order), without (N, 3) temporaries."""
+    scale = np.maximum(np.maximum(np.abs(e0), np.abs(e1)), np.abs(e2))
+    safe = np.where(scale > 0, scale, 1.0)
+    e0 = e0 / safe
+    e1 = e1 / safe
+    e2 = e2 / safe
+    e0 *= e0
+    e1 *= e1
+    e2 *= e2
+    e0 += e1
+    e0 += e2
+    np.sqrt(e0, out=e0)
+    e0 *= scale
+    return e0
+
+
+def _one_sphere_linear(spec, x, c, w1, d_one, ww, r, r2, rs) -> np.ndarray:
+    """``sphere_density`` of one sphere (centre c (3,), axis w1 = c - s, |w1| = d_one > 0) under
+    a sphere light with ``linear_profile``: the same values, on coordinate columns and in
+    place (the paper's hot path; r, r2 (N,) broadcast views of one radius each)."""
+    v0, v1, v2 = x[:, 0] - c[0], x[:, 1] - c[1], x[:, 2] - c[2]
+    lam = (v0 * w1[0] + v1 * w1[1] + v2 * w1[2]) / ww
+    dist = _norm_of(v0 - lam * w1[0], v1 - lam * w1[1], v2 - lam * w1[2])
+    # |v| <= sqrt(3) max |v_i|: where that bound already clears the test, |v| is not needed
+    top = max(float(np.max(np.abs(v0), initial=0.0)), float(np.max(np.abs(v1), initial=0.0)),
+              float(np.max(np.abs(v2), initial=0.0)))
+    reach = float(np.max(r, initial=0.0)) + rs + 2.0 * top
+    d1, d2 = spec.sphere_borders(lam, np.full(len(x), d_one), r, r2, rs)
+    # linear_profile's values: 1 - clip((d - d1) / (d2 - d1), 0, 1) where the ramp is wide,
+    # the step where it is not (computed only there), 0 where lambda <= 0
+    width = d2 - d1
+    tol = np.abs(d1)
+    tol += np.abs(d2)
+    tol *= STEP_EPS
+    wide = width > tol
+    with np.errstate(divide="ignore", invalid="ignore"):
+        f = np.subtract(dist, d1)
+        f /= np.where(wide, width, 1.0)
+    np.clip(f, 0.0, 1.0, out=f)
+    np.subtract(1.0, f, out=f)
+    narrow = np.flatnonzero(~wide)
+    if narrow.size:
+        f[narrow] = (dist[narrow] <= 0.5 * (d1[narrow] + d2[narrow])).astype(np.float64)
+    f[~(lam > 0)] = 0.0
+    if d_one > vec.REL_EPS * reach:
+        return f
+    coincident = d_one <= vec.REL_EPS * (r + rs + _norm_of(v0, v1, v2))
+    return np.where(coincident, (r > 0).astype(np.float64), f)
+
+
 def sphere_density(spec: Spec, c, r, r2, light, x) -> np.ndarray:
     """Density (N,) of spheres centred at c ((3,) or (N, 3)) with radii r, r2 ((N,) or scalar).
 
@@ -142,6 +194,8 @@ def sphere_density(spec: Spec, c, r, r2, light, x) -> np.ndarray:
         w1 = np.asarray(c - light.center, dtype=np.float64).reshape(3)
         d_one = float(vec.norm(w1))
         ww = float(vec.dot(w1, w1))
+        if ww > 0 and spec.profile is linear_profile and d_one > 0:
+            return _one_sphere_linear(spec, x, c, w1, d_one, ww, r, r2, rs)
         lam = (v[:, 0] * w1[0] + v[:, 1] * w1[1] + v[:, 2] * w1[2]) / ww if ww > 0 \
             else np.zeros(len(x))
         dist = vec.norm(v - lam[:, None] * w1)

@@ -116,6 +116,15 @@ class Model:
                 out[sel] = np.asarray(sure, dtype=bool)
         return out
 
+    def umbra_reach(self, prims, which, light, t, rho, falloff) -> np.ndarray:
+        """(B,) bool, False only where no ball centred inside ball i (t[i], rho[i]) can pass
+        ``umbra`` against ``prims[which[i]]``: the planner then skips ball i's finer umbra
+        tests (their answer would be False). True wherever the model cannot tell."""
+        reach = getattr(self._umbra_fn, "reach", None)
+        if reach is None:
+            return np.ones(len(which), dtype=bool)
+        return np.asarray(reach(prims, which, light, t, rho, falloff), dtype=bool)
+
     def union(self, centers, radii, light, x, members, fvals, normals=None) -> np.ndarray:
         """(M,) the exact union at x (M, 3) of the balls ``members`` (M, K) (indices into
         ``centers`` (B, 3), ``radii`` (B,); -1: none) whose own densities there are ``fvals``

@@ -31,6 +31,9 @@ from .area import bounding_radius, is_emitter
 
 #: relative slack of every comparison (the models' rounding is about 1e-15 relative)
 SLACK = 1e-7
+#: relative slack of the reach tests (``Model.umbra_reach``): they may say "no umbra point"
+#: only with this margin, so that the finer tests they skip could not have passed
+REACH_SLACK = 1e-6
 
 
 def _asin_ratio(num, den):
@@ -59,12 +62,14 @@ def _sphere_arrays(prims, which, falloff, need_falloff_radii: bool):
     centers = np.zeros((len(prims), 3))
     radii = np.ones(len(prims))
     outer = np.ones(len(prims))
-    for j in np.flatnonzero(sphere):
-        prim = prims[j]
-        centers[j] = np.asarray(prim.points, dtype=np.float64).reshape(-1, 3)[0]
-        radii[j] = float(np.asarray(prim.radii).reshape(-1)[0])
-        use = need_falloff_radii and bool(falloff[j])
-        outer[j] = float(np.asarray(prim.falloff_radii if use else prim.radii).reshape(-1)[0])
+    idx = np.flatnonzero(sphere)
+    if idx.size:            # one list per column: the planner calls this per chunk
+        sp = [prims[j] for j in idx]
+        centers[idx] = [np.asarray(p.points, dtype=np.float64).reshape(-1)[:3] for p in sp]
+        radii[idx] = [np.asarray(p.radii, dtype=np.float64).reshape(-1)[0] for p in sp]
+        use = np.asarray(falloff, dtype=bool)[idx] if need_falloff_radii else np.zeros(idx.size, bool)
+        outer[idx] = [np.asarray(p.falloff_radii if u else p.radii,
+                                 dtype=np.float64).reshape(-1)[0] for p, u in zip(sp, use)]
     return sphere[which], centers[which], radii[which], outer[which]
 
 
@@ -125,6 +130,41 @@ def physical_sphere_umbra_many(prims, which, light, t, rho, falloff):
 physical_sphere_umbra.many = physical_sphere_umbra_many
 
 
+def _physical_reach(p, r, light, t, rho):
+    """(T,) bool, False only where no ball centred in (t, rho) can pass ``_physical_test``:
+    that test passing at a ball centred at t' implies c + a < b at t' itself (its bounds hold
+    the values at the centre), and over (t, rho) c >= c(t) - asin(rho / |p - t|) -
+    asin(rho / |s - t|), a >= asin(r_s / (|s - t| + rho)), b <= asin(r / (|p - t| - rho)).
+    Sphere lights (suns and emitters: True everywhere), with a slack far above rounding."""
+    if light.kind == "sun":
+        return np.ones(len(t), dtype=bool)
+    q = [p[..., 0] - t[:, 0], p[..., 1] - t[:, 1], p[..., 2] - t[:, 2]]
+    lp = length_of(*q)
+    s = np.asarray(light.center, dtype=np.float64).reshape(3)
+    rs = float(light.radius)
+    if is_emitter(light):
+        rs = max(rs, bounding_radius(light))
+    v = _columns(s, t)
+    ls = length_of(*v)
+    clear = (lp - rho > r * (1.0 + REACH_SLACK)) & (ls > rho * (1.0 + REACH_SLACK))
+    b_max = _asin_ratio(r, lp - rho)
+    c_min = _angle_of(q, v) - _asin_ratio(rho, lp) - _asin_ratio(rho, ls)
+    a_min = _asin_ratio(rs, ls + rho)
+    return ~(clear & (c_min + a_min > b_max * (1.0 + REACH_SLACK) + 1e-9))
+
+
+def physical_sphere_reach_many(prims, which, light, t, rho, falloff):
+    """``Model.umbra_reach`` of ``physical`` (``_physical_reach``; True for non-spheres)."""
+    sphere, p, r, _outer = _sphere_arrays(prims, which, falloff, False)
+    ok = sphere & ~np.asarray(falloff, dtype=bool)[which]
+    t = np.asarray(t, dtype=np.float64).reshape(-1, 3)
+    rho = np.asarray(rho, dtype=np.float64).reshape(-1)
+    return ~ok | _physical_reach(p, r, light, t, rho)
+
+
+physical_sphere_umbra.reach = physical_sphere_reach_many
+
+
 def _spec_test(spec, p, r, r2, light, t, rho, which=None, groups=1):
     """The paper-family umbra test (T,) bool against spheres of centres ``p`` ((3,) or (T, 3))
     and radii ``r``, ``r2`` (floats or (T,)); ``which`` (T,) the ball's sphere among
@@ -164,6 +204,29 @@ def _spec_test(spec, p, r, r2, light, t, rho, which=None, groups=1):
     return fine & positive & (dist + rho < border - SLACK * scale)
 
 
+def _spec_reach(spec, p, r, r2, light, t, rho):
+    """(T,) bool, False only where no ball centred in (t, rho) can pass ``_spec_test``: that
+    test passing at t' implies lambda(t') > 0 and d(t') < min(d1, d2) at lambda(t'), and over
+    (t, rho) lambda lies in [lo, hi] = lambda(t) -/+ rho / D, d >= d(t) - rho, and (the borders
+    are affine in lambda) min(d1, d2) <= min(max(d1(lo), d1(hi)), max(d2(lo), d2(hi))).
+    Sphere lights (suns: True everywhere)."""
+    if light.kind == "sun":
+        return np.ones(len(t), dtype=bool)
+    v = t - p
+    w = p - np.asarray(light.center, dtype=np.float64)
+    big_d = length(w)
+    rs = float(light.radius)
+    lam = dot(v, w) / (big_d * big_d)
+    dist = length(v - lam[:, None] * w)
+    lo, hi = lam - rho / big_d, lam + rho / big_d
+    (d1_lo, d2_lo), (d1_hi, d2_hi) = (spec.sphere_borders(e, big_d, r, r2, rs) for e in (lo, hi))
+    top = np.minimum(np.maximum(d1_lo, d1_hi), np.maximum(d2_lo, d2_hi))
+    scale = length(v) + rho + r + r2
+    behind = hi < -REACH_SLACK * scale / big_d
+    beyond = dist - rho > top + REACH_SLACK * scale
+    return ~((big_d > 0) & (behind | beyond))
+
+
 def spec_sphere_umbra(spec, prim, light, t, rho, *, falloff: bool = False):
     """The paper-family test of the module docstring for a sphere occluder (else None)."""
     if prim.type != "sphere":
@@ -189,6 +252,15 @@ def spec_sphere_umbra_many(spec, prims, which, light, t, rho, falloff):
         return sphere & _spec_test(spec, p, r, r2, light, t, rho, which, len(prims))
 
 
+def spec_sphere_reach_many(spec, prims, which, light, t, rho, falloff):
+    """``Model.umbra_reach`` of the paper family (``_spec_reach``; True for non-spheres)."""
+    sphere, p, r, r2 = _sphere_arrays(prims, which, falloff, True)
+    t = np.asarray(t, dtype=np.float64).reshape(-1, 3)
+    rho = np.asarray(rho, dtype=np.float64).reshape(-1)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return ~sphere | _spec_reach(spec, p, r, r2, light, t, rho)
+
+
 def make_spec_umbra_fn(spec):
     """A Model.umbra_fn for ``spec`` (see spec_sphere_umbra)."""
 
@@ -198,5 +270,9 @@ def make_spec_umbra_fn(spec):
     def many(prims, which, light, t, rho, falloff):
         return spec_sphere_umbra_many(spec, prims, which, light, t, rho, falloff)
 
+    def reach(prims, which, light, t, rho, falloff):
+        return spec_sphere_reach_many(spec, prims, which, light, t, rho, falloff)
+
     umbra_fn.many = many
+    umbra_fn.reach = reach
     return umbra_fn
