@@ -67,9 +67,9 @@ def _sphere_arrays(prims, which, falloff, need_falloff_radii: bool):
         sp = [prims[j] for j in idx]
         centers[idx] = [np.asarray(p.points, dtype=np.float64).reshape(-1)[:3] for p in sp]
         radii[idx] = [np.asarray(p.radii, dtype=np.float64).reshape(-1)[0] for p in sp]
-        use = np.asarray(falloff, dtype=bool)[idx] if need_falloff_radii else np.zeros(idx.size, bool)
-        outer[idx] = [np.asarray(p.falloff_radii if u else p.radii,
-                                 dtype=np.float64).reshape(-1)[0] for p, u in zip(sp, use)]
+        use = np.asarray(falloff, dtype=bool)[idx] & need_falloff_radii
+        outer[idx] = [np.asarray(p.falloff_radii if u else p.radii, dtype=np.float64)
+                      .reshape(-1)[0] for p, u in zip(sp, use, strict=True)]
     return sphere[which], centers[which], radii[which], outer[which]
 
 

@@ -153,10 +153,10 @@ def _pair(ck, cosk, sk, ok, u, v, cj, omc_j):
 
 def _inside(window, probes, row=None):
     """(N, P) bool: the piece slots of circle k lie in cap j (its ``_pair``), tested at both
-    ``probes`` (angles (N, P) each; or (M,) pieces on rows ``row`` (M,)), a third and two thirds along the piece: a piece lies
-    wholly inside or wholly outside every other circle, except at a point where they touch,
-    and one probe there cannot decide alone (a piece of A touching B at its middle, as when A
-    and B touch on the light's axis, is outside B)."""
+    ``probes`` (angles (N, P) each; or (M,) pieces on rows ``row`` (M,)), a third and two
+    thirds along the piece: a piece lies wholly inside or wholly outside every other circle,
+    except at a point where they touch, and one probe there cannot decide alone (a piece of A
+    touching B at its middle, as when A and B touch on the light's axis, is outside B)."""
     if row is None:
         phi, hw = window[2][:, None], window[3][:, None]
     else:
