@@ -56,6 +56,27 @@ class ChunkResult:
     pending: tuple | None = None
 
 
+class ChunkPoints:
+    """One chunk's rows of ``x`` (N, 3) (points or normals) in tile order, ``sel`` (n,) their
+    indices into x, gathered only where asked (``take``, or indexing by an index array): the
+    planner reads a small part of most chunks, so the chunk is never copied whole."""
+
+    __slots__ = ("x", "sel")
+
+    def __init__(self, x: np.ndarray, sel: np.ndarray):
+        self.x, self.sel = x, sel
+
+    def __len__(self) -> int:
+        return len(self.sel)
+
+    def take(self, idx) -> np.ndarray:
+        """The rows (len(idx), 3) at chunk-local indices ``idx`` (take: 3x faster than
+        fancy indexing on (n, 3))."""
+        return np.take(self.x, np.take(self.sel, idx), axis=0)
+
+    __getitem__ = take
+
+
 def tile_indices(first: np.ndarray, lengths: np.ndarray) -> np.ndarray:
     """Concatenated ``arange(first[i], first[i] + lengths[i])`` for every i (vectorised)."""
     if lengths.size and np.all(lengths == lengths[0]):   # whole tiles alike: one broadcast add
@@ -74,8 +95,9 @@ def _joint_chunk(job: LightJob, xs, tile_keep, counts, used, ns=None) -> ChunkRe
     evaluations = 0
     if used_idx.size and pts.any():
         with job.stages("model"):
-            out[pts] = joint_rows(job.scene, job.model, job.ml, xs[pts], job.samples, sets,
-                                  None if ns is None else ns[pts])
+            at = np.flatnonzero(pts)
+            out[at] = joint_rows(job.scene, job.model, job.ml, xs.take(at), job.samples, sets,
+                                 None if ns is None else ns.take(at))
         evaluations = int(pts.sum()) * int(used_idx.size)
     return ChunkResult(out, used, evaluations, 0)
 
@@ -151,7 +173,7 @@ def _umbra_sub_tiles(job: LightJob, xs, acc, pending, a: int, first, counts,
     off = sub_offsets(tiling)
     # gathered point-in-sub-tile first, (s, T, S, 3): the bounds reduce over the leading axis
     # (streaming; a reduce over an inner axis is several times slower)
-    pts = np.take(xs, (first[need][None, :, None] + off.T[:, None, :]).reshape(-1), axis=0)
+    pts = xs.take((first[need][None, :, None] + off.T[:, None, :]).reshape(-1))
     pts = pts.reshape(off.shape[1], need.size, off.shape[0], 3)
     lo, hi = np.minimum.reduce(pts, axis=0), np.maximum.reduce(pts, axis=0)
     centers, radii = 0.5 * (lo + hi), 0.5 * length(hi - lo)          # (T, S, 3), (T, S)
@@ -183,7 +205,7 @@ def _near_points(job: LightJob, xs, acc, pending, first, counts):
     if flat.size == 0:
         return []
     owner = np.repeat(np.array([j for j, _k in pending]), sizes)
-    keep = planner.point_keep(np.take(xs, flat, axis=0), job.centers[owner], job.radii[owner],
+    keep = planner.point_keep(xs.take(flat), job.centers[owner], job.radii[owner],
                               job.bound)
     ends = np.cumsum(sizes)
     return [(j, i[keep[e - len(i):e]]) for (j, _k), i, e in zip(pending, idx, ends, strict=True)
@@ -193,8 +215,8 @@ def _near_points(job: LightJob, xs, acc, pending, first, counts):
 def planned_chunk(job: LightJob, xs, tiling, tiles, keep, ns=None) -> ChunkResult:
     """Densities at the points ``xs`` of tile range ``tiles`` (a, b) for the kept primitives.
 
-    ``xs`` are the chunk's points in tile order (``tiling.points_of(a, b)``), ``ns`` their
-    normals in the same order (or None); ``keep`` (P,)
+    ``xs`` are the chunk's points in tile order (``ChunkPoints`` of ``tiling.points_of(a,
+    b)``), ``ns`` their normals in the same order (or None); ``keep`` (P,)
     marks the primitives that may shadow the chunk; they are culled per tile and per point,
     evaluated in file order, and points stop once their result is 1.
     """
@@ -229,13 +251,13 @@ def planned_chunk(job: LightJob, xs, tiling, tiles, keep, ns=None) -> ChunkResul
         with stages("cull_points"):
             idx = idx[~acc.done[idx]]       # points done by the primitives before j
             if idx.size:
-                pts = np.take(xs, idx, axis=0)      # take: 3x faster than x[idx] on (n, 3)
+                pts = xs.take(idx)
         if idx.size == 0:
             continue
         with stages("model"):
             f = model.density(prim, job.ml, pts, samples=job.samples,
                               falloff=bool(job.falloff[j]),
-                              normals=None if ns is None else np.take(ns, idx, axis=0))
+                              normals=None if ns is None else ns.take(idx))
         with stages("compose"):
             acc.add(prim.group, idx, clean(f, idx.size), j)
         evaluations += int(idx.size)
@@ -269,11 +291,12 @@ def planned_light(scene, light, model, ml, x, receivers, image, samples, chunk, 
             continue
         with stages("compose"):
             sel = tiling.points_of(a, b)
-            xs = np.take(x, sel, axis=0)
-            ns = None if normals is None else np.take(normals, sel, axis=0)
+            xs = ChunkPoints(x, sel)
+            ns = None if normals is None else ChunkPoints(normals, sel)
         res = planned_chunk(job, xs, tiling, (a, b), keep, ns)
         with stages("compose"):
-            out[sel] = res.densities
+            hit = np.flatnonzero(res.densities)     # out is zero on entry: the rest stays
+            out[sel[hit]] = res.densities[hit]
             if res.pending is not None:
                 unions.add(sel[res.pending[0]], res.pending[1:])
         used_any |= res.used

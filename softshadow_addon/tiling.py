@@ -135,6 +135,8 @@ def block_pixels(blocks: np.ndarray, shape: tuple[int, int], block: int = IMAGE_
     rows = blocks[:, 0, None] * block + step                  # (k, block)
     cols = blocks[:, 1, None] * block + step
     idx = rows[:, :, None] * width + cols[:, None, :]         # (k, block, block)
+    if rows.size and rows.max() < height and cols.max() < width:
+        return idx.reshape(-1)                                # whole tiles: no mask
     inside = (rows < height)[:, :, None] & (cols < width)[:, None, :]
     return idx[inside]
 
