@@ -129,10 +129,10 @@ def _umbra_tiles(job: LightJob, acc, tile_keep, cand, a: int, first, counts, til
     which = cand[cols]
     sure = None
     if getattr(job.model, "umbra", None) is not None:
-        with job.stages("umbra"):      # the candidates only: a scene may hold many more
-            sure = job.model.umbra_many([job.scene.primitives[j] for j in cand], cols, job.ml,
+        with job.stages("umbra"):      # the scene's sphere table is cached (models/umbra.py)
+            sure = job.model.umbra_many(job.scene.primitives, which, job.ml,
                                         tiling.centers[a + rows], tiling.radii[a + rows],
-                                        job.falloff[cand])
+                                        job.falloff)
     if sure is not None and sure.any():
         with job.stages("compose"):
             hit = np.flatnonzero(sure)
@@ -162,9 +162,9 @@ def _umbra_sub_tiles(job: LightJob, xs, acc, pending, a: int, first, counts,
         return
     # the tiles that hold no point a sub-tile test could prove in umbra: not split (one test
     # per tile instead of 16; their sub-tiles' answer would be False)
-    prims = [job.scene.primitives[j] for j in owners]
-    reach = job.model.umbra_reach(prims, local, job.ml, tiling.centers[a + tiles],
-                                  tiling.radii[a + tiles], job.falloff[owners])
+    prims = job.scene.primitives            # the balls' primitives: prims[owners[local]]
+    reach = job.model.umbra_reach(prims, owners[local], job.ml, tiling.centers[a + tiles],
+                                  tiling.radii[a + tiles], job.falloff)
     tiles, local = tiles[reach], local[reach]
     if tiles.size == 0:
         return
@@ -179,9 +179,9 @@ def _umbra_sub_tiles(job: LightJob, xs, acc, pending, a: int, first, counts,
     centers, radii = 0.5 * (lo + hi), 0.5 * length(hi - lo)          # (T, S, 3), (T, S)
     slot = np.searchsorted(need, tiles)
     per = off.shape[0]
-    sure = job.model.umbra_many(prims, np.repeat(local, per), job.ml,
+    sure = job.model.umbra_many(prims, np.repeat(which, per), job.ml,
                                 centers[slot].reshape(-1, 3), radii[slot].reshape(-1),
-                                job.falloff[owners])
+                                job.falloff)
     if sure is None:
         return
     ball = np.flatnonzero(sure)

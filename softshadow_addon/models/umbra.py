@@ -55,22 +55,47 @@ def _angle_of(q, w):
     return np.arctan2(cross_length_of(q, w), q[0] * w[0] + q[1] * w[1] + q[2] * w[2])
 
 
-def _sphere_arrays(prims, which, falloff, need_falloff_radii: bool):
-    """Per ball (B,) of the primitives ``prims[which]``: (is a sphere, centre (B, 3), radius,
-    penumbra radius (the falloff radius where ``falloff[j]`` and ``need_falloff_radii``))."""
+#: (primitives tuple, its sphere columns): the last scene's, reused while the planner calls
+#: with the same (immutable) tuple, chunk after chunk
+_LAST = (None, None)
+
+
+def _sphere_table(prims):
+    """(is a sphere (P,), centre (P, 3), radius (P,), falloff radius (P,)) of ``prims`` (1, 0
+    for non-spheres), cached for the last tuple seen (kept alive by the cache, so its identity
+    cannot be reused)."""
+    global _LAST
+    last = _LAST
+    if last[0] is prims:
+        return last[1]
     sphere = np.array([p.type == "sphere" for p in prims], dtype=bool)
     centers = np.zeros((len(prims), 3))
     radii = np.ones(len(prims))
     outer = np.ones(len(prims))
     idx = np.flatnonzero(sphere)
-    if idx.size:            # one list per column: the planner calls this per chunk
+    if idx.size:
         sp = [prims[j] for j in idx]
         centers[idx] = [np.asarray(p.points, dtype=np.float64).reshape(-1)[:3] for p in sp]
         radii[idx] = [np.asarray(p.radii, dtype=np.float64).reshape(-1)[0] for p in sp]
-        use = np.asarray(falloff, dtype=bool)[idx] & need_falloff_radii
-        outer[idx] = [np.asarray(p.falloff_radii if u else p.radii, dtype=np.float64)
-                      .reshape(-1)[0] for p, u in zip(sp, use, strict=True)]
-    return sphere[which], centers[which], radii[which], outer[which]
+        outer[idx] = [np.asarray(p.falloff_radii, dtype=np.float64).reshape(-1)[0] for p in sp]
+    table = (sphere, centers, radii, outer)
+    if isinstance(prims, tuple):
+        _LAST = (prims, table)
+    return table
+
+
+def _sphere_arrays(prims, which, falloff, need_falloff_radii: bool):
+    """Per ball (B,) of the primitives ``prims[which]``: (is a sphere, centre (B, 3), radius,
+    penumbra radius (the falloff radius where ``falloff[j]`` and ``need_falloff_radii``))."""
+    sphere, centers, radii, outer = _sphere_table(prims)
+    which = np.asarray(which, dtype=np.int64)
+    r = radii[which]
+    if need_falloff_radii:
+        use = np.asarray(falloff, dtype=bool)[which] & sphere[which]
+        r2 = np.where(use, outer[which], r)
+    else:
+        r2 = r
+    return sphere[which], centers[which], r, r2
 
 
 def _physical_test(p, r, light, t, rho):
