@@ -191,25 +191,51 @@ def _umbra_sub_tiles(job: LightJob, xs, acc, pending, a: int, first, counts,
         _fill_by_group(job, acc, which[tile], off.shape[1], filled)
 
 
-def _near_points(job: LightJob, xs, acc, pending, first, counts):
-    """[(j, chunk-local point indices)]: the points of primitive j's pending tiles, not done
-    yet, that it may shadow (planner.point_keep), every primitive in one call. Points done
-    later (by an earlier primitive's evaluation) are dropped at j's turn: the test is per
-    point, so the order of the two filters does not matter."""
+def _near_points(job: LightJob, xs, acc, pending, first, counts, gather=False):
+    """([(j, chunk-local point indices)], batch): the points of primitive j's pending tiles,
+    not done yet, that it may shadow (planner.point_keep), every primitive in one call. Points
+    done later (by an earlier primitive's evaluation) are dropped at j's turn: the test is per
+    point, so the order of the two filters does not matter. ``gather``: batch is (points (m,
+    3), their primitives (m,), the ends (len(near),) of each entry's run in them), else
+    None."""
     if not pending:
-        return []
+        return [], None
     idx = [tile_indices(first[kept], counts[kept]) for _j, kept in pending]
     idx = [i[~acc.done[i]] for i in idx]
     sizes = np.array([len(i) for i in idx])
     flat = np.concatenate(idx)
     if flat.size == 0:
-        return []
+        return [], None
     owner = np.repeat(np.array([j for j, _k in pending]), sizes)
-    keep = planner.point_keep(xs.take(flat), job.centers[owner], job.radii[owner],
-                              job.bound)
+    pts = xs.take(flat)
+    keep = planner.point_keep(pts, job.centers[owner], job.radii[owner], job.bound)
     ends = np.cumsum(sizes)
-    return [(j, i[keep[e - len(i):e]]) for (j, _k), i, e in zip(pending, idx, ends, strict=True)
+    near = [(j, i[keep[e - len(i):e]]) for (j, _k), i, e in zip(pending, idx, ends, strict=True)
             if len(i)]
+    if not gather:
+        return near, None
+    at = np.flatnonzero(keep)
+    return near, (np.take(pts, at, axis=0), owner[at], np.cumsum([len(i) for _j, i in near]))
+
+
+def _batched(job: LightJob, acc, near, batch) -> int:
+    """The kept primitives' densities at their near points from one ``Model.density_many``
+    call (``batch`` of ``_near_points``), folded in file order as one call each would be (the
+    points done by the primitives before j are left out at j's turn): the same rows. Returns
+    the evaluations done, or -1 where the model's kernel does not apply (nothing folded)."""
+    pts, owners, ends = batch
+    with job.stages("model"):
+        values = job.model.density_many(job.scene.primitives, owners, job.ml, pts, job.falloff)
+    if values is None:
+        return -1
+    with job.stages("compose"):
+        for (j, idx), e in zip(near, ends, strict=True):
+            live = ~acc.done[idx]
+            if not live.any():
+                continue
+            f = values[e - len(idx):e][live]
+            acc.add(job.scene.primitives[j].group, idx[live], clean(f, f.size), j)
+    return int(values.size)
 
 
 def planned_chunk(job: LightJob, xs, tiling, tiles, keep, ns=None) -> ChunkResult:
@@ -244,8 +270,13 @@ def planned_chunk(job: LightJob, xs, tiling, tiles, keep, ns=None) -> ChunkResul
         full = np.logical_and.reduceat(acc.done, first)
         pending = [(j, kept[~full[kept]]) for j, kept in pending]
         pending = [(j, kept) for j, kept in pending if kept.size]
+    batched = model.has_density_many and (ns is None or not model.takes_normals)
     with stages("cull_points"):
-        near = _near_points(job, xs, acc, pending, first, counts)
+        near, batch = _near_points(job, xs, acc, pending, first, counts, gather=batched)
+    if batch is not None:       # every primitive's points in one kernel call
+        done = _batched(job, acc, near, batch)
+        if done >= 0:
+            evaluations, near = done, []
     for j, idx in near:
         prim = scene.primitives[j]
         with stages("cull_points"):

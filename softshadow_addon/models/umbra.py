@@ -60,7 +60,7 @@ def _angle_of(q, w):
 _LAST = (None, None)
 
 
-def _sphere_table(prims):
+def sphere_table(prims):
     """(is a sphere (P,), centre (P, 3), radius (P,), falloff radius (P,)) of ``prims`` (1, 0
     for non-spheres), cached for the last tuple seen (kept alive by the cache, so its identity
     cannot be reused)."""
@@ -87,7 +87,7 @@ def _sphere_table(prims):
 def _sphere_arrays(prims, which, falloff, need_falloff_radii: bool):
     """Per ball (B,) of the primitives ``prims[which]``: (is a sphere, centre (B, 3), radius,
     penumbra radius (the falloff radius where ``falloff[j]`` and ``need_falloff_radii``))."""
-    sphere, centers, radii, outer = _sphere_table(prims)
+    sphere, centers, radii, outer = sphere_table(prims)
     which = np.asarray(which, dtype=np.int64)
     r = radii[which]
     if need_falloff_radii:
