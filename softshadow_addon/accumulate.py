@@ -96,6 +96,25 @@ class Accumulator:
         acc[idx] = new
         self.done[idx] |= new >= 1.0
 
+    def add_many(self, group: str | None, owners: np.ndarray, idx: np.ndarray,
+                 f: np.ndarray) -> bool:
+        """``add`` of several sphere primitives of ``group`` at once (``owners`` (m,) their
+        scene indices, ``idx`` (m,) points, ``f`` (m,) densities, in file order), where the
+        rule is a max ("max", "union"): the same values as ``add`` of each in turn (the max is
+        order-free; a point done before a primitive's turn is at 1 already, and it is left out
+        of the balls' exact union like any point done at the end). False: not applicable,
+        nothing folded."""
+        if self.rule(group) not in EXACT_RULES:
+            return False
+        acc = self.union if group is None else self.groups[group]
+        if self.exact is not None:
+            part = (f > 0.0) & (f < 1.0)
+            if np.any(part):        # one entry of many primitives: _request reads arrays too
+                self.kept.setdefault(group, []).append((owners[part], idx[part], f[part]))
+        np.maximum.at(acc, idx, f)
+        self.done[idx] |= acc[idx] >= 1.0
+        return True
+
     def fill_umbra(self, group: str | None, idx: np.ndarray) -> None:
         """Points ``idx`` where a primitive of ``group`` has density exactly 1 (every rule then
         gives 1): the same as ``add(group, idx, ones)``, without the rule's arithmetic."""
@@ -107,7 +126,7 @@ class Accumulator:
         """(rows, members (M, K), fvals (M, K), rest (M,) or None) for the points where two or
         more kept balls of ``group`` shadow partly (not yet done), or None."""
         kept = self.kept.get(group)
-        if not kept or len(kept) < 2:
+        if not kept or (len(kept) < 2 and np.ndim(kept[0][0]) == 0):   # (add_many: arrays)
             return None
         js = np.concatenate([np.full(len(i), j) for j, i, _f in kept])
         pts = np.concatenate([i for _j, i, _f in kept])

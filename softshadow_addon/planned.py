@@ -230,7 +230,13 @@ def _batched(job: LightJob, acc, near, batch, ns=None) -> int:
                                         None if ns is None else ns.take(flat))
     if values is None:
         return -1
+    prims = job.scene.primitives
     with job.stages("compose"):
+        groups = {prims[j].group for j, _i in near}
+        # one group with a max rule: one fold for all (``Accumulator.add_many``)
+        if len(groups) == 1 and acc.add_many(groups.pop(), owners, flat,
+                                             clean(values, values.size)):
+            return int(values.size)
         for (j, idx), e in zip(near, ends, strict=True):
             live = ~acc.done[idx]
             if not live.any():
