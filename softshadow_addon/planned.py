@@ -208,7 +208,8 @@ def _near_points(job: LightJob, xs, acc, pending, first, counts, gather=False):
         return [], None
     owner = np.repeat(np.array([j for j, _k in pending]), sizes)
     pts = xs.take(flat)
-    keep = planner.point_keep(pts, job.centers[owner], job.radii[owner], job.bound)
+    keep = planner.point_keep(pts, np.take(job.centers, owner, axis=0),
+                              np.take(job.radii, owner), job.bound)
     ends = np.cumsum(sizes)
     near = [(j, i[keep[e - len(i):e]]) for (j, _k), i, e in zip(pending, idx, ends, strict=True)
             if len(i)]

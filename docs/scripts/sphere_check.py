@@ -28,8 +28,7 @@ def _load(name, root):
 
 def main(before, after, seeds=12):
     sys.path.insert(0, after)
-    from tests.engine.scenes_random import (floor_image, random_normals, random_scene,
-                                            scattered_points)
+    from tests.engine import scenes_random as sr
 
     mods = [_load("softshadow_before", before), _load("softshadow_after", after)]
     ev = [importlib.import_module(f"{m.__name__}.evaluate") for m in mods]
@@ -48,19 +47,19 @@ def main(before, after, seeds=12):
                           pts, model, n, {}))
     scenes = []
     for seed in range(seeds):
-        obj = random_scene(seed)
+        obj = sr.random_scene(seed)
         scenes.append((seed, "", obj))
         balls = [p for p in obj["primitives"] if p["type"] == "sphere"]
         if balls and len(balls) < len(obj["primitives"]):      # the spheres alone too
             scenes.append((seed, " spheres", dict(obj, primitives=balls)))
     for seed, tag, obj in scenes:
-        for points in (floor_image(seed=seed), scattered_points(seed=seed)):
+        for points in (sr.floor_image(seed=seed), sr.scattered_points(seed=seed)):
             shape = ("image" if points.ndim == 3 else "points") + tag
             for model in ("physical", "paper", "exact_tangent", "smooth"):
                 cases.append((f"random {seed} {shape}, {model}", obj, points, model, None,
                               {"chunk": 300}))
             cases.append((f"random {seed} {shape}, physical normals", obj, points, "physical",
-                          random_normals(points.shape, seed=seed), {"chunk": 300}))
+                          sr.random_normals(points.shape, seed=seed), {"chunk": 300}))
     worst = 0.0
     for label, obj, points, model, n, kw in cases:
         rows = [e.evaluate_detailed(m.parse_scene(obj), points, model=model, normals=n,

@@ -122,114 +122,6 @@ def exact_sun_borders(t, r, r2, theta):
 
 # ---- the sphere kernel --------------------------------------------------------------------------
 
-def _norm_of(e0, e1, e2) -> np.ndarray:
-    """``vec.norm`` of the vectors given as their component columns, the same arithmetic
-    (scaled by the largest |component|, summed in the same order), without (N, 3) temporaries."""
-    scale = np.maximum(np.maximum(np.abs(e0), np.abs(e1)), np.abs(e2))
-    safe = np.where(scale > 0, scale, 1.0)
-    e0 = e0 / safe
-    e1 = e1 / safe
-    e2 = e2 / safe
-    e0 *= e0
-    e1 *= e1
-    e2 *= e2
-    e0 += e1
-    e0 += e2
-    np.sqrt(e0, out=e0)
-    e0 *= scale
-    return e0
-
-
-def _linear_core(spec, x, c, w, d_one, ww, r, r2, rs):
-    """(f, v) of ``sphere_density`` with ``linear_profile`` under a sphere light, before the
-    light-at-the-centre check: x (N, 3), the sphere centres c and axes w = c - s as three
-    columns or three floats each, |w| = d_one > 0 and ww = w.w (floats or (N,)), radii r, r2
-    (N,); v the columns of x - c. The same arithmetic as the generic path, on coordinate
-    columns and in place."""
-    v0, v1, v2 = x[:, 0] - c[0], x[:, 1] - c[1], x[:, 2] - c[2]
-    lam = (v0 * w[0] + v1 * w[1] + v2 * w[2]) / ww
-    dist = _norm_of(v0 - lam * w[0], v1 - lam * w[1], v2 - lam * w[2])
-    d1, d2 = spec.sphere_borders(lam, np.broadcast_to(d_one, lam.shape), r, r2, rs)
-    # linear_profile's values: 1 - clip((d - d1) / (d2 - d1), 0, 1) where the ramp is wide,
-    # the step where it is not (computed only there), 0 where lambda <= 0
-    width = d2 - d1
-    tol = np.abs(d1)
-    tol += np.abs(d2)
-    tol *= STEP_EPS
-    wide = width > tol
-    with np.errstate(divide="ignore", invalid="ignore"):
-        f = np.subtract(dist, d1)
-        f /= np.where(wide, width, 1.0)
-    np.clip(f, 0.0, 1.0, out=f)
-    np.subtract(1.0, f, out=f)
-    narrow = np.flatnonzero(~wide)
-    if narrow.size:
-        f[narrow] = (dist[narrow] <= 0.5 * (d1[narrow] + d2[narrow])).astype(np.float64)
-    f[~(lam > 0)] = 0.0
-    return f, (v0, v1, v2)
-
-
-def _top(v) -> float:
-    """max |v_i| over the columns v (0 for none)."""
-    return max(float(np.max(np.abs(c), initial=0.0)) for c in v)
-
-
-def _one_sphere_linear(spec, x, c, w1, d_one, ww, r, r2, rs) -> np.ndarray:
-    """``sphere_density`` of one sphere (centre c (3,), axis w1 = c - s, |w1| = d_one > 0) under
-    a sphere light with ``linear_profile``: the same values, on coordinate columns and in
-    place (the paper's hot path; r, r2 (N,) broadcast views of one radius each)."""
-    f, v = _linear_core(spec, x, c, w1, d_one, ww, r, r2, rs)
-    # |v| <= sqrt(3) max |v_i|: where that bound already clears the test, |v| is not needed
-    reach = float(np.max(r, initial=0.0)) + rs + 2.0 * _top(v)
-    if d_one > vec.REL_EPS * reach:
-        return f
-    coincident = d_one <= vec.REL_EPS * (r + rs + _norm_of(*v))
-    return np.where(coincident, (r > 0).astype(np.float64), f)
-
-
-def sphere_density_many(spec: Spec, prims, which, light, x, falloff):
-    """``density`` of sphere ``prims[which[k]]`` at x[k] (x (n, 3), ``falloff`` (P,) bool per
-    primitive), for every k in one call, or None where this kernel does not apply (a sun, a
-    non-sphere, another profile than ``linear_profile``, a light near a sphere's centre): the
-    same values as one primitive at a time, so the planner may evaluate a chunk's spheres in
-    one pass instead of one call each."""
-    from .umbra import sphere_table
-
-    if light.kind == "sun" or spec.profile is not linear_profile:
-        return None
-    sphere, centers, radii, outer = sphere_table(prims)
-    which = np.asarray(which, dtype=np.int64)
-    if not np.all(sphere[which]):
-        return None
-    x = vec.as_points(x)
-    s = np.asarray(light.center, dtype=np.float64).reshape(3)
-    rs = float(light.radius)
-    w_all = [centers[:, i] - s[i] for i in range(3)]            # per primitive: c - s
-    d_all = _norm_of(*(c.copy() for c in w_all))
-    ww_all = w_all[0] * w_all[0] + w_all[1] * w_all[1] + w_all[2] * w_all[2]
-    d_one = d_all[which]
-    r = radii[which]
-    r2 = np.where(np.asarray(falloff, dtype=bool)[which], outer[which], r)
-    # the one-sphere path's light-at-the-centre check, bounded over all of them at once
-    if not (np.all(ww_all[which] > 0) and np.all(d_one > 0)):
-        return None
-    c = [centers[:, i][which] for i in range(3)]
-    f, v = _linear_core(spec, x, c, [w[which] for w in w_all], d_one, ww_all[which], r, r2, rs)
-    reach = float(np.max(r, initial=0.0)) + rs + 2.0 * _top(v)
-    if not np.all(d_one > vec.REL_EPS * reach):
-        return None
-    return np.minimum(np.fmax(f, 0.0, out=f), 1.0, out=f)
-
-
-def make_density_many(spec: Spec):
-    """A ``Model.density_many`` for ``spec`` (``sphere_density_many``)."""
-
-    def density_many(prims, which, light, x, falloff):
-        return sphere_density_many(spec, prims, which, light, x, falloff)
-
-    return density_many
-
-
 def sphere_density(spec: Spec, c, r, r2, light, x) -> np.ndarray:
     """Density (N,) of spheres centred at c ((3,) or (N, 3)) with radii r, r2 ((N,) or scalar).
 
@@ -251,7 +143,8 @@ def sphere_density(spec: Spec, c, r, r2, light, x) -> np.ndarray:
         d_one = float(vec.norm(w1))
         ww = float(vec.dot(w1, w1))
         if ww > 0 and spec.profile is linear_profile and d_one > 0:
-            return _one_sphere_linear(spec, x, c, w1, d_one, ww, r, r2, rs)
+            from .sphere_columns import one_sphere_linear  # the paper's hot path
+            return one_sphere_linear(spec, x, c, w1, d_one, ww, r, r2, rs)
         lam = (v[:, 0] * w1[0] + v[:, 1] * w1[1] + v[:, 2] * w1[2]) / ww if ww > 0 \
             else np.zeros(len(x))
         dist = vec.norm(v - lam[:, None] * w1)
@@ -497,5 +390,7 @@ def make_density_fn(spec: Spec):
         return density(spec, prim, light, x, falloff=falloff)
 
     density_fn.__doc__ = f"Density of the {spec.name!r} model (see models/common.py)."
+    from .sphere_columns import make_density_many
+
     density_fn.many = make_density_many(spec)
     return density_fn
