@@ -123,32 +123,42 @@ def _frame(c):
     return (u0, u1, u2), (c1 * u2 - c2 * u1, c2 * u0 - c0 * u2, c0 * u1 - c1 * u0)
 
 
-def _pair(ck, cosk, sk, ok, u, v, cj, omc_j):
+def _shared(ck, cj):
+    """(1 - ck . cj by the half squared chord, ck . cj) (N,) of two axes (column triples): the
+    same numbers either way round, so each pair of circles computes them once."""
+    diff = (cj[0] - ck[0], cj[1] - ck[1], cj[2] - ck[2])
+    return 0.5 * _dot(diff, diff), _dot(cj, ck)
+
+
+def _pair(ck, cosk, sk, ok, u, v, cj, omc_j, shared=None):
     """Circle k (axis ck, cos, sin, 1 - cos ok, frame u, v) against cap j: (t-, t+, phi, hw)
     (N,) each. t-, t+: where the circles cross, NaN where they do not (irradiance._crossings,
     the same arithmetic). phi, hw: circle k's points w(t) lie in cap j (to INSIDE_TOL in
     cosine) where t is within hw of phi (hw 4 > pi: everywhere, -1: nowhere); w(t) . cj =
     cosk (ck . cj) + sk rho cos(t - phi), rho and phi the polar form of cj in (u, v), so the
-    test at a probe is angular arithmetic, no trigonometry per piece."""
+    test at a probe is angular arithmetic, no trigonometry per piece. ``shared``: the pair's
+    ``_shared`` (computed here when None)."""
     p, q = _dot(cj, u), _dot(cj, v)
     rho = np.hypot(p, q)
-    diff = (cj[0] - ck[0], cj[1] - ck[1], cj[2] - ck[2])
-    one_minus_d = 0.5 * _dot(diff, diff)
+    one_minus_d, dot_jk = _shared(ck, cj) if shared is None else shared
     d = 1.0 - one_minus_d
     num = one_minus_d - omc_j + ok * d              # cos a_j - cos a_k d
     den = sk * rho
-    base = cosk * _dot(cj, ck)
+    base = cosk * dot_jk
     lim = (1.0 - omc_j) - INSIDE_TOL
     with np.errstate(divide="ignore", invalid="ignore"):
         ratio = num / den
         r = (lim - base) / den
-    cross = (den > 0) & (np.abs(ratio) < 1.0)
     phi = np.arctan2(q, p)
     half = np.arccos(np.clip(ratio, -1.0, 1.0))
-    hw = np.where(r <= -1.0, 4.0, np.arccos(np.clip(r, -1.0, 1.0)))
-    hw = np.where(r > 1.0, -1.0, hw)
-    hw = np.where(den > 0, hw, np.where(base >= lim, 4.0, -1.0))
-    return np.where(cross, phi - half, np.nan), np.where(cross, phi + half, np.nan), phi, hw
+    half[~((den > 0) & (np.abs(ratio) < 1.0))] = np.nan    # not crossing: t-, t+ NaN
+    hw = np.arccos(np.clip(r, -1.0, 1.0))
+    hw[r <= -1.0] = 4.0
+    hw[r > 1.0] = -1.0
+    flat = ~(den > 0)
+    if flat.any():
+        hw = np.where(flat, np.where(base >= lim, 4.0, -1.0), hw)
+    return phi - half, phi + half, phi, hw
 
 
 def _inside(window, probes, row=None):
@@ -235,11 +245,17 @@ def union_measure(light, occ, present, n=None, horizon=True):
     everywhere = [bool(c[3].all()) for c in circles]            # present on every row
     nb = len(big)
     total = np.zeros(len(ls))
+    pairs = {}          # (j, k) -> _shared of circles j and k
     for k, (ck, sk, ok, live) in enumerate(circles):
         u, v = _frame(ck)
         cosk = 1.0 - ok
-        win = {j: _pair(ck, cosk, sk, ok, u, v, c[0], c[2])
-               for j, c in enumerate(circles) if j != k}
+        win = {}
+        for j, c in enumerate(circles):
+            if j != k:
+                key = (min(j, k), max(j, k))
+                if key not in pairs:
+                    pairs[key] = _shared(ck, c[0])
+                win[j] = _pair(ck, cosk, sk, ok, u, v, c[0], c[2], pairs[key])
         t0, t1 = _pieces([(win[j][0], win[j][1], c[3])
                           for j, c in enumerate(circles) if j != k])
         # every piece slot (N, P) at once against L and H (no gathers per piece; an empty
