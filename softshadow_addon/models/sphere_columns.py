@@ -15,6 +15,8 @@ from .. import vectors as vec
 from . import common
 from .common import Spec
 
+#: points per slice of ``sphere_density_many`` (its temporaries: about 30 arrays of a slice)
+SLICE = 65536
 
 def _norm_of(e0, e1, e2) -> np.ndarray:
     """``vec.norm`` of the vectors given as their component columns, the same arithmetic
@@ -108,8 +110,16 @@ def sphere_density_many(spec: Spec, prims, which, light, x, falloff):
     if not (np.all(ww_all[which] > 0) and np.all(d_one > 0)):
         return None
     c = [centers[:, i][which] for i in range(3)]
-    f, v = _linear_core(spec, x, c, [w[which] for w in w_all], d_one, ww_all[which], r, r2, rs)
-    reach = float(np.max(r, initial=0.0)) + rs + 2.0 * _top(v)
+    w = [a[which] for a in w_all]
+    ww = ww_all[which]
+    f = np.empty(len(x))
+    top = 0.0
+    for lo in range(0, len(x), SLICE):       # the temporaries stay within a slice
+        s = slice(lo, lo + SLICE)
+        f[s], v = _linear_core(spec, x[s], [a[s] for a in c], [a[s] for a in w], d_one[s],
+                               ww[s], r[s], r2[s], rs)
+        top = max(top, _top(v))
+    reach = float(np.max(r, initial=0.0)) + rs + 2.0 * top
     if not np.all(d_one > vec.REL_EPS * reach):
         return None
     return np.minimum(np.fmax(f, 0.0, out=f), 1.0, out=f)
