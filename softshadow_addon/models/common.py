@@ -392,5 +392,6 @@ def make_density_fn(spec: Spec):
     density_fn.__doc__ = f"Density of the {spec.name!r} model (see models/common.py)."
     from .sphere_columns import make_density_many
 
-    density_fn.many = make_density_many(spec)
+    if spec.profile is linear_profile:      # the batched kernel's case (sphere_columns.py)
+        density_fn.many = make_density_many(spec)
     return density_fn

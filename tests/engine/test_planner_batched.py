@@ -85,3 +85,58 @@ def test_sorting_network_sorts_with_inf_last(n):
     want = np.sort(np.stack(cols, axis=1), axis=1)
     got = np.stack(_sort_columns([c.copy() for c in cols]), axis=1)
     assert np.array_equal(got, want)
+
+
+@pytest.mark.parametrize("model", UMBRA_MODELS)
+@pytest.mark.parametrize("seed", range(3))
+def test_density_many_equals_density_per_primitive(model, seed):
+    """Model.density_many (a chunk's spheres in one call) gives each primitive's own density,
+    bit for bit (receivers inside balls, zero normals, falloff radii included), or None."""
+    rng = np.random.default_rng(seed)
+    m = MODELS[model]
+    spheres = [p for p in _prims(rng) if p.type == "sphere"]
+    ran = 0
+    for prims in (tuple(spheres), tuple(spheres[:-1])):     # with / without one at the light
+        for ml in _lights(rng):
+            for falloff in (np.zeros(len(prims), bool), rng.uniform(size=len(prims)) < 0.4):
+                which = np.sort(rng.integers(0, len(prims), 3000))
+                x = rng.uniform([-4, -4, -0.5], [4, 4, 6], (3000, 3))
+                normals = rng.normal([0, 0, 1], 0.5, (3000, 3))
+                normals /= np.linalg.norm(normals, axis=1)[:, None]
+                normals[::7] = 0.0
+                for n in (None, normals) if m.takes_normals else (None,):
+                    many = m.density_many(prims, which, ml, x, falloff, n)
+                    if many is None:
+                        continue
+                    ran += 1
+                    for j, prim in enumerate(prims):
+                        sel = np.flatnonzero(which == j)
+                        one = m.density(prim, ml, x[sel], falloff=bool(falloff[j]),
+                                        normals=None if n is None else n[sel])
+                        assert np.array_equal(many[sel], one), (model, j)
+    assert ran > 0 or not m.has_density_many
+
+
+@pytest.mark.parametrize("model", UMBRA_MODELS)
+@pytest.mark.parametrize("seed", range(3))
+def test_umbra_reach_false_only_where_no_point_is_proved_umbra(model, seed):
+    """Model.umbra_reach may skip a tile's sub-tiles only where the umbra test fails at every
+    point of the tile's ball (a sub-tile's ball is centred inside it)."""
+    rng = np.random.default_rng(seed)
+    m = MODELS[model]
+    prims = tuple(_prims(rng))
+    falloff = rng.uniform(size=len(prims)) < 0.3
+    for ml in _lights(rng):
+        which = rng.integers(0, len(prims), 4000)
+        t = np.column_stack([rng.uniform(-3, 3, 4000), rng.uniform(-3, 3, 4000),
+                             rng.uniform(-0.5, 0.5, 4000)])
+        rho = rng.uniform(0.0, 0.6, 4000)
+        reach = m.umbra_reach(prims, which, ml, t, rho, falloff)
+        u = rng.normal(size=(4000, 3))
+        u *= (rho * rng.uniform(0, 1, 4000) ** (1 / 3) / np.linalg.norm(u, axis=1))[:, None]
+        inner = t + u                                   # a point of each ball
+        for size in (0.0, 0.05):
+            sure = m.umbra_many(prims, which, ml, inner, np.minimum(rho, size), falloff)
+            if sure is None:
+                continue
+            assert not np.any(sure & ~reach), model
