@@ -661,6 +661,13 @@ ROWS = (
      "World RMSE over the receivers against the Cycles truth: spheres <= 0.01, capsules and "
      "triangles <= 0.02 (uniform world), the HDRI-like sky as SH <= 0.03",
      [B + "test_accuracy_scenes.py::test_world_done_when_at_tiny_size"]),
+    ("Planning", "A chunk's spheres evaluated in one kernel call (per-point centres; receivers "
+     "inside balls, zero normals, falloff radii, suns, a sphere at the light) and tiles whose "
+     "sub-tiles are not tested for umbra",
+     "each primitive's own density bit for bit (or the kernel declines and they are evaluated "
+     "one by one); a tile skipped only where no point of its ball is proved umbra",
+     [E + "test_planner_batched.py::test_density_many_equals_density_per_primitive",
+      E + "test_planner_batched.py::test_umbra_reach_false_only_where_no_point_is_proved_umbra"]),
 )
 
 
