@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from .. import compositor, export, files, render
-from . import passes, world_pass
+from . import passes, subpixel, world_pass
 from .options import BakeInputError, engine_model, unique_names
 
 
@@ -87,6 +87,24 @@ def _densities(job, desc, pos, normals, mask, n_lights, k):
     return densities, report
 
 
+def _write_subpixel(scene, directory, combined, comp_lights, arrays, k):
+    """The sub-pixel composite (``subpixel.compose``) of the (H k, W k) ``combined`` and
+    ``comp_lights``, written with ``arrays`` in one compositor run; the densities of
+    ``arrays`` are replaced by the lights' weighted ones, and the combined render and the
+    lights' contributions (keys "combined", "light<i>", "world") are written at the output
+    resolution too. Returns (written {name: path}, composite exr, composite png)."""
+    parts = subpixel.compose(combined, comp_lights, k)
+    arrays["combined"] = parts["combined"]
+    for i, (light, (contribution, density)) in enumerate(
+            zip(comp_lights, parts["lights"], strict=True)):
+        world = light.get("key") == "world"
+        arrays["world" if world else f"light{i}"] = contribution
+        arrays["density_world" if world else f"density{i}"] = density
+    written = render.write_exrs(scene, directory, {**arrays, "composite": parts["composite"]},
+                                png=("composite",))
+    return written, written["composite"], written["composite.png"]
+
+
 def density_quantity(options) -> str:
     """What a density of this bake is (``Model.quantity``), e.g. 'irradiance fraction'."""
     return str(engine_model(options["model"]).quantity(bool(options["normals"])))
@@ -138,11 +156,13 @@ def bake_frame(job: BakeJob, frame: int, tick):
     t0 = time.perf_counter()
     pos, mask, non_finite = passes.positions(scene, options, pos_files)
     normals = passes.normals(scene, options, pos_files, mask)
+    sub = subpixel.wanted(options)  # densities per sub-pixel, filtered with the composite
     densities, report = _densities(job, desc, pos, normals if options["normals"] else None,
-                                   mask, len(lights), k)
+                                   mask, len(lights), 1 if sub else k)
     world_on = world_pass.wanted(options)
     if world_on:
-        world_density, world_stats = world_pass.density(desc, pos, normals, mask, k)
+        world_density, world_stats = world_pass.density(desc, pos, normals, mask,
+                                                        1 if sub else k)
     arrays = {"position": np.concatenate([pos, mask[..., None].astype(np.float64)], axis=-1)}
     if normals is not None:
         valid = np.any(normals != 0.0, axis=-1)
@@ -156,7 +176,7 @@ def bake_frame(job: BakeJob, frame: int, tick):
     if world_on:  # one more entry of the composite: strength x world light x world density
         comp_lights.append({"name": world_pass.label(names),
                             "strength": world_pass.strength(scene), "key": "world"})
-    one_run = not passes_only and compositor.COMPOSE == "numpy"
+    one_run = not passes_only and (sub or compositor.COMPOSE == "numpy")
     if not one_run:  # the densities written now; the node group's composite (if any) after
         written = render.write_exrs(scene, work / "out", arrays)
     t_bake = time.perf_counter() - t0
@@ -171,7 +191,10 @@ def bake_frame(job: BakeJob, frame: int, tick):
             else:
                 light.update(contribution=render.read_exr(contrib[i]), density=densities[i])
         combined = render.read_exr(main["image"])
-        if one_run:  # composed in numpy, written in one compositor run with the densities
+        if sub:
+            written, exr, png = _write_subpixel(scene, work / "out", combined, comp_lights,
+                                                arrays, k)
+        elif one_run:  # composed in numpy, written in one compositor run with the densities
             exr, png, written = compositor.composite(scene, work / "out", combined,
                                                      comp_lights, also=arrays)
         else:
@@ -180,18 +203,21 @@ def bake_frame(job: BakeJob, frame: int, tick):
     if not passes_only:
         final.update(composite_exr=(exr, f"composite_{tag}.exr"),
                      composite_png=(png, f"composite_{tag}.png"),
-                     combined=(main["image"], f"combined_{tag}.exr"))
+                     combined=(written["combined"] if sub else main["image"],
+                               f"combined_{tag}.exr"))
     t_comp = time.perf_counter() - t0
     if normals is not None:
         final["normal"] = (written["normal"], f"normal_{tag}.exr")
     for i, safe in enumerate(job.light_files(names)):
         final[f"density{i}"] = (written[f"density{i}"], f"shadow_density_{safe}_{tag}.exr")
         if not passes_only:
-            final[f"light{i}"] = (contrib[i], f"light_{safe}_{tag}.exr")
+            final[f"light{i}"] = (written[f"light{i}"] if sub else contrib[i],
+                                  f"light_{safe}_{tag}.exr")
     if world_on:
         final["density_world"] = (written["density_world"], f"density_world_{tag}.exr")
         if not passes_only:
-            final["world"] = (contrib["world"], f"world_{tag}.exr")
+            final["world"] = (written["world"] if sub else contrib["world"],
+                              f"world_{tag}.exr")
     _move_into_place(final, job.out_dir)
     shutil.rmtree(work, ignore_errors=True)
     stats = _stats(options, desc, mask, len(lights), report, non_finite)

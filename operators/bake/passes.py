@@ -3,7 +3,9 @@
 ``render_frame(scene, options, lights, work, view_layer)`` renders into the folder ``work``:
 
 - the main render (Image, Depth, Position, and Normal when the bake hands normals to the
-  engine and no positions render follows) at the output resolution;
+  engine and no positions render follows) at the output resolution, or, with the sub-pixel
+  composite (Cycles, k > 1, ``subpixel``), at k x the resolution with the pixel's samples
+  shared out over its sub-pixels;
 - each soft-shadowed light's own contribution: Cycles gives it in the same render, one light
   group per light (``render.add_light_groups``); EEVEE has no light groups, so each light is
   rendered alone without the world, and when a material emits, the emission-only render is
@@ -12,8 +14,8 @@
   world rendered alone (every light hidden); the Normal pass always;
 - a data-pass bake (``options["passes_only"]``, Cycles) renders only ``data_render``: the data
   passes, one sample, no lights, no world, no bounces; no image and no contributions;
-- with anti-aliasing k > 1, or more than one render sample with EEVEE or with normals, a
-  positions render: Depth and Position (and Normal) again at k x resolution with one sample.
+- with anti-aliasing k > 1 (but for the sub-pixel composite's own), or more than one sample per
+  pixel of the main render with EEVEE or with normals, a positions render: Depth and Position (and Normal) again at k x resolution with one sample.
   The normals always come from the render the positions come from, one sample per position, so
   they are supersampled exactly like them (Cycles' Normal pass is a mean over the samples while
   its Position pass is sample 0's: with more samples a pixel on an edge would hold the mean
@@ -30,7 +32,7 @@ import bpy
 import numpy as np
 
 from .. import compat, export, render
-from . import world_pass
+from . import subpixel, world_pass
 
 LIGHTGROUP_PREFIX = "softshadow_"
 #: node types that emit, with their (strength, colour) input names; a linked input counts as
@@ -107,10 +109,33 @@ def _data_slots(options, normal=True) -> list:
 
 def positions_render_needed(options) -> bool:
     """Do the positions (and normals) come from a render of their own (one sample, aa x the
-    resolution)? With aa > 1; with EEVEE or normals and more than one render sample (EEVEE's
-    data passes are jittered, Cycles' Normal pass is averaged)."""
+    resolution)? When the main render is coarser than aa x the resolution (it is aa x with the
+    sub-pixel composite, ``subpixel``); with EEVEE or normals and more than one sample per
+    pixel of the main render (EEVEE's data passes are jittered, Cycles' Normal pass is
+    averaged)."""
     one_sample_only = options["engine"] == "EEVEE" or world_pass.needs_normals(options)
+    if subpixel.wanted(options):
+        return one_sample_only and subpixel.samples_per_subpixel(options) > 1
     return options["aa"] > 1 or (one_sample_only and options["render_samples"] > 1)
+
+
+@contextmanager
+def main_resolution(scene, options):
+    """Within the block, the main render's resolution and samples: with the sub-pixel
+    composite (``subpixel.wanted``) aa x the resolution and ``subpixel.samples_per_subpixel``
+    samples, else unchanged; the output resolution and render samples put back afterwards."""
+    if not subpixel.wanted(options):
+        yield
+        return
+    w, h = options["resolution"]
+    k, r = options["aa"], scene.render
+    r.resolution_x, r.resolution_y = w * k, h * k
+    _set_samples(scene, options, subpixel.samples_per_subpixel(options))
+    try:
+        yield
+    finally:
+        r.resolution_x, r.resolution_y = w, h
+        _set_samples(scene, options, options["render_samples"])
 
 
 def _cycles_main(scene, options, lights, work, view_layer):
@@ -221,11 +246,12 @@ def render_frame(scene, options, lights, work, view_layer, casters):
     if options.get("passes_only"):  # no image, no contributions: the user's render has them
         return {}, {}, data_render(scene, options, work, view_layer), options["aa"]
     engine_main = _eevee_main if eevee else _cycles_main
-    with lights_as_points(lights if options.get("point_lights") else ()):
+    with lights_as_points(lights if options.get("point_lights") else ()), \
+            main_resolution(scene, options):
         main, contrib = engine_main(scene, options, lights, work, view_layer)
     if positions_render_needed(options):
         return main, contrib, _position_render(scene, options, work, view_layer), options["aa"]
-    return main, contrib, main, 1
+    return main, contrib, main, options["aa"] if subpixel.wanted(options) else 1
 
 
 def positions(scene, options, files):

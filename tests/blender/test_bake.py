@@ -284,7 +284,10 @@ def test_no_camera_no_light_and_unwritable_folder_are_refused(mods, scene, tmp_p
     assert not (tmp_path / "nocam").exists()
 
 
-def test_anti_aliasing_box_filters_a_finer_position_pass(mods, scene, tmp_path):
+def test_anti_aliasing_filters_a_finer_position_pass(mods, scene, tmp_path):
+    """aa 2: positions at 2 x the resolution; each pixel's density is a mean of its 2 x 2
+    sub-pixels' (weighted by their light, tests/blender/test_subpixel.py), so it lies within
+    theirs, and equals them where they agree."""
     bake, render, export, _, _ = mods
     scene = sb.one_light_scene(16, 12)
     manifest = bake.bake_scene(scene, tmp_path, engine="CYCLES", model=MODEL,
@@ -296,7 +299,11 @@ def test_anti_aliasing_box_filters_a_finer_position_pass(mods, scene, tmp_path):
                      scene.softshadow.samples)["Lamp"]
     got = render.read_exr(tmp_path / entry["lights"]["Lamp"]["shadow_density"])[..., 0]
     assert got.shape == (12, 16)
-    assert np.abs(got - render.box_filter(ref, 2)).max() < 1e-6
+    blocks = ref.reshape(12, 2, 16, 2).transpose(0, 2, 1, 3).reshape(12, 16, 4)
+    lo, hi = blocks.min(axis=-1), blocks.max(axis=-1)
+    assert np.all(got >= lo - 1e-6) and np.all(got <= hi + 1e-6)
+    same = hi - lo < 1e-9
+    assert same.any() and np.abs(got - lo)[same].max() < 1e-6
     assert 0 < ((got > 0.01) & (got < 0.99)).sum()         # fractional edge pixels exist
 
 
