@@ -154,7 +154,9 @@ class SOFTSHADOW_PG_scene(bpy.types.PropertyGroup):
                                description="Where the bake writes its passes and composites "
                                            "('//' = the .blend's folder)")
     aa: IntProperty(name="Anti-Aliasing", default=1, min=1, max=MAX_AA,
-                    description="Position-pass supersampling per axis (1 = none)")
+                    description="Sub-pixels per axis (1 = none). Cycles shades each of "
+                                "the k x k sub-pixels with its own shadow, sharing the "
+                                "render samples out over them")
     engine: EnumProperty(name="Engine", items=ENGINE_ITEMS, default="CYCLES",
                          description="Render engine of the position and lighting passes")
     render_samples: IntProperty(name="Render Samples", default=16, min=1, soft_max=4096,
