@@ -112,7 +112,13 @@ def test_baked_normals_are_the_visible_side_in_world_space(mods, scene, tmp_path
     full = np.zeros(fg.shape)
     full[fg] = dens
     baked = render.read_exr(tmp_path / entry["lights"]["Lamp"]["shadow_density"])[..., 0]
-    assert np.abs(render.box_filter(full, aa) - baked).max() < 1e-5
+    if aa == 1 or engine == "EEVEE":
+        assert np.abs(render.box_filter(full, aa) - baked).max() < 1e-5
+    else:  # Cycles' sub-pixel composite: a light-weighted mean of the sub-pixels' densities
+        h, w = baked.shape
+        blocks = full.reshape(h, aa, w, aa).transpose(0, 2, 1, 3).reshape(h, w, aa * aa)
+        assert np.all(baked >= blocks.min(axis=-1) - 1e-5)
+        assert np.all(baked <= blocks.max(axis=-1) + 1e-5)
     light = entry["lights"]["Lamp"]
     assert light["normals"] is True
     assert light["quantity"] == resolve_model(MODEL).quantity(True)
