@@ -241,8 +241,11 @@ def bake_contenders(bench: Bench, models, aas, *, render_samples,
     outermost). ``render_samples``: one int (settings ``"paper aa=1"``, as before the sweep) or
     a sequence of them (a sweep: settings ``"paper aa=1 rs=4"``); ``point_lights``: the forms
     of the shadowless render's lights to bake (False: as they are; True: as points);
-    ``samples`` defaults to the scene's setting. Returns ``(rows, {setting: (density,
-    image)})``."""
+    ``samples`` defaults to the scene's setting. A count that gives the same samples per
+    sub-pixel as a smaller one of the sweep (aa 4: 1, 4 and 16 are all one sample each,
+    ``bake.subpixel``) is the same bake again: it is left out of the curve, and logged.
+    Returns ``(rows, {setting: (density, image)})``."""
+    from ..bake import subpixel
     from .options import sample_counts
 
     swept = not isinstance(render_samples, (int, float, str))
@@ -253,7 +256,14 @@ def bake_contenders(bench: Bench, models, aas, *, render_samples,
     for model in models:
         for k in aas:
             for point in point_lights:
+                per_subpixel = set()
                 for rs in counts:
+                    per = subpixel.samples_per_subpixel({"aa": int(k), "render_samples": rs})
+                    if per in per_subpixel:
+                        bench.log(f"bake {model} aa={k} rs={rs}: {per} sample(s) per "
+                                  "sub-pixel, as a smaller count of the sweep: not baked again")
+                        continue
+                    per_subpixel.add(per)
                     contender = BakeContender(model=model, aa=int(k), samples=samples,
                                               render_samples=rs, swept=swept,
                                               point_lights=bool(point))

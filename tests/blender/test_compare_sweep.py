@@ -141,3 +141,22 @@ def test_point_lights_bake_records_the_setting_and_restores_the_light(addon, sce
                                             model="physical", render_samples=1,
                                             resolution=(W // 2, H // 2))
     assert "point_lights" not in plain["settings"]                  # as before
+
+
+def test_compare_bakes_each_samples_per_subpixel_once(addon, scene, tmp_path):
+    """At aa 2 the bake shares its render samples out over 2 x 2 sub-pixels (bake.subpixel):
+    1 and 4 samples are both one sample per sub-pixel, the same bake, so 4 is not baked again;
+    8 (two per sub-pixel) is."""
+    import bpy
+
+    compare = addon.operators.compare
+    _hand_made_scene(scene)
+    blend = tmp_path / "hand.blend"
+    bpy.ops.wm.save_as_mainfile(filepath=str(blend), copy=True)
+    lines = []
+    result = compare.compare_scene(blend, tmp_path / "cmp", spp=(1,), models=("physical",),
+                                   reference_spp=8, aa=(2,), render_samples=(1, 4, 8),
+                                   log=lines.append)
+    assert [r["setting"] for r in result["rows"]] == [
+        "spp=1", "physical aa=2 rs=1", "physical aa=2 rs=8"]
+    assert any("physical aa=2 rs=4: 1 sample(s) per sub-pixel" in ln for ln in lines)
