@@ -30,6 +30,9 @@ from .. import compositor, render
 #: a pixel whose sub-pixels' summed light weight is at most this gets the plain mean density
 #: (no light reaches it: any density composites to the same image)
 TINY_WEIGHT = 1e-12
+#: output rows composed at a time (``compose``): at 1920 wide and k = 4 a band's float64
+#: temporaries are about 125 MB each
+BAND_ROWS = 256
 
 
 def wanted(options) -> bool:
@@ -59,20 +62,29 @@ def weighted_density(density, contribution, k: int) -> np.ndarray:
     return np.clip(out, 0.0, 1.0).astype(np.float32)
 
 
-def compose(combined, lights, k: int) -> dict:
+def compose(combined, lights, k: int, band: int = BAND_ROWS) -> dict:
     """The sub-pixel composite and the files at the output resolution.
 
     ``combined``: (H k, W k, 4) render; ``lights``: as ``compositor.composite_array`` takes them
     (``contribution`` (H k, W k, 4), ``density`` (H k, W k), ``strength``). Returns
     {"composite": (H, W, 4) float32, "combined": (H, W, 4) float32, "lights": per light in order
-    (contribution (H, W, 4) float32, weighted density (H, W) float32)}."""
-    out = {"composite": render.box_filter(
-               compositor.composite_array(combined, lights).astype(np.float64), k
-           ).astype(np.float32),
-           "combined": render.box_filter(np.asarray(combined, dtype=np.float64), k)
-           .astype(np.float32), "lights": []}
-    for light in lights:
-        contribution = np.asarray(light["contribution"], dtype=np.float64)
-        out["lights"].append((render.box_filter(contribution, k).astype(np.float32),
-                              weighted_density(light["density"], contribution, k)))
+    (contribution (H, W, 4) float32, weighted density (H, W) float32)}. Computed ``band``
+    output rows at a time, so that its float64 temporaries stay a band's size."""
+    h, w = combined.shape[0] // k, combined.shape[1] // k
+    out = {"composite": np.empty((h, w, 4), np.float32),
+           "combined": np.empty((h, w, 4), np.float32),
+           "lights": [(np.empty((h, w, 4), np.float32), np.empty((h, w), np.float32))
+                      for _ in lights]}
+    for y0 in range(0, h, band):
+        rows = slice(y0, min(h, y0 + band))
+        sub = slice(rows.start * k, rows.stop * k)
+        part = [{**light, "contribution": light["contribution"][sub],
+                 "density": light["density"][sub]} for light in lights]
+        out["composite"][rows] = render.box_filter(
+            compositor.composite_array(combined[sub], part).astype(np.float64), k)
+        out["combined"][rows] = render.box_filter(np.asarray(combined[sub], np.float64), k)
+        for (contribution, density), light in zip(out["lights"], part, strict=True):
+            c = np.asarray(light["contribution"], dtype=np.float64)
+            contribution[rows] = render.box_filter(c, k)
+            density[rows] = weighted_density(light["density"], c, k)
     return out

@@ -97,3 +97,24 @@ def test_the_written_density_gives_the_composite_back(mods, scene, tmp_path):
     dens = _read(render, tmp_path, entry["lights"]["Lamp"]["shadow_density"])[..., 0]
     again = combined[..., :3] - light[..., :3] * dens[..., None]
     assert np.abs(comp[..., :3] - again).max() < 1e-4
+
+
+def test_compose_in_bands_equals_compose_at_once(addon):
+    """subpixel.compose works a band of output rows at a time (bounded temporaries): any
+    band gives the same arrays; a pixel no light reaches gets the plain mean density."""
+    from softshadow.operators.bake import subpixel
+
+    rng = np.random.default_rng(3)
+    k, h, w = 3, 7, 5
+    combined = rng.random((h * k, w * k, 4)).astype(np.float32)
+    light = rng.random((h * k, w * k, 4)).astype(np.float32)
+    light[:k, :k] = 0.0                                  # pixel (0, 0): no light
+    dens = rng.random((h * k, w * k))
+    lights = [{"contribution": light, "density": dens, "strength": 0.7}]
+    whole = subpixel.compose(combined, lights, k)
+    banded = subpixel.compose(combined, lights, k, band=2)
+    for key in ("composite", "combined"):
+        assert np.array_equal(whole[key], banded[key])
+    for a, b in zip(whole["lights"][0], banded["lights"][0], strict=True):
+        assert np.array_equal(a, b)
+    assert abs(whole["lights"][0][1][0, 0] - dens[:k, :k].mean()) < 1e-6
