@@ -272,7 +272,7 @@ LAYOUT = {
     "operators/bake": {"__init__", "child", "child_bake", "child_boot", "claims", "frame",
                        "manifest", "modal", "operator", "options", "passes", "pipeline",
                        "records",
-                       "state", "workdir", "world_pass"},
+                       "state", "subpixel", "workdir", "world_pass"},
     "operators/compare": {"__init__", "commands", "contenders", "coverage", "eevee", "exact",
                           "options",
                           "pictures", "pipeline", "scene", "truth", "world"},
