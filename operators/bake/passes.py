@@ -14,9 +14,9 @@
   world rendered alone (every light hidden); the Normal pass always;
 - a data-pass bake (``options["passes_only"]``, Cycles) renders only ``data_render``: the data
   passes, one sample, no lights, no world, no bounces; no image and no contributions;
-- with anti-aliasing k > 1 (but for the sub-pixel composite's own), or more than one sample per
-  pixel of the main render with EEVEE or with normals, a positions render: Depth and Position
-  (and Normal) again at k x resolution with one sample.
+- a positions render, Depth and Position (and Normal) again at k x resolution with one sample:
+  with k > 1 when the main render is at the output resolution, and with EEVEE or normals when
+  the main render takes more than one sample per pixel (or per sub-pixel).
   The normals always come from the render the positions come from, one sample per position, so
   they are supersampled exactly like them (Cycles' Normal pass is a mean over the samples while
   its Position pass is sample 0's: with more samples a pixel on an edge would hold the mean
