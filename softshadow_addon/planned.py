@@ -196,8 +196,8 @@ def _near_points(job: LightJob, xs, acc, pending, first, counts, gather=False):
     not done yet, that it may shadow (planner.point_keep), every primitive in one call. Points
     done later (by an earlier primitive's evaluation) are dropped at j's turn: the test is per
     point, so the order of the two filters does not matter. ``gather``: batch is (points (m,
-    3), their primitives (m,), the ends (len(near),) of each entry's run in them, their
-    chunk-local indices (m,)), else None."""
+    3), their primitives (m,), the ends (len(near),) of each entry's run in them), else
+    None."""
     if not pending:
         return [], None
     idx = [tile_indices(first[kept], counts[kept]) for _j, kept in pending]
@@ -216,19 +216,17 @@ def _near_points(job: LightJob, xs, acc, pending, first, counts, gather=False):
     if not gather:
         return near, None
     at = np.flatnonzero(keep)
-    return near, (np.take(pts, at, axis=0), owner[at], np.cumsum([len(i) for _j, i in near]),
-                  flat[at])
+    return near, (np.take(pts, at, axis=0), owner[at], np.cumsum([len(i) for _j, i in near]))
 
 
-def _batched(job: LightJob, acc, near, batch, ns=None) -> int:
+def _batched(job: LightJob, acc, near, batch) -> int:
     """The kept primitives' densities at their near points from one ``Model.density_many``
     call (``batch`` of ``_near_points``), folded in file order as one call each would be (the
     points done by the primitives before j are left out at j's turn): the same rows. Returns
     the evaluations done, or -1 where the model's kernel does not apply (nothing folded)."""
-    pts, owners, ends, flat = batch
+    pts, owners, ends = batch
     with job.stages("model"):
-        values = job.model.density_many(job.scene.primitives, owners, job.ml, pts, job.falloff,
-                                        None if ns is None else ns.take(flat))
+        values = job.model.density_many(job.scene.primitives, owners, job.ml, pts, job.falloff)
     if values is None:
         return -1
     prims = job.scene.primitives
@@ -279,11 +277,11 @@ def planned_chunk(job: LightJob, xs, tiling, tiles, keep, ns=None) -> ChunkResul
         full = np.logical_and.reduceat(acc.done, first)
         pending = [(j, kept[~full[kept]]) for j, kept in pending]
         pending = [(j, kept) for j, kept in pending if kept.size]
-    batched = model.has_density_many
+    batched = model.has_density_many and (ns is None or not model.takes_normals)
     with stages("cull_points"):
         near, batch = _near_points(job, xs, acc, pending, first, counts, gather=batched)
     if batch is not None:       # every primitive's points in one kernel call
-        done = _batched(job, acc, near, batch, ns)
+        done = _batched(job, acc, near, batch)
         if done >= 0:
             evaluations, near = done, []
     for j, idx in near:
