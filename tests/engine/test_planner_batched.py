@@ -91,7 +91,9 @@ def test_sorting_network_sorts_with_inf_last(n):
 @pytest.mark.parametrize("seed", range(3))
 def test_density_many_equals_density_per_primitive(model, seed):
     """Model.density_many (a chunk's spheres in one call) gives each primitive's own density,
-    bit for bit (receivers inside balls, zero normals, falloff radii included), or None."""
+    bit for bit (receivers inside balls and falloff radii included), or None. (The batched
+    kernels take no normals: physical's is held back, commit "Revert physical's batched
+    sphere kernel".)"""
     rng = np.random.default_rng(seed)
     m = MODELS[model]
     spheres = [p for p in _prims(rng) if p.type == "sphere"]
@@ -101,19 +103,14 @@ def test_density_many_equals_density_per_primitive(model, seed):
             for falloff in (np.zeros(len(prims), bool), rng.uniform(size=len(prims)) < 0.4):
                 which = np.sort(rng.integers(0, len(prims), 3000))
                 x = rng.uniform([-4, -4, -0.5], [4, 4, 6], (3000, 3))
-                normals = rng.normal([0, 0, 1], 0.5, (3000, 3))
-                normals /= np.linalg.norm(normals, axis=1)[:, None]
-                normals[::7] = 0.0
-                for n in (None, normals) if m.takes_normals else (None,):
-                    many = m.density_many(prims, which, ml, x, falloff, n)
-                    if many is None:
-                        continue
-                    ran += 1
-                    for j, prim in enumerate(prims):
-                        sel = np.flatnonzero(which == j)
-                        one = m.density(prim, ml, x[sel], falloff=bool(falloff[j]),
-                                        normals=None if n is None else n[sel])
-                        assert np.array_equal(many[sel], one), (model, j)
+                many = m.density_many(prims, which, ml, x, falloff)
+                if many is None:
+                    continue
+                ran += 1
+                for j, prim in enumerate(prims):
+                    sel = np.flatnonzero(which == j)
+                    one = m.density(prim, ml, x[sel], falloff=bool(falloff[j]))
+                    assert np.array_equal(many[sel], one), (model, j)
     assert ran > 0 or not m.has_density_many
 
 
