@@ -196,8 +196,8 @@ def _near_points(job: LightJob, xs, acc, pending, first, counts, gather=False):
     not done yet, that it may shadow (planner.point_keep), every primitive in one call. Points
     done later (by an earlier primitive's evaluation) are dropped at j's turn: the test is per
     point, so the order of the two filters does not matter. ``gather``: batch is (points (m,
-    3), their primitives (m,), the ends (len(near),) of each entry's run in them), else
-    None."""
+    3), their primitives (m,), the ends (len(near),) of each entry's run in them, their
+    chunk-local indices (m,)), else None."""
     if not pending:
         return [], None
     idx = [tile_indices(first[kept], counts[kept]) for _j, kept in pending]
@@ -216,7 +216,8 @@ def _near_points(job: LightJob, xs, acc, pending, first, counts, gather=False):
     if not gather:
         return near, None
     at = np.flatnonzero(keep)
-    return near, (np.take(pts, at, axis=0), owner[at], np.cumsum([len(i) for _j, i in near]))
+    return near, (np.take(pts, at, axis=0), owner[at], np.cumsum([len(i) for _j, i in near]),
+                  flat[at])
 
 
 def _batched(job: LightJob, acc, near, batch) -> int:
@@ -224,7 +225,7 @@ def _batched(job: LightJob, acc, near, batch) -> int:
     call (``batch`` of ``_near_points``), folded in file order as one call each would be (the
     points done by the primitives before j are left out at j's turn): the same rows. Returns
     the evaluations done, or -1 where the model's kernel does not apply (nothing folded)."""
-    pts, owners, ends = batch
+    pts, owners, ends, flat = batch
     with job.stages("model"):
         values = job.model.density_many(job.scene.primitives, owners, job.ml, pts, job.falloff)
     if values is None:
