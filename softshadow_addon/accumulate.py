@@ -39,11 +39,12 @@ def clean(f, n: int) -> np.ndarray:
     return np.minimum(np.fmax(f, 0.0), 1.0)      # fmax drops NaN (-> 0); +inf -> 1, -inf -> 0
 
 
-def member_table(js, pts, fs):
+def member_table(js, pts, fs, extra=None):
     """Per point, its primitives as table rows: ``js`` primitive indices, ``pts`` point indices,
     ``fs`` densities (one entry per (point, primitive) pair, any order). Returns (rows (M,) the
     distinct points ascending, members (M, K) their primitives in the pairs' order (-1: none),
-    fvals (M, K) the matching densities (0 where none))."""
+    fvals (M, K) the matching densities (0 where none)); with ``extra`` (one int per pair: the
+    hulls' recorded coverage columns), also its (M, K) table (-1 where none)."""
     order = np.argsort(pts, kind="stable")
     js, pts, fs = js[order], pts[order], fs[order]
     rows, first, per = np.unique(pts, return_index=True, return_counts=True)
@@ -53,13 +54,17 @@ def member_table(js, pts, fs):
     line = np.repeat(np.arange(len(rows)), per)
     members[line, slot] = js
     fvals[line, slot] = fs
-    return rows, members, fvals
+    if extra is None:
+        return rows, members, fvals
+    table = np.full(members.shape, -1)
+    table[line, slot] = extra[order]
+    return rows, members, fvals, table
 
 
 class Accumulator:
     """Per-point accumulation of the union and the groups for one light, in file order."""
 
-    member_table = staticmethod(member_table)  # for the model's hull fold (hull_cover.fold)
+    member_table = staticmethod(member_table)  # for the model's hull fold (hull_union.fold)
 
     def __init__(self, scene: Scene, n: int, exact=None):
         """``exact``: (model, light, x (n, 3), normals (n, 3) or None) to combine balls by the
@@ -72,7 +77,8 @@ class Accumulator:
         self.exact = exact if ok else None
         self.kept = {}      # set -> [(primitive index, point indices, partial densities)]
         self.rest = {}      # set -> max of the set's densities other than balls'
-        self.hulls = {}     # set -> [(primitive index, point indices, partial densities)]
+        self.hulls = {}     # set -> [(primitive index, point indices, partial densities,
+        #                         their recorded cell coverage or None, its columns)]
 
     def rule(self, group: str | None) -> str:
         return self.scene.combine if group is None else self.scene.groups[group].blend
@@ -89,12 +95,21 @@ class Accumulator:
             else:
                 rest = self.rest.setdefault(group, np.zeros(len(acc)))
                 rest[idx] = np.maximum(rest[idx], f)
-                part = (f > 0.0) & (f < 1.0)            # segtri's hook: hull_cover.fold
+                part = (f > 0.0) & (f < 1.0)            # segtri's hook: hull_union.fold
                 if getattr(self.exact[0], "hull_fold", None) is not None and np.any(part):
-                    self.hulls.setdefault(group, []).append((j, idx[part], f[part]))
+                    self.hulls.setdefault(group, []).append(
+                        (j, idx[part], f[part]) + self._recorded(j, len(f), part))
         new = compose.combine(self.rule(group), acc[idx], f)
         acc[idx] = new
         self.done[idx] |= new >= 1.0
+
+    def _recorded(self, j, n, part):
+        """(cov, columns) of primitive j's cells at the partial points (``Model.hull_recorded``,
+        hull_union.recorded: the coverages its density was computed from), or (None, None)."""
+        take = getattr(self.exact[0], "hull_recorded", None)
+        got = None if take is None else take(self.scene.primitives[j], self.exact[1], n,
+                                             np.flatnonzero(part))
+        return (None, None) if got is None else got
 
     def fill_umbra(self, group: str | None, idx: np.ndarray) -> None:
         """Points ``idx`` where a primitive of ``group`` has density exactly 1 (every rule then
@@ -151,7 +166,7 @@ class Accumulator:
 
     def _fold_hulls(self, group, values) -> None:
         """Segments and triangles sharing a point's penumbra with other primitives: the
-        model's cell union there (``Model.hull_fold``, models/hull_cover.fold)."""
+        model's cell union there (``Model.hull_fold``, models/hull_union.fold)."""
         if self.hulls.get(group):
             self.exact[0].hull_fold(self, group, values)
 

@@ -170,3 +170,24 @@ def classify(kind, rel, r, light, x, normals=None):
         one &= np.einsum("ij,ij->i", normals, axis) > a * (1.0 + SLACK) + 1e-12
     return zero, one & ~zero
 
+
+
+def maybe_inside(kind, rel, r, y):
+    """(n,) bool: False where the receivers y (n, 3) provably lie outside the segment or triangle
+    of centres ``rel`` (k, 3) and radii ``r`` (k,) (both relative to one origin), so that their
+    clearance need not be computed. Outside the bounding ball (centre b the vertices' mean, radius
+    R = max |c_i - b| + r_i: every ball of the hull lies in it, by convexity) and, for a
+    triangle, farther from the centres' plane than the largest radius."""
+    rel = np.asarray(rel, dtype=np.float64)
+    r = np.asarray(r, dtype=np.float64)
+    mid = rel.mean(axis=0)
+    big = float(np.max(np.sqrt(np.sum((rel - mid) ** 2, axis=1)) + r))
+    d = y - mid
+    out = np.einsum("ij,ij->i", d, d) > (big * (1.0 + 1e-9) + 1e-12) ** 2
+    if kind == "triangle":
+        nrm = np.cross(rel[1] - rel[0], rel[2] - rel[0])
+        nn = float(np.sqrt(nrm @ nrm))
+        if nn > 0:
+            height = np.abs((y - rel[0]) @ (nrm / nn))
+            out |= height > float(r.max()) * (1.0 + 1e-9) + 1e-12 * big
+    return ~out

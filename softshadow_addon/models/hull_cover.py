@@ -17,10 +17,8 @@ triangle of centres; far the second smallest theta_k + beta_k; p1, p2 of the edg
 each. Angles are read as s(x) = sin x for cos x >= 0, 2 - sin x beyond (monotone, no acos).
 
 The density is sum_j weight_j cov_j (times each cell's depth weight g of the ball it sees, as
-physical.depth_weight). The union of several primitives (``union_density``) takes, per cell,
-the largest coverage: a direction blocked by two primitives counts once. That is exact in every
-cell that at most one silhouette crosses, and where the silhouettes coincide (a ball given
-twice, shared edges); where two different silhouettes cross one cell it counts the larger part.
+physical.depth_weight). The union of several primitives is hull_union.py's (per cell the
+largest coverage, these cells' coverages reused).
 """
 
 from __future__ import annotations
@@ -47,7 +45,7 @@ from .hull_kernels import (
 
 #: receivers per chunk: the (chunk, cells) working arrays stay in cache
 CHUNK = 512
-__all__ = ["box_fraction", "cover", "fold", "hull_density", "union_density"]
+__all__ = ["box_fraction", "cover", "hull_density", "hull_solve"]
 
 
 def sphere_cover(cells, c, r):
@@ -297,6 +295,15 @@ def hull_density(kind, c, r, light, x, normals=None):
     """Density (N,) of a segment (c (2, 3)) or triangle (c (3, 3)) with radii r at x (N, 3): the
     cells' weighted coverage (module docstring); 1 where x is inside the primitive (physical
     reads those on the surface)."""
+    return hull_solve(kind, c, r, light, x, normals)[0]
+
+
+def hull_solve(kind, c, r, light, x, normals=None, inside=None):
+    """(hull_density (N,), (rows, cov)): ``cov`` (m, len(rows)) the cells' coverage at the
+    receivers ``rows`` (indices into x) whose cells were computed (hull_union.py reuses them
+    for the per-cell union). ``inside`` (N,) bool, the receivers known to lie in the primitive
+    or on it (physical.py reads those on the surface): 1 there, no cells; None: tested here
+    (the clearance <= 0)."""
     c = np.asarray(c, dtype=np.float64)
     r = np.asarray(r, dtype=np.float64)
     x = np.asarray(x, dtype=np.float64)
@@ -304,82 +311,22 @@ def hull_density(kind, c, r, light, x, normals=None):
     zero, one = classify(kind, c[:, None, :] - x[None], r, light, x, normals)
     out[zero] = 0.0
     out[one] = 1.0
+    if inside is not None:
+        out[inside] = 1.0
+        zero = zero | inside
     rest = np.flatnonzero(~(zero | one))
+    covs = []
     for lo in range(0, len(rest), CHUNK):
         sel = rest[lo:lo + CHUNK]
         xs = x[sel]
         rel = c[:, None, :] - xs[None, :, :]                      # (k, n, 3)
         cells = hull_cells.light_cells(light, xs, None if normals is None else normals[sel])
-        f = _fraction(cells, cover(kind, cells, rel, r))
-        out[sel] = np.where(point_phi(kind, rel[:, :, None, :], r)[:, 0] <= 0, 1.0, f)
-    return out
-
-
-def union_density(prims, light, x, members, fvals, normals=None):
-    """The union (M,) at x (M, 3) of the primitives ``members`` (M, K) (indices into ``prims``,
-    -1: none) whose own densities there are ``fvals`` (M, K): per cell the largest coverage of
-    the members (module docstring); a member with x inside it (its density read on the
-    surface, physical.py) folds in by max instead."""
-    out = np.zeros(len(x))
-    for lo in range(0, len(x), CHUNK):
-        xs = x[lo:lo + CHUNK]
-        mem = members[lo:lo + CHUNK]
-        cells = hull_cells.light_cells(light, xs,
-                                       None if normals is None else normals[lo:lo + CHUNK])
-        best = np.zeros(cells.h.shape)
-        held = np.zeros(len(xs))
-        for j in np.unique(mem[mem >= 0]):
-            hit = mem == j
-            rows = np.flatnonzero(np.any(hit, axis=1))
-            p = prims[j]
-            pts = np.asarray(p.points, dtype=np.float64).reshape(-1, 3)
-            rad = np.asarray(p.radii, dtype=np.float64).reshape(-1)
-            rel = pts[:, None, :] - xs[rows][None]
-            inside = point_phi(p.type, rel[:, :, None, :], rad)[:, 0] <= 0
-            if np.any(inside):
-                f_j = np.max(np.where(hit, fvals[lo:lo + CHUNK], 0.0), axis=1)[rows]
-                held[rows[inside]] = np.maximum(held[rows[inside]], f_j[inside])
-                rows, rel = rows[~inside], rel[:, ~inside]
-            if rows.size == 0:
-                continue
-            sub = cells if rows.size == len(xs) else _rows(cells, rows)
-            best[:, rows] = np.maximum(best[:, rows], cover(p.type, sub, rel, rad))
-        out[lo:lo + CHUNK] = np.maximum(_fraction(cells, best), held)
-    return np.clip(out, 0.0, 1.0)
-
-
-def fold(acc, group, values) -> None:
-    """accumulate.py's hook: where two or more primitives of ``group`` shadow a point partly
-    and one of them is a segment or triangle, replace ``values`` there by ``union_density`` of
-    all of them (balls included, in the same cells) and leave those points out of the balls'
-    exact union. ``acc``: the Accumulator (its ``hulls``, ``kept``, ``done``, ``exact`` and
-    ``member_table``)."""
-    hulls = acc.hulls.pop(group, None)
-    if not hulls:
-        return
-    balls = acc.kept.get(group, [])
-    entries = hulls + balls
-    js = np.concatenate([np.full(len(i), j) for j, i, _f in entries])
-    pts = np.concatenate([i for _j, i, _f in entries])
-    fs = np.concatenate([f for _j, _i, f in entries])
-    n_hull = sum(len(i) for _j, i, _f in hulls)
-    count = np.bincount(pts, minlength=len(acc.done))
-    with_hull = np.bincount(pts[:n_hull], minlength=len(acc.done)) > 0
-    sel = (count[pts] >= 2) & with_hull[pts] & ~acc.done[pts]
-    if not np.any(sel):
-        return
-    rows, members, fvals = acc.member_table(js[sel], pts[sel], fs[sel])
-    _model, light, x, normals = acc.exact
-    values[rows] = union_density(acc.scene.primitives, light, x[rows], members, fvals,
-                                 None if normals is None else normals[rows])
-    if balls:
-        taken = np.zeros(len(acc.done), bool)
-        taken[rows] = True
-        acc.kept[group] = [(j, i[~taken[i]], f[~taken[i]]) for j, i, f in balls]
-
-
-def _rows(cells, rows):
-    """The cells of the receivers ``rows`` only."""
-    return hull_cells.Cells(*(tuple(a[:, rows] for a in cells[i]) for i in range(3)),
-                            cells.h[:, rows], cells.weight[:, rows], cells.lit[rows],
-                            None if cells.sx is None else cells.sx[rows], cells.rs, cells.cap)
+        cov = cover(kind, cells, rel, r)
+        f = _fraction(cells, cov)
+        if inside is None:
+            hit = point_phi(kind, rel[:, :, None, :], r)[:, 0] <= 0
+            f = np.where(hit, 1.0, f)
+        out[sel] = f
+        covs.append(cov)
+    cov = covs[0] if len(covs) == 1 else (np.concatenate(covs, axis=1) if covs else None)
+    return out, (rest, cov)

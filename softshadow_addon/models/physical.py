@@ -15,7 +15,7 @@ Occluders:
   distance of the cell's centre (the ball of the hull closest to the cell's ray, closed form),
   antialiased over the cell's own parallelogram; the density is the cells' weighted coverage.
   Several segments and triangles (and balls) shadowing one point partly are combined cell by
-  cell (``hull_cover.union_density``, through accumulate.py).
+  cell (``hull_union.union_density``, through accumulate.py).
 - x inside the occluder: read on its surface (``models/surface.py``): the part of the light
   behind the tangent plane there, so a primitive's own lit side stays lit.
 - Depth: the cap-cap picture assumes the occluder lies between x and the light. For a sphere
@@ -48,7 +48,9 @@ from . import area
 from .caps import cap_fraction, one_minus_cos
 from .contract import Model
 from .hull import point_phi
-from .hull_cover import fold, hull_density
+from .hull_bound import maybe_inside
+from .hull_cover import hull_solve
+from .hull_union import fold, forget, record, recorded
 from .irradiance import cap, cosine_fraction, light_above
 from .soft_objects import wyvill
 from .surface import surface_normals
@@ -223,15 +225,36 @@ def _density_at_radii(prim, r, light, x, normals=None):
     pts = np.asarray(prim.points, dtype=np.float64).reshape(-1, 3)
     if prim.type == "sphere":
         return _sphere_at_radii(pts[0], float(r[0]), light, x, normals)
-    # a receiver inside the occluder is read on its surface (models/surface.py): the exact
-    # fraction of the light behind the tangent plane there, which is what the density just
-    # outside tends to (relative coordinates: nothing rounds far from the origin)
+    if prim.type in ("segment", "triangle"):
+        return _hull_at_radii(prim, pts, np.asarray(r, dtype=np.float64), light, x, normals)
+    raise ValueError(f"primitive {prim.name!r}: unknown type {prim.type!r}")
+
+
+def _hull_at_radii(prim, pts, r, light, x, normals=None):
+    """A segment's or triangle's density (hull_cover.hull_solve), its cells' coverage recorded
+    for the per-cell union (hull_union.record). A receiver inside the occluder is read on its
+    surface (models/surface.py): the exact fraction of the light behind the tangent plane there,
+    which is what the density just outside tends to (relative coordinates: nothing rounds far
+    from the origin); the clearance is computed only where the hull's bounding ball or plane
+    does not already prove x outside (hull_bound.maybe_inside)."""
     rel = pts - pts[0]
-    inside, surface = surface_normals(lambda y: point_phi(prim.type, rel[:, None, :] - y[None], r),
-                                      x - pts[0], float(np.max(r)))
-    f = _density_outside(prim, pts, r, light, x, normals)
+    y = x - pts[0]
+
+    def clearance(q):
+        return point_phi(prim.type, rel[:, None, :] - q[None], r)
+
+    inside = np.zeros(len(x), dtype=bool)
+    touch = np.zeros(len(x), dtype=bool)          # clearance <= 0: 1 from the hull itself
+    near = np.flatnonzero(maybe_inside(prim.type, rel, r, y))
+    if near.size:
+        phi = clearance(y[near])
+        inside[near] = phi < 0.0
+        touch[near] = phi <= 0.0
+    f, (rows, cov) = hull_solve(prim.type, pts, r, light, x, normals, inside=touch)
+    record(prim, light, len(x), rows, cov)
     if np.any(inside):
-        f[inside] = half_space_density(light, x[inside], surface[inside],
+        _all, surface = surface_normals(clearance, y[inside], float(np.max(r)))
+        f[inside] = half_space_density(light, x[inside], surface,
                                        None if normals is None else normals[inside])
     return f
 
@@ -258,16 +281,6 @@ def half_space_density(light, x, surface, normals=None):
     return _cosine_partial(f, axis, np.sin(a), omc_a, -surface, ones, ones, normals)
 
 
-def _density_outside(prim, pts, r, light, x, normals=None):
-    if prim.type == "sphere":
-        return np.concatenate([sphere_density(pts[0], float(r[0]), light, x[lo:lo + CHUNK],
-                                              None if normals is None else normals[lo:lo + CHUNK])
-                               for lo in range(0, len(x), CHUNK)])
-    if prim.type in ("segment", "triangle"):
-        return hull_density(prim.type, pts, np.asarray(r, dtype=np.float64), light, x, normals)
-    raise ValueError(f"primitive {prim.name!r}: unknown type {prim.type!r}")
-
-
 def density(prim, light, x, *, samples: int = 0, falloff: bool = False,
             normals=None) -> np.ndarray:
     """Model.density_fn of ``physical`` (``samples`` is unused: the quadrature is fixed);
@@ -278,12 +291,14 @@ def density(prim, light, x, *, samples: int = 0, falloff: bool = False,
     if normals is not None:
         normals = vec.as_points(normals)
     radii = np.asarray(prim.radii, dtype=np.float64).reshape(-1)
+    forget()                        # a hull records its cells' coverage (hull_union.py)
     if not falloff:
         f = _density_at_radii(prim, radii, light, x, normals)
     else:
         fr = np.maximum(np.asarray(prim.falloff_radii, dtype=np.float64).reshape(-1), radii)
         f = np.mean([_density_at_radii(prim, radii + u * (fr - radii), light, x, normals)
                      for u in falloff_nodes()], axis=0)
+        forget()                    # not the coverage of this density
     if normals is not None:         # nothing of the light above the horizon: E = 0, lit
         pos = np.flatnonzero(f >= 1.0)  # (partial values give 0 there already)
         if pos.size:
@@ -304,3 +319,4 @@ MODEL = Model("physical", density, blend_falloff=False, umbra_fn=physical_sphere
               description="occluded solid-angle fraction (irradiance fraction with normals): "
                           "exact for spheres, smooth quadrature for segments and triangles")
 MODEL.hull_fold = fold    # segments and triangles combined per cell (accumulate.py)
+MODEL.hull_recorded = recorded    # ... from the cell coverages their densities used

@@ -261,7 +261,7 @@ LAYOUT = {
                          "world_project"},
     "softshadow_addon/models": {"__init__", "area", "area_columns", "caps", "common", "contract",
                                 "exact_tangent", "irradiance", "hull", "hull_bound", "hull_cells",
-                                "hull_cover", "hull_kernels", "paper", "physical",
+                                "hull_cover", "hull_kernels", "hull_union", "paper", "physical",
                                 "reference", "smooth",
                                 "soft_objects", "surface", "umbra", "union", "world", "world_sh"},
     "operators": {"__init__", "cli", "cli_commands", "cli_farm", "compat", "compare_operator",
