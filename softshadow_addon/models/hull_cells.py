@@ -84,6 +84,11 @@ _COLUMNS = tuple(v[:, None] for v in (
     _TABLE[0], _TABLE[1],
     np.where(_TABLE[3] > 0, np.sqrt(0.5 * (_TABLE[0] ** 2 + _TABLE[1] ** 2)), 0.0),
     np.cos(_TABLE[2]), np.sin(_TABLE[2]), _TABLE[3]))
+#: the ring of each cell, and the table's radial columns (t_in, t_out, t_mid, sectors) once
+#: per ring (R, 1): what depends on the radius only is computed per ring, then spread
+_RING_OF = np.repeat(np.arange(len(RINGS)), RINGS)
+_RING_COLUMNS = tuple(v[np.cumsum((0,) + RINGS[:-1])] for v in (
+    _COLUMNS[0], _COLUMNS[1], _COLUMNS[2], _COLUMNS[5]))
 
 
 def _cap_frame(light, axis):
@@ -121,8 +126,9 @@ def cap_cells(light, x):
         sin_half = np.sqrt(0.5 * k * k / (1.0 + np.sqrt(np.maximum(1.0 - k * k, 0.0))))
         axis = np.where((ls > 0)[:, None], sx / np.where(ls > 0, ls, 1.0)[:, None], [0.0, 0.0, 1.0])
     e1, e2 = _cap_frame(light, axis)
-    t_in, t_out, t_mid, cp, sp, count = _COLUMNS
-    m = len(count)
+    cp, sp = _COLUMNS[3], _COLUMNS[4]
+    t_in, t_out, t_mid, count = _RING_COLUMNS                     # per ring (R, 1)
+    m = QUAD_POINTS
     sh = sin_half[None, :]
     # rho = 2 asin(t sh): cos rho = 1 - 2 (t sh)^2, sin rho = 2 t sh sqrt(1 - (t sh)^2), and
     # half the radial extent asin(t_out sh) - asin(t_in sh) as one asin (no other trig)
@@ -135,6 +141,7 @@ def cap_cells(light, x):
     centre_half = 0.5 * np.sqrt(solid)                            # the centre cell's square
     half_r = np.where(count > 0, np.arcsin(np.clip(diff, 0.0, 1.0)), centre_half)
     half_t = np.where(count > 0, sr * (np.pi / np.maximum(count, 1)), centre_half)
+    cr, sr, half_r, half_t = (np.take(v, _RING_OF, axis=0) for v in (cr, sr, half_r, half_t))
     w, a, b = [], [], []
     for i in range(3):
         ai, e1i, e2i = axis[:, i], e1[:, i], e2[:, i]

@@ -43,8 +43,9 @@ from .hull_kernels import (
     strip,
 )
 
-#: receivers per chunk: the (chunk, cells) working arrays stay in cache
-CHUNK = 512
+#: receivers per chunk: the (cells, chunk) working arrays stay in cache; 1024 measured fastest
+#: on the bench's hulls (512: +12 %, 2048: +5 %; the per-call cost of numpy matters at 512)
+CHUNK = 1024
 __all__ = ["box_fraction", "cover", "hull_density", "hull_solve"]
 
 
@@ -110,7 +111,7 @@ def _open_segment(cells, p0, a0, b0, p1, a1, b1, c00, c01, c11, r):
     cols = idx % clear.shape[1]
     h2 = np.square(cells.h[0])[cols]
     def sub(a):
-        return _flat(np.asarray(a), clear.shape)[idx]
+        return np.take(_flat(np.asarray(a), clear.shape), idx)
 
     rb = sub(rb)
 
@@ -241,7 +242,7 @@ def _open_triangle(cells, c, r, dots, gram):
     h2 = np.square(cells.h[0])[cols]
 
     def sub(a):
-        return _flat(np.asarray(a), shape)[idx]
+        return np.take(_flat(np.asarray(a), shape), idx)
 
     balls = [_ball(*(sub(a) for a in args), h2, True) for args in edges]
     near, far, theta, q1, q2 = ([b[k] for b in balls] for k in range(5))
