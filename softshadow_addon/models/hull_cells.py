@@ -27,8 +27,6 @@ horizon (the light is wholly below it: density 0).
 
 from __future__ import annotations
 
-from typing import NamedTuple
-
 import numpy as np
 
 from ..vectors import perpendicular_basis
@@ -41,23 +39,120 @@ QUAD_POINTS = sum(RINGS)
 _GOLDEN = np.pi * (3.0 - np.sqrt(5.0))
 
 
-class Cells(NamedTuple):
+class Cells:
     """The cells of one light at n receivers, m cells each: ``w``, ``a``, ``b`` are (3,) tuples
     of (m, n) coordinate rows (centre direction, half-axes; cells first, so that per-receiver
     quantities (n,) broadcast along the long contiguous axis); ``h`` (m, n) the angular radius
     of a disk of the cell's solid angle; ``weight`` (m, n) summing to 1 along m where ``lit``;
     ``lit`` (n,) bool; ``sx`` (n, 3) the light's centre relative to x (None for a sun) and
     ``rs`` its radius, for the depth weight; ``cap``: the polar cells of a cap (``cap_cells``:
-    h = 2 sin(a/2) / sqrt(m), the same in every cell of a receiver)."""
-    w: tuple
-    a: tuple
-    b: tuple
-    h: np.ndarray
-    weight: np.ndarray
-    lit: np.ndarray
-    sx: np.ndarray | None
-    rs: float
-    cap: bool = False
+    h = 2 sin(a/2) / sqrt(m), the same in every cell of a receiver).
+
+    Cap cells keep their directions in each receiver's frame (``frame``: the axis and e1, e2
+    across it, (n,) coordinate columns each, and per cell the (m, n) factors of w, A, B on
+    them): ``dots`` and ``along`` take a vector's three components in that frame and combine
+    them per cell (12 and 6 (m, n) operations, against 15 and 5 on the world rows plus the 42
+    that build them); ``w``, ``a``, ``b`` are built only when asked for."""
+
+    __slots__ = ("_w", "_a", "_b", "h", "weight", "lit", "sx", "rs", "cap", "frame")
+
+    def __init__(self, w, a, b, h, weight, lit, sx, rs, cap=False, frame=None):
+        self._w, self._a, self._b = w, a, b
+        self.h, self.weight, self.lit, self.sx, self.rs = h, weight, lit, sx, rs
+        self.cap, self.frame = cap, frame
+
+    def _world(self):
+        """w, a, b as world rows, from the frame (module docstring's formulas)."""
+        axis, e1, e2, (cr, sr, crh, srh, tcp, tsp) = self.frame
+        cp, sp = _COLUMNS[3], _COLUMNS[4]
+        w, a, b = [], [], []
+        for i in range(3):
+            radial = cp * e1[i] + sp * e2[i]
+            w.append(cr * axis[i] + sr * radial)
+            a.append(crh * radial - srh * axis[i])
+            b.append(tcp * e2[i] - tsp * e1[i])
+        self._w, self._a, self._b = tuple(w), tuple(a), tuple(b)
+
+    @property
+    def w(self):
+        if self._w is None:
+            self._world()
+        return self._w
+
+    @property
+    def a(self):
+        if self._a is None:
+            self._world()
+        return self._a
+
+    @property
+    def b(self):
+        if self._b is None:
+            self._world()
+        return self._b
+
+    def _local(self, v):
+        """v (3,) or (n, 3) as its components (n,) or floats along the frame's axis, e1, e2."""
+        axis, e1, e2, _t = self.frame
+        v = np.asarray(v, dtype=np.float64)
+        if v.ndim == 1:
+            return tuple(v[0] * f[0] + v[1] * f[1] + v[2] * f[2] for f in (axis, e1, e2))
+        v0, v1, v2 = v[:, 0], v[:, 1], v[:, 2]
+        return tuple(v0 * f[0] + v1 * f[1] + v2 * f[2] for f in (axis, e1, e2))
+
+    def along(self, v):
+        """w . v (m, n) for v (3,) or (n, 3)."""
+        if self.frame is None:
+            v = np.asarray(v, dtype=np.float64)
+            if v.ndim == 1:
+                return sum(self.w[i] * v[i] for i in range(3))
+            return sum(self.w[i] * v[:, i] for i in range(3))
+        va, v1, v2 = self._local(v)
+        cr, sr = self.frame[3][:2]
+        cp, sp = _COLUMNS[3], _COLUMNS[4]
+        rad = cp * v1
+        rad += sp * v2
+        rad *= sr
+        rad += cr * va
+        return rad
+
+    def dots(self, c):
+        """(c . w, c . A, c . B) (m, n) each for c (n, 3)."""
+        if self.frame is None:
+            return tuple(sum(col[i] * c[:, i] for i in range(3))
+                         for col in (self.w, self.a, self.b))
+        va, v1, v2 = self._local(c)
+        cr, sr, crh, srh, tcp, tsp = self.frame[3]
+        cp, sp = _COLUMNS[3], _COLUMNS[4]
+        rad = cp * v1
+        rad += sp * v2
+        cw = sr * rad
+        cw += cr * va
+        ca = crh * rad
+        ca -= np.multiply(srh, va, out=rad)
+        cb = tcp * v2
+        cb -= np.multiply(tsp, v1, out=rad)
+        return cw, ca, cb
+
+    def rows(self, rows):
+        """The cells of the receivers ``rows`` only."""
+        sx = None if self.sx is None else self.sx[rows]
+        if self.frame is not None:
+            axis, e1, e2, tables = self.frame
+            frame = (tuple(v[rows] for v in axis), tuple(v[rows] for v in e1),
+                     tuple(v[rows] for v in e2), tuple(t[:, rows] for t in tables))
+            return Cells(None, None, None, self.h[:, rows], self.weight[:, rows],
+                         self.lit[rows], sx, self.rs, self.cap, frame)
+        return Cells(*(tuple(a[:, rows] for a in part) for part in (self.w, self.a, self.b)),
+                     self.h[:, rows], self.weight[:, rows], self.lit[rows], sx, self.rs,
+                     self.cap)
+
+    def _replace(self, **kw):
+        fields = {"w": self._w, "a": self._a, "b": self._b, "h": self.h, "weight": self.weight,
+                  "lit": self.lit, "sx": self.sx, "rs": self.rs, "cap": self.cap,
+                  "frame": self.frame}
+        fields.update(kw)
+        return Cells(**fields)
 
 
 def _ring_table(rings=RINGS):
@@ -92,46 +187,56 @@ _RING_COLUMNS = tuple(v[np.cumsum((0,) + RINGS[:-1])] for v in (
 
 
 def _cap_frame(light, axis):
-    """Unit (e1, e2) (n, 3) across the unit ``axis`` (n, 3), fixed per light (module docstring)."""
+    """Unit (e1, e2) across the unit ``axis``, fixed per light (module docstring): (n,)
+    coordinate columns (3-tuples), as ``axis`` is given."""
     if light.kind == "sun":
         u, _v = perpendicular_basis(-np.asarray(light.direction, dtype=np.float64))
-        hint = np.broadcast_to(u, axis.shape)
+        hint = tuple(float(v) for v in u)
     else:
-        hint = np.broadcast_to(np.array([1.0, 0.0, 0.0]), axis.shape)
-    e1 = hint - np.sum(hint * axis, axis=1)[:, None] * axis
-    n1 = np.sqrt(np.sum(e1 * e1, axis=1))
+        hint = (1.0, 0.0, 0.0)
+    ax, ay, az = axis
+    dot = hint[0] * ax + hint[1] * ay + hint[2] * az
+    e1 = [hint[i] - dot * axis[i] for i in range(3)]
+    n1 = np.sqrt(e1[0] * e1[0] + e1[1] * e1[1] + e1[2] * e1[2])
     small = n1 <= 1e-6
     if np.any(small):
-        other = np.array([0.0, 1.0, 0.0])
-        alt = other - axis[small, 1][:, None] * axis[small]
-        e1[small] = alt
-        n1[small] = np.sqrt(np.sum(alt * alt, axis=1))
-    e1 = e1 / n1[:, None]
-    return e1, np.cross(axis, e1)
+        alt = [-ay[small] * ax[small], 1.0 - ay[small] * ay[small], -ay[small] * az[small]]
+        for i in range(3):
+            e1[i][small] = alt[i]
+        n1[small] = np.sqrt(alt[0] * alt[0] + alt[1] * alt[1] + alt[2] * alt[2])
+    e1 = [v / n1 for v in e1]
+    e2 = (ay * e1[2] - az * e1[1], az * e1[0] - ax * e1[2], ax * e1[1] - ay * e1[0])
+    return tuple(e1), e2
 
 
 def cap_cells(light, x):
     """Cells of a sphere light or a sun seen from x (n, 3) (module docstring), uniform weights."""
     n = len(x)
     if light.kind == "sun":
-        axis = np.broadcast_to(-np.asarray(light.direction, dtype=np.float64), (n, 3)).copy()
+        d = -np.asarray(light.direction, dtype=np.float64)
+        axis = tuple(np.full(n, float(v)) for v in d)
         sin_half = np.full(n, np.sin(0.5 * float(light.theta)))
         sx, rs = None, 0.0
     else:
         sx = np.asarray(light.center, dtype=np.float64) - x
-        ls = np.sqrt(np.sum(sx * sx, axis=1))
+        s0, s1, s2 = sx[:, 0], sx[:, 1], sx[:, 2]
+        ls = np.sqrt(s0 * s0 + s1 * s1 + s2 * s2)
         rs = float(light.radius)
         k = np.where(ls > rs, rs / np.where(ls > 0, ls, 1.0), 1.0)
         # sin(a/2) from sin a = k without acos: sin^2(a/2) = (1 - cos a) / 2
         sin_half = np.sqrt(0.5 * k * k / (1.0 + np.sqrt(np.maximum(1.0 - k * k, 0.0))))
-        axis = np.where((ls > 0)[:, None], sx / np.where(ls > 0, ls, 1.0)[:, None], [0.0, 0.0, 1.0])
+        pos = ls > 0
+        inv = 1.0 / np.where(pos, ls, 1.0)
+        axis = (np.where(pos, s0 * inv, 0.0), np.where(pos, s1 * inv, 0.0),
+                np.where(pos, s2 * inv, 1.0))
     e1, e2 = _cap_frame(light, axis)
     cp, sp = _COLUMNS[3], _COLUMNS[4]
     t_in, t_out, t_mid, count = _RING_COLUMNS                     # per ring (R, 1)
     m = QUAD_POINTS
     sh = sin_half[None, :]
     # rho = 2 asin(t sh): cos rho = 1 - 2 (t sh)^2, sin rho = 2 t sh sqrt(1 - (t sh)^2), and
-    # half the radial extent asin(t_out sh) - asin(t_in sh) as one asin (no other trig)
+    # half the radial extent asin(t_out sh) - asin(t_in sh) as one asin (no other trig); all
+    # per ring, then spread to its cells
     u = t_mid * sh                                                # 0 for the centre cell
     cr = 1.0 - 2.0 * u * u
     sr = 2.0 * u * np.sqrt(np.maximum(1.0 - u * u, 0.0))
@@ -141,26 +246,16 @@ def cap_cells(light, x):
     centre_half = 0.5 * np.sqrt(solid)                            # the centre cell's square
     half_r = np.where(count > 0, np.arcsin(np.clip(diff, 0.0, 1.0)), centre_half)
     half_t = np.where(count > 0, sr * (np.pi / np.maximum(count, 1)), centre_half)
-    cr, sr, half_r, half_t = (np.take(v, _RING_OF, axis=0) for v in (cr, sr, half_r, half_t))
-    w, a, b = [], [], []
-    for i in range(3):
-        ai, e1i, e2i = axis[:, i], e1[:, i], e2[:, i]
-        radial = cp * e1i
-        radial += sp * e2i                                        # (m, n)
-        wi = cr * ai
-        wi += sr * radial
-        w.append(wi)
-        ri = cr * radial
-        ri -= sr * ai
-        ri *= half_r
-        a.append(ri)
-        bi = cp * e2i
-        bi -= sp * e1i
-        bi *= half_t
-        b.append(bi)
+    # w = cr axis + sr radial, A = half_r (cr radial - sr axis), B = half_t (cp e2 - sp e1),
+    # radial = cp e1 + sp e2: the frame's factors per cell (Cells.dots)
+    tables = tuple(np.take(v, _RING_OF, axis=0) for v in (
+        cr, sr, cr * half_r, sr * half_r))
+    half_t = np.take(half_t, _RING_OF, axis=0)
+    tables += (half_t * cp, half_t * sp)
     h = np.broadcast_to(np.sqrt(solid / np.pi), (m, n))
     weight = np.full((m, n), 1.0 / m)
-    return Cells(tuple(w), tuple(a), tuple(b), h, weight, np.ones(n, bool), sx, rs, True)
+    return Cells(None, None, None, h, weight, np.ones(n, bool), sx, rs, True,
+                 (axis, e1, e2, tables))
 
 
 def emitter_cells(light, x):
@@ -201,7 +296,7 @@ def light_cells(light, x, normals=None) -> Cells:
     cells = emitter_cells(light, x) if emitter else cap_cells(light, x)
     if normals is None:
         return cells
-    e = sum(cells.w[i] * normals[:, i] for i in range(3))
+    e = cells.along(normals)
     wt = cells.weight * cell_cosine(e, cells.h)
     tot = wt.sum(axis=0)
     # a zero row (an unusable normal, evaluate._as_normals) keeps the solid-angle weights exactly

@@ -164,7 +164,7 @@ def triangle_cover(cells, c, r):
     cov, rf = _combine(near, far, theta, q1, q2, face, r)
     if need and rf is not None:
         inside, s = face[0], face[1]
-        sw = sum(cells.w[i] * cells.sx[:, i] for i in range(3))
+        sw = cells.along(cells.sx)
         gf = _depth(cells, s * s, rf, s * sw)
         g = np.where(inside, np.maximum(g, gf), g)
     return cov if g is None else cov * g
@@ -186,12 +186,12 @@ def _face(cells, c):
     if plane is None:
         return None
     nrm, d1, d2 = plane
-    wn = sum(cells.w[i] * nrm[i] for i in range(3))
+    wn = cells.along(nrm)
     c0n = np.sum(c[0] * nrm, axis=1)
     ok = np.abs(wn) > 1e-12 * np.sqrt(float(nrm @ nrm))
     s = np.where(ok, c0n / np.where(ok, wn, 1.0), -1.0)
-    b1 = s * sum(cells.w[i] * d1[i] for i in range(3)) - np.sum(c[0] * d1, axis=1)
-    b2 = s * sum(cells.w[i] * d2[i] for i in range(3)) - np.sum(c[0] * d2, axis=1)
+    b1 = s * cells.along(d1) - np.sum(c[0] * d1, axis=1)
+    b2 = s * cells.along(d2) - np.sum(c[0] * d2, axis=1)
     return ok & (s > 0) & (b1 >= 0) & (b2 >= 0) & (b1 + b2 <= 1), s, b1, b2
 
 

@@ -202,8 +202,7 @@ def _h2(cells):
 
 def _dots(cells, c):
     """(c . w, c . A, c . B) (m, n) each for c (n, 3)."""
-    return tuple(sum(col[i] * c[:, i] for i in range(3)) for col in (cells.w, cells.a,
-                                                                             cells.b))
+    return cells.dots(c)
 
 
 def _depth(cells, c2, rb, sc):

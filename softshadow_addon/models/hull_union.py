@@ -100,7 +100,7 @@ def union_density(prims, light, x, members, fvals, normals=None, cols=None, covs
                 rows, rel = rows[~inside], rel[:, ~inside]
             if rows.size == 0:
                 continue
-            sub = cells if rows.size == len(xs) else _rows(cells, rows)
+            sub = cells if rows.size == len(xs) else cells.rows(rows)
             best[:, rows] = np.maximum(best[:, rows], cover(p.type, sub, rel, rad))
         f = _cap_fraction(best) if cells is None else _fraction(cells, best)
         out[lo:lo + CHUNK] = np.maximum(f, held)
@@ -148,10 +148,3 @@ def fold(acc, group, values) -> None:
         taken = np.zeros(len(acc.done), bool)
         taken[rows] = True
         acc.kept[group] = [(j, i[~taken[i]], f[~taken[i]]) for j, i, f in balls]
-
-
-def _rows(cells, rows):
-    """The cells of the receivers ``rows`` only."""
-    return hull_cells.Cells(*(tuple(a[:, rows] for a in cells[i]) for i in range(3)),
-                            cells.h[:, rows], cells.weight[:, rows], cells.lit[rows],
-                            None if cells.sx is None else cells.sx[rows], cells.rs, cells.cap)
