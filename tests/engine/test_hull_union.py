@@ -30,7 +30,8 @@ def _scene(rng, light):
         kind = ("segment", "triangle", "sphere")[i % 3]
         if kind == "segment":
             d = rng.normal(size=3) * 0.6
-            prims.append({"type": "segment", "p": [cx, cy, z], "q": [cx + d[0], cy + d[1], z + d[2]],
+            prims.append({"type": "segment", "p": [cx, cy, z],
+                          "q": [cx + d[0], cy + d[1], z + d[2]],
                           "radius_p": rng.uniform(0.05, 0.3), "radius_q": rng.uniform(0.05, 0.3)})
         elif kind == "triangle":
             v = rng.normal(size=(3, 3)) * 0.5 + [cx, cy, z]
