@@ -101,15 +101,18 @@ def _open_segment(cells, p0, a0, b0, p1, a1, b1, c00, c01, c11, r):
                                              float(r[0]), float(r[1]))
     reach = _reach(cells)
     big = np.sqrt(np.maximum(c00, c11))
+    lim = big * (reach + 1e-9) + 1e-12 * big
     clear = np.sqrt(np.maximum(dp2, 0.0))
     clear -= rb
     cov = np.zeros(clear.shape)
     flat = cov.reshape(-1)
-    idx = np.flatnonzero((clear < big * (reach + 1e-9) + 1e-12 * big).reshape(-1))
+    idx = np.flatnonzero((clear < lim).reshape(-1))
     if idx.size == 0:
         return cov
     cols = idx % clear.shape[1]
     h2 = np.square(cells.h[0])[cols]
+    lim = lim[cols]
+
     def sub(a):
         return np.take(_flat(np.asarray(a), clear.shape), idx)
 
@@ -117,10 +120,19 @@ def _open_segment(cells, p0, a0, b0, p1, a1, b1, c00, c01, c11, r):
 
     near, far, _th, q1, q2 = _ball(sub(cw), sub(ca), sub(cb), sub(c2), sub(dp2), rb, h2, False)
     best = strip(near, far, q1, q2)
+    # each end ball by itself: exactly 0 where its own clearance from the ray is beyond the
+    # same bound (|c_e| <= L), so only the cells it may touch are computed
     for pe, ae, be, ce, re in ((p0, a0, b0, c00, float(r[0])), (p1, a1, b1, c11, float(r[1]))):
         pe, ce = sub(pe), ce[cols]
-        n_e, f_e, _t, e1, e2 = _ball(pe, sub(ae), sub(be), ce, ce - pe * pe, re, h2, False)
-        np.maximum(best, strip(n_e, f_e, e1, e2), out=best)
+        dpe = ce - pe * pe
+        near_e = np.sqrt(np.maximum(dpe, 0.0))
+        near_e -= re
+        hit = np.flatnonzero(near_e < lim)
+        if hit.size == 0:
+            continue
+        n_e, f_e, _t, e1, e2 = _ball(pe[hit], np.take(sub(ae), hit), np.take(sub(be), hit),
+                                     ce[hit], dpe[hit], re, h2[hit], False)
+        best[hit] = np.maximum(best[hit], strip(n_e, f_e, e1, e2))
     flat[idx] = best
     return cov
 
