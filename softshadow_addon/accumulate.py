@@ -83,9 +83,11 @@ class Accumulator:
     def rule(self, group: str | None) -> str:
         return self.scene.combine if group is None else self.scene.groups[group].blend
 
-    def add(self, group: str | None, idx: np.ndarray, f: np.ndarray, j: int | None = None) -> None:
+    def add(self, group: str | None, idx: np.ndarray, f: np.ndarray, j: int | None = None,
+            cells=None) -> None:
         """Fold densities ``f`` (len(idx),) of one primitive of ``group`` (scene index ``j``,
-        for the exact union) into points ``idx``."""
+        for the exact union) into points ``idx``; ``cells``: the record (``Model.cell_record``)
+        the density call that gave ``f`` filled, or None."""
         acc = self.union if group is None else self.groups[group]
         if self.exact is not None and j is not None and self.rule(group) in EXACT_RULES:
             if self.scene.primitives[j].type == "sphere":
@@ -98,17 +100,17 @@ class Accumulator:
                 part = (f > 0.0) & (f < 1.0)            # segtri's hook: hull_union.fold
                 if getattr(self.exact[0], "hull_fold", None) is not None and np.any(part):
                     self.hulls.setdefault(group, []).append(
-                        (j, idx[part], f[part]) + self._recorded(j, len(f), part))
+                        (j, idx[part], f[part]) + self._recorded(j, len(f), part, cells))
         new = compose.combine(self.rule(group), acc[idx], f)
         acc[idx] = new
         self.done[idx] |= new >= 1.0
 
-    def _recorded(self, j, n, part):
-        """(cov, columns) of primitive j's cells at the partial points (``Model.hull_recorded``,
-        hull_union.recorded: the coverages its density was computed from), or (None, None)."""
-        take = getattr(self.exact[0], "hull_recorded", None)
-        got = None if take is None else take(self.scene.primitives[j], self.exact[1], n,
-                                             np.flatnonzero(part))
+    def _recorded(self, j, n, part, cells):
+        """(cov, columns) of primitive j's cells at the partial points, taken from ``cells``
+        (hull_union.CellRecord.take: the coverages its density was computed from), or
+        (None, None)."""
+        got = None if cells is None else cells.take(self.scene.primitives[j], self.exact[1], n,
+                                                    np.flatnonzero(part))
         return (None, None) if got is None else got
 
     def fill_umbra(self, group: str | None, idx: np.ndarray) -> None:

@@ -136,11 +136,12 @@ def _naive_light(scene, model, ml, x, samples, chunk, stats, normals=None) -> np
             stats["evaluations"] += len(xc) * len(scene.primitives)
             continue
         acc = Accumulator(scene, len(xc), exact=(model, ml, xc, nc))
+        cells = model.cell_record()     # density -> acc hand-off (models/contract.py)
         every = np.arange(len(xc))
         for j, prim in enumerate(scene.primitives):
             fo = uses_falloff(scene, prim.group, model)
-            f = model.density(prim, ml, xc, samples=samples, falloff=fo, normals=nc)
-            acc.add(prim.group, every, clean(f, len(xc)), j)
+            f = model.density(prim, ml, xc, samples=samples, falloff=fo, normals=nc, cells=cells)
+            acc.add(prim.group, every, clean(f, len(xc)), j, cells=cells)
             stats["evaluations"] += len(xc)
         req = acc.deferred()
         out[a:a + chunk] = acc.result()

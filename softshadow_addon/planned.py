@@ -201,6 +201,7 @@ def planned_chunk(job: LightJob, xs, tiling, tiles, keep, ns=None) -> ChunkResul
     if getattr(model, "joint", False):
         return _joint_chunk(job, xs, tile_keep, counts, used, ns)
     acc = Accumulator(scene, len(xs), exact=(model, job.ml, xs, ns))
+    cells = model.cell_record()     # this chunk's density -> acc hand-off (models/contract.py)
     first = tiling.starts[a:b] - tiling.starts[a]
     evaluations = 0
     # umbra first: a density of exactly 1 from any primitive makes the point's result 1 under
@@ -226,9 +227,10 @@ def planned_chunk(job: LightJob, xs, tiling, tiles, keep, ns=None) -> ChunkResul
         with stages("model"):
             f = model.density(prim, job.ml, pts, samples=job.samples,
                               falloff=bool(job.falloff[j]),
-                              normals=None if ns is None else np.take(ns, idx, axis=0))
+                              normals=None if ns is None else np.take(ns, idx, axis=0),
+                              cells=cells)
         with stages("compose"):
-            acc.add(prim.group, idx, clean(f, idx.size), j)
+            acc.add(prim.group, idx, clean(f, idx.size), j, cells=cells)
         evaluations += int(idx.size)
     with stages("compose"):
         pending = acc.deferred()

@@ -20,6 +20,12 @@ never passes them on. ``quantity(with_normals)`` names what a model computes, fo
 An optional ``union_fn(centers, radii, light, x, members, fvals, normals)`` (``Model.union``,
 ``has_union``) gives the exact union of several balls at once; accumulate.py then uses it in
 place of ``max`` where two or more balls shadow a point partly (``physical``: models/union.py).
+
+An optional ``cell_record`` (a class; ``Model.cell_record()`` makes one, None without) lets the
+model hand what a density call computed its densities from to the caller's Accumulator, for the
+union of segments and triangles (``physical``: models/hull_union.CellRecord). The caller makes
+one per Accumulator and passes it explicitly, ``density(..., cells=rec)`` then
+``Accumulator.add(..., cells=rec)``: no module-level state, so evaluations may run at once.
 """
 
 from __future__ import annotations
@@ -47,8 +53,10 @@ class Model:
                  joint_fn: DensityFn | None = None, description: str = "",
                  blend_falloff: bool = True, umbra_fn: Callable | None = None,
                  takes_normals: bool = False, quantity: str = "solid-angle fraction",
-                 normals_quantity: str | None = None, union_fn: Callable | None = None):
+                 normals_quantity: str | None = None, union_fn: Callable | None = None,
+                 cell_record: Callable | None = None):
         self.name = name
+        self._cell_record = cell_record
         self._union_fn = union_fn
         self.has_union = union_fn is not None
         self.joint = bool(joint)
@@ -67,18 +75,25 @@ class Model:
         fraction", "solid-angle fraction"): one short phrase for the bake's manifest."""
         return self._normals_quantity if with_normals else self._quantity
 
-    def _split(self, fn, x, normals, **kwargs) -> np.ndarray:
+    def cell_record(self):
+        """A fresh record for ``density(..., cells=)`` and ``Accumulator.add(..., cells=)``
+        (module docstring), or None where the model keeps none."""
+        return None if self._cell_record is None else self._cell_record()
+
+    def _split(self, fn, x, normals, whole=None, **kwargs) -> np.ndarray:
         """``fn`` on the rows with a unit normal (given ``normals=``) and on the rows of zero
-        normal without (the solid-angle fraction); one call when all rows are alike."""
+        normal without (the solid-angle fraction); one call when all rows are alike, which
+        alone also gets the keywords ``whole``."""
+        one = {**kwargs, **(whole or {})}
         if normals is None or not self.takes_normals:
-            return fn(x=x, **kwargs)
+            return fn(x=x, **one)
         normals = np.asarray(normals, dtype=np.float64).reshape(-1, 3)
         n0, n1, n2 = normals[:, 0], normals[:, 1], normals[:, 2]
         has = n0 * n0 + n1 * n1 + n2 * n2 > 0.0      # zero rows: no usable normal
         if np.all(has):
-            return fn(x=x, normals=normals, **kwargs)
+            return fn(x=x, normals=normals, **one)
         if not np.any(has):
-            return fn(x=x, **kwargs)
+            return fn(x=x, **one)
         x = np.asarray(x)
         out = np.zeros(len(x))
         out[~has] = fn(x=x[~has], **kwargs)
@@ -86,12 +101,17 @@ class Model:
         return out
 
     def density(self, prim, light, x, *, samples: int = 64, falloff: bool = False,
-                normals=None) -> np.ndarray:
+                normals=None, cells=None) -> np.ndarray:
         """(N,) shadow density of one primitive under one ModelLight at points x (N, 3);
-        ``normals`` (N, 3) unit or zero rows (module docstring), or None."""
+        ``normals`` (N, 3) unit or zero rows (module docstring), or None; ``cells``: the
+        caller's ``cell_record()`` (emptied, then filled by the model where it can: one call
+        on all of x), or None."""
         def fn(x, **kw):
             return self._density_fn(prim, light, x, samples=samples, falloff=falloff, **kw)
-        return self._split(fn, x, normals)
+        if cells is None or self._cell_record is None:
+            return self._split(fn, x, normals)
+        cells.clear()
+        return self._split(fn, x, normals, whole={"cells": cells})
 
     def umbra(self, prim, light, t, rho, *, falloff: bool = False) -> np.ndarray | None:
         """(T,) bool: the balls (t (T, 3), rho (T,)) where the density is exactly 1 at every

@@ -6,12 +6,15 @@ is a segment or a triangle, accumulate.py asks for their union in the light's ce
 direction blocked by two primitives counts once; a member with the point inside it (its density
 read on the surface, physical.py) folds in by max instead.
 
-The members' cell coverages are those their own densities were computed from: ``physical``
-records them (``record``: the last hull density's (rows, cov), keyed by the primitive, the light
-and the number of points), accumulate.py takes them with the partial densities
-(``recorded``), and the union reuses them instead of computing them again (a cell's coverage
-depends on the receiver, the light and the primitive only). Members without a recorded coverage
-(balls, a call split by receiver normals) are computed here as before.
+The members' cell coverages are those their own densities were computed from, handed over
+explicitly: the caller that owns the Accumulator makes a ``CellRecord`` (``Model.cell_record``),
+gives it to the density call (``cells=``), where ``physical`` keeps the hull's (rows, cov) in it,
+keyed by the primitive, the light and the number of points, and then to ``Accumulator.add``,
+which takes them with the partial densities; the union reuses them instead of computing them
+again (a cell's coverage depends on the receiver, the light and the primitive only). Nothing is
+kept at module level: two evaluations at once (threads, a re-entrant call) each have their own
+record. Members without a recorded coverage (balls, a call split by receiver normals, a density
+with falloff) are computed here as before.
 """
 
 from __future__ import annotations
@@ -22,34 +25,41 @@ from . import hull_cells
 from .hull import point_phi
 from .hull_cover import CHUNK, _fraction, cover
 
-_LAST = [None]      # (primitive, light, n, rows, cov) of the last hull density computed
 
+class CellRecord:
+    """One density call's cell coverage, from the model (``keep``) to the accumulator
+    (``take``): (primitive, light, n, rows, cov) or nothing. One per Accumulator (or per call);
+    never shared between evaluations."""
 
-def record(prim, light, n: int, rows, cov) -> None:
-    """Keep the cell coverage ``cov`` (m, len(rows)) of ``prim`` at the receivers ``rows`` of
-    the n points of the density call just made (None: forget the last one)."""
-    _LAST[0] = None if cov is None else (prim, light, n, rows, cov)
+    __slots__ = ("_last",)
 
+    def __init__(self):
+        self._last = None
 
-def forget() -> None:
-    _LAST[0] = None
+    def clear(self) -> None:
+        """Nothing recorded (a density call starts with this)."""
+        self._last = None
 
+    def keep(self, prim, light, n: int, rows, cov) -> None:
+        """Keep the cell coverage ``cov`` (m, len(rows)) of ``prim`` at the receivers ``rows``
+        of the n points of the density call being made (``cov`` None: keep nothing)."""
+        self._last = None if cov is None else (prim, light, n, rows, cov)
 
-def recorded(prim, light, n: int, part):
-    """The recorded coverage (m, len(part)) at the call's points ``part`` (indices), with their
-    columns (len(part),) (-1: not recorded there), if the last density call was ``prim``'s under
-    ``light`` on n points; else None. The record is used up."""
-    last, _LAST[0] = _LAST[0], None
-    if last is None or last[0] is not prim or last[1] is not light or last[2] != n:
-        return None
-    _p, _l, _n, rows, cov = last
-    where = np.full(n, -1)
-    where[rows] = np.arange(len(rows))
-    at = where[part]
-    have = at >= 0
-    if not have.any():
-        return None
-    return np.take(cov, at[have], axis=1), np.where(have, np.cumsum(have) - 1, -1)
+    def take(self, prim, light, n: int, part):
+        """The kept coverage (m, len(part)) at the call's points ``part`` (indices), with their
+        columns (len(part),) (-1: not kept there), if the density call was ``prim``'s under
+        ``light`` on n points; else None. The record is used up."""
+        last, self._last = self._last, None
+        if last is None or last[0] is not prim or last[1] is not light or last[2] != n:
+            return None
+        _p, _l, _n, rows, cov = last
+        where = np.full(n, -1)
+        where[rows] = np.arange(len(rows))
+        at = where[part]
+        have = at >= 0
+        if not have.any():
+            return None
+        return np.take(cov, at[have], axis=1), np.where(have, np.cumsum(have) - 1, -1)
 
 
 def _cap_fraction(cov):

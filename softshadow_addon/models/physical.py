@@ -50,7 +50,7 @@ from .contract import Model
 from .hull import point_phi
 from .hull_bound import maybe_inside
 from .hull_cover import hull_solve
-from .hull_union import fold, forget, record, recorded
+from .hull_union import CellRecord, fold
 from .irradiance import cap, cosine_fraction, light_above
 from .soft_objects import wyvill
 from .surface import surface_normals
@@ -221,22 +221,23 @@ def _sphere_at_radii(p, r: float, light, x, normals=None):
     return f
 
 
-def _density_at_radii(prim, r, light, x, normals=None):
+def _density_at_radii(prim, r, light, x, normals=None, cells=None):
     pts = np.asarray(prim.points, dtype=np.float64).reshape(-1, 3)
     if prim.type == "sphere":
         return _sphere_at_radii(pts[0], float(r[0]), light, x, normals)
     if prim.type in ("segment", "triangle"):
-        return _hull_at_radii(prim, pts, np.asarray(r, dtype=np.float64), light, x, normals)
+        return _hull_at_radii(prim, pts, np.asarray(r, dtype=np.float64), light, x, normals,
+                              cells)
     raise ValueError(f"primitive {prim.name!r}: unknown type {prim.type!r}")
 
 
-def _hull_at_radii(prim, pts, r, light, x, normals=None):
-    """A segment's or triangle's density (hull_cover.hull_solve), its cells' coverage recorded
-    for the per-cell union (hull_union.record). A receiver inside the occluder is read on its
-    surface (models/surface.py): the exact fraction of the light behind the tangent plane there,
-    which is what the density just outside tends to (relative coordinates: nothing rounds far
-    from the origin); the clearance is computed only where the hull's bounding ball or plane
-    does not already prove x outside (hull_bound.maybe_inside)."""
+def _hull_at_radii(prim, pts, r, light, x, normals=None, cells=None):
+    """A segment's or triangle's density (hull_cover.hull_solve), its cells' coverage kept in
+    ``cells`` (a hull_union.CellRecord, or None) for the per-cell union. A receiver inside the
+    occluder is read on its surface (models/surface.py): the exact fraction of the light behind
+    the tangent plane there, which is what the density just outside tends to (relative
+    coordinates: nothing rounds far from the origin); the clearance is computed only where the
+    hull's bounding ball or plane does not already prove x outside (hull_bound.maybe_inside)."""
     rel = pts - pts[0]
     y = x - pts[0]
 
@@ -251,7 +252,8 @@ def _hull_at_radii(prim, pts, r, light, x, normals=None):
         inside[near] = phi < 0.0
         touch[near] = phi <= 0.0
     f, (rows, cov) = hull_solve(prim.type, pts, r, light, x, normals, inside=touch)
-    record(prim, light, len(x), rows, cov)
+    if cells is not None:
+        cells.keep(prim, light, len(x), rows, cov)
     if np.any(inside):
         _all, surface = surface_normals(clearance, y[inside], float(np.max(r)))
         f[inside] = half_space_density(light, x[inside], surface,
@@ -282,23 +284,24 @@ def half_space_density(light, x, surface, normals=None):
 
 
 def density(prim, light, x, *, samples: int = 0, falloff: bool = False,
-            normals=None) -> np.ndarray:
+            normals=None, cells=None) -> np.ndarray:
     """Model.density_fn of ``physical`` (``samples`` is unused: the quadrature is fixed);
-    ``normals`` (N, 3) unit: the irradiance fraction (module docstring)."""
+    ``normals`` (N, 3) unit: the irradiance fraction (module docstring); ``cells``: a
+    hull_union.CellRecord that gets a hull's cell coverage (none with falloff), or None."""
+    if cells is not None:
+        cells.clear()
     x = vec.as_points(x)
     if len(x) == 0:
         return np.zeros(0)
     if normals is not None:
         normals = vec.as_points(normals)
     radii = np.asarray(prim.radii, dtype=np.float64).reshape(-1)
-    forget()                        # a hull records its cells' coverage (hull_union.py)
     if not falloff:
-        f = _density_at_radii(prim, radii, light, x, normals)
+        f = _density_at_radii(prim, radii, light, x, normals, cells)
     else:
         fr = np.maximum(np.asarray(prim.falloff_radii, dtype=np.float64).reshape(-1), radii)
         f = np.mean([_density_at_radii(prim, radii + u * (fr - radii), light, x, normals)
                      for u in falloff_nodes()], axis=0)
-        forget()                    # not the coverage of this density
     if normals is not None:         # nothing of the light above the horizon: E = 0, lit
         pos = np.flatnonzero(f >= 1.0)  # (partial values give 0 there already)
         if pos.size:
@@ -315,8 +318,7 @@ def _union(centers, radii, light, x, members, fvals, normals=None):
 # blend_falloff=False: inside blend groups the section-5 halo measured 2.5x worse against the
 # marched soft-object isosurface than the primitives' own radii (docs/method.md)
 MODEL = Model("physical", density, blend_falloff=False, umbra_fn=physical_sphere_umbra,
-              takes_normals=True, union_fn=_union,
+              takes_normals=True, union_fn=_union, cell_record=CellRecord,
               description="occluded solid-angle fraction (irradiance fraction with normals): "
                           "exact for spheres, smooth quadrature for segments and triangles")
 MODEL.hull_fold = fold    # segments and triangles combined per cell (accumulate.py)
-MODEL.hull_recorded = recorded    # ... from the cell coverages their densities used
