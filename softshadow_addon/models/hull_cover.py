@@ -17,10 +17,8 @@ triangle of centres; far the second smallest theta_k + beta_k; p1, p2 of the edg
 each. Angles are read as s(x) = sin x for cos x >= 0, 2 - sin x beyond (monotone, no acos).
 
 The density is sum_j weight_j cov_j (times each cell's depth weight g of the ball it sees, as
-physical.depth_weight). The union of several primitives (``union_density``) takes, per cell,
-the largest coverage: a direction blocked by two primitives counts once. That is exact in every
-cell that at most one silhouette crosses, and where the silhouettes coincide (a ball given
-twice, shared edges); where two different silhouettes cross one cell it counts the larger part.
+physical.depth_weight). The union of several primitives is hull_union.py's (per cell the
+largest coverage, these cells' coverages reused).
 """
 
 from __future__ import annotations
@@ -45,9 +43,10 @@ from .hull_kernels import (
     strip,
 )
 
-#: receivers per chunk: the (chunk, cells) working arrays stay in cache
-CHUNK = 512
-__all__ = ["box_fraction", "cover", "fold", "hull_density", "union_density"]
+#: receivers per chunk: the (cells, chunk) working arrays stay in cache; 1024 measured fastest
+#: on the bench's hulls (512: +12 %, 2048: +5 %; the per-call cost of numpy matters at 512)
+CHUNK = 1024
+__all__ = ["box_fraction", "cover", "hull_density", "hull_solve"]
 
 
 def sphere_cover(cells, c, r):
@@ -102,26 +101,38 @@ def _open_segment(cells, p0, a0, b0, p1, a1, b1, c00, c01, c11, r):
                                              float(r[0]), float(r[1]))
     reach = _reach(cells)
     big = np.sqrt(np.maximum(c00, c11))
+    lim = big * (reach + 1e-9) + 1e-12 * big
     clear = np.sqrt(np.maximum(dp2, 0.0))
     clear -= rb
     cov = np.zeros(clear.shape)
     flat = cov.reshape(-1)
-    idx = np.flatnonzero((clear < big * (reach + 1e-9) + 1e-12 * big).reshape(-1))
+    idx = np.flatnonzero((clear < lim).reshape(-1))
     if idx.size == 0:
         return cov
     cols = idx % clear.shape[1]
     h2 = np.square(cells.h[0])[cols]
+    lim = lim[cols]
+
     def sub(a):
-        return _flat(np.asarray(a), clear.shape)[idx]
+        return np.take(_flat(np.asarray(a), clear.shape), idx)
 
     rb = sub(rb)
 
     near, far, _th, q1, q2 = _ball(sub(cw), sub(ca), sub(cb), sub(c2), sub(dp2), rb, h2, False)
     best = strip(near, far, q1, q2)
+    # each end ball by itself: exactly 0 where its own clearance from the ray is beyond the
+    # same bound (|c_e| <= L), so only the cells it may touch are computed
     for pe, ae, be, ce, re in ((p0, a0, b0, c00, float(r[0])), (p1, a1, b1, c11, float(r[1]))):
         pe, ce = sub(pe), ce[cols]
-        n_e, f_e, _t, e1, e2 = _ball(pe, sub(ae), sub(be), ce, ce - pe * pe, re, h2, False)
-        np.maximum(best, strip(n_e, f_e, e1, e2), out=best)
+        dpe = ce - pe * pe
+        near_e = np.sqrt(np.maximum(dpe, 0.0))
+        near_e -= re
+        hit = np.flatnonzero(near_e < lim)
+        if hit.size == 0:
+            continue
+        n_e, f_e, _t, e1, e2 = _ball(pe[hit], np.take(sub(ae), hit), np.take(sub(be), hit),
+                                     ce[hit], dpe[hit], re, h2[hit], False)
+        best[hit] = np.maximum(best[hit], strip(n_e, f_e, e1, e2))
     flat[idx] = best
     return cov
 
@@ -165,7 +176,7 @@ def triangle_cover(cells, c, r):
     cov, rf = _combine(near, far, theta, q1, q2, face, r)
     if need and rf is not None:
         inside, s = face[0], face[1]
-        sw = sum(cells.w[i] * cells.sx[:, i] for i in range(3))
+        sw = cells.along(cells.sx)
         gf = _depth(cells, s * s, rf, s * sw)
         g = np.where(inside, np.maximum(g, gf), g)
     return cov if g is None else cov * g
@@ -187,12 +198,12 @@ def _face(cells, c):
     if plane is None:
         return None
     nrm, d1, d2 = plane
-    wn = sum(cells.w[i] * nrm[i] for i in range(3))
+    wn = cells.along(nrm)
     c0n = np.sum(c[0] * nrm, axis=1)
     ok = np.abs(wn) > 1e-12 * np.sqrt(float(nrm @ nrm))
     s = np.where(ok, c0n / np.where(ok, wn, 1.0), -1.0)
-    b1 = s * sum(cells.w[i] * d1[i] for i in range(3)) - np.sum(c[0] * d1, axis=1)
-    b2 = s * sum(cells.w[i] * d2[i] for i in range(3)) - np.sum(c[0] * d2, axis=1)
+    b1 = s * cells.along(d1) - np.sum(c[0] * d1, axis=1)
+    b2 = s * cells.along(d2) - np.sum(c[0] * d2, axis=1)
     return ok & (s > 0) & (b1 >= 0) & (b2 >= 0) & (b1 + b2 <= 1), s, b1, b2
 
 
@@ -243,7 +254,7 @@ def _open_triangle(cells, c, r, dots, gram):
     h2 = np.square(cells.h[0])[cols]
 
     def sub(a):
-        return _flat(np.asarray(a), shape)[idx]
+        return np.take(_flat(np.asarray(a), shape), idx)
 
     balls = [_ball(*(sub(a) for a in args), h2, True) for args in edges]
     near, far, theta, q1, q2 = ([b[k] for b in balls] for k in range(5))
@@ -297,6 +308,15 @@ def hull_density(kind, c, r, light, x, normals=None):
     """Density (N,) of a segment (c (2, 3)) or triangle (c (3, 3)) with radii r at x (N, 3): the
     cells' weighted coverage (module docstring); 1 where x is inside the primitive (physical
     reads those on the surface)."""
+    return hull_solve(kind, c, r, light, x, normals)[0]
+
+
+def hull_solve(kind, c, r, light, x, normals=None, inside=None):
+    """(hull_density (N,), (rows, cov)): ``cov`` (m, len(rows)) the cells' coverage at the
+    receivers ``rows`` (indices into x) whose cells were computed (hull_union.py reuses them
+    for the per-cell union). ``inside`` (N,) bool, the receivers known to lie in the primitive
+    or on it (physical.py reads those on the surface): 1 there, no cells; None: tested here
+    (the clearance <= 0)."""
     c = np.asarray(c, dtype=np.float64)
     r = np.asarray(r, dtype=np.float64)
     x = np.asarray(x, dtype=np.float64)
@@ -304,82 +324,22 @@ def hull_density(kind, c, r, light, x, normals=None):
     zero, one = classify(kind, c[:, None, :] - x[None], r, light, x, normals)
     out[zero] = 0.0
     out[one] = 1.0
+    if inside is not None:
+        out[inside] = 1.0
+        zero = zero | inside
     rest = np.flatnonzero(~(zero | one))
+    covs = []
     for lo in range(0, len(rest), CHUNK):
         sel = rest[lo:lo + CHUNK]
         xs = x[sel]
         rel = c[:, None, :] - xs[None, :, :]                      # (k, n, 3)
         cells = hull_cells.light_cells(light, xs, None if normals is None else normals[sel])
-        f = _fraction(cells, cover(kind, cells, rel, r))
-        out[sel] = np.where(point_phi(kind, rel[:, :, None, :], r)[:, 0] <= 0, 1.0, f)
-    return out
-
-
-def union_density(prims, light, x, members, fvals, normals=None):
-    """The union (M,) at x (M, 3) of the primitives ``members`` (M, K) (indices into ``prims``,
-    -1: none) whose own densities there are ``fvals`` (M, K): per cell the largest coverage of
-    the members (module docstring); a member with x inside it (its density read on the
-    surface, physical.py) folds in by max instead."""
-    out = np.zeros(len(x))
-    for lo in range(0, len(x), CHUNK):
-        xs = x[lo:lo + CHUNK]
-        mem = members[lo:lo + CHUNK]
-        cells = hull_cells.light_cells(light, xs,
-                                       None if normals is None else normals[lo:lo + CHUNK])
-        best = np.zeros(cells.h.shape)
-        held = np.zeros(len(xs))
-        for j in np.unique(mem[mem >= 0]):
-            hit = mem == j
-            rows = np.flatnonzero(np.any(hit, axis=1))
-            p = prims[j]
-            pts = np.asarray(p.points, dtype=np.float64).reshape(-1, 3)
-            rad = np.asarray(p.radii, dtype=np.float64).reshape(-1)
-            rel = pts[:, None, :] - xs[rows][None]
-            inside = point_phi(p.type, rel[:, :, None, :], rad)[:, 0] <= 0
-            if np.any(inside):
-                f_j = np.max(np.where(hit, fvals[lo:lo + CHUNK], 0.0), axis=1)[rows]
-                held[rows[inside]] = np.maximum(held[rows[inside]], f_j[inside])
-                rows, rel = rows[~inside], rel[:, ~inside]
-            if rows.size == 0:
-                continue
-            sub = cells if rows.size == len(xs) else _rows(cells, rows)
-            best[:, rows] = np.maximum(best[:, rows], cover(p.type, sub, rel, rad))
-        out[lo:lo + CHUNK] = np.maximum(_fraction(cells, best), held)
-    return np.clip(out, 0.0, 1.0)
-
-
-def fold(acc, group, values) -> None:
-    """accumulate.py's hook: where two or more primitives of ``group`` shadow a point partly
-    and one of them is a segment or triangle, replace ``values`` there by ``union_density`` of
-    all of them (balls included, in the same cells) and leave those points out of the balls'
-    exact union. ``acc``: the Accumulator (its ``hulls``, ``kept``, ``done``, ``exact`` and
-    ``member_table``)."""
-    hulls = acc.hulls.pop(group, None)
-    if not hulls:
-        return
-    balls = acc.kept.get(group, [])
-    entries = hulls + balls
-    js = np.concatenate([np.full(len(i), j) for j, i, _f in entries])
-    pts = np.concatenate([i for _j, i, _f in entries])
-    fs = np.concatenate([f for _j, _i, f in entries])
-    n_hull = sum(len(i) for _j, i, _f in hulls)
-    count = np.bincount(pts, minlength=len(acc.done))
-    with_hull = np.bincount(pts[:n_hull], minlength=len(acc.done)) > 0
-    sel = (count[pts] >= 2) & with_hull[pts] & ~acc.done[pts]
-    if not np.any(sel):
-        return
-    rows, members, fvals = acc.member_table(js[sel], pts[sel], fs[sel])
-    _model, light, x, normals = acc.exact
-    values[rows] = union_density(acc.scene.primitives, light, x[rows], members, fvals,
-                                 None if normals is None else normals[rows])
-    if balls:
-        taken = np.zeros(len(acc.done), bool)
-        taken[rows] = True
-        acc.kept[group] = [(j, i[~taken[i]], f[~taken[i]]) for j, i, f in balls]
-
-
-def _rows(cells, rows):
-    """The cells of the receivers ``rows`` only."""
-    return hull_cells.Cells(*(tuple(a[:, rows] for a in cells[i]) for i in range(3)),
-                            cells.h[:, rows], cells.weight[:, rows], cells.lit[rows],
-                            None if cells.sx is None else cells.sx[rows], cells.rs, cells.cap)
+        cov = cover(kind, cells, rel, r)
+        f = _fraction(cells, cov)
+        if inside is None:
+            hit = point_phi(kind, rel[:, :, None, :], r)[:, 0] <= 0
+            f = np.where(hit, 1.0, f)
+        out[sel] = f
+        covs.append(cov)
+    cov = covs[0] if len(covs) == 1 else (np.concatenate(covs, axis=1) if covs else None)
+    return out, (rest, cov)

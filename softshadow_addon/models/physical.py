@@ -15,7 +15,7 @@ Occluders:
   distance of the cell's centre (the ball of the hull closest to the cell's ray, closed form),
   antialiased over the cell's own parallelogram; the density is the cells' weighted coverage.
   Several segments and triangles (and balls) shadowing one point partly are combined cell by
-  cell (``hull_cover.union_density``, through accumulate.py).
+  cell (``hull_union.union_density``, through accumulate.py).
 - x inside the occluder: read on its surface (``models/surface.py``): the part of the light
   behind the tangent plane there, so a primitive's own lit side stays lit.
 - Depth: the cap-cap picture assumes the occluder lies between x and the light. For a sphere
@@ -48,7 +48,9 @@ from . import area
 from .caps import cap_fraction, one_minus_cos
 from .contract import Model
 from .hull import point_phi
-from .hull_cover import fold, hull_density
+from .hull_bound import maybe_inside
+from .hull_cover import hull_solve
+from .hull_union import CellRecord, fold
 from .irradiance import cap, cosine_fraction, light_above
 from .soft_objects import wyvill
 from .surface import surface_normals
@@ -219,19 +221,42 @@ def _sphere_at_radii(p, r: float, light, x, normals=None):
     return f
 
 
-def _density_at_radii(prim, r, light, x, normals=None):
+def _density_at_radii(prim, r, light, x, normals=None, cells=None):
     pts = np.asarray(prim.points, dtype=np.float64).reshape(-1, 3)
     if prim.type == "sphere":
         return _sphere_at_radii(pts[0], float(r[0]), light, x, normals)
-    # a receiver inside the occluder is read on its surface (models/surface.py): the exact
-    # fraction of the light behind the tangent plane there, which is what the density just
-    # outside tends to (relative coordinates: nothing rounds far from the origin)
+    if prim.type in ("segment", "triangle"):
+        return _hull_at_radii(prim, pts, np.asarray(r, dtype=np.float64), light, x, normals,
+                              cells)
+    raise ValueError(f"primitive {prim.name!r}: unknown type {prim.type!r}")
+
+
+def _hull_at_radii(prim, pts, r, light, x, normals=None, cells=None):
+    """A segment's or triangle's density (hull_cover.hull_solve), its cells' coverage kept in
+    ``cells`` (a hull_union.CellRecord, or None) for the per-cell union. A receiver inside the
+    occluder is read on its surface (models/surface.py): the exact fraction of the light behind
+    the tangent plane there, which is what the density just outside tends to (relative
+    coordinates: nothing rounds far from the origin); the clearance is computed only where the
+    hull's bounding ball or plane does not already prove x outside (hull_bound.maybe_inside)."""
     rel = pts - pts[0]
-    inside, surface = surface_normals(lambda y: point_phi(prim.type, rel[:, None, :] - y[None], r),
-                                      x - pts[0], float(np.max(r)))
-    f = _density_outside(prim, pts, r, light, x, normals)
+    y = x - pts[0]
+
+    def clearance(q):
+        return point_phi(prim.type, rel[:, None, :] - q[None], r)
+
+    inside = np.zeros(len(x), dtype=bool)
+    touch = np.zeros(len(x), dtype=bool)          # clearance <= 0: 1 from the hull itself
+    near = np.flatnonzero(maybe_inside(prim.type, rel, r, y))
+    if near.size:
+        phi = clearance(y[near])
+        inside[near] = phi < 0.0
+        touch[near] = phi <= 0.0
+    f, (rows, cov) = hull_solve(prim.type, pts, r, light, x, normals, inside=touch)
+    if cells is not None:
+        cells.keep(prim, light, len(x), rows, cov)
     if np.any(inside):
-        f[inside] = half_space_density(light, x[inside], surface[inside],
+        _all, surface = surface_normals(clearance, y[inside], float(np.max(r)))
+        f[inside] = half_space_density(light, x[inside], surface,
                                        None if normals is None else normals[inside])
     return f
 
@@ -258,20 +283,13 @@ def half_space_density(light, x, surface, normals=None):
     return _cosine_partial(f, axis, np.sin(a), omc_a, -surface, ones, ones, normals)
 
 
-def _density_outside(prim, pts, r, light, x, normals=None):
-    if prim.type == "sphere":
-        return np.concatenate([sphere_density(pts[0], float(r[0]), light, x[lo:lo + CHUNK],
-                                              None if normals is None else normals[lo:lo + CHUNK])
-                               for lo in range(0, len(x), CHUNK)])
-    if prim.type in ("segment", "triangle"):
-        return hull_density(prim.type, pts, np.asarray(r, dtype=np.float64), light, x, normals)
-    raise ValueError(f"primitive {prim.name!r}: unknown type {prim.type!r}")
-
-
 def density(prim, light, x, *, samples: int = 0, falloff: bool = False,
-            normals=None) -> np.ndarray:
+            normals=None, cells=None) -> np.ndarray:
     """Model.density_fn of ``physical`` (``samples`` is unused: the quadrature is fixed);
-    ``normals`` (N, 3) unit: the irradiance fraction (module docstring)."""
+    ``normals`` (N, 3) unit: the irradiance fraction (module docstring); ``cells``: a
+    hull_union.CellRecord that gets a hull's cell coverage (none with falloff), or None."""
+    if cells is not None:
+        cells.clear()
     x = vec.as_points(x)
     if len(x) == 0:
         return np.zeros(0)
@@ -279,7 +297,7 @@ def density(prim, light, x, *, samples: int = 0, falloff: bool = False,
         normals = vec.as_points(normals)
     radii = np.asarray(prim.radii, dtype=np.float64).reshape(-1)
     if not falloff:
-        f = _density_at_radii(prim, radii, light, x, normals)
+        f = _density_at_radii(prim, radii, light, x, normals, cells)
     else:
         fr = np.maximum(np.asarray(prim.falloff_radii, dtype=np.float64).reshape(-1), radii)
         f = np.mean([_density_at_radii(prim, radii + u * (fr - radii), light, x, normals)
@@ -300,7 +318,7 @@ def _union(centers, radii, light, x, members, fvals, normals=None):
 # blend_falloff=False: inside blend groups the section-5 halo measured 2.5x worse against the
 # marched soft-object isosurface than the primitives' own radii (docs/method.md)
 MODEL = Model("physical", density, blend_falloff=False, umbra_fn=physical_sphere_umbra,
-              takes_normals=True, union_fn=_union,
+              takes_normals=True, union_fn=_union, cell_record=CellRecord,
               description="occluded solid-angle fraction (irradiance fraction with normals): "
                           "exact for spheres, smooth quadrature for segments and triangles")
 MODEL.hull_fold = fold    # segments and triangles combined per cell (accumulate.py)
