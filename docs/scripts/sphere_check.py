@@ -12,18 +12,12 @@ case and exits 1 when one exceeds 1e-12.
 import importlib
 import importlib.util
 import sys
+from pathlib import Path
 
 import numpy as np
 
-
-def _load(name, root):
-    spec = importlib.util.spec_from_file_location(
-        name, f"{root}/softshadow_addon/__init__.py",
-        submodule_search_locations=[f"{root}/softshadow_addon"])
-    mod = importlib.util.module_from_spec(spec)
-    sys.modules[name] = mod
-    spec.loader.exec_module(mod)
-    return mod
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from engine_ab import _load  # noqa: E402  (one loader of a checkout, beside its twin)
 
 
 def main(before, after, seeds=12):
