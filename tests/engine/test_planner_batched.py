@@ -34,6 +34,15 @@ def _prims(rng, count=6):
     return prims
 
 
+def _balls(rng, prims, n):
+    """n test balls for the umbra tests: owners (n,) among ``prims``, centres t (n, 3) over
+    the floor's neighbourhood, radii rho (n,) up to 0.6."""
+    which = rng.integers(0, len(prims), n)
+    t = np.column_stack([rng.uniform(-3, 3, n), rng.uniform(-3, 3, n),
+                         rng.uniform(-0.5, 0.5, n)])
+    return which, t, rng.uniform(0.0, 0.6, n)
+
+
 @pytest.mark.parametrize("model", UMBRA_MODELS)
 @pytest.mark.parametrize("seed", range(3))
 def test_umbra_many_equals_umbra_per_primitive(model, seed):
@@ -42,10 +51,7 @@ def test_umbra_many_equals_umbra_per_primitive(model, seed):
     prims = _prims(rng)
     falloff = rng.uniform(size=len(prims)) < 0.3
     for ml in _lights(rng):
-        which = rng.integers(0, len(prims), 2000)
-        t = np.column_stack([rng.uniform(-3, 3, 2000), rng.uniform(-3, 3, 2000),
-                             rng.uniform(-0.5, 0.5, 2000)])
-        rho = rng.uniform(0.0, 0.6, 2000)
+        which, t, rho = _balls(rng, prims, 2000)
         many = m.umbra_many(prims, which, ml, t, rho, falloff)
         if m.umbra(prims[0], ml, t[:1], rho[:1]) is None and many is None:
             continue
@@ -124,10 +130,7 @@ def test_umbra_reach_false_only_where_no_point_is_proved_umbra(model, seed):
     prims = tuple(_prims(rng))
     falloff = rng.uniform(size=len(prims)) < 0.3
     for ml in _lights(rng):
-        which = rng.integers(0, len(prims), 4000)
-        t = np.column_stack([rng.uniform(-3, 3, 4000), rng.uniform(-3, 3, 4000),
-                             rng.uniform(-0.5, 0.5, 4000)])
-        rho = rng.uniform(0.0, 0.6, 4000)
+        which, t, rho = _balls(rng, prims, 4000)
         reach = m.umbra_reach(prims, which, ml, t, rho, falloff)
         u = rng.normal(size=(4000, 3))
         u *= (rho * rng.uniform(0, 1, 4000) ** (1 / 3) / np.linalg.norm(u, axis=1))[:, None]
