@@ -1,10 +1,12 @@
 """One frame of a bake: render the passes, evaluate the densities, composite, name the files.
 
-``bake_frame(job, frame, tick)`` is a generator: it yields ``tick(step)`` after each step
-(``evaluate``, ``composite``, ``done``) and returns the frame's bake.json entry. Every file is
-written under ``job.work_root/<frame>/`` and renamed into ``job.out_dir`` only once all of the
+``bake_frame(job, frame, tick, commit)`` is a generator: it yields ``tick(step)`` after each
+step (``evaluate``, ``composite``, ``done``) and returns the frame's bake.json entry. Every file
+is written under ``job.work_root/<frame>/`` and renamed into ``job.out_dir`` only once all of the
 frame's files exist and are complete (``files.check_complete``): a failed or killed frame never
-leaves a file under a final name.
+leaves a file under a final name. The renames and ``commit(entry)`` (which lists the frame) come
+after the last yield, with Ctrl-C held (``interrupts.sigint_held``): a cancel either finds the
+frame listed with all of its files or none of them in place.
 """
 
 from __future__ import annotations
@@ -18,7 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from .. import compositor, export, files, render
-from . import passes, subpixel, world_pass
+from . import interrupts, passes, subpixel, world_pass
 from .options import BakeInputError, engine_model, unique_names
 
 
@@ -135,9 +137,10 @@ def _move_into_place(final: dict, out_dir: Path) -> None:
         os.replace(src, out_dir / dst)
 
 
-def bake_frame(job: BakeJob, frame: int, tick):
+def bake_frame(job: BakeJob, frame: int, tick, commit):
     """Generator: bake ``frame`` into ``job.work_root/<frame>``, then rename its files into
-    ``job.out_dir``. Yields ``tick(step name)``; returns the frame's bake.json entry."""
+    ``job.out_dir`` and ``commit(entry)`` (no yield between, Ctrl-C held). Yields
+    ``tick(step name)``; returns the frame's bake.json entry."""
     scene, options = job.scene, job.options
     work = job.work_root / f"{frame:04d}"
     scene.frame_set(frame)
@@ -218,11 +221,9 @@ def bake_frame(job: BakeJob, frame: int, tick):
         if not passes_only:
             final["world"] = (written["world"] if sub else contrib["world"],
                               f"world_{tag}.exr")
-    _move_into_place(final, job.out_dir)
-    shutil.rmtree(work, ignore_errors=True)
     stats = _stats(options, desc, mask, len(lights), report, non_finite)
     quantity = density_quantity(options)
-    yield tick("done")
+    yield tick("done")  # the last yield: a cancel here leaves no file of this frame in place
     entry = {"frame": frame, "status": "done"}
     if not passes_only:
         entry["composite"] = {"exr": final["composite_exr"][1], "png": final["composite_png"][1]}
@@ -248,4 +249,8 @@ def bake_frame(job: BakeJob, frame: int, tick):
                                           comp_lights[-1]["strength"], world_stats)
     elif world_skip != "off":
         entry["world"] = {"skipped": world_skip}
+    with interrupts.sigint_held():
+        _move_into_place(final, job.out_dir)
+        commit(entry)
+    shutil.rmtree(work, ignore_errors=True)
     return entry

@@ -141,10 +141,18 @@ def _frames(job, todo, folder, recs, resume, source, write):
                 def tick(step, base=base, frame=frame):
                     return (base + _STEP_INDEX[step]) / total, f"frame {frame}: {step}"
 
+                committed = []
+
+                def commit(entry, committed=committed):  # the files are in place
+                    committed.append(entry)
+                    recs.write(entry, source)
+                    write()
+
                 try:
-                    entry = yield from bake_frame(job, frame, tick)
+                    yield from bake_frame(job, frame, tick, commit)
                 except BaseException as exc:
-                    if isinstance(exc, Exception):  # not a cancel (GeneratorExit, Ctrl-C)
+                    # a failure, not a cancel (GeneratorExit, Ctrl-C), of a frame not yet listed
+                    if isinstance(exc, Exception) and not committed:
                         with contextlib.suppress(OSError):
                             recs.write(_failed(frame, exc), source)
                     try:  # keep the finished frames listed; never mask the error itself
@@ -152,8 +160,6 @@ def _frames(job, todo, folder, recs, resume, source, write):
                     except OSError:
                         pass
                     raise
-                recs.write(entry, source)
-                write()
             finally:
                 folder.release(claim)
             break  # look again from the first pending frame

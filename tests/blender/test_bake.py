@@ -480,6 +480,38 @@ def test_ctrl_c_is_a_cancel_that_keeps_finished_frames(mods, scene, tmp_path, mo
     assert [(e["frame"], e["status"]) for e in manifest["frames"]] == [(1, "done")]
 
 
+def test_ctrl_c_while_a_frame_is_put_in_place_lists_it_with_all_its_files(mods, scene,
+                                                                         tmp_path, monkeypatch):
+    """A real SIGINT that comes while frame 1's files are being renamed into place (the UI's
+    Esc sends its child bake one) waits until the frame is listed: bake.json and the folder
+    agree, and frame 2 is not begun."""
+    import signal
+
+    from softshadow.operators.bake import frame as frame_mod
+
+    bake = mods[0]
+    scene = sb.one_light_scene(16, 12)
+    real = frame_mod._move_into_place
+
+    def signalled(final, out_dir):
+        os.kill(os.getpid(), signal.SIGINT)   # handled at once by Python, unless held
+        real(final, out_dir)
+
+    monkeypatch.setattr(frame_mod, "_move_into_place", signalled)
+    steps = []
+    with pytest.raises(bake.BakeCancelled):
+        bake.bake_scene(scene, tmp_path, engine="CYCLES", model=MODEL, resolution=(16, 12),
+                        frames=(1, 2), progress=lambda _f, text: steps.append(text))
+    manifest = bake.read_manifest(tmp_path)
+    (entry,) = manifest["frames"]
+    assert (entry["frame"], entry["status"]) == (1, "done")
+    assert (tmp_path / entry["composite"]["png"]).is_file()
+    assert (tmp_path / entry["lights"]["Lamp"]["shadow_density"]).is_file()
+    assert not [p for p in os.listdir(tmp_path) if "_0002" in p or p.startswith(".")]
+    assert "frame 2: render" not in steps
+    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler  # put back
+
+
 def test_shadow_of_mesh_casts_no_engine_shadow_during_the_bake(mods, scene, tmp_path):
     bake, render, _, _, _ = mods
     scene = sb.one_light_scene()

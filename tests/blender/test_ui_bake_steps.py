@@ -107,15 +107,19 @@ def test_esc_mid_bake_stops_the_child_and_keeps_its_finished_frames(bake, child_
     with pytest.raises(bake.BakeCancelled) as caught:
         timed_ticks(job, stop_when=lambda step: step[1].startswith("frame 2:"))
     ticks = caught.value.ticks
-    happened(f"Esc in frame 2 of 1-3: child exit {job.child.returncode}, frame 1 kept; "
+    manifest = bake.read_manifest(tmp_path / "out")
+    done = [f["frame"] for f in bake.done_entries(manifest)]
+    happened(f"Esc in frame 2 of 1-3: child exit {job.child.returncode}, frames {done} kept; "
              f"{print_ticks(ticks)}")
     assert job.child.returncode == child_bake.CANCELLED  # SIGINT: it stopped by itself
-    manifest = bake.read_manifest(tmp_path / "out")
-    assert [f["frame"] for f in bake.done_entries(manifest)] == [1]
+    # Esc reaches the child in frame 2; if that frame was already being put in place it is
+    # finished and listed (its renames and bake.json hold Ctrl-C), else none of its files is
+    # in place: the folder always agrees with bake.json, and frame 3 is never listed
+    assert done in ([1], [1, 2])
     assert manifest["source"]["blend_path"] == str(path.resolve())
     assert manifest["blend_file"] == "shot.blend"
-    assert (tmp_path / "out" / "composite_0001.png").is_file()
-    assert not (tmp_path / "out" / "composite_0002.png").exists()
+    assert sorted((tmp_path / "out").glob("composite_*.png")) == [
+        tmp_path / "out" / f"composite_{frame:04d}.png" for frame in done]
     assert not job.work.exists() and not list((tmp_path / "out").glob(".softshadow-*"))
     with pytest.raises(ProcessLookupError):
         os.kill(job.child.pid, 0)

@@ -1,0 +1,32 @@
+"""Ctrl-C held over a short block that must happen whole: a frame's files renamed into place
+and listed in bake.json. SIGINT (Ctrl-C in a batch bake, the UI's Esc for its child bake) that
+comes during the block is acted on as soon as it ends, so a finished frame is either listed
+with all of its files or has none of them under a final name.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import signal
+
+
+@contextlib.contextmanager
+def sigint_held():
+    """Run the block with SIGINT held; a SIGINT that came is raised again after it (with the
+    handler that was there before, e.g. KeyboardInterrupt). Where Python cannot set the handler
+    (not the main thread, or a handler that Python did not install) the block runs as it is."""
+    previous = signal.getsignal(signal.SIGINT)
+    came = []
+    try:
+        if previous is None:
+            raise ValueError("SIGINT's handler was not set from Python")
+        signal.signal(signal.SIGINT, lambda signum, _frame: came.append(signum))
+    except ValueError:  # not the main thread, or no handler to put back
+        yield
+        return
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
+        if came:
+            signal.raise_signal(signal.SIGINT)
