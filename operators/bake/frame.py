@@ -163,9 +163,11 @@ def bake_frame(job: BakeJob, frame: int, tick, commit):
     densities, report = _densities(job, desc, pos, normals if options["normals"] else None,
                                    mask, len(lights), 1 if sub else k)
     world_on = world_pass.wanted(options)
+    t_world = time.perf_counter()
     if world_on:
         world_density, world_stats = world_pass.density(desc, pos, normals, mask,
                                                         1 if sub else k)
+    t_world = time.perf_counter() - t_world
     arrays = {"position": np.concatenate([pos, mask[..., None].astype(np.float64)], axis=-1)}
     if normals is not None:
         valid = np.any(normals != 0.0, axis=-1)
@@ -238,7 +240,8 @@ def bake_frame(job: BakeJob, frame: int, tick, commit):
                               "quantity": quantity, "normals": bool(options["normals"])}
                    for i in range(len(lights))},
         "timings_s": {"render": round(t_render, 4), "bake": round(t_bake, 4),
-                      "composite": round(t_comp, 4)},
+                      "composite": round(t_comp, 4),
+                      **({"world": round(t_world, 4)} if world_on else {})},
         "stats": stats,
     })
     if normals is not None:

@@ -16,8 +16,10 @@ together as one :class:`Bench`.
 With a world that lights the scene (``Setup.world``), each density stack has one more row, the
 world's (``world.py``): a Cycles contender renders world-only at its spp and seed (with the
 casters; density against the truth's world-only render without them), a bake contender's world
-density is ``evaluate_world`` at the bake's receiver positions and normals. Their seconds are
-the row's ``world_seconds`` (not in ``seconds``). A contender without a world density (a bake
+density is its own world pass (``density_world``) or, when the scene's World Shadows are off,
+``evaluate_world`` at the bake's receiver positions and normals. Their seconds are
+the row's ``world_seconds``: not in a Cycles row's ``seconds``; in a bake's when its own world
+pass ran (``timings_s.world``), else not. A contender without a world density (a bake
 without normals, EEVEE) is measured on the lights' rows only.
 
 With ``repeat`` > 1 the same contender (same seed, same pixels) runs that many times and its row
@@ -215,7 +217,7 @@ class BakeContender:
         for name in bench.setup.lights:
             arr = render.read_exr(out / _light_density_path(entry, name))[::-1, :, 0]
             dens.append(np.clip(np.nan_to_num(arr.astype(np.float64)), 0.0, 1.0))
-        world = bake_world_density(bench.setup, out, entry) if bench.setup.world else None
+        world = _bake_world(bench.setup, out, entry) if bench.setup.world else None
         if world is not None:
             dens.append(world[0])
         dens = np.stack(dens)
@@ -233,6 +235,19 @@ class BakeContender:
                   f"{row['shadow_rmse']:.4f}, image RMSE {row['image_rmse']:.4f}")
         shutil.rmtree(out, ignore_errors=True)
         return row, (dens, image)
+
+
+def _bake_world(setup, out: Path, entry: dict):
+    """``(density (H, W) row 0 at the top, seconds)`` of the world at the bake's pixels: the
+    bake's own world pass when it ran one (its ``density_world`` file, weighted by the world's
+    light at --aa > 1 as the composite uses it; ``timings_s.world``), else the same evaluation
+    here on its receivers (``bake_world_density``), or None without normals."""
+    baked = (entry.get("world") or {}).get("shadow_density")
+    if baked is None:
+        return bake_world_density(setup, out, entry)
+    arr = render.read_exr(out / baked)[::-1, :, 0]
+    return (np.clip(np.nan_to_num(arr.astype(np.float64)), 0.0, 1.0),
+            float((entry.get("timings_s") or {}).get("world", float("nan"))))
 
 
 def bake_contenders(bench: Bench, models, aas, *, render_samples,

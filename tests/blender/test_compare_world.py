@@ -123,3 +123,22 @@ def test_the_world_row_follows_the_scenes_world_shadows_toggle(addon, tmp_path, 
     result, truth, _ = _run(addon, blend, tmp_path / "asked", monkeypatch, reference_spp=2,
                             spp=(1,), aa=(1,), render_samples=1, world=True)
     assert result["world"]["type"] == "uniform" and truth.names[-1] == "World"
+
+
+def test_a_bake_rows_world_is_the_bakes_own_pass_or_the_same_evaluation(addon, tmp_path,
+                                                                       monkeypatch):
+    """With World Shadows on, the bake row's World density is the bake's own density_world file
+    (not evaluated twice); with them off and the row asked for, compare evaluates it on the
+    bake's receivers. At aa 1 the two are the same image."""
+    worlds = {}
+    for toggle in (True, False):
+        blend = _world_scene(tmp_path, (0.5, 0.5, 0.5), name=f"w{toggle}.blend", toggle=toggle)
+        result, truth, pictures = _run(addon, blend, tmp_path / str(toggle), monkeypatch,
+                                       reference_spp=2, spp=(1,), aa=(1,), render_samples=1,
+                                       world=True)
+        (bake,) = [p[0][-1] for s, p in pictures.items() if s.startswith("physical")]
+        row = next(r for r in result["rows"] if r["method"] == "bake")
+        assert row["world_seconds"] > 0.0
+        worlds[toggle] = bake
+    assert worlds[True][truth.valid[-1]].max() > 0.2          # the sky blocked under the ball
+    assert np.allclose(worlds[True], worlds[False], atol=1e-4)

@@ -271,7 +271,7 @@ LAYOUT = {
                   "generated", "kinds", "primitives", "properties", "render", "standins",
                   "ui"},
     "operators/bake": {"__init__", "child", "child_bake", "child_boot", "claims", "frame",
-                       "manifest", "modal", "operator", "options", "passes", "pipeline",
+                       "interrupts", "manifest", "modal", "operator", "options", "passes", "pipeline",
                        "records",
                        "state", "subpixel", "workdir", "world_pass"},
     "operators/compare": {"__init__", "commands", "contenders", "coverage", "eevee", "exact",
