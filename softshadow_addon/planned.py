@@ -220,14 +220,15 @@ def _near_points(job: LightJob, xs, acc, pending, first, counts, gather=False):
                   flat[at])
 
 
-def _batched(job: LightJob, acc, near, batch) -> int:
+def _batched(job: LightJob, acc, near, batch, ns=None) -> int:
     """The kept primitives' densities at their near points from one ``Model.density_many``
     call (``batch`` of ``_near_points``), folded in file order as one call each would be (the
     points done by the primitives before j are left out at j's turn): the same rows. Returns
     the evaluations done, or -1 where the model's kernel does not apply (nothing folded)."""
     pts, owners, ends, flat = batch
     with job.stages("model"):
-        values = job.model.density_many(job.scene.primitives, owners, job.ml, pts, job.falloff)
+        values = job.model.density_many(job.scene.primitives, owners, job.ml, pts, job.falloff,
+                                        None if ns is None else ns.take(flat))
     if values is None:
         return -1
     prims = job.scene.primitives
@@ -279,11 +280,11 @@ def planned_chunk(job: LightJob, xs, tiling, tiles, keep, ns=None) -> ChunkResul
         full = np.logical_and.reduceat(acc.done, first)
         pending = [(j, kept[~full[kept]]) for j, kept in pending]
         pending = [(j, kept) for j, kept in pending if kept.size]
-    batched = model.has_density_many and (ns is None or not model.takes_normals)
+    batched = model.has_density_many
     with stages("cull_points"):
         near, batch = _near_points(job, xs, acc, pending, first, counts, gather=batched)
     if batch is not None:       # every primitive's points in one kernel call
-        done = _batched(job, acc, near, batch)
+        done = _batched(job, acc, near, batch, ns)
         if done >= 0:
             evaluations, near = done, []
     for j, idx in near:

@@ -118,15 +118,17 @@ class Model:
         """Whether ``density_many`` may evaluate many primitives in one call."""
         return getattr(self._density_fn, "many", None) is not None
 
-    def density_many(self, prims, which, light, x, falloff) -> np.ndarray | None:
+    def density_many(self, prims, which, light, x, falloff, normals=None) -> np.ndarray | None:
         """(n,) ``density`` of ``prims[which[k]]`` at x[k] (x (n, 3); ``falloff`` (P,) bool per
-        primitive) in one call, the same values as one primitive at a time (no normals), or
-        None where the model has no such kernel or it does not apply to these primitives
-        (the caller then evaluates them one by one)."""
+        primitive; ``normals`` (n, 3) unit or zero rows, or None) in one call, the same values
+        as one primitive at a time, or None where the model has no such kernel or it does not
+        apply to these primitives (the caller then evaluates them one by one)."""
         many = getattr(self._density_fn, "many", None)
         if many is None or len(which) == 0:
             return None
-        return many(prims, which, light, x, falloff)
+        if normals is None or not self.takes_normals:
+            return many(prims, which, light, x, falloff)
+        return many(prims, which, light, x, falloff, normals=normals)
 
     def umbra(self, prim, light, t, rho, *, falloff: bool = False) -> np.ndarray | None:
         """(T,) bool: the balls (t (T, 3), rho (T,)) where the density is exactly 1 at every

@@ -184,6 +184,108 @@ def _sphere_density(center, r, light, x, normals=None):
     return np.where(lp <= r, 1.0, f), lp
 
 
+def _sphere_columns(cx, cy, cz, r, g2, light, x, normals=None):
+    """``_sphere_density`` with a sphere per point: centre columns cx, cy, cz (N,), radii r
+    (N,) and the light-inside-the-ball weight g2 (N,) of each point's sphere; not for an area
+    light's true emitter. The same arithmetic per point as one sphere at a time."""
+    vx, vy, vz = cx - x[:, 0], cy - x[:, 1], cz - x[:, 2]      # occluder centre - x
+    lp = length_of(vx, vy, vz)
+    if light.kind == "sun":
+        ax, ay, az = (-float(v) for v in np.asarray(light.direction).reshape(3))
+        a = float(light.theta)
+        omc_a = 2.0 * np.sin(0.5 * a) ** 2
+    else:
+        sxc, syc, szc = (float(v) for v in np.asarray(light.center).reshape(3))
+        ax, ay, az = sxc - x[:, 0], syc - x[:, 1], szc - x[:, 2]   # light centre - x
+        ls = length_of(ax, ay, az)
+        rs = float(light.radius)
+        ka = np.where(ls > rs, rs / np.where(ls > 0, ls, 1.0), 1.0)
+        a = np.arcsin(ka)
+        omc_a = one_minus_cos(ka)
+    crx, cry, crz = vy * az - vz * ay, vz * ax - vx * az, vx * ay - vy * ax
+    c = np.arctan2(length_of(crx, cry, crz), vx * ax + vy * ay + vz * az)
+    kb = np.minimum(r / np.where(lp > 0, lp, 1.0), 1.0)
+    omc_b = one_minus_cos(kb)
+    f = cap_fraction(a, np.arcsin(kb), c, omc_a, omc_b)
+    if normals is not None:
+        sel = np.flatnonzero((f > 0.0) & (f < 1.0))     # only the partial ones change
+        if sel.size:
+            m = sel.size
+            if light.kind == "sun":
+                l_axis = np.broadcast_to([ax, ay, az], (m, 3))
+                ka_s, omc_s = np.full(m, np.sin(a)), np.full(m, omc_a)
+            else:
+                l_axis = (np.stack([ax[sel], ay[sel], az[sel]], axis=1)
+                          / np.where(ls[sel] > 0, ls[sel], 1.0)[:, None])
+                ka_s, omc_s = ka[sel], omc_a[sel]
+            o_axis = (np.stack([vx[sel], vy[sel], vz[sel]], axis=1)
+                      / np.where(lp[sel] > 0, lp[sel], 1.0)[:, None])
+            f[sel] = _cosine_partial(f[sel], l_axis, ka_s, omc_s, o_axis, kb[sel],
+                                     omc_b[sel], normals[sel])
+    if light.kind != "sun":
+        g1 = np.clip(((ls + rs) - (lp - r)) / np.maximum(2.0 * (rs + r), 1e-300), 0.0, 1.0)
+        f = f * np.maximum(g1, g2)
+    return np.where(lp <= r, 1.0, f), lp
+
+
+def sphere_density_many(prims, which, light, x, falloff, normals=None):
+    """``density`` of sphere ``prims[which[k]]`` at x[k] (x (n, 3), ``falloff`` (P,) bool,
+    ``normals`` (n, 3) unit or zero rows or None) for every k in one call, or None where this
+    kernel does not apply (non-spheres, falloff radii, an area light's true emitter): the same
+    values as one primitive at a time (``Model.density_many``)."""
+    from .umbra import sphere_table
+
+    which = np.asarray(which, dtype=np.int64)
+    sphere, centers, radii, _outer = sphere_table(prims)
+    if not np.all(sphere[which]) or np.any(np.asarray(falloff, dtype=bool)[which]):
+        return None
+    x = vec.as_points(x)
+    if normals is not None:
+        normals = vec.as_points(normals)
+        n0, n1, n2 = normals[:, 0], normals[:, 1], normals[:, 2]
+        has = n0 * n0 + n1 * n1 + n2 * n2 > 0.0      # Model._split's rule
+        if area.is_emitter(light) and has.any():
+            return None
+        if not has.all():
+            out = np.zeros(len(x))
+            for rows, nrm in ((np.flatnonzero(~has), None), (np.flatnonzero(has), normals)):
+                if rows.size:
+                    out[rows] = sphere_density_many(prims, which[rows], light, x[rows], falloff,
+                                                    None if nrm is None else nrm[rows])
+            return out
+    if light.kind == "sun":
+        g2_all = np.zeros(len(prims))
+    else:
+        rs = float(light.radius)
+        dsp = length(np.asarray(light.center, dtype=np.float64) - centers)
+        g2_all = np.minimum(np.maximum((radii - dsp) / np.maximum(rs, 1e-12 * radii + 1e-300),
+                                       0.0), 1.0)
+    cols = [centers[:, i][which] for i in range(3)]
+    r = radii[which]
+    f = np.empty(len(x))
+    inside = np.empty(len(x), dtype=bool)
+    for lo in range(0, len(x), CHUNK):
+        s = slice(lo, lo + CHUNK)
+        f[s], lp = _sphere_columns(cols[0][s], cols[1][s], cols[2][s], r[s], g2_all[which[s]],
+                                   light, x[s], None if normals is None else normals[s])
+        inside[s] = lp < r[s]
+    if np.any(inside):      # read on the surface, per sphere (as _sphere_at_radii)
+        zero = np.zeros((1, 1, 3))
+        for j in np.unique(which[inside]):
+            sel = np.flatnonzero(inside & (which == j))
+            rj = float(radii[j])
+            _all, surface = surface_normals(
+                lambda y, rj=rj: point_phi("sphere", zero - y[None], [rj]), x[sel] - centers[j],
+                rj)
+            f[sel] = half_space_density(light, x[sel], surface,
+                                        None if normals is None else normals[sel])
+    if normals is not None:
+        pos = np.flatnonzero(f >= 1.0)
+        if pos.size:
+            f[pos[~above_horizon(light, x[pos], normals[pos])]] = 0.0
+    return np.minimum(np.fmax(f, 0.0), 1.0)
+
+
 def halo_opacity(u) -> np.ndarray:
     """Opacity o(u) = min(1, 2 C(1/2 + u/2)) of the falloff halo at relative radius u in [0, 1]
     (0 = the core's radius, 1 = the falloff radius); C is Wyvill's field of z = r / R."""
@@ -322,3 +424,4 @@ MODEL = Model("physical", density, blend_falloff=False, umbra_fn=physical_sphere
               description="occluded solid-angle fraction (irradiance fraction with normals): "
                           "exact for spheres, smooth quadrature for segments and triangles")
 MODEL.hull_fold = fold    # segments and triangles combined per cell (accumulate.py)
+density.many = sphere_density_many       # a chunk's spheres in one call (Model.density_many)
