@@ -32,8 +32,9 @@ from .tiling import chunk_ranges, make_tiling
 from .types import Scene
 
 DEFAULT_CHUNK = 16384  # points per chunk (the hull quadrature holds chunk x samples directions)
-#: (point, sphere) pairs per chunk of the batched spheres: their (P, N) buffers stay in cache
-SPHERE_BLOCK = 65536
+#: (point, sphere) pairs per chunk of the batched spheres: 2^17 measured fastest on the bench's
+#: world (2^16: the per-chunk planning costs more; 2^18: the (P, N) buffers leave the cache)
+SPHERE_BLOCK = 131072
 IMAGE_TILE = 256  # the fewest points per chunk (one tile)
 
 

@@ -205,31 +205,42 @@ def fold_spheres(centers, radii, xc, nc, combine: str = DEFAULT_COMBINE) -> np.n
     """(N,) the densities of P spheres (centres (P, 3), radii (P,)) under a uniform world,
     folded along P by ``combine``, at receivers given as contiguous columns ``xc`` = (x, y, z)
     and unit normals ``nc`` = (n_x, n_y, n_z), each (N,) float64. Equal to
-    ``REDUCE[combine](uniform_spheres(...))`` within rounding (1e-15), at a third of the cost:
-    each (P, N) term is one pass into reused buffers, and a sphere whose cap every receiver
-    sees wholly above its horizon (min over the receivers of n.(c - x) > R: then no receiver
-    is inside it and the horizon cuts no cap) needs only the closed form R^2 n.(c - x) / d^3
-    (no two_caps, no masks). The other spheres go through ``uniform_spheres``."""
+    ``REDUCE[combine](uniform_spheres(...))`` within rounding (1e-15 relative to the scene's
+    coordinates over a radius), at a fraction of the cost: each (P, N) term is one pass into
+    reused buffers; R^2 n.(c - x) is one (P, 4) x (4, N) product (rows R^2 (c, 1), columns
+    (n, -n.x)); and a sphere whose cap every receiver sees wholly above its horizon (min over
+    the receivers of n.(c - x) > R: then no receiver is inside it and the horizon cuts no cap)
+    needs only the closed form R^2 n.(c - x) / d^3 (no two_caps, no masks). The other spheres
+    go through ``uniform_spheres``."""
     size = len(xc[0])
     if len(radii) == 0 or size == 0:
         return np.zeros(size)
     empty, reduce, finish = _FOLD_TERMS[combine]
-    q, d2, up, t = (np.empty((len(radii), size)) for _ in range(4))
-    for k in range(3):                          # d2 = |c - x|^2, up = n . (c - x)
+    radii = np.asarray(radii, dtype=np.float64)
+    r2 = radii * radii
+    rows = np.empty((len(radii), 4))
+    np.multiply(centers, r2[:, None], out=rows[:, :3])
+    rows[:, 3] = r2
+    cols = np.empty((4, size))
+    cols[0], cols[1], cols[2] = nc
+    np.multiply(nc[0], xc[0], out=cols[3])
+    cols[3] += nc[1] * xc[1]
+    cols[3] += nc[2] * xc[2]
+    np.negative(cols[3], out=cols[3])
+    up = np.matmul(rows, cols)                  # R^2 n . (c - x)
+    q, d2 = np.empty((len(radii), size)), np.empty((len(radii), size))
+    for k in range(3):                          # d2 = |c - x|^2
         np.subtract(centers[:, k, None], xc[k], out=q)
         if k == 0:
             np.multiply(q, q, out=d2)
-            np.multiply(q, nc[0], out=up)
             continue
-        d2 += np.multiply(q, q, out=t)
-        up += np.multiply(q, nc[k], out=t)
-    r = np.asarray(radii, dtype=np.float64)[:, None]
-    other = np.flatnonzero(up.min(axis=1) <= radii)     # some receiver cut, below or inside
+        q *= q
+        d2 += q
+    other = np.flatnonzero(up.min(axis=1) <= r2 * radii)   # some receiver cut, below or inside
     with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-        np.sqrt(d2, out=t)
-        t *= d2                                         # d^3
-        up *= r * r
-        up /= t                                         # f = R^2 n.(c - x) / d^3, in [0, 1)
+        np.sqrt(d2, out=q)
+        q *= d2                                         # d^3
+        up /= q                                         # f = R^2 n.(c - x) / d^3, in [0, 1)
     if combine == "multiply":
         np.subtract(1.0, up, out=up)
     if other.size:
