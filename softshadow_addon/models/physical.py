@@ -186,8 +186,10 @@ def _sphere_density(center, r, light, x, normals=None):
 
 def _sphere_columns(cx, cy, cz, r, g2, light, x, normals=None):
     """``_sphere_density`` with a sphere per point: centre columns cx, cy, cz (N,), radii r
-    (N,) and the light-inside-the-ball weight g2 (N,) of each point's sphere; not for an area
-    light's true emitter. The same arithmetic per point as one sphere at a time."""
+    (N,) and the light-inside-the-ball weight g2 (N,) of each point's sphere (with normals, an
+    area light is its true emitter, as there). The same arithmetic per point as one sphere at a
+    time."""
+    emitter = normals is not None and area.is_emitter(light)
     vx, vy, vz = cx - x[:, 0], cy - x[:, 1], cz - x[:, 2]      # occluder centre - x
     lp = length_of(vx, vy, vz)
     if light.kind == "sun":
@@ -199,7 +201,8 @@ def _sphere_columns(cx, cy, cz, r, g2, light, x, normals=None):
         ax, ay, az = sxc - x[:, 0], syc - x[:, 1], szc - x[:, 2]   # light centre - x
         ls = length_of(ax, ay, az)
         rs = float(light.radius)
-        ka = np.where(ls > rs, rs / np.where(ls > 0, ls, 1.0), 1.0)
+        rc = area.bounding_radius(light) if emitter else rs
+        ka = np.where(ls > rc, rc / np.where(ls > 0, ls, 1.0), 1.0)
         a = np.arcsin(ka)
         omc_a = one_minus_cos(ka)
     crx, cry, crz = vy * az - vz * ay, vz * ax - vx * az, vx * ay - vy * ax
@@ -220,8 +223,12 @@ def _sphere_columns(cx, cy, cz, r, g2, light, x, normals=None):
                 ka_s, omc_s = ka[sel], omc_a[sel]
             o_axis = (np.stack([vx[sel], vy[sel], vz[sel]], axis=1)
                       / np.where(lp[sel] > 0, lp[sel], 1.0)[:, None])
-            f[sel] = _cosine_partial(f[sel], l_axis, ka_s, omc_s, o_axis, kb[sel],
-                                     omc_b[sel], normals[sel])
+            if emitter:
+                f[sel] = area.sphere_fraction(light, x[sel], normals[sel], o_axis, kb[sel],
+                                              omc_b[sel], f[sel])
+            else:
+                f[sel] = _cosine_partial(f[sel], l_axis, ka_s, omc_s, o_axis, kb[sel],
+                                         omc_b[sel], normals[sel])
     if light.kind != "sun":
         g1 = np.clip(((ls + rs) - (lp - r)) / np.maximum(2.0 * (rs + r), 1e-300), 0.0, 1.0)
         f = f * np.maximum(g1, g2)
@@ -231,8 +238,8 @@ def _sphere_columns(cx, cy, cz, r, g2, light, x, normals=None):
 def sphere_density_many(prims, which, light, x, falloff, normals=None):
     """``density`` of sphere ``prims[which[k]]`` at x[k] (x (n, 3), ``falloff`` (P,) bool,
     ``normals`` (n, 3) unit or zero rows or None) for every k in one call, or None where this
-    kernel does not apply (non-spheres, falloff radii, an area light's true emitter): the same
-    values as one primitive at a time (``Model.density_many``)."""
+    kernel does not apply (non-spheres, falloff radii): the same values as one primitive at a
+    time (``Model.density_many``), an area light's true emitter included."""
     from .umbra import sphere_table
 
     which = np.asarray(which, dtype=np.int64)
@@ -244,8 +251,6 @@ def sphere_density_many(prims, which, light, x, falloff, normals=None):
         normals = vec.as_points(normals)
         n0, n1, n2 = normals[:, 0], normals[:, 1], normals[:, 2]
         has = n0 * n0 + n1 * n1 + n2 * n2 > 0.0      # Model._split's rule
-        if area.is_emitter(light) and has.any():
-            return None
         if not has.all():
             out = np.zeros(len(x))
             for rows, nrm in ((np.flatnonzero(~has), None), (np.flatnonzero(has), normals)):
