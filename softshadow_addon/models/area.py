@@ -130,7 +130,7 @@ def sphere_fraction(light, x, normals, occ_axis, kb, omc_b, f_bound) -> np.ndarr
         return out
     if keep.size < sel.size:
         poly, oc = poly.take(keep), tuple(c[keep] for c in oc)
-        ks, omcs, along = ks[keep], omcs[keep], tuple(a[:, keep] for a in along)
+        ks, omcs, along = ks[keep], omcs[keep], tuple(a.take(keep, axis=1) for a in along)
     rest = sel[keep]
     ns = cols.columns(normals, rest)
     above = np.all(cols.cdot(poly.verts, ns) > 0.0, axis=0)
@@ -140,7 +140,7 @@ def sphere_fraction(light, x, normals, occ_axis, kb, omc_b, f_bound) -> np.ndarr
         pu, nu, ou, ku, mu, au = ((poly, ns, oc, ks, omcs, along) if up.size == rest.size else
                                   (poly.take(up), tuple(c[up] for c in ns),
                                    tuple(c[up] for c in oc), ks[up], omcs[up],
-                                   tuple(a[:, up] for a in along)))
+                                   tuple(a.take(up, axis=1) for a in along)))
         facing = cols.cdot(pu.axes, nu)
         den = cols.lambert(nu, pu, facing)
         num = cols.cap_area(nu, pu, ou, ku, mu, facing, au)

@@ -81,24 +81,40 @@ class Polygon(NamedTuple):
         return ccross(self.axes, self.verts)
 
     def take(self, keep) -> Polygon:
-        """The receivers ``keep`` (indices) only."""
-        return Polygon(*(tuple(c[:, keep] for c in f) if isinstance(f, tuple) else f[:, keep]
-                         for f in self))
+        """The receivers ``keep`` (indices) only (``take`` along axis 1: a fancy index there
+        costs twice as much)."""
+        return Polygon(*(tuple(c.take(keep, axis=1) for c in f) if isinstance(f, tuple)
+                         else f.take(keep, axis=1) for f in self))
 
 
 def polygon(corners, x) -> Polygon:
     """The emitter's polygon (``Polygon``) of its world ``corners`` (M, 3) seen from x (a triple
-    of (N,)): the same numbers as ``area.polygon`` and ``irradiance.polygon_arrays``."""
-    ring = np.concatenate([corners, corners[:1]])
-    rel = tuple(ring[:, k:k + 1] - x[k][None, :] for k in range(3))
-    r = np.sqrt(cdot(rel, rel))
-    full = tuple(c / r for c in rel)
+    of (N,)): the same numbers as ``area.polygon`` and ``irradiance.polygon_arrays``. Each
+    (M + 1, N) coordinate row is filled in place, its last row a copy of the first."""
+    m, size = len(corners), len(x[0])
+    full = tuple(np.empty((m + 1, size)) for _ in range(3))
+    r, t = np.empty((m, size)), np.empty((m, size))
+    for k in range(3):                          # full = corner - x, r = |corner - x|^2
+        np.subtract(corners[:, k:k + 1], x[k][None, :], out=full[k][:m])
+        if k == 0:
+            np.multiply(full[0][:m], full[0][:m], out=r)
+        else:
+            r += np.multiply(full[k][:m], full[k][:m], out=t)
+    np.sqrt(r, out=r)
+    for c in full:
+        np.divide(c[:m], r, out=c[:m])
+        c[m] = c[0]
     verts, nxt = tuple(c[:-1] for c in full), tuple(c[1:] for c in full)
     cr = ccross(verts, nxt)
-    size = np.sqrt(cdot(cr, cr))
+    size = np.multiply(cr[0], cr[0], out=r)
+    size += np.multiply(cr[1], cr[1], out=t)
+    size += np.multiply(cr[2], cr[2], out=t)
+    np.sqrt(size, out=size)
     safe = np.where(size > 0, size, 1.0)
     cos_len = cdot(verts, nxt)
-    return Polygon(full, tuple(c / safe for c in cr), np.arctan2(size, cos_len), cos_len, safe)
+    for c in cr:
+        c /= safe
+    return Polygon(full, cr, np.arctan2(size, cos_len), cos_len, safe)
 
 
 def lambert(n, poly: Polygon, facing=None):
