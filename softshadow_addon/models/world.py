@@ -205,27 +205,31 @@ def fold_spheres(centers, radii, xc, nc, combine: str = DEFAULT_COMBINE) -> np.n
     """(N,) the densities of P spheres (centres (P, 3), radii (P,)) under a uniform world,
     folded along P by ``combine``, at receivers given as contiguous columns ``xc`` = (x, y, z)
     and unit normals ``nc`` = (n_x, n_y, n_z), each (N,) float64. Equal to
-    ``REDUCE[combine](uniform_spheres(...))`` within rounding (1e-15 relative to the scene's
-    coordinates over a radius), at a fraction of the cost: each (P, N) term is one pass into
-    reused buffers; R^2 n.(c - x) is one (P, 4) x (4, N) product (rows R^2 (c, 1), columns
-    (n, -n.x)); and a sphere whose cap every receiver sees wholly above its horizon (min over
-    the receivers of n.(c - x) > R: then no receiver is inside it and the horizon cuts no cap)
-    needs only the closed form R^2 n.(c - x) / d^3 (no two_caps, no masks). The other spheres
-    go through ``uniform_spheres``."""
+    ``REDUCE[combine](uniform_spheres(...))`` within rounding (about 1e-16 times the chunk's
+    distances |c - x| over R), at a fraction of the cost: each (P, N) term is one pass into
+    reused buffers; R^2 n.(c - x) is one (P, 4) x (4, N) product (rows R^2 (c - o, 1),
+    columns (n, -n.(x - o)), o the first receiver); and a sphere whose cap every receiver sees
+    wholly above its horizon (min over the receivers of n.(c - x) > R: then no receiver is
+    inside it and the horizon cuts no cap) needs only the closed form R^2 n.(c - x) / d^3 (no
+    two_caps, no masks). The other spheres go through ``uniform_spheres``."""
     size = len(xc[0])
     if len(radii) == 0 or size == 0:
         return np.zeros(size)
     empty, reduce, finish = _FOLD_TERMS[combine]
     radii = np.asarray(radii, dtype=np.float64)
     r2 = radii * radii
+    # about the first receiver o: R^2 n.(c - x) = R^2 (c - o).n - R^2 n.(x - o), so that its
+    # rounding is of the chunk's own distances, not of the coordinates' size
+    o = np.array([float(c[0]) for c in xc])
+    o = np.where(np.isfinite(o), o, 0.0)
     rows = np.empty((len(radii), 4))
-    np.multiply(centers, r2[:, None], out=rows[:, :3])
+    np.multiply(centers - o, r2[:, None], out=rows[:, :3])
     rows[:, 3] = r2
     cols = np.empty((4, size))
     cols[0], cols[1], cols[2] = nc
-    np.multiply(nc[0], xc[0], out=cols[3])
-    cols[3] += nc[1] * xc[1]
-    cols[3] += nc[2] * xc[2]
+    np.multiply(nc[0], xc[0] - o[0], out=cols[3])
+    cols[3] += nc[1] * (xc[1] - o[1])
+    cols[3] += nc[2] * (xc[2] - o[2])
     np.negative(cols[3], out=cols[3])
     up = np.matmul(rows, cols)                  # R^2 n . (c - x)
     q, d2 = np.empty((len(radii), size)), np.empty((len(radii), size))
