@@ -165,3 +165,68 @@ def point_phi(prim_type, c, r):
     if prim_type == "segment":
         return capsule_min(c[0], c[1], r[0], r[1])[1]
     return triangle_point_phi(c, r)
+
+
+
+def _edge_hit(cw_a, cw_b, c_a, c_b, r_a, r_b):
+    """(n, S) bool: the ray from the origin along w meets the cone-sphere of balls a and b;
+    ``cw_*`` (n, S) = c_* . w, c_* (n, 3). ``capsule_min``'s minimiser in scalars: with
+    u = c_a, v = c_b - c_a, |P u|^2 = |u|^2 - (u.w)^2, P u . P v = u.v - (u.w)(v.w),
+    |P v|^2 = |v|^2 - (v.w)^2, so no (n, S, 3) array is made."""
+    v = c_b - c_a
+    vw = cw_b - cw_a
+    a = dot(v, v)[:, None] - vw * vw
+    b = dot(c_a, v)[:, None] - cw_a * vw
+    cc = dot(c_a, c_a)[:, None] - cw_a * cw_a
+    dr = float(r_b - r_a)
+    dr2 = dr * dr
+    ok = a > _TINY
+    a_safe = np.where(ok, a, 1.0)
+    t = -b / a_safe                                    # t0 where ok
+    m2 = np.maximum(cc + t * b, 0.0)                   # C - B^2 / A
+    steep = a <= dr2 * (1.0 + 1e-12)
+    if dr != 0.0:
+        den = np.where(steep | ~ok, 1.0, a_safe * (a_safe - dr2))
+        t += dr * np.sqrt(m2 / np.maximum(den, _TINY))
+    np.clip(t, 0.0, 1.0, out=t)
+    t[~ok] = 0.0
+    t[steep] = 1.0 if dr > 0 else 0.0
+    reach = r_a + t * dr
+    # |P c(t)|^2 = |P u|^2 + 2 t (P u . P v) + t^2 |P v|^2 against r(t)^2 (r(t) >= 0)
+    return (np.maximum(cc + t * (2.0 * b + t * a), 0.0) <= reach * reach) & (cw_a + t * vw >= 0)
+
+
+def ray_meets(prim_type, c, r, w) -> np.ndarray:
+    """(n, S) bool: the ray from the receiver along unit w (n, S, 3), to infinity, meets the
+    primitive; c (k, n, 1, 3) centres relative to the receiver, r (k,) radii. The same test as
+    ``reference.ray_blocked`` with no far end (the world's rays), written in the (n, S) dot
+    products of w with a few vectors per receiver (one batched matmul): ball b is met where
+    |c|^2 - (c.w)^2 <= r^2 and c.w >= 0; an edge by ``capsule_min``'s minimiser
+    (``_edge_hit``); a triangle's face where the line crosses the centres' triangle
+    (Moeller-Trumbore in scalars) at a point ahead of the receiver."""
+    cs = [np.asarray(ci, dtype=np.float64).reshape(-1, 3) for ci in c]     # (n, 3) each
+    vecs = list(cs)
+    if prim_type == "triangle":
+        e1, e2 = cs[1] - cs[0], cs[2] - cs[0]
+        vecs += [cross(e2, e1), cross(e2, -cs[0]), cross(-cs[0], e1)]
+    d = np.matmul(np.stack(vecs, axis=1), np.swapaxes(w, 1, 2))          # (n, m, S)
+    cw = [d[:, i] for i in range(len(cs))]
+    if prim_type == "sphere":
+        return ((dot(cs[0], cs[0])[:, None] - cw[0] * cw[0] <= r[0] * r[0])
+                & (cw[0] >= 0))
+    if prim_type == "segment":
+        return _edge_hit(cw[0], cw[1], cs[0], cs[1], r[0], r[1])
+    hit = np.zeros(cw[0].shape, dtype=bool)
+    for i in range(3):
+        a, b = (i + 1) % 3, (i + 2) % 3
+        hit |= _edge_hit(cw[a], cw[b], cs[a], cs[b], r[a], r[b])
+    det = d[:, 3]                                       # e1 . (w x e2) = w . (e2 x e1)
+    scale = np.sqrt(dot(e1, e1) * dot(e2, e2))[:, None]
+    ok = np.abs(det) > 1e-12 * np.maximum(scale, _TINY)
+    inv = np.where(ok, 1.0, 0.0) / np.where(ok, det, 1.0)
+    b1 = d[:, 4] * inv                                  # (-c0) . (w x e2)
+    b2 = d[:, 5] * inv                                  # w . ((-c0) x e1)
+    q0 = 1.0 - b1 - b2
+    face = ok & (q0 >= 0) & (b1 >= 0) & (b2 >= 0)
+    ahead = q0 * cw[0] + b1 * cw[1] + b2 * cw[2] >= 0  # the crossing ball's centre . w
+    return hit | (face & ahead)

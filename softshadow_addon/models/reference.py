@@ -75,12 +75,11 @@ def _basis(axis):
 
 def _cap_dirs(axis, omc_a, u):
     """Directions (n, S, 3) uniform in solid angle in the cap (axis (n, 3), 1 - cos a (n,))."""
-    sin_half = np.sqrt(np.clip(0.5 * u[None, :, 0] * omc_a[:, None], 0.0, 1.0))
-    rho = 2.0 * np.arcsin(sin_half)
+    s2 = np.clip(0.5 * u[None, :, 0] * omc_a[:, None], 0.0, 1.0)   # sin^2(rho / 2)
     phi = 2.0 * np.pi * u[None, :, 1]
     e1, e2 = _basis(axis)
-    sr = np.sin(rho)
-    return (np.cos(rho)[..., None] * axis[:, None, :]
+    sr = 2.0 * np.sqrt(s2 * (1.0 - s2))                # sin rho, cos rho = 1 - 2 sin^2(rho / 2)
+    return ((1.0 - 2.0 * s2)[..., None] * axis[:, None, :]
             + (sr * np.cos(phi))[..., None] * e1[:, None, :]
             + (sr * np.sin(phi))[..., None] * e2[:, None, :])
 

@@ -19,8 +19,10 @@ receiver): 0. A receiver inside P: 1.
 - Segments and triangles (the hulls of hull.py): a quadrature over the cap of their bounding
   ball: ``samples`` directions uniform in solid angle (a fixed stratified grid, cell centres),
   each weighted by L(w) max(0, n.w) |cap| / samples and kept where its ray meets the hull
-  (reference.ray_blocked, exact). A receiver inside the bounding ball (not the hull): the
-  same over n's hemisphere with cosine-distributed directions.
+  (hull.ray_meets: the exact test of reference.ray_blocked for rays with no far end, in scalar
+  dot products; the joint truth ``reference_density`` keeps ray_blocked itself). A receiver
+  inside the bounding ball (not the hull): the same over n's hemisphere with
+  cosine-distributed directions.
 
 Several primitives: ``combine`` folds their densities (COMBINES; compose.py's rules). The default
 ``DEFAULT_COMBINE`` (multiply) is the most accurate measured against the joint Monte-Carlo
@@ -33,7 +35,7 @@ import numpy as np
 
 from .. import compose
 from .. import vectors as vec
-from .hull import point_phi
+from .hull import point_phi, ray_meets
 from .irradiance import horizon_cap, two_caps
 from .reference import _basis, _cap_dirs, ray_blocked
 from .world_sh import irradiance, radiance
@@ -45,6 +47,8 @@ DEFAULT_COMBINE = "multiply"
 DEFAULT_SAMPLES = 256
 #: directions of a sphere's cap used for an SH world's radiance weighting (a side x side grid)
 CAP_POINTS = 16
+#: receivers per block of the hull quadrature: its (block, samples) arrays stay in cache
+HULL_BLOCK = 512
 
 
 def _grid(samples: int) -> np.ndarray:
@@ -118,10 +122,9 @@ def _hull(world, prim, x, n, e0, samples):
     axis, _sin, omc, near = _cap(mid - x, big)
     u = _grid(samples)
     blocked = np.zeros(len(x))
-    for sel, hemi in ((np.flatnonzero(~near & ~inside), False), (np.flatnonzero(near & ~inside),
-                                                                True)):
-        if sel.size == 0:
-            continue
+    groups = ((np.flatnonzero(~near & ~inside), False), (np.flatnonzero(near & ~inside), True))
+    for sel, hemi in ((g[i:i + HULL_BLOCK], hemi) for g, hemi in groups
+                      for i in range(0, len(g), HULL_BLOCK)):
         ns = n[sel]
         if hemi:
             dirs = _hemisphere_dirs(ns, u)
@@ -131,7 +134,7 @@ def _hull(world, prim, x, n, e0, samples):
             w = (2.0 * np.pi * omc[sel] / len(u))[:, None] * np.maximum(
                 vec.dot(dirs, ns[:, None, :]), 0.0)
         w = w * radiance(world, dirs)
-        hit = ray_blocked(prim.type, c[:, sel], r, dirs, np.full(dirs.shape[:2], np.inf))
+        hit = ray_meets(prim.type, c[:, sel], r, dirs)
         blocked[sel] = np.sum(np.where(hit, w, 0.0), axis=1)
     return np.where(inside, 1.0, _ratio(blocked, e0))
 
