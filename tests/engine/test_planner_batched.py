@@ -97,9 +97,8 @@ def test_sorting_network_sorts_with_inf_last(n):
 @pytest.mark.parametrize("seed", range(3))
 def test_density_many_equals_density_per_primitive(model, seed):
     """Model.density_many (a chunk's spheres in one call) gives each primitive's own density,
-    bit for bit (receivers inside balls and falloff radii included), or None. (The batched
-    kernels take no normals: physical's is held back, commit "Revert physical's batched
-    sphere kernel".)"""
+    bit for bit (receivers inside balls and falloff radii included), or None (with normals:
+    the next test)."""
     rng = np.random.default_rng(seed)
     m = MODELS[model]
     spheres = [p for p in _prims(rng) if p.type == "sphere"]
@@ -140,3 +139,49 @@ def test_umbra_reach_false_only_where_no_point_is_proved_umbra(model, seed):
             if sure is None:
                 continue
             assert not np.any(sure & ~reach), model
+
+
+def _area_light(shape):
+    """A tilted, rotated area light of ``shape`` above the primitives (its true emitter)."""
+    from softshadow_addon.scene import parse_scene
+
+    light = {"name": "A", "type": "area", "position": [0.3, -0.2, 10.0],
+             "direction": [0.1, 0.25, -1.0], "shape": shape, "size": 3.2, "size_y": 0.8,
+             "tangent": [1.0, 1.0, 0.0]}
+    scene = parse_scene({"format": "softshadow-scene", "version": 2, "lights": [light],
+                         "primitives": [{"type": "sphere", "center": [0, 0, 1], "radius": 1}]})
+    return model_light(scene.lights[0])
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_physical_density_many_with_normals_equals_density_per_primitive(seed):
+    """``physical``'s batched kernel with receiver normals (round 9: the sphere light, the sun
+    and an area light's true emitter, rectangle and ellipse) gives each primitive's own
+    density, bit for bit but for the ellipse's 16-edge polygon (within 1e-15: measured 2e-16
+    at one point of the three seeds): tilted, facing-away and zero normals, receivers inside
+    balls."""
+    from softshadow_addon.models import area
+
+    rng = np.random.default_rng(seed)
+    m = MODELS["physical"]
+    prims = tuple(p for p in _prims(rng) if p.type == "sphere")
+    lights = _lights(rng) + [_area_light("RECTANGLE"), _area_light("ELLIPSE")]
+    assert all(area.is_emitter(ml) for ml in lights[2:])
+    for ml in lights:
+        which = np.sort(rng.integers(0, len(prims), 3000))
+        x = rng.uniform([-4, -4, -0.5], [4, 4, 6], (3000, 3))
+        n = rng.normal([0.0, 0.0, 1.0], 0.5, (3000, 3))
+        n[::37] = [0.0, 0.0, -1.0]
+        n[::53] = 0.0
+        length = np.linalg.norm(n, axis=1)
+        n = np.where(length[:, None] > 0, n / np.where(length > 0, length, 1.0)[:, None], 0.0)
+        falloff = np.zeros(len(prims), bool)
+        many = m.density_many(prims, which, ml, x, falloff, normals=n)
+        assert many is not None
+        for j, prim in enumerate(prims):
+            sel = np.flatnonzero(which == j)
+            one = m.density(prim, ml, x[sel], normals=n[sel])
+            if getattr(ml, "emitter", None) == "ellipse":   # 16 edges: rounding of row sums
+                np.testing.assert_allclose(many[sel], one, rtol=0, atol=1e-15)
+            else:
+                assert np.array_equal(many[sel], one), (ml.kind, getattr(ml, "emitter", None), j)
