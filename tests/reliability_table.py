@@ -668,6 +668,11 @@ ROWS = (
      "one by one); a tile skipped only where no point of its ball is proved umbra",
      [E + "test_planner_batched.py::test_density_many_equals_density_per_primitive",
       E + "test_planner_batched.py::test_umbra_reach_false_only_where_no_point_is_proved_umbra"]),
+    ("Planning", "physical's batched sphere kernel with receiver normals: sphere light, sun, "
+     "an area light's true emitter (rectangle, ellipse); tilted, facing-away and zero normals",
+     "each primitive's own density, bit for bit (the ellipse's 16-edge polygon within 1e-15)",
+     [E + "test_planner_batched.py::"
+          "test_physical_density_many_with_normals_equals_density_per_primitive"]),
 )
 
 
