@@ -4,8 +4,8 @@ one process: ``python docs/scripts/world_area_check.py BEFORE_ROOT AFTER_ROOT [S
 The world (``world_eval.evaluate_world``, uniform and order-3 SH, each of ``world.COMBINES``,
 planned and naive) and the area lights (``evaluate_detailed`` with normals, ``physical``: the
 bench's rotated, tilted 4:1 rectangle ``bench.AREA_LIGHT`` and one random area light of each
-shape per seed) on the bench's floor with its normals (+z; the world at 480 x 270 and 1920 x
-1080, the panel at 1920 x 1080) and on the engine tests' random scenes (tests/engine/
+shape per seed) on the bench's floor with its normals (+z; the uniform world at 480 x 270 and
+1920 x 1080, the SH world at 96 x 54, the panel at 1920 x 1080) and on the engine tests' random scenes (tests/engine/
 scenes_random.py: image and scattered points with random normals, receivers inside casters,
 NaN rows; chunks of 300 and the default) for SEEDS seeds (default 12). Prints the largest
 absolute difference per case and exits 1 when one exceeds 1e-12.
@@ -38,7 +38,8 @@ def _cases(bench, sr, seeds):
         for combine in ("multiply", "sum", "max"):
             cases.append((f"bench world {size} uniform {combine}", "world",
                           {**base, "world": UNIFORM}, pts, up(pts), {"combine": combine}))
-    cases.append(("bench world 480x270 sh", "world", {**base, "world": SH}, small, up(small), {}))
+    tiny = bench.floor_points(96, 54)          # an SH world's spheres go one at a time: slow
+    cases.append(("bench world 96x54 sh", "world", {**base, "world": SH}, tiny, up(tiny), {}))
     cases.append(("bench panel 1920x1080", "area", {**base, "lights": [bench.AREA_LIGHT]},
                   big, up(big), {}))
     for seed in range(seeds):
