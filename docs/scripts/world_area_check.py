@@ -6,9 +6,10 @@ planned and naive) and the area lights (``evaluate_detailed`` with normals, ``ph
 bench's rotated, tilted 4:1 rectangle ``bench.AREA_LIGHT`` and one random area light of each
 shape per seed) on the bench's floor with its normals (+z; the uniform world at 480 x 270 and
 1920 x 1080, the SH world at 96 x 54, the panel at 1920 x 1080) and on the engine tests'
-random scenes (tests/engine/scenes_random.py: image and scattered points with random normals, receivers inside casters,
-NaN rows; chunks of 300 and the default) for SEEDS seeds (default 12). Prints the largest
-absolute difference per case and exits 1 when one exceeds 1e-12.
+random scenes (tests/engine/scenes_random.py: image and scattered points with random
+normals, receivers inside casters, NaN rows; chunks of 300 and the default) for SEEDS seeds
+(default 12). Prints the largest absolute difference per case and exits 1 when one exceeds
+1e-12.
 """
 
 import importlib
