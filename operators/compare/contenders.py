@@ -215,8 +215,7 @@ class BakeContender:
         timings = entry.get("timings_s") or {}
         dens = []
         for name in bench.setup.lights:
-            arr = render.read_exr(out / _light_density_path(entry, name))[::-1, :, 0]
-            dens.append(np.clip(np.nan_to_num(arr.astype(np.float64)), 0.0, 1.0))
+            dens.append(_density_file(out / _light_density_path(entry, name)))
         world = _bake_world(bench.setup, out, entry) if bench.setup.world else None
         if world is not None:
             dens.append(world[0])
@@ -245,9 +244,14 @@ def _bake_world(setup, out: Path, entry: dict):
     baked = (entry.get("world") or {}).get("shadow_density")
     if baked is None:
         return bake_world_density(setup, out, entry)
-    arr = render.read_exr(out / baked)[::-1, :, 0]
-    return (np.clip(np.nan_to_num(arr.astype(np.float64)), 0.0, 1.0),
+    return (_density_file(out / baked),
             float((entry.get("timings_s") or {}).get("world", float("nan"))))
+
+
+def _density_file(path: Path) -> np.ndarray:
+    """A baked density EXR as (H, W) float64 in [0, 1], row 0 at the top."""
+    arr = render.read_exr(path)[::-1, :, 0]
+    return np.clip(np.nan_to_num(arr.astype(np.float64)), 0.0, 1.0)
 
 
 def bake_contenders(bench: Bench, models, aas, *, render_samples,
