@@ -133,62 +133,22 @@ def _cosine_partial(f, light_axis, ka, omc_a, occ_axis, kb, omc_b, normals):
 
 
 def _sphere_density(center, r, light, x, normals=None):
-    """(sphere_density, |center - x|) (both (N,)): the distance tells the caller who is inside."""
-    emitter = normals is not None and area.is_emitter(light)
+    """(sphere_density, |center - x|) (both (N,)): the distance tells the caller who is inside.
+    One sphere: ``_sphere_columns`` with its centre, radius and weight g2 at every point."""
     cx, cy, cz = (float(v) for v in np.asarray(center, dtype=np.float64).reshape(3))
-    vx, vy, vz = cx - x[:, 0], cy - x[:, 1], cz - x[:, 2]      # occluder centre - x
-    lp = length_of(vx, vy, vz)
-    if light.kind == "sun":
-        ax, ay, az = (-float(v) for v in np.asarray(light.direction).reshape(3))
-        a = float(light.theta)
-        omc_a = 2.0 * np.sin(0.5 * a) ** 2
-    else:
-        sxc, syc, szc = (float(v) for v in np.asarray(light.center).reshape(3))
-        ax, ay, az = sxc - x[:, 0], syc - x[:, 1], szc - x[:, 2]   # light centre - x
-        ls = length_of(ax, ay, az)
-        rs = float(light.radius)
-        # with normals an area light is its true emitter: first its bounding cap (area.py)
-        rc = area.bounding_radius(light) if emitter else rs
-        ka = np.where(ls > rc, rc / np.where(ls > 0, ls, 1.0), 1.0)
-        a = np.arcsin(ka)
-        omc_a = one_minus_cos(ka)
-    crx, cry, crz = vy * az - vz * ay, vz * ax - vx * az, vx * ay - vy * ax
-    c = np.arctan2(length_of(crx, cry, crz), vx * ax + vy * ay + vz * az)
-    kb = np.minimum(r / np.where(lp > 0, lp, 1.0), 1.0)
-    omc_b = one_minus_cos(kb)
-    f = cap_fraction(a, np.arcsin(kb), c, omc_a, omc_b)
-    if normals is not None:
-        sel = np.flatnonzero((f > 0.0) & (f < 1.0))     # only the partial ones change
-        if sel.size:
-            m = sel.size
-            if light.kind == "sun":
-                l_axis = np.broadcast_to([ax, ay, az], (m, 3))
-                ka_s, omc_s = np.full(m, np.sin(a)), np.full(m, omc_a)
-            else:
-                l_axis = (np.stack([ax[sel], ay[sel], az[sel]], axis=1)
-                          / np.where(ls[sel] > 0, ls[sel], 1.0)[:, None])
-                ka_s, omc_s = ka[sel], omc_a[sel]
-            o_axis = (np.stack([vx[sel], vy[sel], vz[sel]], axis=1)
-                      / np.where(lp[sel] > 0, lp[sel], 1.0)[:, None])
-            if emitter:
-                f[sel] = area.sphere_fraction(light, x[sel], normals[sel], o_axis, kb[sel],
-                                              omc_b[sel], f[sel])
-            else:
-                f[sel] = _cosine_partial(f[sel], l_axis, ka_s, omc_s, o_axis, kb[sel],
-                                         omc_b[sel], normals[sel])
+    g2 = 0.0
     if light.kind != "sun":
-        g1 = np.clip(((ls + rs) - (lp - r)) / max(2.0 * (rs + r), 1e-300), 0.0, 1.0)
+        rs = float(light.radius)
         dsp = float(length(np.asarray(light.center) - np.asarray(center)))
         g2 = min(max((r - dsp) / max(rs, 1e-12 * r + 1e-300), 0.0), 1.0)
-        f = f * np.maximum(g1, g2)
-    return np.where(lp <= r, 1.0, f), lp
+    return _sphere_columns(cx, cy, cz, r, g2, light, x, normals)
 
 
 def _sphere_columns(cx, cy, cz, r, g2, light, x, normals=None):
-    """``_sphere_density`` with a sphere per point: centre columns cx, cy, cz (N,), radii r
-    (N,) and the light-inside-the-ball weight g2 (N,) of each point's sphere (with normals, an
-    area light is its true emitter, as there). The same arithmetic per point as one sphere at a
-    time."""
+    """(sphere_density, |centre - x|) (both (N,)) with a sphere per point: centre columns
+    cx, cy, cz (N,), radii r (N,) and the light-inside-the-ball weight g2 (N,) of each point's
+    sphere, or scalars for one sphere at every point (``_sphere_density``); with normals an
+    area light is its true emitter: first its bounding cap (area.py)."""
     emitter = normals is not None and area.is_emitter(light)
     vx, vy, vz = cx - x[:, 0], cy - x[:, 1], cz - x[:, 2]      # occluder centre - x
     lp = length_of(vx, vy, vz)
