@@ -54,13 +54,20 @@ def main(before, after, seeds=12):
                               {"chunk": 300}))
             cases.append((f"random {seed} {shape}, physical normals", obj, points, "physical",
                           sr.random_normals(points.shape, seed=seed), {"chunk": 300}))
+    return report(((label, [e.evaluate_detailed(m.parse_scene(obj), points, model=model,
+                                                normals=n, **kw).densities
+                            for e, m in zip(ev, mods, strict=True)])
+                   for label, obj, points, model, n, kw in cases), width=45)
+
+
+def report(labelled, width=50) -> int:
+    """Print each (label, [before, after]) pair's largest difference and the largest of all;
+    returns the exit code: 0 when every one is within 1e-12, else 1."""
     worst = 0.0
-    for label, obj, points, model, n, kw in cases:
-        rows = [e.evaluate_detailed(m.parse_scene(obj), points, model=model, normals=n,
-                                    **kw).densities for e, m in zip(ev, mods, strict=True)]
+    for label, rows in labelled:
         diff = float(np.nanmax(np.abs(rows[0] - rows[1]))) if rows[0].size else 0.0
         worst = max(worst, diff)
-        print(f"{label:45} max diff {diff:.1e}")
+        print(f"{label:{width}} max diff {diff:.1e}")
     print(f"largest difference {worst:.1e} ({'ok' if worst <= 1e-12 else 'ABOVE 1e-12'})")
     return 0 if worst <= 1e-12 else 1
 

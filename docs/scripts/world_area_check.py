@@ -20,6 +20,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from engine_ab import _load  # noqa: E402  (one loader of a checkout, beside its twin)
+from sphere_check import report  # noqa: E402  (one report of the differences)
 
 UNIFORM = {"version": 1, "type": "uniform", "color": [1.0, 0.9, 0.8]}
 SH = {"version": 1, "type": "sh", "order": 3,
@@ -74,22 +75,19 @@ def main(before, after, seeds=12):
     ev = [importlib.import_module(f"{m.__name__}.evaluate") for m in mods]
     we = [importlib.import_module(f"{m.__name__}.world_eval") for m in mods]
     bench = [importlib.import_module(f"{m.__name__}.bench") for m in mods]
-    worst = 0.0
-    for label, kind, obj, points, n, kw in _cases(bench[0], sr, seeds):
-        rows = []
+    def rows(kind, obj, points, n, kw):
+        out = []
         for e, w, b in zip(ev, we, bench, strict=True):
             scene = b.parse_scene(obj)
             if kind == "world":
-                rows.append(w.evaluate_world(scene, points, n, **kw).density)
+                out.append(w.evaluate_world(scene, points, n, **kw).density)
             else:
-                rows.append(e.evaluate_detailed(scene, points, model="physical", normals=n,
-                                                **kw).densities)
-        diff = float(np.nanmax(np.abs(rows[0] - rows[1]))) if rows[0].size else 0.0
-        worst = max(worst, diff)
-        print(f"{label:50} max diff {diff:.1e}")
-    print(f"largest difference {worst:.1e} ({'ok' if worst <= 1e-12 else 'ABOVE 1e-12'})")
-    return 0 if worst <= 1e-12 else 1
+                out.append(e.evaluate_detailed(scene, points, model="physical", normals=n,
+                                               **kw).densities)
+        return out
 
+    return report((label, rows(kind, obj, points, n, kw))
+                  for label, kind, obj, points, n, kw in _cases(bench[0], sr, seeds))
 
 if __name__ == "__main__":
     sys.exit(main(sys.argv[1], sys.argv[2], int(sys.argv[3]) if len(sys.argv) > 3 else 12))
