@@ -484,8 +484,13 @@ def test_ctrl_c_while_a_frame_is_put_in_place_lists_it_with_all_its_files(mods, 
                                                                          tmp_path, monkeypatch):
     """A real SIGINT that comes while frame 1's files are being renamed into place (the UI's
     Esc sends its child bake one) waits until the frame is listed: bake.json and the folder
-    agree, and frame 2 is not begun."""
+    agree, and frame 2 is not begun. The signal goes to the main thread itself: sent to the
+    process with Blender's and Cycles' threads alive, the kernel may hand it to one of those,
+    and Python then runs its handler in the main thread at a moment the test does not choose
+    (sent that way, one whole-suite run on 5.0 of 2026-12-17 baked both frames with no cancel
+    at all; alone and in 25 runs in a row it always cancelled)."""
     import signal
+    import threading
 
     from softshadow.operators.bake import frame as frame_mod
 
@@ -494,7 +499,8 @@ def test_ctrl_c_while_a_frame_is_put_in_place_lists_it_with_all_its_files(mods, 
     real = frame_mod._move_into_place
 
     def signalled(final, out_dir):
-        os.kill(os.getpid(), signal.SIGINT)   # handled at once by Python, unless held
+        # delivered before pthread_kill returns; handled at once by Python, unless held
+        signal.pthread_kill(threading.main_thread().ident, signal.SIGINT)
         real(final, out_dir)
 
     monkeypatch.setattr(frame_mod, "_move_into_place", signalled)
