@@ -44,6 +44,9 @@ from .hull_cells import _TABLE, QUAD_POINTS
 SAFETY = 1.01
 #: relative slack of the comparisons
 SLACK = 1e-7
+#: a triangle's cone from x has volume where |c_k . (c_i x c_j)| exceeds this times
+#: |c_i| |c_j| |c_k| (far above the triple product's rounding, a few 1e-16 of it)
+VOLUME_SLACK = 1e-10
 #: lights classified: sin(a/2) in [SMALLEST, sin(0.25)]
 SMALLEST = 1e-5
 _LARGEST = float(np.sin(0.25))
@@ -113,15 +116,19 @@ def _edges(kind):
 def _inside_cone(rel, axis, margin):
     """Whether the cap of angular radius ``margin`` (n,) about ``axis`` lies inside the cone
     from x over the triangle of centres ``rel`` (3, n, 3), at more than the margin from each
-    edge's great circle."""
+    edge's great circle. A cone of no volume (x in the centres' plane, or a collinear or
+    zero-area triangle: the third vertex within the rounding of the edge's plane, where the
+    sign of its side is noise) holds no cap."""
     ok = np.ones(len(axis), dtype=bool)
+    norms = np.sqrt(np.einsum("kij,kij->ki", rel, rel))
     for i, j, k in ((0, 1, 2), (1, 2, 0), (2, 0, 1)):
         nrm = np.cross(rel[i], rel[j])
         nn = np.sqrt(np.einsum("ij,ij->i", nrm, nrm))
         side = np.einsum("ij,ij->i", rel[k], nrm)
         into = np.sign(side) * np.einsum("ij,ij->i", axis, nrm)
-        ok &= (nn > 0) & (into > np.sin(np.minimum(margin, 0.5 * np.pi)) * nn * (1.0 + SLACK)
-                          + 1e-12 * nn)
+        solid = np.abs(side) > VOLUME_SLACK * norms[i] * norms[j] * norms[k]
+        ok &= solid & (nn > 0) & (into > np.sin(np.minimum(margin, 0.5 * np.pi)) * nn
+                                  * (1.0 + SLACK) + 1e-12 * nn)
     return ok
 
 

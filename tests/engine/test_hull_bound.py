@@ -111,3 +111,23 @@ def test_triangle_cells_skipped_are_exactly_uncovered(seed):
     """triangle_cover likewise (cells its rays cross the triangle of centres or an edge's
     closest ball comes near): the same coverage as every cell computed."""
     _skipped_cells_equal_every_cell("triangle", 200 + seed, hull_cover.triangle_cover)
+
+
+@pytest.mark.parametrize("shape", ["collinear", "two equal vertices", "one point"])
+def test_degenerate_triangles_are_never_proved_in_umbra_by_their_cone(shape):
+    """A triangle of no area spans a cone of no volume from x: no cap lies inside it. Before,
+    the side of its third vertex (rounding noise about 0) could pick the inside of each edge at
+    random, and a point 2.3 units clear of a collinear triangle (tests/engine/
+    test_planner_parts.py's scene, x above it, the light above x) was proved 1."""
+    c = {"collinear": [[-2.0, -2.0, 1.0], [0.0, -2.0, 1.5], [2.0, -2.0, 2.0]],
+         "two equal vertices": [[-2.0, -2.0, 1.0], [-2.0, -2.0, 1.0], [2.0, -2.0, 2.0]],
+         "one point": [[0.0, -2.0, 1.5]] * 3}[shape]
+    c, r = np.array(c), np.array([0.3, 0.3, 0.5])
+    light = sphere_light(np.array([0.5, -1.0, 9.0]), 0.8)
+    rng = np.random.default_rng(5)
+    x = np.concatenate([[[2.080315574701773, 0.8182097028207833, 2.3280645904550874]],
+                        rng.uniform([-6, -6, -0.5], [6, 6, 4], (2000, 3))])
+    slow = _long_way("triangle", c, r, light, x)
+    zero, one = classify("triangle", c[:, None, :] - x[None], r, light, x)
+    assert np.all(slow[one] == 1.0) and np.all(slow[zero] == 0.0)
+    assert not one[0] and hull_cover.hull_density("triangle", c, r, light, x[:1])[0] == 0.0
