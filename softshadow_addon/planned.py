@@ -17,7 +17,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import planner
+from . import planner, planner_parts
 from .accumulate import Accumulator, UnionBatch, clean, joint_rows, joint_sets, uses_falloff
 from .stages import Stages
 from .tiling import TILE_POINTS, chunk_ranges, make_tiling, sub_offsets
@@ -30,7 +30,8 @@ class LightJob:
     """What every chunk of one planned light needs: the scene, the model and its mapped light
     ``ml``, the light's culling ``bound``, the primitives' bounding balls (``centers`` (P, 3),
     ``radii`` (P,)), which primitives use their falloff radii (``falloff`` (P,) bool), the light
-    samples of sampling models and the stage timer."""
+    samples of sampling models, the stage timer and the segments' and triangles' smaller
+    covering balls (``parts``: planner_parts.scene_parts)."""
 
     scene: Scene
     model: object
@@ -41,6 +42,7 @@ class LightJob:
     falloff: np.ndarray
     samples: int
     stages: Stages
+    parts: tuple
 
 
 @dataclass(frozen=True, eq=False)
@@ -262,6 +264,9 @@ def planned_chunk(job: LightJob, xs, tiling, tiles, keep, ns=None) -> ChunkResul
     with stages("cull_tiles"):
         tile_keep = planner.may_shadow(job.centers[cand], job.radii[cand], tiling.centers[a:b],
                                        tiling.radii[a:b], job.bound)
+        rows, cols = np.nonzero(tile_keep)      # the segments' and triangles' parts
+        tile_keep[rows, cols] = planner_parts.parts_meet(
+            job.parts, cand[cols], tiling.centers[a + rows], tiling.radii[a + rows], job.bound)
     used = np.zeros(len(scene.primitives), dtype=bool)
     used[cand[tile_keep.any(axis=0)]] = True
     if getattr(model, "joint", False):
@@ -318,7 +323,8 @@ def planned_light(scene, light, model, ml, x, receivers, image, samples, chunk, 
     falloff = np.array([uses_falloff(scene, p.group, model) for p in scene.primitives], bool)
     centers, radii = planner.primitive_balls(scene.primitives, falloff)
     bound = planner.light_bound(light, extra_radius=planner.model_radius(ml))
-    job = LightJob(scene, model, ml, bound, centers, radii, falloff, samples, stages)
+    job = LightJob(scene, model, ml, bound, centers, radii, falloff, samples, stages,
+                   planner_parts.scene_parts(scene.primitives, falloff))
     with stages("tiling"):
         if tiling is None:
             tiling = make_tiling(x, receivers, image)

@@ -134,10 +134,13 @@ def _reach(size, dist):
     return np.arcsin(np.clip(ratio, 0.0, 1.0))
 
 
-def support(c: np.ndarray, radius, t: np.ndarray, rho, bound: LightBound) -> np.ndarray:
+def support(c: np.ndarray, radius, t: np.ndarray, rho, bound: LightBound,
+            near: bool = True) -> np.ndarray:
     """May the ball (c, radius) shadow some point of the ball (t, rho)? (see the module doc)
 
     ``c`` and ``t`` are (..., 3); ``radius`` and ``rho`` broadcast with their leading shapes.
+    ``near`` False: the depth half of the test (the ball's nearest point nearer than the
+    light's farthest) is left out, only the caps' overlap is tested (planner_parts.py).
     """
     q = _components(c, t)
     lc = length_of(*q)
@@ -156,9 +159,10 @@ def support(c: np.ndarray, radius, t: np.ndarray, rho, bound: LightBound) -> np.
     angle = np.arctan2(cross_length_of(q, v), along)
     reach = _reach(big, lc) + _reach(light_r, ls)
     scale = lc + ls + big + light_r
-    near = lc - big <= ls + light_r + MARGIN_REL * scale
     overlap = angle <= reach * (1.0 + MARGIN_REL) + _tiny(scale)
-    return inside | (ls <= light_r) | (overlap & near)
+    if near:
+        overlap &= lc - big <= ls + light_r + MARGIN_REL * scale
+    return inside | (ls <= light_r) | overlap
 
 
 def may_shadow(centers, radii, t, rho, bound: LightBound) -> np.ndarray:
