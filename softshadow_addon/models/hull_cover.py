@@ -96,7 +96,9 @@ def _open_segment(cells, p0, a0, b0, p1, a1, b1, c00, c01, c11, r):
     only in the cells the capsule may touch: elsewhere the closest ball's clearance along the
     ray (world units) over the farthest end's distance L exceeds asin of the cells' largest
     p1 + p2, so every ball of the capsule misses the cell (hull_bound.py's argument, per cell)
-    and all three coverages are exactly 0."""
+    and all three coverages are exactly 0. The end balls are computed only where the closest
+    ball leaves the cell less than wholly covered: a coverage is at most 1, so the larger of the
+    three is 1 there whatever they give (bit for bit)."""
     (cw, ca, cb, c2, dp2, rb), _t = _closest(p0, p1, a0, a1, b0, b1, c00, c01, c11,
                                              float(r[0]), float(r[1]))
     reach = _reach(cells)
@@ -111,28 +113,34 @@ def _open_segment(cells, p0, a0, b0, p1, a1, b1, c00, c01, c11, r):
         return cov
     cols = idx % clear.shape[1]
     h2 = np.square(cells.h[0])[cols]
-    lim = lim[cols]
 
-    def sub(a):
-        return np.take(_flat(np.asarray(a), clear.shape), idx)
+    def sub(a, at=idx):
+        return np.take(_flat(np.asarray(a), clear.shape), at)
 
-    rb = sub(rb)
-
-    near, far, _th, q1, q2 = _ball(sub(cw), sub(ca), sub(cb), sub(c2), sub(dp2), rb, h2, False)
+    near, far, _th, q1, q2 = _ball(sub(cw), sub(ca), sub(cb), sub(c2), sub(dp2), sub(rb), h2,
+                                   False)
     best = strip(near, far, q1, q2)
-    # each end ball by itself: exactly 0 where its own clearance from the ray is beyond the
-    # same bound (|c_e| <= L), so only the cells it may touch are computed
+    # each end ball by itself, in the cells not wholly covered yet: exactly 0 where its own
+    # clearance from the ray is beyond the same bound (|c_e| <= L), so only the cells it may
+    # touch are computed
+    live = np.flatnonzero(best < 1.0)
+    if live.size == 0:
+        flat[idx] = best
+        return cov
+    at, cols, h2 = idx[live], cols[live], h2[live]
+    lim = lim[cols]
     for pe, ae, be, ce, re in ((p0, a0, b0, c00, float(r[0])), (p1, a1, b1, c11, float(r[1]))):
-        pe, ce = sub(pe), ce[cols]
+        pe, ce = sub(pe, at), ce[cols]
         dpe = ce - pe * pe
         near_e = np.sqrt(np.maximum(dpe, 0.0))
         near_e -= re
         hit = np.flatnonzero(near_e < lim)
         if hit.size == 0:
             continue
-        n_e, f_e, _t, e1, e2 = _ball(pe[hit], np.take(sub(ae), hit), np.take(sub(be), hit),
-                                     ce[hit], dpe[hit], re, h2[hit], False)
-        best[hit] = np.maximum(best[hit], strip(n_e, f_e, e1, e2))
+        n_e, f_e, _t, e1, e2 = _ball(pe[hit], sub(ae, at[hit]), sub(be, at[hit]), ce[hit],
+                                     dpe[hit], re, h2[hit], False)
+        rows = live[hit]
+        best[rows] = np.maximum(best[rows], strip(n_e, f_e, e1, e2))
     flat[idx] = best
     return cov
 

@@ -102,7 +102,8 @@ def _skipped_cells_equal_every_cell(want, seed, cover):
 @pytest.mark.parametrize("seed", range(2))
 def test_segment_cells_skipped_are_exactly_uncovered(seed):
     """segment_cover computes its balls only in the cells the capsule may touch (cap cells,
-    depth weight 1): the same coverage as every cell computed."""
+    depth weight 1), its end balls only where the closest ball leaves the cell less than wholly
+    covered: the same coverage as every cell computed, bit for bit."""
     _skipped_cells_equal_every_cell("segment", 100 + seed, hull_cover.segment_cover)
 
 
