@@ -37,11 +37,12 @@ from __future__ import annotations
 import numpy as np
 
 from .area import is_emitter
-from .hull import capsule_min, triangle_barycentric_line
 from .hull_cells import _TABLE, QUAD_POINTS
 
 #: factor on the cells' half-width bound P (p1, p2 floored at 1e-4 of the larger, rounding)
 SAFETY = 1.01
+#: squared-length floor of the clearance's line problem (hull.py's)
+_TINY = 1e-300
 #: relative slack of the comparisons
 SLACK = 1e-7
 #: a triangle's cone from x has volume where |c_k . (c_i x c_j)| exceeds this times
@@ -84,6 +85,11 @@ def _ring_constants():
 
 _RINGS = _ring_constants()
 _C_MAX = max(c for _t, c in _RINGS)
+#: the rings no other ring dominates (a larger or equal t_mid and C): the largest reach over
+#: all rings is the largest over these (each ring's reach grows with both), the same number
+_REACH_RINGS = tuple(ring for ring in _RINGS
+                     if not any(o != ring and o[0] >= ring[0] and o[1] >= ring[1]
+                                for o in _RINGS))
 
 
 def cell_reach(sin_half):
@@ -92,20 +98,32 @@ def cell_reach(sin_half):
     return _C_MAX * SAFETY * sin_half / np.sqrt(1.0 - sin_half * sin_half)
 
 
+def _dot(u, v):
+    """u . v for vectors given as 3 coordinate columns (scalars or (n,) arrays)."""
+    return u[0] * v[0] + u[1] * v[1] + u[2] * v[2]
+
+
+def _cross(u, v):
+    """u x v for vectors given as 3 coordinate columns (np.cross's arithmetic)."""
+    return (u[1] * v[2] - u[2] * v[1], u[2] * v[0] - u[0] * v[2], u[0] * v[1] - u[1] * v[0])
+
+
 def _light(light, x):
-    """(axis (n, 3) unit, a (n,), sin(a/2) (n,), |s - x| (n,) or None, r_s) as cap_cells."""
+    """(axis (3 columns (n,)) unit, a (n,), sin(a/2) (n,), |s - x| (n,) or None, r_s) as
+    cap_cells."""
     n = len(x)
     if light.kind == "sun":
-        axis = np.broadcast_to(-np.asarray(light.direction, dtype=np.float64), (n, 3))
+        axis = tuple(np.full(n, -float(v)) for v in np.asarray(light.direction).reshape(3))
         sin_half = np.full(n, np.sin(0.5 * float(light.theta)))
         return axis, 2.0 * np.arcsin(sin_half), sin_half, None, 0.0
-    sx = np.asarray(light.center, dtype=np.float64) - x
-    ls = np.sqrt(np.einsum("ij,ij->i", sx, sx))
+    s = np.asarray(light.center, dtype=np.float64).reshape(3)
+    sx = (s[0] - x[:, 0], s[1] - x[:, 1], s[2] - x[:, 2])
+    ls = np.sqrt(_dot(sx, sx))
     rs = float(light.radius)
     k = np.where(ls > rs, rs / np.where(ls > 0, ls, 1.0), 1.0)
     sin_half = np.sqrt(0.5 * k * k / (1.0 + np.sqrt(np.maximum(1.0 - k * k, 0.0))))
-    axis = sx / np.where(ls > 0, ls, 1.0)[:, None]
-    return axis, 2.0 * np.arcsin(sin_half), sin_half, ls, rs
+    inv = 1.0 / np.where(ls > 0, ls, 1.0)
+    return tuple(v * inv for v in sx), 2.0 * np.arcsin(sin_half), sin_half, ls, rs
 
 
 def _edges(kind):
@@ -113,29 +131,80 @@ def _edges(kind):
     return ((0, 1),) if kind == "segment" else ((1, 2), (2, 0), (0, 1))
 
 
-def _inside_cone(rel, axis, margin):
+def _line_clearance(ci, cj, ri, rj, w):
+    """hull.capsule_min(ci, cj, ri, rj, w)[1] on coordinate columns (its arithmetic, no (n, 3)
+    arrays): the clearance (n,) of the line through the receiver along w from the cone-sphere
+    of the balls (ci, ri), (cj, rj) (centres relative to the receiver)."""
+    d = [cj[k] - ci[k] for k in range(3)]
+    ciw, dw = _dot(ci, w), _dot(d, w)
+    u = [ci[k] - ciw * w[k] for k in range(3)]
+    v = [d[k] - dw * w[k] for k in range(3)]
+    a, b, cc = _dot(v, v), _dot(u, v), _dot(u, u)
+    dr = float(rj) - float(ri)
+    ok = a > _TINY
+    if ok.all():                    # the usual case: capsule_min's selections are no-ops
+        t0 = -b / a
+        m2 = np.maximum(cc - b * b / a, 0.0)
+        a_safe = a
+    else:
+        a_safe = np.where(ok, a, 1.0)
+        t0 = np.where(ok, -b / a_safe, 0.0)
+        m2 = np.maximum(cc - np.where(ok, b * b / a_safe, 0.0), 0.0)
+    if dr == 0.0:                   # equal radii: tau = 0, steep only where a = 0 (t0 = 0)
+        t = np.clip(t0, 0.0, 1.0)
+    else:
+        steep = a <= dr * dr * (1.0 + 1e-12)
+        den = np.where(steep | ~ok, 1.0, a_safe * (a_safe - dr * dr))
+        tau = np.where(steep | ~ok, 0.0, dr * np.sqrt(m2) / np.sqrt(np.maximum(den, _TINY)))
+        t = np.where(steep, 1.0 if dr > 0 else 0.0, np.clip(t0 + tau, 0.0, 1.0))
+    pc = [u[k] + t * v[k] for k in range(3)]
+    return np.sqrt(_dot(pc, pc)) - (float(ri) + t * dr)
+
+
+def _crossing(c, w):
+    """Where the line through the receiver along w crosses the triangle of centres c (3
+    vertices as coordinate columns): hull.triangle_barycentric_line's Moeller-Trumbore, with
+    its barycentrics >= -1e-9 and the crossing in front (s > 0)."""
+    e1 = [c[1][k] - c[0][k] for k in range(3)]
+    e2 = [c[2][k] - c[0][k] for k in range(3)]
+    pv = _cross(w, e2)
+    det = _dot(e1, pv)
+    scale = np.sqrt(_dot(e1, e1) * _dot(e2, e2))
+    ok = np.abs(det) > 1e-12 * np.maximum(scale, _TINY)
+    inv = np.where(ok, 1.0, 0.0) / np.where(ok, det, 1.0)
+    tv = [-v for v in c[0]]
+    b1 = _dot(tv, pv) * inv
+    qv = _cross(tv, e1)
+    b2 = _dot(w, qv) * inv
+    s = _dot(e2, qv) * inv
+    return ok & (s > 0) & (b1 >= -1e-9) & (b2 >= -1e-9) & (1.0 - b1 - b2 >= -1e-9)
+
+
+def _inside_cone(c, norms, axis, margin):
     """Whether the cap of angular radius ``margin`` (n,) about ``axis`` lies inside the cone
-    from x over the triangle of centres ``rel`` (3, n, 3), at more than the margin from each
-    edge's great circle. A cone of no volume (x in the centres' plane, or a collinear or
-    zero-area triangle: the third vertex within the rounding of the edge's plane, where the
-    sign of its side is noise) holds no cap."""
-    ok = np.ones(len(axis), dtype=bool)
-    norms = np.sqrt(np.einsum("kij,kij->ki", rel, rel))
+    from x over the triangle of centres ``c`` (3 vertices as coordinate columns, relative to
+    x; ``norms`` (3, n) their lengths), at more than the margin from each edge's great circle.
+    A cone of no volume (x in the centres' plane, or a collinear or zero-area triangle: the
+    third vertex within the rounding of the edge's plane, where the sign of its side is
+    noise) holds no cap."""
+    ok = np.ones(len(margin), dtype=bool)
+    sin_m = np.sin(np.minimum(margin, 0.5 * np.pi)) * (1.0 + SLACK)
     for i, j, k in ((0, 1, 2), (1, 2, 0), (2, 0, 1)):
-        nrm = np.cross(rel[i], rel[j])
-        nn = np.sqrt(np.einsum("ij,ij->i", nrm, nrm))
-        side = np.einsum("ij,ij->i", rel[k], nrm)
-        into = np.sign(side) * np.einsum("ij,ij->i", axis, nrm)
+        nrm = _cross(c[i], c[j])
+        nn = np.sqrt(_dot(nrm, nrm))
+        side = _dot(c[k], nrm)
+        into = np.sign(side) * _dot(axis, nrm)
         solid = np.abs(side) > VOLUME_SLACK * norms[i] * norms[j] * norms[k]
-        ok &= solid & (nn > 0) & (into > np.sin(np.minimum(margin, 0.5 * np.pi)) * nn
-                                  * (1.0 + SLACK) + 1e-12 * nn)
+        ok &= solid & (nn > 0) & (into > sin_m * nn + 1e-12 * nn)
     return ok
 
 
 def classify(kind, rel, r, light, x, normals=None):
     """(zero, one) (n,) bool for a segment or triangle (centres ``rel`` (k, n, 3) relative to
     the receivers x (n, 3), radii ``r`` (k,)) under ``light``: True where the quadrature is
-    exactly 0, exactly 1 (module docstring); both False where it must be computed."""
+    exactly 0, exactly 1 (module docstring); both False where it must be computed. Written on
+    coordinate columns (no (n, 3) reductions): every point the planner hands a hull comes
+    through here."""
     n = rel.shape[1]
     none = np.zeros(n, dtype=bool)
     if n == 0 or (normals is not None and is_emitter(light)):
@@ -147,34 +216,36 @@ def classify(kind, rel, r, light, x, normals=None):
     scale_p = SAFETY * sin_half / np.sqrt(1.0 - sin_half * sin_half)
     p = cell_reach(sin_half)                              # the largest p1 + p2 of any cell
     reach = np.zeros(n)          # the largest angle from the axis a cell's support reaches
-    for t_mid, c in _RINGS:
+    for t_mid, c in _REACH_RINGS:
         reach = np.maximum(reach, 2.0 * np.arcsin(np.minimum(t_mid * sin_half, 1.0))
                            + np.arcsin(np.minimum(c * scale_p * (1.0 + SLACK), 1.0)))
     reach += 1e-12
-    norms = np.sqrt(np.einsum("kij,kij->ki", rel, rel))            # (k, n)
+    cols = np.ascontiguousarray(np.moveaxis(rel, 2, 1))       # (k, 3, n): coordinate columns
+    norms = np.array([np.sqrt(_dot(v, v)) for v in cols])            # (k, n)
     big = norms.max(axis=0)
     r = np.asarray(r, dtype=np.float64)
     phi = np.full(n, np.inf)
     for i, j in _edges(kind):
-        phi = np.minimum(phi, capsule_min(rel[i], rel[j], r[i], r[j], axis)[1])
+        phi = np.minimum(phi, _line_clearance(cols[i], cols[j], r[i], r[j], axis))
     scale = np.where(big > 0, big, 1.0)
-    ang_lo = phi / scale - 1e-9                                 # rounding of capsule_min
+    ang_lo = phi / scale - 1e-9                                 # rounding of the clearance
     ang_hi = phi / scale + 1e-9
-    front = np.all(np.einsum("kij,ij->ki", rel, axis) > norms * a * (1.0 + SLACK) + 1e-12 * big,
-                   axis=0)
+    lead = a * (1.0 + SLACK)
+    front = np.ones(n, dtype=bool)
+    for v, nv in zip(cols, norms, strict=True):
+        front &= _dot(v, axis) > nv * lead + 1e-12 * big
     zero = usable & (ang_lo >= reach)
     one_edges = front & (ang_hi <= -reach)
     if kind == "triangle":
-        q, s, ok = triangle_barycentric_line(rel, axis)
-        crossing = ok & (s > 0) & np.all(q >= -1e-9, axis=-1)
-        zero &= front & ~crossing
-        one_edges |= _inside_cone(rel, axis, a)
+        zero &= front & ~_crossing(cols, axis)
+        one_edges |= _inside_cone(cols, norms, axis, a)
     one = usable & one_edges & (float(r.min()) / np.where(big > 0, big, np.inf)
                                 >= p * (1.0 + SLACK))
     if ls is not None:
         one &= np.max(norms + r[:, None], axis=0) <= (ls - rs) * (1.0 - SLACK)
     if normals is not None:
-        one &= np.einsum("ij,ij->i", normals, axis) > a * (1.0 + SLACK) + 1e-12
+        one &= _dot((normals[:, 0], normals[:, 1], normals[:, 2]), axis) > (
+            a * (1.0 + SLACK) + 1e-12)
     return zero, one & ~zero
 
 
@@ -189,12 +260,14 @@ def maybe_inside(kind, rel, r, y):
     r = np.asarray(r, dtype=np.float64)
     mid = rel.mean(axis=0)
     big = float(np.max(np.sqrt(np.sum((rel - mid) ** 2, axis=1)) + r))
-    d = y - mid
-    out = np.einsum("ij,ij->i", d, d) > (big * (1.0 + 1e-9) + 1e-12) ** 2
+    yc = (y[:, 0], y[:, 1], y[:, 2])
+    d = [yc[k] - mid[k] for k in range(3)]
+    out = _dot(d, d) > (big * (1.0 + 1e-9) + 1e-12) ** 2
     if kind == "triangle":
         nrm = np.cross(rel[1] - rel[0], rel[2] - rel[0])
         nn = float(np.sqrt(nrm @ nrm))
-        if nn > 0:
-            height = np.abs((y - rel[0]) @ (nrm / nn))
+        if nn > 0:      # in columns, not (n, 3) @ (3,): a threaded BLAS call on a shared CPU
+            unit = nrm / nn
+            height = np.abs(_dot([yc[k] - rel[0][k] for k in range(3)], unit))
             out |= height > float(r.max()) * (1.0 + 1e-9) + 1e-12 * big
     return ~out
