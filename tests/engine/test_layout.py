@@ -255,7 +255,8 @@ def test_manifest_names_the_extension():
 LAYOUT = {
     "softshadow_addon": {"__init__", "__main__", "accumulate", "accuracy", "accuracy_normals",
                          "atomic", "bench",
-                         "compose", "evaluate", "lights", "planned", "planner", "points_io",
+                         "compose", "evaluate", "lights", "planned", "planner", "planner_parts",
+                         "points_io",
                          "primitive_columns", "scene", "scene_values", "scene_world", "stages",
                          "tiling", "types", "vectors", "world_accuracy", "world_eval",
                          "world_project"},

@@ -211,8 +211,8 @@ def _receivers(scene, seed):
     """The floor, and points scattered in the scene's box with some on and inside the
     primitives (their centres, a vertex ball's surface)."""
     rng = np.random.default_rng(seed)
-    floor = np.stack(np.meshgrid(np.linspace(-6, 6, 40), np.linspace(-6, 6, 30)) +
-                     [np.zeros((30, 40))], axis=-1)
+    gx, gy = np.meshgrid(np.linspace(-6, 6, 40), np.linspace(-6, 6, 30))
+    floor = np.stack([gx, gy, np.zeros_like(gx)], axis=-1)
     inner = [np.asarray(p.points) for p in scene.primitives]
     on = [np.asarray(p.points)[0] + np.array([p.radii[0], 0, 0]) for p in scene.primitives]
     pts = np.concatenate([rng.uniform([-6, -6, -0.5], [6, 6, 4], (300, 3)), *inner,
