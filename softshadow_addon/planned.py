@@ -24,6 +24,10 @@ from .tiling import TILE_POINTS, chunk_ranges, make_tiling, sub_offsets
 from .types import Scene
 from .vectors import length
 
+#: rows per point_keep call: its working arrays stay in cache (one call over the 400,000
+#: point x primitive rows of a chunk: 83 ms; in blocks of 16,384: 21 ms)
+POINT_BLOCK = 16384
+
 
 @dataclass(frozen=True, eq=False)
 class LightJob:
@@ -210,8 +214,11 @@ def _near_points(job: LightJob, xs, acc, pending, first, counts, gather=False):
         return [], None
     owner = np.repeat(np.array([j for j, _k in pending]), sizes)
     pts = xs.take(flat)
-    keep = planner.point_keep(pts, np.take(job.centers, owner, axis=0),
-                              np.take(job.radii, owner), job.bound)
+    keep = np.empty(len(flat), dtype=bool)
+    for lo in range(0, len(flat), POINT_BLOCK):
+        s = slice(lo, lo + POINT_BLOCK)
+        keep[s] = planner.point_keep(pts[s], np.take(job.centers, owner[s], axis=0),
+                                     np.take(job.radii, owner[s]), job.bound)
     ends = np.cumsum(sizes)
     near = [(j, i[keep[e - len(i):e]]) for (j, _k), i, e in zip(pending, idx, ends, strict=True)
             if len(i)]
