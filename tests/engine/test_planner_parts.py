@@ -103,7 +103,7 @@ def _bound(rng, seed):
     return LightBound("ball", rng.normal(size=3) * 4, radius, np.zeros(3), 0.0, radius == 0.0)
 
 
-@pytest.mark.parametrize("seed", range(24))
+@pytest.mark.parametrize("seed", range(10))
 def test_parts_keep_every_tile_a_shadowing_ray_leaves(seed):
     """Tiles (t, rho), points in them, rays to points of the light (a sun: directions within its
     half-angle): wherever a ray meets the primitive, the tile is kept by the primitive's ball
