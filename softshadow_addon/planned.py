@@ -17,12 +17,16 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import planner
+from . import planner, planner_parts
 from .accumulate import Accumulator, UnionBatch, clean, joint_rows, joint_sets, uses_falloff
 from .stages import Stages
 from .tiling import TILE_POINTS, chunk_ranges, make_tiling, sub_offsets
 from .types import Scene
 from .vectors import length
+
+#: rows per point_keep call: its working arrays stay in cache (one call over the 400,000
+#: point x primitive rows of a chunk: 83 ms; in blocks of 16,384: 21 ms)
+POINT_BLOCK = 16384
 
 
 @dataclass(frozen=True, eq=False)
@@ -30,7 +34,8 @@ class LightJob:
     """What every chunk of one planned light needs: the scene, the model and its mapped light
     ``ml``, the light's culling ``bound``, the primitives' bounding balls (``centers`` (P, 3),
     ``radii`` (P,)), which primitives use their falloff radii (``falloff`` (P,) bool), the light
-    samples of sampling models and the stage timer."""
+    samples of sampling models, the stage timer and the segments' and triangles' smaller
+    covering balls (``parts``: planner_parts.scene_parts)."""
 
     scene: Scene
     model: object
@@ -41,6 +46,7 @@ class LightJob:
     falloff: np.ndarray
     samples: int
     stages: Stages
+    parts: tuple
 
 
 @dataclass(frozen=True, eq=False)
@@ -208,8 +214,11 @@ def _near_points(job: LightJob, xs, acc, pending, first, counts, gather=False):
         return [], None
     owner = np.repeat(np.array([j for j, _k in pending]), sizes)
     pts = xs.take(flat)
-    keep = planner.point_keep(pts, np.take(job.centers, owner, axis=0),
-                              np.take(job.radii, owner), job.bound)
+    keep = np.empty(len(flat), dtype=bool)
+    for lo in range(0, len(flat), POINT_BLOCK):
+        s = slice(lo, lo + POINT_BLOCK)
+        keep[s] = planner.point_keep(pts[s], np.take(job.centers, owner[s], axis=0),
+                                     np.take(job.radii, owner[s]), job.bound)
     ends = np.cumsum(sizes)
     near = [(j, i[keep[e - len(i):e]]) for (j, _k), i, e in zip(pending, idx, ends, strict=True)
             if len(i)]
@@ -262,6 +271,9 @@ def planned_chunk(job: LightJob, xs, tiling, tiles, keep, ns=None) -> ChunkResul
     with stages("cull_tiles"):
         tile_keep = planner.may_shadow(job.centers[cand], job.radii[cand], tiling.centers[a:b],
                                        tiling.radii[a:b], job.bound)
+        rows, cols = np.nonzero(tile_keep)      # the segments' and triangles' parts
+        tile_keep[rows, cols] = planner_parts.parts_meet(
+            job.parts, cand[cols], tiling.centers[a + rows], tiling.radii[a + rows], job.bound)
     used = np.zeros(len(scene.primitives), dtype=bool)
     used[cand[tile_keep.any(axis=0)]] = True
     if getattr(model, "joint", False):
@@ -318,7 +330,8 @@ def planned_light(scene, light, model, ml, x, receivers, image, samples, chunk, 
     falloff = np.array([uses_falloff(scene, p.group, model) for p in scene.primitives], bool)
     centers, radii = planner.primitive_balls(scene.primitives, falloff)
     bound = planner.light_bound(light, extra_radius=planner.model_radius(ml))
-    job = LightJob(scene, model, ml, bound, centers, radii, falloff, samples, stages)
+    job = LightJob(scene, model, ml, bound, centers, radii, falloff, samples, stages,
+                   planner_parts.scene_parts(scene.primitives, falloff))
     with stages("tiling"):
         if tiling is None:
             tiling = make_tiling(x, receivers, image)
