@@ -484,13 +484,11 @@ def test_ctrl_c_while_a_frame_is_put_in_place_lists_it_with_all_its_files(mods, 
                                                                          tmp_path, monkeypatch):
     """A real SIGINT that comes while frame 1's files are being renamed into place (the UI's
     Esc sends its child bake one) waits until the frame is listed: bake.json and the folder
-    agree, and frame 2 is not begun. The signal goes to the main thread itself: sent to the
-    process with Blender's and Cycles' threads alive, the kernel may hand it to one of those,
-    and Python then runs its handler in the main thread at a moment the test does not choose
-    (sent that way, one whole-suite run on 5.0 of 2026-12-17 baked both frames with no cancel
-    at all; alone and in 25 runs in a row it always cancelled)."""
+    agree, and frame 2 is not begun. Python's own handler is set first, as in a terminal: a
+    process started in the background by a shell without job control (``cmd &``) inherits
+    SIGINT ignored, and then Ctrl-C rightly does nothing (so the suite, run that way, failed
+    here on 4.5 and 5.0 while it passed in the foreground)."""
     import signal
-    import threading
 
     from softshadow.operators.bake import frame as frame_mod
 
@@ -499,15 +497,19 @@ def test_ctrl_c_while_a_frame_is_put_in_place_lists_it_with_all_its_files(mods, 
     real = frame_mod._move_into_place
 
     def signalled(final, out_dir):
-        # delivered before pthread_kill returns; handled at once by Python, unless held
-        signal.pthread_kill(threading.main_thread().ident, signal.SIGINT)
+        os.kill(os.getpid(), signal.SIGINT)   # handled at once by Python, unless held
         real(final, out_dir)
 
     monkeypatch.setattr(frame_mod, "_move_into_place", signalled)
     steps = []
-    with pytest.raises(bake.BakeCancelled):
-        bake.bake_scene(scene, tmp_path, engine="CYCLES", model=MODEL, resolution=(16, 12),
-                        frames=(1, 2), progress=lambda _f, text: steps.append(text))
+    outer = signal.signal(signal.SIGINT, signal.default_int_handler)
+    try:
+        with pytest.raises(bake.BakeCancelled):
+            bake.bake_scene(scene, tmp_path, engine="CYCLES", model=MODEL, resolution=(16, 12),
+                            frames=(1, 2), progress=lambda _f, text: steps.append(text))
+        assert signal.getsignal(signal.SIGINT) is signal.default_int_handler  # put back
+    finally:
+        signal.signal(signal.SIGINT, outer)
     manifest = bake.read_manifest(tmp_path)
     (entry,) = manifest["frames"]
     assert (entry["frame"], entry["status"]) == (1, "done")
@@ -515,7 +517,6 @@ def test_ctrl_c_while_a_frame_is_put_in_place_lists_it_with_all_its_files(mods, 
     assert (tmp_path / entry["lights"]["Lamp"]["shadow_density"]).is_file()
     assert not [p for p in os.listdir(tmp_path) if "_0002" in p or p.startswith(".")]
     assert "frame 2: render" not in steps
-    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler  # put back
 
 
 def test_shadow_of_mesh_casts_no_engine_shadow_during_the_bake(mods, scene, tmp_path):
