@@ -53,6 +53,16 @@ def length_of(x, y, z) -> np.ndarray:
     return np.sqrt(x * x + y * y + z * z)
 
 
+def dot_of(a, b) -> np.ndarray:
+    """``dot`` of vectors given as their three component arrays (or scalars), broadcasting."""
+    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+
+
+def cross_of(a, b) -> tuple:
+    """``cross`` of vectors given as component triples, as a component triple."""
+    return (a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
+
+
 def cross_length_of(q, u) -> np.ndarray:
     """|q x u| for vectors given as component triples q, u (never by |q|^2 - (q.u)^2: that
     cancels where q and u are nearly parallel)."""

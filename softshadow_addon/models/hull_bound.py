@@ -36,6 +36,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..vectors import cross_of, dot_of
 from .area import is_emitter
 from .hull_cells import _TABLE, QUAD_POINTS
 
@@ -98,16 +99,6 @@ def cell_reach(sin_half):
     return _C_MAX * SAFETY * sin_half / np.sqrt(1.0 - sin_half * sin_half)
 
 
-def _dot(u, v):
-    """u . v for vectors given as 3 coordinate columns (scalars or (n,) arrays)."""
-    return u[0] * v[0] + u[1] * v[1] + u[2] * v[2]
-
-
-def _cross(u, v):
-    """u x v for vectors given as 3 coordinate columns (np.cross's arithmetic)."""
-    return (u[1] * v[2] - u[2] * v[1], u[2] * v[0] - u[0] * v[2], u[0] * v[1] - u[1] * v[0])
-
-
 def _light(light, x):
     """(axis (3 columns (n,)) unit, a (n,), sin(a/2) (n,), |s - x| (n,) or None, r_s) as
     cap_cells."""
@@ -118,7 +109,7 @@ def _light(light, x):
         return axis, 2.0 * np.arcsin(sin_half), sin_half, None, 0.0
     s = np.asarray(light.center, dtype=np.float64).reshape(3)
     sx = (s[0] - x[:, 0], s[1] - x[:, 1], s[2] - x[:, 2])
-    ls = np.sqrt(_dot(sx, sx))
+    ls = np.sqrt(dot_of(sx, sx))
     rs = float(light.radius)
     k = np.where(ls > rs, rs / np.where(ls > 0, ls, 1.0), 1.0)
     sin_half = np.sqrt(0.5 * k * k / (1.0 + np.sqrt(np.maximum(1.0 - k * k, 0.0))))
@@ -136,10 +127,10 @@ def _line_clearance(ci, cj, ri, rj, w):
     arrays): the clearance (n,) of the line through the receiver along w from the cone-sphere
     of the balls (ci, ri), (cj, rj) (centres relative to the receiver)."""
     d = [cj[k] - ci[k] for k in range(3)]
-    ciw, dw = _dot(ci, w), _dot(d, w)
+    ciw, dw = dot_of(ci, w), dot_of(d, w)
     u = [ci[k] - ciw * w[k] for k in range(3)]
     v = [d[k] - dw * w[k] for k in range(3)]
-    a, b, cc = _dot(v, v), _dot(u, v), _dot(u, u)
+    a, b, cc = dot_of(v, v), dot_of(u, v), dot_of(u, u)
     dr = float(rj) - float(ri)
     ok = a > _TINY
     if ok.all():                    # the usual case: capsule_min's selections are no-ops
@@ -158,7 +149,7 @@ def _line_clearance(ci, cj, ri, rj, w):
         tau = np.where(steep | ~ok, 0.0, dr * np.sqrt(m2) / np.sqrt(np.maximum(den, _TINY)))
         t = np.where(steep, 1.0 if dr > 0 else 0.0, np.clip(t0 + tau, 0.0, 1.0))
     pc = [u[k] + t * v[k] for k in range(3)]
-    return np.sqrt(_dot(pc, pc)) - (float(ri) + t * dr)
+    return np.sqrt(dot_of(pc, pc)) - (float(ri) + t * dr)
 
 
 def _crossing(c, w):
@@ -167,16 +158,16 @@ def _crossing(c, w):
     its barycentrics >= -1e-9 and the crossing in front (s > 0)."""
     e1 = [c[1][k] - c[0][k] for k in range(3)]
     e2 = [c[2][k] - c[0][k] for k in range(3)]
-    pv = _cross(w, e2)
-    det = _dot(e1, pv)
-    scale = np.sqrt(_dot(e1, e1) * _dot(e2, e2))
+    pv = cross_of(w, e2)
+    det = dot_of(e1, pv)
+    scale = np.sqrt(dot_of(e1, e1) * dot_of(e2, e2))
     ok = np.abs(det) > 1e-12 * np.maximum(scale, _TINY)
     inv = np.where(ok, 1.0, 0.0) / np.where(ok, det, 1.0)
     tv = [-v for v in c[0]]
-    b1 = _dot(tv, pv) * inv
-    qv = _cross(tv, e1)
-    b2 = _dot(w, qv) * inv
-    s = _dot(e2, qv) * inv
+    b1 = dot_of(tv, pv) * inv
+    qv = cross_of(tv, e1)
+    b2 = dot_of(w, qv) * inv
+    s = dot_of(e2, qv) * inv
     return ok & (s > 0) & (b1 >= -1e-9) & (b2 >= -1e-9) & (1.0 - b1 - b2 >= -1e-9)
 
 
@@ -190,10 +181,10 @@ def _inside_cone(c, norms, axis, margin):
     ok = np.ones(len(margin), dtype=bool)
     sin_m = np.sin(np.minimum(margin, 0.5 * np.pi)) * (1.0 + SLACK)
     for i, j, k in ((0, 1, 2), (1, 2, 0), (2, 0, 1)):
-        nrm = _cross(c[i], c[j])
-        nn = np.sqrt(_dot(nrm, nrm))
-        side = _dot(c[k], nrm)
-        into = np.sign(side) * _dot(axis, nrm)
+        nrm = cross_of(c[i], c[j])
+        nn = np.sqrt(dot_of(nrm, nrm))
+        side = dot_of(c[k], nrm)
+        into = np.sign(side) * dot_of(axis, nrm)
         solid = np.abs(side) > VOLUME_SLACK * norms[i] * norms[j] * norms[k]
         ok &= solid & (nn > 0) & (into > sin_m * nn + 1e-12 * nn)
     return ok
@@ -221,7 +212,7 @@ def classify(kind, rel, r, light, x, normals=None):
                            + np.arcsin(np.minimum(c * scale_p * (1.0 + SLACK), 1.0)))
     reach += 1e-12
     cols = np.ascontiguousarray(np.moveaxis(rel, 2, 1))       # (k, 3, n): coordinate columns
-    norms = np.array([np.sqrt(_dot(v, v)) for v in cols])            # (k, n)
+    norms = np.array([np.sqrt(dot_of(v, v)) for v in cols])            # (k, n)
     big = norms.max(axis=0)
     r = np.asarray(r, dtype=np.float64)
     phi = np.full(n, np.inf)
@@ -233,7 +224,7 @@ def classify(kind, rel, r, light, x, normals=None):
     lead = a * (1.0 + SLACK)
     front = np.ones(n, dtype=bool)
     for v, nv in zip(cols, norms, strict=True):
-        front &= _dot(v, axis) > nv * lead + 1e-12 * big
+        front &= dot_of(v, axis) > nv * lead + 1e-12 * big
     zero = usable & (ang_lo >= reach)
     one_edges = front & (ang_hi <= -reach)
     if kind == "triangle":
@@ -244,7 +235,7 @@ def classify(kind, rel, r, light, x, normals=None):
     if ls is not None:
         one &= np.max(norms + r[:, None], axis=0) <= (ls - rs) * (1.0 - SLACK)
     if normals is not None:
-        one &= _dot((normals[:, 0], normals[:, 1], normals[:, 2]), axis) > (
+        one &= dot_of((normals[:, 0], normals[:, 1], normals[:, 2]), axis) > (
             a * (1.0 + SLACK) + 1e-12)
     return zero, one & ~zero
 
@@ -262,12 +253,12 @@ def maybe_inside(kind, rel, r, y):
     big = float(np.max(np.sqrt(np.sum((rel - mid) ** 2, axis=1)) + r))
     yc = (y[:, 0], y[:, 1], y[:, 2])
     d = [yc[k] - mid[k] for k in range(3)]
-    out = _dot(d, d) > (big * (1.0 + 1e-9) + 1e-12) ** 2
+    out = dot_of(d, d) > (big * (1.0 + 1e-9) + 1e-12) ** 2
     if kind == "triangle":
         nrm = np.cross(rel[1] - rel[0], rel[2] - rel[0])
         nn = float(np.sqrt(nrm @ nrm))
         if nn > 0:      # in columns, not (n, 3) @ (3,): a threaded BLAS call on a shared CPU
             unit = nrm / nn
-            height = np.abs(_dot([yc[k] - rel[0][k] for k in range(3)], unit))
+            height = np.abs(dot_of([yc[k] - rel[0][k] for k in range(3)], unit))
             out |= height > float(r.max()) * (1.0 + 1e-9) + 1e-12 * big
     return ~out

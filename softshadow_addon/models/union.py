@@ -36,7 +36,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..vectors import dot
+from ..vectors import dot, dot_of
 from . import area
 from .irradiance import INSIDE_TOL, horizon_cap, light_above, weighted_area
 
@@ -102,11 +102,6 @@ def _cols(a):
     return tuple(np.ascontiguousarray(a[..., i]) for i in range(3))
 
 
-def _dot(a, b):
-    """a . b (N,) of vectors given as column triples (vectors.dot's arithmetic)."""
-    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
-
-
 def _frame(c):
     """(u, v) column triples with (u, v, c) right-handed orthonormal, for unit c (a column
     triple): irradiance's frame (the same helper axis and arithmetic)."""
@@ -127,7 +122,7 @@ def _shared(ck, cj):
     """(1 - ck . cj by the half squared chord, ck . cj) (N,) of two axes (column triples): the
     same numbers either way round, so each pair of circles computes them once."""
     diff = (cj[0] - ck[0], cj[1] - ck[1], cj[2] - ck[2])
-    return 0.5 * _dot(diff, diff), _dot(cj, ck)
+    return 0.5 * dot_of(diff, diff), dot_of(cj, ck)
 
 
 def _pair(ck, cosk, sk, ok, u, v, cj, omc_j, shared=None):
@@ -138,7 +133,7 @@ def _pair(ck, cosk, sk, ok, u, v, cj, omc_j, shared=None):
     cosk (ck . cj) + sk rho cos(t - phi), rho and phi the polar form of cj in (u, v), so the
     test at a probe is angular arithmetic, no trigonometry per piece. ``shared``: the pair's
     ``_shared`` (computed here when None)."""
-    p, q = _dot(cj, u), _dot(cj, v)
+    p, q = dot_of(cj, u), dot_of(cj, v)
     rho = np.hypot(p, q)
     one_minus_d, dot_jk = _shared(ck, cj) if shared is None else shared
     d = 1.0 - one_minus_d
@@ -187,9 +182,9 @@ def _terms(ck, sk, cosk, u, v, n, z):
     gathered per piece: n . ck, n . u, n . v and sin^2, cos sin (n given), or -cos b, psi, k
     and the 2 (z.c + cos b) / sqrt(A^2 - B^2) of the 1-form (n None)."""
     if n is not None:
-        return sk * sk, _dot(n, ck), cosk * sk, _dot(n, u), _dot(n, v)
-    zc = _dot(z, ck)
-    p, q = _dot(z, u), _dot(z, v)
+        return sk * sk, dot_of(n, ck), cosk * sk, dot_of(n, u), dot_of(n, v)
+    zc = dot_of(z, ck)
+    p, q = dot_of(z, u), dot_of(z, v)
     big_a = 1.0 + cosk * zc
     big_b = sk * np.hypot(p, q)
     k = np.sqrt(np.maximum(big_a - big_b, 0.0) / np.maximum(big_a + big_b, 1e-300))
@@ -240,7 +235,7 @@ def union_measure(light, occ, present, n=None, horizon=True):
             ci, cj = circles[len(big) + i][0], circles[len(big) + j][0]
             diff = (ci[0] - cj[0], ci[1] - cj[1], ci[2] - cj[2])
             same[i, j] = same[j, i] = (
-                (0.5 * _dot(diff, diff) <= 1e-12) & (np.abs(oo[:, i] - oo[:, j]) <= 1e-12))
+                (0.5 * dot_of(diff, diff) <= 1e-12) & (np.abs(oo[:, i] - oo[:, j]) <= 1e-12))
     same = {key: val for key, val in same.items() if val.any()}   # a ball given twice: rare
     everywhere = [bool(c[3].all()) for c in circles]            # present on every row
     nb = len(big)
