@@ -46,23 +46,33 @@ def capsule_min(c0, c1, r0, r1, w=None):
     """
     u = _proj(c0, w)
     v = _proj(c1 - c0, w)
-    a = dot(v, v)
-    b = dot(u, v)
-    cc = dot(u, u)
     dr = np.asarray(r1, dtype=np.float64) - r0
-    dr2 = dr * dr
-    ok = a > _TINY
-    a_safe = np.where(ok, a, 1.0)
-    t0 = np.where(ok, -b / a_safe, 0.0)
-    m2 = np.maximum(cc - np.where(ok, b * b / a_safe, 0.0), 0.0)
-    steep = a <= dr2 * (1.0 + 1e-12)
-    den = np.where(steep | ~ok, 1.0, a_safe * (a_safe - dr2))
-    tau = np.where(steep | ~ok, 0.0, dr * np.sqrt(m2) / np.sqrt(np.maximum(den, _TINY)))
-    t_end = np.where(dr > 0, 1.0, 0.0)
-    t = np.where(steep, t_end, np.clip(t0 + tau, 0.0, 1.0))
+    t = line_minimiser(dot(v, v), dot(u, v), dot(u, u), dr)
     pc = u + t[..., None] * v
     phi = length(pc) - (r0 + t * dr)
     return t, phi
+
+
+def line_minimiser(a, b, cc, dr):
+    """``capsule_min``'s t (...) in [0, 1] from its A = |Pv|^2, B = Pu.Pv, C = |Pu|^2 (...) and
+    dr = r1 - r0 (a number): the one minimiser of every clearance of a cone-sphere, however its
+    dot products were formed (here from (..., 3) arrays, in hull_bound.py from coordinate
+    columns). The selections that change nothing where every A > 0, or where dr = 0, are left
+    out there (the same numbers)."""
+    ok = a > _TINY
+    if np.all(ok):
+        a_safe, t0, m2 = a, -b / a, np.maximum(cc - b * b / a, 0.0)
+    else:
+        a_safe = np.where(ok, a, 1.0)
+        t0 = np.where(ok, -b / a_safe, 0.0)
+        m2 = np.maximum(cc - np.where(ok, b * b / a_safe, 0.0), 0.0)
+    if dr == 0.0:                   # equal radii: tau = 0, steep only where A = 0 (t0 = 0)
+        return np.clip(t0, 0.0, 1.0)
+    dr2 = dr * dr
+    steep = a <= dr2 * (1.0 + 1e-12)
+    den = np.where(steep | ~ok, 1.0, a_safe * (a_safe - dr2))
+    tau = np.where(steep | ~ok, 0.0, dr * np.sqrt(m2) / np.sqrt(np.maximum(den, _TINY)))
+    return np.where(steep, 1.0 if dr > 0 else 0.0, np.clip(t0 + tau, 0.0, 1.0))
 
 
 def _gram_solve(e1, e2, d1, d2):

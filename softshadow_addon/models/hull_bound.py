@@ -38,6 +38,7 @@ import numpy as np
 
 from ..vectors import cross_of, dot_of
 from .area import is_emitter
+from .hull import line_minimiser
 from .hull_cells import _TABLE, QUAD_POINTS
 
 #: factor on the cells' half-width bound P (p1, p2 floored at 1e-4 of the larger, rounding)
@@ -123,31 +124,17 @@ def _edges(kind):
 
 
 def _line_clearance(ci, cj, ri, rj, w):
-    """hull.capsule_min(ci, cj, ri, rj, w)[1] on coordinate columns (its arithmetic, no (n, 3)
-    arrays): the clearance (n,) of the line through the receiver along w from the cone-sphere
-    of the balls (ci, ri), (cj, rj) (centres relative to the receiver)."""
+    """hull.capsule_min(ci, cj, ri, rj, w)[1] on coordinate columns (its dot products formed
+    without (n, 3) arrays, its minimiser hull.line_minimiser): the clearance (n,) of the line
+    through the receiver along w from the cone-sphere of the balls (ci, ri), (cj, rj) (centres
+    relative to the receiver)."""
     d = [cj[k] - ci[k] for k in range(3)]
     ciw, dw = dot_of(ci, w), dot_of(d, w)
     u = [ci[k] - ciw * w[k] for k in range(3)]
     v = [d[k] - dw * w[k] for k in range(3)]
     a, b, cc = dot_of(v, v), dot_of(u, v), dot_of(u, u)
     dr = float(rj) - float(ri)
-    ok = a > _TINY
-    if ok.all():                    # the usual case: capsule_min's selections are no-ops
-        t0 = -b / a
-        m2 = np.maximum(cc - b * b / a, 0.0)
-        a_safe = a
-    else:
-        a_safe = np.where(ok, a, 1.0)
-        t0 = np.where(ok, -b / a_safe, 0.0)
-        m2 = np.maximum(cc - np.where(ok, b * b / a_safe, 0.0), 0.0)
-    if dr == 0.0:                   # equal radii: tau = 0, steep only where a = 0 (t0 = 0)
-        t = np.clip(t0, 0.0, 1.0)
-    else:
-        steep = a <= dr * dr * (1.0 + 1e-12)
-        den = np.where(steep | ~ok, 1.0, a_safe * (a_safe - dr * dr))
-        tau = np.where(steep | ~ok, 0.0, dr * np.sqrt(m2) / np.sqrt(np.maximum(den, _TINY)))
-        t = np.where(steep, 1.0 if dr > 0 else 0.0, np.clip(t0 + tau, 0.0, 1.0))
+    t = line_minimiser(a, b, cc, dr)
     pc = [u[k] + t * v[k] for k in range(3)]
     return np.sqrt(dot_of(pc, pc)) - (float(ri) + t * dr)
 
