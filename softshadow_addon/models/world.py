@@ -210,7 +210,7 @@ def fold_spheres(centers, radii, xc, nc, combine: str = DEFAULT_COMBINE) -> np.n
     and unit normals ``nc`` = (n_x, n_y, n_z), each (N,) float64. Equal to
     ``REDUCE[combine](uniform_spheres(...))`` within rounding (about 1e-16 times the chunk's
     distances |c - x| over R), at a fraction of the cost: each (P, N) term is one pass into
-    reused buffers; R^2 n.(c - x) is one (P, 4) x (4, N) product (rows R^2 (c - o, 1),
+    reused buffers; R^2 n.(c - x) is one (P, 4) x (4, N) einsum (rows R^2 (c - o, 1),
     columns (n, -n.(x - o)), o the first receiver); and a sphere whose cap every receiver sees
     wholly above its horizon (min over the receivers of n.(c - x) > R: then no receiver is
     inside it and the horizon cuts no cap) needs only the closed form R^2 n.(c - x) / d^3 (no
@@ -234,7 +234,10 @@ def fold_spheres(centers, radii, xc, nc, combine: str = DEFAULT_COMBINE) -> np.n
     cols[3] += nc[1] * (xc[1] - o[1])
     cols[3] += nc[2] * (xc[2] - o[2])
     np.negative(cols[3], out=cols[3])
-    up = np.matmul(rows, cols)                  # R^2 n . (c - x)
+    # R^2 n . (c - x); einsum, not matmul: numpy's matmul is a BLAS call whose threads took
+    # twice the CPU of the single-threaded sum for no wall time at 1920 x 1080, and spun on
+    # into the caller's next work
+    up = np.einsum("pk,kn->pn", rows, cols)
     q, d2 = np.empty((len(radii), size)), np.empty((len(radii), size))
     for k in range(3):                          # d2 = |c - x|^2
         np.subtract(centers[:, k, None], xc[k], out=q)
