@@ -97,3 +97,23 @@ def random_normals(shape, seed: int = 0) -> np.ndarray:
         flat[row] = kinds[i % len(kinds)]
     flat *= rng.uniform(0.5, 3.0, size=(len(flat), 1))
     return flat.reshape(shape)
+
+
+def rays_from_tile(rng, tile, rho, bound, n, far):
+    """(x, y) (n, 3) each: points x uniform in the ball (``tile``, ``rho``) and, per point, a
+    point y of the light of ``bound`` (planner.LightBound): uniform in its ball, or for a sun
+    ``far`` units from x along a direction within its half-angle (the way to the sun where a
+    random one falls outside). The segments x -> y are shadow rays."""
+    off = rng.normal(size=(n, 3))
+    off *= rho * rng.uniform(0, 1, (n, 1)) ** (1 / 3) / np.linalg.norm(off, axis=1,
+                                                                       keepdims=True)
+    x = tile + off
+    if bound.kind == "sun":
+        dirs = rng.normal(size=(n, 3))
+        dirs /= np.linalg.norm(dirs, axis=1, keepdims=True)
+        dirs[dirs @ bound.to_light < np.cos(bound.half_angle)] = bound.to_light
+        return x, x + far * dirs
+    y = rng.normal(size=(n, 3))
+    y *= bound.radius * rng.uniform(0, 1, (n, 1)) ** (1 / 3) / np.linalg.norm(
+        y, axis=1, keepdims=True)
+    return x, y + bound.position

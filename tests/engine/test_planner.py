@@ -7,7 +7,13 @@ from softshadow_addon import evaluate_detailed, parse_scene
 from softshadow_addon.models import MODELS
 from softshadow_addon.planner import LightBound, may_shadow, point_keep
 from softshadow_addon.tiling import image_order, morton_order
-from tests.engine.scenes_random import floor_image, random_normals, random_scene, scattered_points
+from tests.engine.scenes_random import (
+    floor_image,
+    random_normals,
+    random_scene,
+    rays_from_tile,
+    scattered_points,
+)
 
 ANALYTIC = sorted(name for name, m in MODELS.items() if not m.joint)
 JOINT = sorted(name for name, m in MODELS.items() if m.joint)
@@ -151,21 +157,7 @@ def test_support_never_drops_a_shadowing_ray(seed):
     keep = may_shadow(centers, radii, tiles, rho, bound)
     n = 4000
     for i in range(len(tiles)):
-        off = rng.normal(size=(n, 3))
-        off *= rho[i] * rng.uniform(0, 1, (n, 1)) ** (1 / 3) / np.linalg.norm(off, axis=1,
-                                                                              keepdims=True)
-        x = tiles[i] + off
-        if bound.kind == "sun":
-            dirs = rng.normal(size=(n, 3))
-            dirs /= np.linalg.norm(dirs, axis=1, keepdims=True)
-            ok = dirs @ bound.to_light >= np.cos(bound.half_angle)
-            dirs[~ok] = bound.to_light
-            y = x + 100.0 * dirs
-        else:
-            y = rng.normal(size=(n, 3))
-            y *= bound.radius * rng.uniform(0, 1, (n, 1)) ** (1 / 3) / np.linalg.norm(
-                y, axis=1, keepdims=True)
-            y += bound.position
+        x, y = rays_from_tile(rng, tiles[i], rho[i], bound, n, far=100.0)
         for j in range(len(centers)):
             if _segment_hits_ball(x, y, centers[j], radii[j]).any():
                 assert keep[i, j], (i, j)

@@ -13,6 +13,7 @@ from softshadow_addon.planner import LightBound, light_bound, may_shadow, primit
 from softshadow_addon.planner_parts import parts_meet, primitive_parts, scene_parts
 from softshadow_addon.tiling import make_tiling
 from softshadow_addon.types import Primitive
+from tests.engine.scenes_random import rays_from_tile
 
 
 def _prim(kind, pts, radii, falloff=None):
@@ -123,20 +124,7 @@ def test_parts_keep_every_tile_a_shadowing_ray_leaves(seed):
     n = 600
     dropped = 0
     for i in range(len(tiles)):
-        off = rng.normal(size=(n, 3))
-        off *= rho[i] * rng.uniform(0, 1, (n, 1)) ** (1 / 3) / np.linalg.norm(off, axis=1,
-                                                                              keepdims=True)
-        x = tiles[i] + off
-        if bound.kind == "sun":
-            dirs = rng.normal(size=(n, 3))
-            dirs /= np.linalg.norm(dirs, axis=1, keepdims=True)
-            dirs[dirs @ bound.to_light < np.cos(bound.half_angle)] = bound.to_light
-            y = x + 60.0 * dirs
-        else:
-            y = rng.normal(size=(n, 3))
-            y *= bound.radius * rng.uniform(0, 1, (n, 1)) ** (1 / 3) / np.linalg.norm(
-                y, axis=1, keepdims=True)
-            y += bound.position
+        x, y = rays_from_tile(rng, tiles[i], rho[i], bound, n, far=60.0)
         for j, prim in enumerate(prims):
             part_keep = parts_meet(parts, np.array([j]), tiles[i:i + 1], rho[i:i + 1], bound)[0]
             dropped += bool(keep[i, j] and not part_keep)
