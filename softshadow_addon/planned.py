@@ -20,7 +20,7 @@ import numpy as np
 from . import planner, planner_parts
 from .accumulate import Accumulator, UnionBatch, clean, joint_rows, joint_sets, uses_falloff
 from .stages import Stages
-from .tiling import TILE_POINTS, chunk_ranges, make_tiling, sub_offsets
+from .tiling import TILE_POINTS, chunk_ranges, index_runs, make_tiling, sub_offsets
 from .types import Scene
 from .vectors import length
 
@@ -83,14 +83,6 @@ class ChunkPoints:
     __getitem__ = take
 
 
-def tile_indices(first: np.ndarray, lengths: np.ndarray) -> np.ndarray:
-    """Concatenated ``arange(first[i], first[i] + lengths[i])`` for every i (vectorised)."""
-    if lengths.size and np.all(lengths == lengths[0]):   # whole tiles alike: one broadcast add
-        return (first[:, None] + np.arange(lengths[0])).ravel()
-    ends = np.cumsum(lengths)
-    return np.arange(ends[-1]) + np.repeat(first - (ends - lengths), lengths)
-
-
 def _joint_chunk(job: LightJob, xs, tile_keep, counts, used, ns=None) -> ChunkResult:
     """A joint model's chunk: one call per set of the kept primitives on the kept points."""
     used_idx = np.flatnonzero(used)
@@ -143,7 +135,7 @@ def _umbra_tiles(job: LightJob, acc, tile_keep, cand, a: int, first, counts, til
         with job.stages("compose"):
             hit = np.flatnonzero(sure)
             _fill_by_group(job, acc, which[hit], counts[rows[hit]],
-                           tile_indices(first[rows[hit]], counts[rows[hit]]))
+                           index_runs(first[rows[hit]], counts[rows[hit]]))
         rows, cols = rows[~sure], cols[~sure]
     bounds = np.searchsorted(cols, np.arange(len(cand) + 1))
     return [(int(cand[c]), rows[bounds[c]:bounds[c + 1]]) for c in range(len(cand))
@@ -206,7 +198,7 @@ def _near_points(job: LightJob, xs, acc, pending, first, counts, gather=False):
     chunk-local indices (m,)), else None."""
     if not pending:
         return [], None
-    idx = [tile_indices(first[kept], counts[kept]) for _j, kept in pending]
+    idx = [index_runs(first[kept], counts[kept]) for _j, kept in pending]
     idx = [i[~acc.done[i]] for i in idx]
     sizes = np.array([len(i) for i in idx])
     flat = np.concatenate(idx)

@@ -33,6 +33,7 @@ from __future__ import annotations
 import numpy as np
 
 from .planner import LightBound, support
+from .tiling import index_runs
 
 #: the grid order n per primitive type (a segment: n pieces; a triangle: n^2 sub-triangles)
 ORDER = {"segment": 4, "triangle": 3}
@@ -94,12 +95,6 @@ def scene_parts(prims, falloff) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
             starts)
 
 
-def _runs(first: np.ndarray, lengths: np.ndarray) -> np.ndarray:
-    """Concatenated arange(first[i], first[i] + lengths[i])."""
-    ends = np.cumsum(lengths)
-    return np.arange(ends[-1]) + np.repeat(first - (ends - lengths), lengths)
-
-
 def parts_meet(parts, owner: np.ndarray, t: np.ndarray, rho, bound: LightBound) -> np.ndarray:
     """(n,) bool: may a part of primitive ``owner[i]`` shadow a point of the ball (t[i],
     rho[i]) (planner.support without its depth half, the tile argument of planner.py)? True
@@ -113,7 +108,7 @@ def parts_meet(parts, owner: np.ndarray, t: np.ndarray, rho, bound: LightBound) 
     if rows.size == 0:
         return out
     counts = counts[rows]
-    part = _runs(starts[owner[rows]], counts)
+    part = index_runs(starts[owner[rows]], counts)
     row = np.repeat(rows, counts)
     hit = support(np.take(centers, part, axis=0), np.take(radii, part),
                   np.take(t, row, axis=0), np.take(rho, row), bound, near=False)

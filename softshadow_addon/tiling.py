@@ -232,3 +232,11 @@ def sub_offsets(tiling: Tiling) -> np.ndarray:
         return idx.reshape(per * per, -1)
     return (idx.reshape(per, SUB_BLOCK, per, SUB_BLOCK).transpose(0, 2, 1, 3)
             .reshape(per * per, SUB_BLOCK * SUB_BLOCK))
+
+
+def index_runs(first: np.ndarray, lengths: np.ndarray) -> np.ndarray:
+    """Concatenated ``arange(first[i], first[i] + lengths[i])`` for every i (vectorised)."""
+    if lengths.size and np.all(lengths == lengths[0]):   # whole tiles alike: one broadcast add
+        return (first[:, None] + np.arange(lengths[0])).ravel()
+    ends = np.cumsum(lengths)
+    return np.arange(ends[-1]) + np.repeat(first - (ends - lengths), lengths)
