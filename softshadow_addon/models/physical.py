@@ -135,13 +135,22 @@ def _cosine_partial(f, light_axis, ka, omc_a, occ_axis, kb, omc_b, normals):
 def _sphere_density(center, r, light, x, normals=None):
     """(sphere_density, |center - x|) (both (N,)): the distance tells the caller who is inside.
     One sphere: ``_sphere_columns`` with its centre, radius and weight g2 at every point."""
-    cx, cy, cz = (float(v) for v in np.asarray(center, dtype=np.float64).reshape(3))
-    g2 = 0.0
-    if light.kind != "sun":
-        rs = float(light.radius)
-        dsp = float(length(np.asarray(light.center) - np.asarray(center)))
-        g2 = min(max((r - dsp) / max(rs, 1e-12 * r + 1e-300), 0.0), 1.0)
+    center = np.asarray(center, dtype=np.float64).reshape(1, 3)
+    cx, cy, cz = (float(v) for v in center[0])
+    g2 = float(_light_inside(center, np.array([float(r)]), light)[0])
     return _sphere_columns(cx, cy, cz, r, g2, light, x, normals)
+
+
+def _light_inside(centers, radii, light) -> np.ndarray:
+    """g2 (B,) of the module docstring for balls (centres (B, 3), radii (B,)): how far a sphere
+    light's centre lies inside each ball, 0 (outside) .. 1 (a light radius deep); 0 for a
+    sun."""
+    if light.kind == "sun":
+        return np.zeros(len(radii))
+    rs = float(light.radius)
+    dsp = length(np.asarray(light.center, dtype=np.float64) - centers)
+    return np.minimum(np.maximum((radii - dsp) / np.maximum(rs, 1e-12 * radii + 1e-300), 0.0),
+                      1.0)
 
 
 def _sphere_columns(cx, cy, cz, r, g2, light, x, normals=None):
@@ -218,13 +227,7 @@ def sphere_density_many(prims, which, light, x, falloff, normals=None):
                     out[rows] = sphere_density_many(prims, which[rows], light, x[rows], falloff,
                                                     None if nrm is None else nrm[rows])
             return out
-    if light.kind == "sun":
-        g2_all = np.zeros(len(prims))
-    else:
-        rs = float(light.radius)
-        dsp = length(np.asarray(light.center, dtype=np.float64) - centers)
-        g2_all = np.minimum(np.maximum((radii - dsp) / np.maximum(rs, 1e-12 * radii + 1e-300),
-                                       0.0), 1.0)
+    g2_all = _light_inside(centers, radii, light)
     cols = [centers[:, i][which] for i in range(3)]
     r = radii[which]
     f = np.empty(len(x))
