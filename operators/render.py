@@ -142,11 +142,14 @@ STOPPING = (signal.SIGINT, signal.SIGTERM)
 
 @contextmanager
 def signals_after_render():
-    """Hold Ctrl-C and SIGTERM while Blender renders, then raise KeyboardInterrupt here.
+    """Hold Ctrl-C and SIGTERM while Blender renders (or changes frame, or evaluates the
+    depsgraph), then raise KeyboardInterrupt here.
 
-    A KeyboardInterrupt raised inside a render engine's Python callback is printed by Blender
-    as a traceback, and the render goes on to its end anyway: noting the signal and raising it
-    once the render has returned gives the caller's one-line handling instead. Outside the
+    A KeyboardInterrupt raised inside a Python callback that Blender calls (a render engine's,
+    the add-on's depsgraph handler) is printed by Blender as a traceback, and Blender goes on
+    to the end anyway: the signal is lost. Noting it and raising it once Blender has returned
+    gives the caller's one-line handling instead (measured: the UI bake's Esc in frame 2 of 3
+    was lost in 5 of 18 runs while frame_set ran outside this, 0 of 10 inside). Outside the
     main thread (no signal handlers there) it does nothing.
     """
     if threading.current_thread() is not threading.main_thread():

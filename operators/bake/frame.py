@@ -143,8 +143,11 @@ def bake_frame(job: BakeJob, frame: int, tick, commit):
     ``tick(step name)``; returns the frame's bake.json entry."""
     scene, options = job.scene, job.options
     work = job.work_root / f"{frame:04d}"
-    scene.frame_set(frame)
-    desc = describe(scene, with_world=world_pass.wanted(options))
+    # frame_set and the evaluated depsgraph run the add-on's depsgraph handler, where Blender
+    # would print and drop a KeyboardInterrupt (render.signals_after_render)
+    with render.signals_after_render():
+        scene.frame_set(frame)
+        desc = describe(scene, with_world=world_pass.wanted(options))
     world_skip = world_pass.skip_reason(options, desc)
     options = world_pass.frame_options(options, world_skip)  # "world" only with a world pass
     lights = _light_objects(scene, desc)
