@@ -192,8 +192,12 @@ def run_bake(args) -> int:
     options = bake_options(args)
     if args.link_compositor:
         check_link_resolution(scene, path, args.resolution)
+    from .bake.interrupts import sigint_noted
+
     try:  # the bake makes the output folder once its own checks pass
-        bake.bake_scene(scene, str(out_dir), progress=_print_progress, **options)
+        with sigint_noted() as came:  # a Ctrl-C that Blender dropped stops the next step
+            bake.bake_scene(scene, str(out_dir), progress=_print_progress, cancel=came,
+                            **options)
     except bake.SourceMismatchError as exc:  # the folder is another source's: no hint
         raise CliError(f"{path}: {exc}", prog=f"{PROG} bake") from None
     except bake.BakeInputError as exc:

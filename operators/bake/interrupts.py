@@ -30,3 +30,32 @@ def sigint_held():
         signal.signal(signal.SIGINT, previous)
         if came:
             signal.raise_signal(signal.SIGINT)
+
+
+@contextlib.contextmanager
+def sigint_noted():
+    """For a whole batch bake: SIGINT raises KeyboardInterrupt as Python's own handler does, and
+    is noted; yields ``came()``, True once one came. Given to the bake as its ``cancel``, it
+    stops the bake at the next step even where the KeyboardInterrupt was raised inside a
+    Python callback that Blender calls (the add-on's depsgraph handler, a render engine's) and
+    Blender printed and dropped it. Only over Python's default handler: where SIGINT is
+    ignored (a process started in the background) or another handler is set, nothing
+    changes."""
+    if signal.getsignal(signal.SIGINT) is not signal.default_int_handler:
+        yield lambda: False
+        return
+    came = []
+
+    def note(signum, frame):
+        came.append(signum)
+        signal.default_int_handler(signum, frame)
+
+    try:
+        signal.signal(signal.SIGINT, note)
+    except ValueError:      # not the main thread
+        yield lambda: False
+        return
+    try:
+        yield lambda: bool(came)
+    finally:
+        signal.signal(signal.SIGINT, signal.default_int_handler)

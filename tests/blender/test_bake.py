@@ -519,6 +519,47 @@ def test_ctrl_c_while_a_frame_is_put_in_place_lists_it_with_all_its_files(mods, 
     assert "frame 2: render" not in steps
 
 
+def test_a_ctrl_c_that_blender_drops_still_stops_the_batch_bake_at_the_next_step(
+        mods, scene, tmp_path, monkeypatch):
+    """A KeyboardInterrupt raised inside a callback that Blender calls (the add-on's depsgraph
+    handler) is printed and dropped by Blender; the batch bake's ``sigint_noted`` still stops
+    it at its next step (stood in for here by a step of frame 1 that swallows the interrupt of
+    a real SIGINT)."""
+    import signal
+
+    from softshadow.operators.bake import frame as frame_mod
+    from softshadow.operators.bake.interrupts import sigint_noted
+
+    bake = mods[0]
+    scene = sb.one_light_scene(16, 12)
+    real = frame_mod._light_objects
+
+    def dropped(*args, **kwargs):
+        try:
+            os.kill(os.getpid(), signal.SIGINT)
+            for _ in range(1000):       # Python acts on the signal at one of these
+                pass
+        except KeyboardInterrupt:
+            pass                        # what Blender does with it inside a callback
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(frame_mod, "_light_objects", dropped)
+    steps = []
+    outer = signal.signal(signal.SIGINT, signal.default_int_handler)
+    try:
+        with sigint_noted() as came, pytest.raises(bake.BakeCancelled):
+            bake.bake_scene(scene, tmp_path, engine="CYCLES", model=MODEL, resolution=(16, 12),
+                            frames=(1, 2), progress=lambda _f, text: steps.append(text),
+                            cancel=came)
+        assert signal.getsignal(signal.SIGINT) is signal.default_int_handler  # put back
+    finally:
+        signal.signal(signal.SIGINT, outer)
+    assert came()
+    assert "frame 2: render" not in steps
+    assert bake.read_manifest(tmp_path) is None or not bake.done_entries(
+        bake.read_manifest(tmp_path))
+
+
 def test_shadow_of_mesh_casts_no_engine_shadow_during_the_bake(mods, scene, tmp_path):
     bake, render, _, _, _ = mods
     scene = sb.one_light_scene()
