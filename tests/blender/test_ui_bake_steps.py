@@ -7,6 +7,7 @@ its finished frames, and neither the scene nor the output folder keeps anything 
 
 import importlib.util
 import os
+import re
 import time
 from pathlib import Path
 
@@ -95,6 +96,9 @@ def test_every_tick_of_a_ui_bake_of_1000_primitives_is_short(bake, child_bake, s
     assert bpy.data.images.get(entry["composite"]["exr"]) is not None  # the result loaded
 
 
+LAST = 6  # the Esc test's frames 1-LAST: the child runs on for some frames after Esc is due
+
+
 def test_esc_mid_bake_stops_the_child_and_keeps_its_finished_frames(bake, child_bake, scene,
                                                                    tmp_path, happened):
     scene = sb.one_light_scene()
@@ -102,20 +106,32 @@ def test_esc_mid_bake_stops_the_child_and_keeps_its_finished_frames(bake, child_
     bpy.ops.wm.save_as_mainfile(filepath=str(path))
     saved = path.stat().st_mtime_ns
     before = bake.state_signature(scene)
-    job = child_bake.ChildBake(scene, tmp_path / "out", frames=(1, 3), render_samples=1)
-    # 'frame 2: render' comes once frame 1 is done and listed in bake.json
+    job = child_bake.ChildBake(scene, tmp_path / "out", frames=(1, LAST), render_samples=1)
+    # Esc at the first progress line of frame 2 or later (frame 1 is then done and listed in
+    # bake.json). A tick reads only the child's last line, so a parent that a loaded machine
+    # holds back for a frame skips that frame's lines: a test that waited for 'frame 2:' alone
+    # missed it and saw the bake finish (5 of 20 runs beside another bake)
+    at = []
+
+    def esc_when(step):
+        m = re.match(r"frame (\d+):", step[1])
+        if m and int(m.group(1)) >= 2:
+            at.append(int(m.group(1)))
+        return bool(at)
+
     with pytest.raises(bake.BakeCancelled) as caught:
-        timed_ticks(job, stop_when=lambda step: step[1].startswith("frame 2:"))
+        timed_ticks(job, stop_when=esc_when)
     ticks = caught.value.ticks
     manifest = bake.read_manifest(tmp_path / "out")
     done = [f["frame"] for f in bake.done_entries(manifest)]
-    happened(f"Esc in frame 2 of 1-3: child exit {job.child.returncode}, frames {done} kept; "
-             f"{print_ticks(ticks)}")
+    happened(f"Esc in frame {at[0]} of 1-{LAST}: child exit {job.child.returncode}, frames "
+             f"{done} kept; {print_ticks(ticks)}")
     assert job.child.returncode == child_bake.CANCELLED  # SIGINT: it stopped by itself
-    # Esc reaches the child in frame 2; if that frame was already being put in place it is
-    # finished and listed (its renames and bake.json hold Ctrl-C), else none of its files is
-    # in place: the folder always agrees with bake.json, and frame 3 is never listed
-    assert done in ([1], [1, 2])
+    # Esc reaches the child in frame at[0] or a little later; a frame that was being put in
+    # place when it came is finished and listed (its renames and bake.json hold Ctrl-C), any
+    # other has none of its files in place: the finished frames are the first ones, the
+    # folder always agrees with bake.json, and the bake did not run to its end
+    assert done == list(range(1, len(done) + 1)) and at[0] - 1 <= len(done) < LAST
     assert manifest["source"]["blend_path"] == str(path.resolve())
     assert manifest["blend_file"] == "shot.blend"
     assert sorted((tmp_path / "out").glob("composite_*.png")) == [
