@@ -194,6 +194,7 @@ def run_bake(args) -> int:
         check_link_resolution(scene, path, args.resolution)
     from .bake.interrupts import sigint_noted
 
+    came = None
     try:  # the bake makes the output folder once its own checks pass
         with sigint_noted() as came:  # a Ctrl-C that Blender dropped stops the next step
             bake.bake_scene(scene, str(out_dir), progress=_print_progress, cancel=came,
@@ -209,6 +210,10 @@ def run_bake(args) -> int:
         return 130
     except Exception as exc:  # a render or engine failure mid-bake: finished frames are kept
         _print_resume_hint(out_dir)
+        if came is not None and came():  # after a Ctrl-C that Blender dropped in a callback
+            print(f"{PROG}: bake interrupted; the step it came in then failed: "
+                  f"{type(exc).__name__}: {exc}", file=sys.stderr, flush=True)
+            return 130
         print(f"{PROG} bake: error: bake of {path} failed: {type(exc).__name__}: {exc}",
               file=sys.stderr, flush=True)
         return 1

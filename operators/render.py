@@ -188,7 +188,9 @@ def render_passes(scene, directory, slots, *, view_layer=None) -> dict[str, Path
     view_layer = view_layer or scene.view_layers[0]
     directory = str(directory)
     os.makedirs(directory, exist_ok=True)
-    with isolated_compositor(scene) as tree:
+    # a new Render Layers node has Blender call the engine's Python (its passes): a Ctrl-C
+    # raised there was dropped and the node came without them ('pass not available')
+    with signals_after_render(), isolated_compositor(scene) as tree:
         rl = tree.nodes.new("CompositorNodeRLayers")
         rl.scene = scene
         rl.layer = view_layer.name
