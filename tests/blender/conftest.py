@@ -93,6 +93,29 @@ def without_matplotlib(monkeypatch):
 
 
 @pytest.fixture
+def swallowed_ctrl_c():
+    """A function that sends this process a real SIGINT and swallows its KeyboardInterrupt, as
+    Blender does with one raised in Python that it calls itself (printed, then dropped). For
+    the test, SIGINT has Python's own handler, as at a terminal (a suite started in the
+    background inherits it ignored); the handler before is put back after."""
+    import signal
+
+    def send():
+        try:
+            os.kill(os.getpid(), signal.SIGINT)
+            for _ in range(1000):       # Python acts on the signal at one of these
+                pass
+        except KeyboardInterrupt:
+            pass
+
+    outer = signal.signal(signal.SIGINT, signal.default_int_handler)
+    try:
+        yield send
+    finally:
+        signal.signal(signal.SIGINT, outer)
+
+
+@pytest.fixture
 def scene(addon):
     bpy.ops.wm.read_homefile(use_empty=True)
     return bpy.context.scene

@@ -520,7 +520,7 @@ def test_ctrl_c_while_a_frame_is_put_in_place_lists_it_with_all_its_files(mods, 
 
 
 def test_a_ctrl_c_that_blender_drops_still_stops_the_batch_bake_at_the_next_step(
-        mods, scene, tmp_path, monkeypatch):
+        mods, scene, tmp_path, monkeypatch, swallowed_ctrl_c):
     """A KeyboardInterrupt raised inside a callback that Blender calls (the add-on's depsgraph
     handler) is printed and dropped by Blender; the batch bake's ``sigint_noted`` still stops
     it at its next step (stood in for here by a step of frame 1 that swallows the interrupt of
@@ -535,25 +535,16 @@ def test_a_ctrl_c_that_blender_drops_still_stops_the_batch_bake_at_the_next_step
     real = frame_mod._light_objects
 
     def dropped(*args, **kwargs):
-        try:
-            os.kill(os.getpid(), signal.SIGINT)
-            for _ in range(1000):       # Python acts on the signal at one of these
-                pass
-        except KeyboardInterrupt:
-            pass                        # what Blender does with it inside a callback
+        swallowed_ctrl_c()
         return real(*args, **kwargs)
 
     monkeypatch.setattr(frame_mod, "_light_objects", dropped)
     steps = []
-    outer = signal.signal(signal.SIGINT, signal.default_int_handler)
-    try:
-        with sigint_noted() as came, pytest.raises(bake.BakeCancelled):
-            bake.bake_scene(scene, tmp_path, engine="CYCLES", model=MODEL, resolution=(16, 12),
-                            frames=(1, 2), progress=lambda _f, text: steps.append(text),
-                            cancel=came)
-        assert signal.getsignal(signal.SIGINT) is signal.default_int_handler  # put back
-    finally:
-        signal.signal(signal.SIGINT, outer)
+    with sigint_noted() as came, pytest.raises(bake.BakeCancelled):
+        bake.bake_scene(scene, tmp_path, engine="CYCLES", model=MODEL, resolution=(16, 12),
+                        frames=(1, 2), progress=lambda _f, text: steps.append(text),
+                        cancel=came)
+    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler  # put back
     assert came()
     assert "frame 2: render" not in steps
     assert bake.read_manifest(tmp_path) is None or not bake.done_entries(

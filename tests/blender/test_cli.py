@@ -541,32 +541,21 @@ def test_resume_with_other_settings_bakes_again(cli, tmp_path, capsys):
 
 
 def test_an_error_that_follows_a_ctrl_c_blender_dropped_exits_130_as_the_interrupt(
-        cli, tmp_path, capsys, monkeypatch):
+        cli, tmp_path, capsys, monkeypatch, swallowed_ctrl_c):
     """Blender prints and drops a KeyboardInterrupt raised in Python that it calls itself (a
     render engine's code, met when a Render Layers node lists its passes); the step then fails
     for want of what that code should have made (found: 'render pass Normal is not
     available'). The bake reports the Ctrl-C (130, the UI's Esc), not that failure."""
-    import signal
-
     from softshadow.operators import render
 
     def dropped_then_failed(*args, **kwargs):
-        try:
-            os.kill(os.getpid(), signal.SIGINT)
-            for _ in range(1000):       # Python acts on the signal at one of these
-                pass
-        except KeyboardInterrupt:
-            pass                        # what Blender does with it inside a callback
+        swallowed_ctrl_c()
         raise RuntimeError("View layer 'ViewLayer': render pass 'Normal' is not available")
 
     monkeypatch.setattr(render, "render_passes", dropped_then_failed)
     out = tmp_path / "bake"
     argv = ["bake", str(SAMPLES / "spheres.blend"), "-o", str(out), *TINY, "--frames", "1-2"]
-    outer = signal.signal(signal.SIGINT, signal.default_int_handler)  # as at a terminal
-    try:
-        assert cli.main(argv) == 130
-    finally:
-        signal.signal(signal.SIGINT, outer)
+    assert cli.main(argv) == 130
     err = capsys.readouterr().err
     assert "bake interrupted" in err and "render pass 'Normal'" in err and "error:" not in err
 
