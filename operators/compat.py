@@ -213,21 +213,24 @@ def remove_interface_socket(tree, identifier: str) -> None:
             iface.remove(item)
 
 
-def set_image_format(fmt, file_format: str, color_depth: str, color_mode: str) -> None:
+def set_image_format(fmt, file_format: str, color_depth: str, color_mode: str,
+                     exr_codec: str = "ZIP") -> None:
     """Set an ImageFormatSettings (render or File Output ``format``); 5.0 needs
-    ``media_type = 'IMAGE'`` first. ``color_depth`` '32' (EXR float) or '8' (PNG)."""
+    ``media_type = 'IMAGE'`` first. ``color_depth`` '32' (EXR float) or '8' (PNG);
+    ``exr_codec``: the EXR compression, 'ZIP' (lossless, smallest) or 'NONE' (fastest)."""
     if VERSION >= (5, 0):
         fmt.media_type = "IMAGE"
     fmt.file_format = file_format
     fmt.color_mode = color_mode
     fmt.color_depth = color_depth
     if file_format == "OPEN_EXR":
-        fmt.exr_codec = "ZIP"
+        fmt.exr_codec = exr_codec
 
 
 def new_file_output(tree, directory: str, slots, *, file_format="OPEN_EXR", color_depth="32",
-                    color_mode="RGBA"):
-    """A File Output node writing one single-layer file per slot into ``directory``.
+                    color_mode="RGBA", exr_codec="ZIP"):
+    """A File Output node writing one single-layer file per slot into ``directory``
+    (EXRs compressed with ``exr_codec``, see ``set_image_format``).
 
     ``slots``: sequence of (name, kind) with kind 'RGBA' | 'VECTOR' | 'FLOAT'. Returns
     (node, {name: input socket}). Find the files written with ``written_file``.
@@ -235,7 +238,7 @@ def new_file_output(tree, directory: str, slots, *, file_format="OPEN_EXR", colo
     + ``file_output_items`` (``<name>.ext`` for a still).
     """
     node = tree.nodes.new("CompositorNodeOutputFile")
-    set_image_format(node.format, file_format, color_depth, color_mode)
+    set_image_format(node.format, file_format, color_depth, color_mode, exr_codec)
     sockets = {}
     if VERSION >= (5, 0):
         node.directory = directory

@@ -120,7 +120,8 @@ def _write_exr_and_png(scene, tree, socket, directory, exr_name, png_name):
     """Run ``tree`` with ``socket`` written as a 32-bit RGBA EXR ``exr_name`` in ``directory``
     and an 8-bit RGBA PNG ``png_name`` in ``directory/png``; returns (exr path, png path)."""
     png_dir = str(directory) + "/png"
-    _exr, exr_inputs = compat.new_file_output(tree, str(directory), [(exr_name, "RGBA")])
+    _exr, exr_inputs = compat.new_file_output(tree, str(directory), [(exr_name, "RGBA")],
+                                              exr_codec=render.KEPT_CODEC)
     _png, png_inputs = compat.new_file_output(tree, png_dir, [(png_name, "RGBA")],
                                               file_format="PNG", color_depth="8")
     tree.links.new(socket, exr_inputs[exr_name])

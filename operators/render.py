@@ -35,6 +35,14 @@ NORMAL = ("normal", "VECTOR", "Normal")
 ALPHA = ("alpha", "FLOAT", "Alpha")
 
 
+#: EXR compression of the files a bake or compare keeps (``render_passes``' ``kept``,
+#: ``write_exrs``): lossless and the smallest (at 1920x1080 about a fifth of NONE's size)
+KEPT_CODEC = "ZIP"
+#: EXR compression of scratch files, read back once and deleted: none, since ZIP costs 2-3x
+#: the time to write and to read a 32-bit pass (docs/performance.md, "Fixed costs")
+SCRATCH_CODEC = "NONE"
+
+
 def light_pass(file_name: str, lightgroup: str):
     """The slot of a Cycles light group's pass ``Combined_<lightgroup>``."""
     return (file_name, "RGBA", f"Combined_{lightgroup}")
@@ -179,11 +187,13 @@ def run_compositor(scene, view_layer=None) -> None:
         raise RuntimeError(f"Scene '{scene.name}': render was cancelled by Blender")
 
 
-def render_passes(scene, directory, slots, *, view_layer=None) -> dict[str, Path]:
+def render_passes(scene, directory, slots, *, view_layer=None, kept=()) -> dict[str, Path]:
     """Render the current frame and write each pass in ``slots`` as a single-layer 32-bit EXR.
 
     ``slots``: (file name, kind, Render Layers socket) triples (see POSITION, DEPTH, IMAGE,
     ``light_pass``); the passes must already be enabled on the view layer (``enable_passes``).
+    ``kept``: the file names that the caller keeps as outputs, written with KEPT_CODEC; the
+    others are scratch files (read back and deleted), written with SCRATCH_CODEC.
     ``directory`` should be empty (files are found by name). Returns {file name: path}.
     """
     view_layer = view_layer or scene.view_layers[0]
@@ -195,7 +205,13 @@ def render_passes(scene, directory, slots, *, view_layer=None) -> dict[str, Path
         rl = tree.nodes.new("CompositorNodeRLayers")
         rl.scene = scene
         rl.layer = view_layer.name
-        node, inputs = compat.new_file_output(tree, directory, [(n, k) for n, k, _ in slots])
+        inputs = {}
+        for codec, group in ((KEPT_CODEC, [s for s in slots if s[0] in kept]),
+                             (SCRATCH_CODEC, [s for s in slots if s[0] not in kept])):
+            if group:  # one File Output node per codec (a node has one format)
+                inputs.update(compat.new_file_output(tree, directory,
+                                                     [(n, k) for n, k, _ in group],
+                                                     exr_codec=codec)[1])
         for name, _kind, socket in slots:
             out = rl.outputs.get(socket)
             if out is None:
@@ -235,11 +251,17 @@ def world_normals(normal_pass: np.ndarray, space: str, camera_obj, mask=None) ->
     elif space != "WORLD":
         raise ValueError(f"normal pass space must be 'WORLD' or 'CAMERA', got {space!r}")
     with np.errstate(invalid="ignore", over="ignore"):
-        length = np.sqrt(np.sum(n * n, axis=-1))
+        # the squares summed in np.sum's order, without its (H, W, 3) temporaries: 2.4x faster
+        # at 1920x1080, bit for bit the same
+        length = n[..., 0] * n[..., 0]
+        length += n[..., 1] * n[..., 1]
+        length += n[..., 2] * n[..., 2]
+        np.sqrt(length, out=length)
         ok = np.isfinite(length) & (length >= MIN_NORMAL_LENGTH)
         if mask is not None:
             ok &= np.asarray(mask, dtype=bool)
-        out = np.where(ok[..., None], n / np.where(ok, length, 1.0)[..., None], 0.0)
+        out = n / np.where(ok, length, 1.0)[..., None]
+        out[~ok] = 0.0          # masked out, too short, or not finite
     return out
 
 
@@ -297,7 +319,8 @@ def write_exrs(scene, directory, arrays: dict, *, png=()) -> dict[str, Path]:
     os.makedirs(directory, exist_ok=True)
     png = [n for n in arrays if n in set(png)]
     with temporary_images(arrays) as images, isolated_compositor(scene) as tree:
-        node, inputs = compat.new_file_output(tree, directory, [(n, "RGBA") for n in arrays])
+        _node, inputs = compat.new_file_output(tree, directory, [(n, "RGBA") for n in arrays],
+                                               exr_codec=KEPT_CODEC)
         png_inputs = (compat.new_file_output(tree, directory + "/png", [(n, "RGBA") for n in png],
                                              file_format="PNG", color_depth="8")[1]
                       if png else {})

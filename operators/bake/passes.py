@@ -152,42 +152,55 @@ def _cycles_main(scene, options, lights, work, view_layer):
     slots += [render.light_pass(f"light{i}", g) for i, g in enumerate(groups)]
     if world_pass.wanted(options):  # the world alone in a light group of its own
         slots.append(render.light_pass("world", world_pass.add_lightgroup(scene, view_layer)))
-    main = render.render_passes(scene, work / "main", slots, view_layer=view_layer)
+    main = render.render_passes(scene, work / "main", slots, view_layer=view_layer,
+                                kept=_kept(options, slots))
     contrib = {i: main[f"light{i}"] for i in range(len(lights))}
     if world_pass.wanted(options):
         contrib["world"] = main["world"]
     return main, contrib
 
 
-def _render_image(scene, work, view_layer):
-    return render.render_passes(scene, work, [render.IMAGE], view_layer=view_layer)["image"]
+def _kept(options, slots) -> set:
+    """The files of the main render that become the bake's outputs as written (the combined
+    render and the lights' contributions; the data passes are read and written anew): none
+    with the sub-pixel composite, whose outputs are filtered from them. ``render_passes``
+    writes the others uncompressed, as scratch files."""
+    if subpixel.wanted(options):
+        return set()
+    return {name for name, _kind, _socket in slots} - {s[0] for s in _data_slots(options)}
+
+
+def _render_image(scene, work, view_layer, kept=True):
+    return render.render_passes(scene, work, [render.IMAGE], view_layer=view_layer,
+                                kept={"image"} if kept else ())["image"]
 
 
 def _eevee_main(scene, options, lights, work, view_layer):
     """The main render, then each light alone with no world (emission taken out): (main files,
     {light index: its contribution}); with the world pass also the world alone (every light
     hidden; emission taken out), under the key "world"."""
-    main = render.render_passes(
-        scene, work / "main",
-        [render.IMAGE] + _data_slots(options, not positions_render_needed(options)),
-        view_layer=view_layer)
+    slots = [render.IMAGE] + _data_slots(options, not positions_render_needed(options))
+    main = render.render_passes(scene, work / "main", slots, view_layer=view_layer,
+                                kept=_kept(options, slots))
+    kept = bool(_kept(options, slots))
     all_lights = [o for o in scene.objects if o.type == "LIGHT" and not o.hide_render]
     world, scene.world = scene.world, None
     contrib = {}
     for i, obj in enumerate(lights):
         for other in all_lights:
             other.hide_render = other is not obj
-        contrib[i] = _render_image(scene, work / f"light{i}", view_layer)
+        contrib[i] = _render_image(scene, work / f"light{i}", view_layer, kept)
     if world_pass.wanted(options):
         for other in all_lights:
             other.hide_render = True
         scene.world = world
-        contrib["world"] = _render_image(scene, work / "world", view_layer)
+        contrib["world"] = _render_image(scene, work / "world", view_layer, kept)
         scene.world = None
     if has_emission(scene):  # emission is in every light-alone render: take it out once
         for other in all_lights:
             other.hide_render = True
-        emission = render.read_exr(_render_image(scene, work / "emission", view_layer))
+        emission = render.read_exr(_render_image(scene, work / "emission", view_layer,
+                                                 kept=False))
         contrib = minus_emission(scene, work / "net", contrib, emission)
     for other in all_lights:
         other.hide_render = False

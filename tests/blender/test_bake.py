@@ -15,6 +15,10 @@ _spec = importlib.util.spec_from_file_location(
     "scene_builders", Path(__file__).with_name("scene_builders.py"))
 sb = importlib.util.module_from_spec(_spec)
 _spec.loader.exec_module(sb)
+_spec = importlib.util.spec_from_file_location(
+    "exr_header", Path(__file__).with_name("exr_header.py"))
+exr_header = importlib.util.module_from_spec(_spec)
+_spec.loader.exec_module(exr_header)
 
 MODEL = "physical"
 
@@ -305,6 +309,19 @@ def test_anti_aliasing_filters_a_finer_position_pass(mods, scene, tmp_path):
     same = hi - lo < 1e-9
     assert same.any() and np.abs(got - lo)[same].max() < 1e-6
     assert 0 < ((got > 0.01) & (got < 0.99)).sum()         # fractional edge pixels exist
+
+
+@pytest.mark.parametrize("aa", [1, 2])
+def test_every_exr_a_bake_writes_is_zip_compressed(mods, scene, tmp_path, aa):
+    """The bake's scratch renders are written uncompressed (render.SCRATCH_CODEC); what it
+    leaves in its folder, taken from them or written anew, is compressed."""
+    bake, _, _, _, _ = mods
+    scene = sb.two_light_scene()
+    bake.bake_scene(scene, tmp_path, engine="CYCLES", model=MODEL, resolution=(16, 12), aa=aa)
+    exrs = sorted(tmp_path.glob("*.exr"))
+    assert {p.name.split("_")[0] for p in exrs} >= {"combined", "composite", "light",
+                                                      "position", "shadow"}
+    assert {p.name: exr_header.exr_compression(p) for p in exrs} == {p.name: "ZIP" for p in exrs}
 
 
 def test_operator_bakes_synchronously_in_background(mods, scene, tmp_path, capsys):

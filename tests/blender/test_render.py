@@ -11,6 +11,11 @@ _spec = importlib.util.spec_from_file_location(
     "scene_builders", Path(__file__).with_name("scene_builders.py"))
 sb = importlib.util.module_from_spec(_spec)
 _spec.loader.exec_module(sb)
+_spec = importlib.util.spec_from_file_location(
+    "exr_header", Path(__file__).with_name("exr_header.py"))
+exr_header = importlib.util.module_from_spec(_spec)
+_spec.loader.exec_module(exr_header)
+exr_compression = exr_header.exr_compression
 
 
 @pytest.fixture
@@ -40,6 +45,24 @@ def test_render_passes_are_read_back_as_float_images(mods, scene, tmp_path):
     assert mask[0].all() and not mask[-1].all()
     assert np.abs(pos[..., 2][mask]).max() < 1e-4          # every hit is on the floor z = 0
     assert np.all(depth[~mask] > 1e9)                      # Cycles background depth 1e10
+
+
+def test_kept_passes_are_zip_compressed_and_scratch_passes_uncompressed(mods, scene, tmp_path):
+    """Scratch files (read back once and deleted) skip ZIP's cost; kept ones stay small."""
+    _, render, _, _ = mods
+    scene = sb.one_light_scene()
+    render.enable_passes(scene.view_layers[0], position=True, depth=True)
+    files = render.render_passes(scene, tmp_path / "r", [render.POSITION, render.DEPTH,
+                                                         render.IMAGE], kept={"image"})
+    assert exr_compression(files["image"]) == "ZIP"
+    assert exr_compression(files["position"]) == exr_compression(files["depth"]) == "NONE"
+    scratch = render.read_exr(files["position"])
+    files = render.render_passes(scene, tmp_path / "k", [render.POSITION],
+                                 kept={"position"})
+    assert exr_compression(files["position"]) == "ZIP"
+    assert np.array_equal(render.read_exr(files["position"]), scratch)   # both lossless
+    written = render.write_exrs(scene, tmp_path / "w", {"density": np.zeros((4, 6))})
+    assert exr_compression(written["density"]) == "ZIP"
 
 
 @pytest.mark.parametrize("camera", ["PERSP", "PERSP_SHIFT", "ORTHO"])
