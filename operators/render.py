@@ -38,8 +38,9 @@ ALPHA = ("alpha", "FLOAT", "Alpha")
 #: EXR compression of the files a bake or compare keeps (``render_passes``' ``kept``,
 #: ``write_exrs``): lossless and the smallest (at 1920x1080 about a fifth of NONE's size)
 KEPT_CODEC = "ZIP"
-#: EXR compression of scratch files, read back once and deleted: none, since ZIP costs 2-3x
-#: the time to write and to read a 32-bit pass (docs/performance.md, "Fixed costs")
+#: EXR compression of scratch files, read back once and deleted: none, since ZIP takes about
+#: 2x the time to write a 32-bit pass and 3x to read it (docs/performance.md, "Scratch passes
+#: uncompressed")
 SCRATCH_CODEC = "NONE"
 
 
