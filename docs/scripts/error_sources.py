@@ -26,7 +26,6 @@ import sys
 from pathlib import Path
 
 import numpy as np
-
 from addon_session import load_addon  # the folder of this script
 
 ERR_SCALE = 0.1  # the pictures' colour range of the signed error (linear RGB mean)

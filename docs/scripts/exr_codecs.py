@@ -20,7 +20,6 @@ import time
 from pathlib import Path
 
 import numpy as np
-
 from addon_session import load_addon  # the folder of this script
 
 CODECS = ("ZIP", "ZIPS", "PIZ", "RLE", "NONE")
