@@ -248,6 +248,31 @@ def _batched(job: LightJob, acc, near, batch, ns=None) -> int:
     return int(values.size)
 
 
+def _point_bounds(job: LightJob, xs, acc, near, ns=None) -> list:
+    """The per-point test (``Model.point_bounds``) of every primitive at its near points,
+    before any is evaluated: the points one proves in umbra are filled with 1 (the value it
+    would give; 1 absorbs under every rule), so that those a primitive later in file order
+    shadows wholly are not evaluated for the ones before it, and the points where it gives
+    exactly 0 (the identity of every rule) are dropped from its own. Returns ``near`` less
+    those."""
+    prims = job.scene.primitives
+    out = []
+    for j, idx in near:
+        idx = idx[~acc.done[idx]]
+        if idx.size == 0:
+            continue
+        got = job.model.point_bounds(prims[j], job.ml, xs.take(idx),
+                                     falloff=bool(job.falloff[j]),
+                                     normals=None if ns is None else ns.take(idx))
+        if got is not None:
+            zero, one = got
+            if one.any():
+                acc.fill_umbra(prims[j].group, idx[one])
+            idx = idx[~(zero | one)]
+        out.append((j, idx))
+    return out
+
+
 def planned_chunk(job: LightJob, xs, tiling, tiles, keep, ns=None) -> ChunkResult:
     """Densities at the points ``xs`` of tile range ``tiles`` (a, b) for the kept primitives.
 
@@ -291,6 +316,10 @@ def planned_chunk(job: LightJob, xs, tiling, tiles, keep, ns=None) -> ChunkResul
         done = _batched(job, acc, near, batch, ns)
         if done >= 0:
             evaluations, near = done, []
+    bounded = bool(near) and model.has_point_bounds
+    if bounded:
+        with stages("umbra"):
+            near = _point_bounds(job, xs, acc, near, ns)
     for j, idx in near:
         prim = scene.primitives[j]
         with stages("cull_points"):
@@ -303,7 +332,7 @@ def planned_chunk(job: LightJob, xs, tiling, tiles, keep, ns=None) -> ChunkResul
             f = model.density(prim, job.ml, pts, samples=job.samples,
                               falloff=bool(job.falloff[j]),
                               normals=None if ns is None else ns.take(idx),
-                              cells=cells)
+                              cells=cells, bounded=bounded)
         with stages("compose"):
             acc.add(prim.group, idx, clean(f, idx.size), j, cells=cells)
         evaluations += int(idx.size)

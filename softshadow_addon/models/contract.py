@@ -17,6 +17,12 @@ model without normals (the solid-angle fraction), so ``density_fn`` only ever se
 normals. Models without ``takes_normals`` (the paper's family) ignore normals: ``Model.density``
 never passes them on. ``quantity(with_normals)`` names what a model computes, for manifests.
 
+An optional ``point_bounds_fn(prim, light, x, *, falloff, normals=None)``
+(``Model.point_bounds``) tells per point what needs no evaluation: (zero, one), (N,) bool each,
+True only where ``density_fn`` gives exactly 0, exactly 1 at x[i]. The planner asks it before
+the primitives are evaluated: a point in the umbra of a primitive later in file order is then
+never evaluated for those before it, and a primitive is not evaluated where it gives 0.
+
 An optional ``union_fn(centers, radii, light, x, members, fvals, normals)`` (``Model.union``,
 ``has_union``) gives the exact union of several balls at once; accumulate.py then uses it in
 place of ``max`` where two or more balls shadow a point partly (``physical``: models/union.py).
@@ -54,8 +60,9 @@ class Model:
                  blend_falloff: bool = True, umbra_fn: Callable | None = None,
                  takes_normals: bool = False, quantity: str = "solid-angle fraction",
                  normals_quantity: str | None = None, union_fn: Callable | None = None,
-                 cell_record: Callable | None = None):
+                 cell_record: Callable | None = None, point_bounds_fn: Callable | None = None):
         self.name = name
+        self._point_bounds_fn = point_bounds_fn
         self._cell_record = cell_record
         self._union_fn = union_fn
         self.has_union = union_fn is not None
@@ -101,13 +108,17 @@ class Model:
         return out
 
     def density(self, prim, light, x, *, samples: int = 64, falloff: bool = False,
-                normals=None, cells=None) -> np.ndarray:
+                normals=None, cells=None, bounded: bool = False) -> np.ndarray:
         """(N,) shadow density of one primitive under one ModelLight at points x (N, 3);
         ``normals`` (N, 3) unit or zero rows (module docstring), or None; ``cells``: the
         caller's ``cell_record()`` (emptied, then filled by the model where it can: one call
-        on all of x), or None."""
+        on all of x), or None; ``bounded``: every point of x is one that ``point_bounds``
+        (same ``falloff`` and normals) left undecided, so the model need not test it again."""
+        extra = {"bounded": True} if bounded and self._point_bounds_fn is not None else {}
+
         def fn(x, **kw):
-            return self._density_fn(prim, light, x, samples=samples, falloff=falloff, **kw)
+            return self._density_fn(prim, light, x, samples=samples, falloff=falloff,
+                                    **extra, **kw)
         if cells is None or self._cell_record is None:
             return self._split(fn, x, normals)
         cells.clear()
@@ -152,6 +163,30 @@ class Model:
             if sure is not None:
                 out[sel] = np.asarray(sure, dtype=bool)
         return out
+
+    @property
+    def has_point_bounds(self) -> bool:
+        """Whether ``point_bounds`` can prove single points lit or in umbra."""
+        return self._point_bounds_fn is not None
+
+    def point_bounds(self, prim, light, x, *, falloff: bool = False, normals=None):
+        """(zero, one) (N,) bool: the points x (N, 3) where ``density`` is exactly 0, exactly
+        1, proved without computing it (False where the model cannot tell); ``normals`` as in
+        ``density``. None where the model has no such test."""
+        if self._point_bounds_fn is None:
+            return None
+        normals = None if normals is None or not self.takes_normals else np.asarray(
+            normals, dtype=np.float64).reshape(-1, 3)
+        has = None if normals is None else np.einsum("ij,ij->i", normals, normals) > 0.0
+        if has is None or np.all(has):      # as ``_split``: zero rows go without normals
+            return self._point_bounds_fn(prim, light, x, falloff=falloff, normals=normals)
+        x = np.asarray(x)
+        zero, one = np.zeros(len(x), dtype=bool), np.zeros(len(x), dtype=bool)
+        for rows, n in ((~has, None), (has, normals[has] if has.any() else None)):
+            if rows.any():
+                zero[rows], one[rows] = self._point_bounds_fn(prim, light, x[rows],
+                                                              falloff=falloff, normals=n)
+        return zero, one
 
     def umbra_reach(self, prims, which, light, t, rho, falloff) -> np.ndarray:
         """(B,) bool, False only where no ball centred inside ball i (t[i], rho[i]) can pass

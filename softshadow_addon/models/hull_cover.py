@@ -319,17 +319,21 @@ def hull_density(kind, c, r, light, x, normals=None):
     return hull_solve(kind, c, r, light, x, normals)[0]
 
 
-def hull_solve(kind, c, r, light, x, normals=None, inside=None):
+def hull_solve(kind, c, r, light, x, normals=None, inside=None, bounded=False):
     """(hull_density (N,), (rows, cov)): ``cov`` (m, len(rows)) the cells' coverage at the
     receivers ``rows`` (indices into x) whose cells were computed (hull_union.py reuses them
     for the per-cell union). ``inside`` (N,) bool, the receivers known to lie in the primitive
     or on it (physical.py reads those on the surface): 1 there, no cells; None: tested here
-    (the clearance <= 0)."""
+    (the clearance <= 0). ``bounded``: x are points that ``classify`` (with these ``normals``)
+    already left undecided, so it is not run again."""
     c = np.asarray(c, dtype=np.float64)
     r = np.asarray(r, dtype=np.float64)
     x = np.asarray(x, dtype=np.float64)
     out = np.empty(len(x))
-    zero, one = classify(kind, c[:, None, :] - x[None], r, light, x, normals)
+    if bounded:
+        zero = one = np.zeros(len(x), dtype=bool)
+    else:
+        zero, one = classify(kind, c[:, None, :] - x[None], r, light, x, normals)
     out[zero] = 0.0
     out[one] = 1.0
     if inside is not None:

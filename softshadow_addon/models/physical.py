@@ -48,7 +48,7 @@ from . import area
 from .caps import cap_fraction, one_minus_cos
 from .contract import Model
 from .hull import point_phi
-from .hull_bound import maybe_inside
+from .hull_bound import classify, maybe_inside
 from .hull_cover import hull_solve
 from .hull_union import CellRecord, fold
 from .irradiance import cap, cosine_fraction, light_above
@@ -291,23 +291,24 @@ def _sphere_at_radii(p, r: float, light, x, normals=None):
     return f
 
 
-def _density_at_radii(prim, r, light, x, normals=None, cells=None):
+def _density_at_radii(prim, r, light, x, normals=None, cells=None, bounded=False):
     pts = np.asarray(prim.points, dtype=np.float64).reshape(-1, 3)
     if prim.type == "sphere":
         return _sphere_at_radii(pts[0], float(r[0]), light, x, normals)
     if prim.type in ("segment", "triangle"):
         return _hull_at_radii(prim, pts, np.asarray(r, dtype=np.float64), light, x, normals,
-                              cells)
+                              cells, bounded)
     raise ValueError(f"primitive {prim.name!r}: unknown type {prim.type!r}")
 
 
-def _hull_at_radii(prim, pts, r, light, x, normals=None, cells=None):
+def _hull_at_radii(prim, pts, r, light, x, normals=None, cells=None, bounded=False):
     """A segment's or triangle's density (hull_cover.hull_solve), its cells' coverage kept in
     ``cells`` (a hull_union.CellRecord, or None) for the per-cell union. A receiver inside the
     occluder is read on its surface (models/surface.py): the exact fraction of the light behind
     the tangent plane there, which is what the density just outside tends to (relative
     coordinates: nothing rounds far from the origin); the clearance is computed only where the
-    hull's bounding ball or plane does not already prove x outside (hull_bound.maybe_inside)."""
+    hull's bounding ball or plane does not already prove x outside (hull_bound.maybe_inside).
+    ``bounded``: x are points ``hull_point_bounds`` left undecided (hull_solve's)."""
     rel = pts - pts[0]
     y = x - pts[0]
 
@@ -321,7 +322,8 @@ def _hull_at_radii(prim, pts, r, light, x, normals=None, cells=None):
         phi = clearance(y[near])
         inside[near] = phi < 0.0
         touch[near] = phi <= 0.0
-    f, (rows, cov) = hull_solve(prim.type, pts, r, light, x, normals, inside=touch)
+    f, (rows, cov) = hull_solve(prim.type, pts, r, light, x, normals, inside=touch,
+                                bounded=bounded)
     if cells is not None:
         cells.keep(prim, light, len(x), rows, cov)
     if np.any(inside):
@@ -329,6 +331,27 @@ def _hull_at_radii(prim, pts, r, light, x, normals=None, cells=None):
         f[inside] = half_space_density(light, x[inside], surface,
                                        None if normals is None else normals[inside])
     return f
+
+
+def hull_point_bounds(prim, light, x, *, falloff: bool = False, normals=None):
+    """Model.point_bounds of ``physical``: (zero, one) (N,) bool, True where a segment's or
+    triangle's ``density`` at x (N, 3) is exactly 0, exactly 1. Both come from
+    hull_bound.classify (the quadrature's value there), less the points that may lie inside the
+    hull (their density is the surface's). With ``normals`` its "one" holds only where the whole
+    light is above the horizon, so ``density`` keeps the 1 there. Both all False for spheres
+    (the planner's tiles test those) and with falloff (a mean over radii)."""
+    x = vec.as_points(x)
+    none = np.zeros(len(x), dtype=bool)
+    if falloff or prim.type not in ("segment", "triangle") or len(x) == 0:
+        return none, none
+    pts = np.asarray(prim.points, dtype=np.float64).reshape(-1, 3)
+    r = np.asarray(prim.radii, dtype=np.float64).reshape(-1)
+    zero, one = classify(prim.type, pts[:, None, :] - x[None], r, light, x, normals)
+    at = np.flatnonzero(zero | one)
+    if at.size:
+        maybe = at[maybe_inside(prim.type, pts - pts[0], r, x[at] - pts[0])]
+        zero[maybe] = one[maybe] = False
+    return zero, one
 
 
 def half_space_density(light, x, surface, normals=None):
@@ -354,10 +377,11 @@ def half_space_density(light, x, surface, normals=None):
 
 
 def density(prim, light, x, *, samples: int = 0, falloff: bool = False,
-            normals=None, cells=None) -> np.ndarray:
+            normals=None, cells=None, bounded: bool = False) -> np.ndarray:
     """Model.density_fn of ``physical`` (``samples`` is unused: the quadrature is fixed);
     ``normals`` (N, 3) unit: the irradiance fraction (module docstring); ``cells``: a
-    hull_union.CellRecord that gets a hull's cell coverage (none with falloff), or None."""
+    hull_union.CellRecord that gets a hull's cell coverage (none with falloff), or None;
+    ``bounded``: x are points that ``hull_point_bounds`` left undecided (not tested again)."""
     if cells is not None:
         cells.clear()
     x = vec.as_points(x)
@@ -367,7 +391,7 @@ def density(prim, light, x, *, samples: int = 0, falloff: bool = False,
         normals = vec.as_points(normals)
     radii = np.asarray(prim.radii, dtype=np.float64).reshape(-1)
     if not falloff:
-        f = _density_at_radii(prim, radii, light, x, normals, cells)
+        f = _density_at_radii(prim, radii, light, x, normals, cells, bounded)
     else:
         fr = np.maximum(np.asarray(prim.falloff_radii, dtype=np.float64).reshape(-1), radii)
         f = np.mean([_density_at_radii(prim, radii + u * (fr - radii), light, x, normals)
@@ -389,6 +413,7 @@ def _union(centers, radii, light, x, members, fvals, normals=None):
 # marched soft-object isosurface than the primitives' own radii (docs/method.md)
 MODEL = Model("physical", density, blend_falloff=False, umbra_fn=physical_sphere_umbra,
               takes_normals=True, union_fn=_union, cell_record=CellRecord,
+              point_bounds_fn=hull_point_bounds,
               description="occluded solid-angle fraction (irradiance fraction with normals): "
                           "exact for spheres, smooth quadrature for segments and triangles")
 MODEL.hull_fold = fold    # segments and triangles combined per cell (accumulate.py)

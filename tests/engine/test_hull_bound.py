@@ -132,3 +132,68 @@ def test_degenerate_triangles_are_never_proved_in_umbra_by_their_cone(shape):
     zero, one = classify("triangle", c[:, None, :] - x[None], r, light, x)
     assert np.all(slow[one] == 1.0) and np.all(slow[zero] == 0.0)
     assert not one[0] and hull_cover.hull_density("triangle", c, r, light, x[:1])[0] == 0.0
+
+
+def _as_primitive(kind, c, r):
+    from softshadow_addon import parse_scene
+
+    key = "vertices" if kind == "triangle" else None
+    prim = ({"type": "triangle", key: c.tolist(), "radii": r.tolist()} if key else
+            {"type": "segment", "p": c[0].tolist(), "q": c[1].tolist(),
+             "radius_p": float(r[0]), "radius_q": float(r[1])})
+    return parse_scene({"format": "softshadow-scene", "version": 1, "primitives": [prim],
+                        "lights": [{"type": "sphere", "position": [0, 0, 9], "radius": 1}]}
+                       ).primitives[0]
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_physical_point_bounds_are_the_densitys_own_zeros_and_ones(seed):
+    """``physical``'s Model.point_bounds (which the planner asks before evaluating) proves a
+    point 0 or 1 only where ``density`` gives exactly that: also for points inside the hull
+    (their density is the surface's), receivers facing away from the light (1 becomes 0) and
+    rows without a normal; and ``density(bounded=True)`` on the points it leaves undecided is
+    the density, bit for bit."""
+    from softshadow_addon.models import MODELS
+
+    model = MODELS["physical"]
+    rng = np.random.default_rng(300 + seed)
+    proved = 0
+    for _ in range(30):
+        kind, c, r, light, x, normals = _case(rng)
+        prim = _as_primitive(kind, c, r)
+        u = rng.normal(size=(len(c), 10, 3))              # inside each ball, every side
+        u *= (0.9 * r[:, None, None] / np.linalg.norm(u, axis=-1, keepdims=True))
+        x = np.concatenate([x, (c[:, None, :] + u).reshape(-1, 3)])
+        if normals is not None:
+            normals = np.concatenate([normals, np.tile([0.0, 0.0, 1.0], (10 * len(c), 1))])
+            normals[::7] *= -1.0                         # facing away from the light
+            normals[::11] = 0.0                          # no usable normal
+        f = model.density(prim, light, x, normals=normals)
+        zero, one = model.point_bounds(prim, light, x, normals=normals)
+        assert not np.any(zero & one)
+        assert np.all(f[zero] == 0.0) and np.all(f[one] == 1.0), (kind, light.kind)
+        rest = ~(zero | one)
+        got = model.density(prim, light, x[rest], bounded=True,
+                            normals=None if normals is None else normals[rest])
+        np.testing.assert_array_equal(got, f[rest])
+        proved += int(zero.sum() + one.sum())
+    assert proved > 0
+
+
+def test_point_bounds_leave_spheres_and_falloff_undecided():
+    from softshadow_addon import parse_scene
+    from softshadow_addon.models import MODELS
+
+    model = MODELS["physical"]
+    light = sphere_light(np.array([0.0, 0.0, 10.0]), 1.0)
+    x = np.stack([np.linspace(-3, 3, 50), np.zeros(50), np.zeros(50)], axis=1)
+    ball = parse_scene({"format": "softshadow-scene", "version": 1,
+                        "lights": [{"type": "sphere", "position": [0, 0, 9], "radius": 1}],
+                        "primitives": [{"type": "sphere", "center": [0, 0, 2], "radius": 1}]}
+                       ).primitives[0]
+    capsule = _as_primitive("segment", np.array([[-1.0, 0, 2], [1.0, 0, 2]]), np.array([.5, .5]))
+    for prim, falloff in ((ball, False), (capsule, True)):
+        zero, one = model.point_bounds(prim, light, x, falloff=falloff)
+        assert not zero.any() and not one.any()
+    zero, one = model.point_bounds(capsule, light, x)
+    assert one.any() and zero.any()

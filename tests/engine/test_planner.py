@@ -400,3 +400,27 @@ def test_umbra_sub_tiles_are_filled_not_evaluated(model, monkeypatch):
             c = evaluate_detailed(scene, pts, model=model)
         np.testing.assert_array_equal(a.densities, c.densities)
         assert a.stats["evaluations"] < share * c.stats["evaluations"]
+
+
+@pytest.mark.parametrize("kind", ["segment", "triangle"])
+@pytest.mark.parametrize("normals", [False, True])
+def test_point_bounds_skip_points_and_change_nothing(kind, normals):
+    """The per-point test of every primitive before any is evaluated (``Model.point_bounds``):
+    the same rows as without it, and far fewer evaluations (a point in the umbra of a primitive
+    later in file order is no longer evaluated for those before it; a primitive is not
+    evaluated where it gives exactly 0)."""
+    import copy
+
+    from softshadow_addon.bench import floor_points, visible_scene
+
+    scene = parse_scene(visible_scene(kind, 30))
+    points = floor_points(240, 135)
+    extra = {"normals": np.broadcast_to([0.0, 0.0, 1.0], points.shape)} if normals else {}
+    blind = copy.copy(MODELS["physical"])
+    blind._point_bounds_fn = None
+    a = evaluate_detailed(scene, points, model="physical", **extra)
+    c = evaluate_detailed(scene, points, model=blind, **extra)
+    np.testing.assert_array_equal(a.densities, c.densities)
+    assert a.stats["evaluations"] < 0.6 * c.stats["evaluations"]
+    naive = evaluate_detailed(scene, points, model="physical", plan=False, **extra)
+    np.testing.assert_allclose(a.densities, naive.densities, rtol=0, atol=1e-6)
