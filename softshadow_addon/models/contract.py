@@ -182,10 +182,10 @@ class Model:
             return self._point_bounds_fn(prim, light, x, falloff=falloff, normals=normals)
         x = np.asarray(x)
         zero, one = np.zeros(len(x), dtype=bool), np.zeros(len(x), dtype=bool)
-        for rows, n in ((~has, None), (has, normals[has] if has.any() else None)):
+        for rows, n in ((~has, None), (has, normals)):
             if rows.any():
-                zero[rows], one[rows] = self._point_bounds_fn(prim, light, x[rows],
-                                                              falloff=falloff, normals=n)
+                zero[rows], one[rows] = self._point_bounds_fn(
+                    prim, light, x[rows], falloff=falloff, normals=None if n is None else n[rows])
         return zero, one
 
     def umbra_reach(self, prims, which, light, t, rho, falloff) -> np.ndarray:
