@@ -1,5 +1,5 @@
 """The bake pipeline end to end on tiny scenes built here (real bpy; Cycles CPU 32x24, 4 samples;
-one EEVEE bake). Densities are checked against the engine's evaluate at the written Position pass,
+a few EEVEE bakes). Densities are checked against the engine's evaluate at the written Position pass,
 the composite against each light's contribution, and the scene's settings before and after."""
 
 import importlib.util
@@ -311,13 +311,13 @@ def test_anti_aliasing_filters_a_finer_position_pass(mods, scene, tmp_path):
     assert 0 < ((got > 0.01) & (got < 0.99)).sum()         # fractional edge pixels exist
 
 
-@pytest.mark.parametrize("aa", [1, 2])
-def test_every_exr_a_bake_writes_is_zip_compressed(mods, scene, tmp_path, aa):
+@pytest.mark.parametrize(("engine", "aa"), [("CYCLES", 1), ("CYCLES", 2), ("EEVEE", 1)])
+def test_every_exr_a_bake_writes_is_zip_compressed(mods, scene, tmp_path, engine, aa):
     """The bake's scratch renders are written uncompressed (render.SCRATCH_CODEC); what it
     leaves in its folder, taken from them or written anew, is compressed."""
     bake, _, _, _, _ = mods
     scene = sb.two_light_scene()
-    bake.bake_scene(scene, tmp_path, engine="CYCLES", model=MODEL, resolution=(16, 12), aa=aa)
+    bake.bake_scene(scene, tmp_path, engine=engine, model=MODEL, resolution=(16, 12), aa=aa)
     exrs = sorted(tmp_path.glob("*.exr"))
     assert {p.name.split("_")[0] for p in exrs} >= {"combined", "composite", "light",
                                                       "position", "shadow"}
