@@ -1,6 +1,7 @@
 """The bake pipeline end to end on tiny scenes built here (real bpy; Cycles CPU 32x24, 4 samples;
-a few EEVEE bakes). Densities are checked against the engine's evaluate at the written Position pass,
-the composite against each light's contribution, and the scene's settings before and after."""
+a few EEVEE bakes). Densities are checked against the engine's evaluate at the written Position
+pass, the composite against each light's contribution, and the scene's settings before and
+after."""
 
 import importlib.util
 import json
