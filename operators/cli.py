@@ -216,8 +216,11 @@ def open_blend(path: Path, scene_name: str | None = None):
     """
     import bpy
 
-    try:
-        bpy.ops.wm.open_mainfile(filepath=str(path), load_ui=False, use_scripts=False)
+    from .render import signals_after_render
+
+    try:  # a Ctrl-C in the file's load handlers (Cycles' do_versions) is acted on after them
+        with signals_after_render():
+            bpy.ops.wm.open_mainfile(filepath=str(path), load_ui=False, use_scripts=False)
     except RuntimeError as exc:
         reason = " ".join(str(exc).split()).removeprefix("Error: ")
         raise CliError(f"{path}: cannot be opened as a .blend file: {reason}") from None

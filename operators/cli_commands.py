@@ -242,10 +242,12 @@ def link_and_save(scene, path: Path, out_dir: Path) -> int:
 
     from . import compositor_link
     from .bake import read_manifest
+    from .render import signals_after_render
 
     try:
         compositor_link.link(scene, out_dir, read_manifest(out_dir))
-        bpy.ops.wm.save_mainfile(filepath=str(path))
+        with signals_after_render():  # its save handlers, as open_blend's load handlers
+            bpy.ops.wm.save_mainfile(filepath=str(path))
     except (compositor_link.LinkError, RuntimeError, OSError) as exc:
         print(f"{PROG} bake: error: --link-compositor: {exc}", file=sys.stderr, flush=True)
         return 1

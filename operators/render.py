@@ -151,15 +151,16 @@ STOPPING = (signal.SIGINT, signal.SIGTERM)
 
 @contextmanager
 def signals_after_render():
-    """Hold Ctrl-C and SIGTERM while Blender renders (or changes frame, or evaluates the
-    depsgraph), then raise KeyboardInterrupt here.
+    """Hold Ctrl-C and SIGTERM while Blender renders (or changes frame, evaluates the depsgraph,
+    opens or saves a file), then raise KeyboardInterrupt here.
 
     A KeyboardInterrupt raised inside a Python callback that Blender calls (a render engine's,
     the add-on's depsgraph handler) is printed by Blender as a traceback, and Blender goes on
     to the end anyway: the signal is lost. Noting it and raising it once Blender has returned
     gives the caller's one-line handling instead. (The UI bake's Esc test failed in 5 of 18
     runs while frame_set ran outside this, 0 of 10 inside; later a race of the test itself was
-    found that can fail it too: that count mixes both.) Outside the main thread (no signal
+    found that can fail it too: that count mixes both. CI once caught Ctrl-C inside Cycles'
+    ``version_update`` handler while the batch bake opened its .blend.) Outside the main thread (no signal
     handlers there) it does nothing.
     """
     if threading.current_thread() is not threading.main_thread():

@@ -560,6 +560,37 @@ def test_an_error_that_follows_a_ctrl_c_blender_dropped_exits_130_as_the_interru
     assert "bake interrupted" in err and "render pass 'Normal'" in err and "error:" not in err
 
 
+def test_ctrl_c_while_the_blend_opens_is_one_line_after_its_load_handlers(
+        cli, tmp_path, capfd, swallowed_ctrl_c):
+    """A Ctrl-C in a handler Blender runs as the file opens (CI met one in Cycles'
+    ``version_update``) is held until the file is open: no handler's traceback, exit 130 with
+    the one line, and nothing made in the output folder."""
+    import signal
+
+    came = []
+
+    @bpy.app.handlers.persistent
+    def ctrl_c_on_load(*_args):
+        os.kill(os.getpid(), signal.SIGINT)
+        for _ in range(1000):           # Python would act on it here, were it not held
+            pass
+        came.append(bpy.data.filepath)
+
+    bpy.app.handlers.load_post.append(ctrl_c_on_load)
+    out = tmp_path / "bake"
+    try:
+        code = cli.main(["bake", str(SAMPLES / "spheres.blend"), "-o", str(out), *TINY])
+    finally:
+        bpy.app.handlers.load_post.remove(ctrl_c_on_load)
+    err = capfd.readouterr().err
+    assert code == 130, err
+    assert came == [str(SAMPLES / "spheres.blend")]  # the handler ran to its end
+    assert "Traceback" not in err and "KeyboardInterrupt" not in err, err
+    assert [line for line in err.splitlines() if "interrupted" in line] == [
+        "softshadow: interrupted"], err
+    assert not (out / "bake.json").exists()
+
+
 def test_interrupt_mid_range_exits_130_and_keeps_finished_frames(cli, tmp_path, capsys,
                                                                  monkeypatch):
     from softshadow.operators import cli_commands
