@@ -160,8 +160,8 @@ def signals_after_render():
     gives the caller's one-line handling instead. (The UI bake's Esc test failed in 5 of 18
     runs while frame_set ran outside this, 0 of 10 inside; later a race of the test itself was
     found that can fail it too: that count mixes both. CI once caught Ctrl-C inside Cycles'
-    ``version_update`` handler while the batch bake opened its .blend.) Outside the main thread (no signal
-    handlers there) it does nothing.
+    ``version_update`` handler while the batch bake opened its .blend.) Outside the main
+    thread (no signal handlers there) it does nothing.
     """
     if threading.current_thread() is not threading.main_thread():
         yield
