@@ -296,7 +296,10 @@ def run_export_scene(args) -> int:
         raise CliError(f"{out_path}: is the .blend being read; give another output file")
     scene = open_blend(path, args.scene)
     if args.frame is not None:
-        scene.frame_set(args.frame)
+        from .render import signals_after_render
+
+        with signals_after_render():
+            scene.frame_set(args.frame)
     check_missing(scene, path, args.allow_missing, render=False)
     description = describe_scene(scene, path)
     text = json.dumps(description, indent=2, allow_nan=False, default=_json_default) + "\n"

@@ -161,9 +161,11 @@ def signals_after_render():
     runs while frame_set ran outside this, 0 of 10 inside; later a race of the test itself was
     found that can fail it too: that count mixes both. CI once caught Ctrl-C inside Cycles'
     ``version_update`` handler while the batch bake opened its .blend.) Outside the main
-    thread (no signal handlers there) it does nothing.
+    thread (no signal handlers there), or where a handler was not set from Python (Blender's
+    own, which could not be put back), it does nothing.
     """
-    if threading.current_thread() is not threading.main_thread():
+    if (threading.current_thread() is not threading.main_thread()
+            or any(signal.getsignal(sig) is None for sig in STOPPING)):
         yield
         return
     noted = []

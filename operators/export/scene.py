@@ -14,6 +14,7 @@ import re
 import bpy
 
 from ...softshadow_addon.scene import FORMAT, VERSION, parse_scene
+from .. import render
 from .checks import ExportError
 from .lights import light_entry
 from .primitives import MAX_PRIMITIVES, Seen, primitive_entries, seen_object
@@ -155,7 +156,8 @@ def _depsgraph_for(scene, depsgraph):
     if depsgraph is not None:
         return depsgraph
     if bpy.context.scene == scene:
-        return bpy.context.evaluated_depsgraph_get()
+        with render.signals_after_render():   # it runs the depsgraph handlers
+            return bpy.context.evaluated_depsgraph_get()
     return scene.view_layers[0].depsgraph
 
 
