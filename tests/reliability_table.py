@@ -246,7 +246,8 @@ ROWS = (
      "bpy importing, the add-on registering, the .blend opening)",
      "one line, exit 130, never a traceback, no temporary folder left (was: up to 127 lines "
      "of bpy start-up traceback)",
-     [LREL + "test_ctrl_c_at_any_moment_prints_one_line_and_no_traceback"]),
+     [LREL + "test_ctrl_c_at_any_moment_prints_one_line_and_no_traceback",
+      B + "test_cli.py::test_ctrl_c_while_the_blend_opens_is_one_line_after_its_load_handlers"]),
     ("Signals", "Ctrl-Z and fg while the launcher runs a child (in its own process group)",
      "the child's group stops with the launcher and goes on with it",
      [LCH + "test_ctrl_z_stops_the_child_with_the_launcher_and_fg_resumes_both"]),
