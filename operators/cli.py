@@ -41,7 +41,7 @@ import re
 import sys
 from pathlib import Path
 
-from . import files
+from . import files, signals
 
 PROG = "softshadow"
 COMMAND_MODULES = ("cli_commands", "cli_farm", "compare")  # their subcommands, in --help order
@@ -216,10 +216,8 @@ def open_blend(path: Path, scene_name: str | None = None):
     """
     import bpy
 
-    from .render import signals_after_render
-
     try:  # a Ctrl-C in the file's load handlers (Cycles' do_versions) is acted on after them
-        with signals_after_render():
+        with signals.held_during_blender():
             bpy.ops.wm.open_mainfile(filepath=str(path), load_ui=False, use_scripts=False)
     except RuntimeError as exc:
         reason = " ".join(str(exc).split()).removeprefix("Error: ")

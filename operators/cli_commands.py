@@ -14,6 +14,7 @@ import sys
 from pathlib import Path
 
 from ..softshadow_addon.atomic import write_text_atomic
+from . import signals
 from .cli import (
     PROG,
     CliError,
@@ -242,11 +243,10 @@ def link_and_save(scene, path: Path, out_dir: Path) -> int:
 
     from . import compositor_link
     from .bake import read_manifest
-    from .render import signals_after_render
 
     try:
         compositor_link.link(scene, out_dir, read_manifest(out_dir))
-        with signals_after_render():  # its save handlers, as open_blend's load handlers
+        with signals.held_during_blender():  # its save handlers, as open_blend's load handlers
             bpy.ops.wm.save_mainfile(filepath=str(path))
     except (compositor_link.LinkError, RuntimeError, OSError) as exc:
         print(f"{PROG} bake: error: --link-compositor: {exc}", file=sys.stderr, flush=True)
@@ -296,9 +296,7 @@ def run_export_scene(args) -> int:
         raise CliError(f"{out_path}: is the .blend being read; give another output file")
     scene = open_blend(path, args.scene)
     if args.frame is not None:
-        from .render import signals_after_render
-
-        with signals_after_render():
+        with signals.held_during_blender():
             scene.frame_set(args.frame)
     check_missing(scene, path, args.allow_missing, render=False)
     description = describe_scene(scene, path)

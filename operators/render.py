@@ -17,15 +17,13 @@ from __future__ import annotations
 
 import os
 import re
-import signal
-import threading
 from contextlib import contextmanager
 from pathlib import Path
 
 import bpy
 import numpy as np
 
-from . import compat, files
+from . import compat, files, signals
 
 # (file name, File Output kind, Render Layers socket)
 POSITION = ("position", "VECTOR", "Position")
@@ -146,46 +144,12 @@ def isolated_compositor(scene):
         compat.compositor_restore(scene, snap, made_nodes=made_defaults)
 
 
-STOPPING = (signal.SIGINT, signal.SIGTERM)
-
-
-@contextmanager
-def signals_after_render():
-    """Hold Ctrl-C and SIGTERM while Blender renders (or changes frame, evaluates the depsgraph,
-    opens or saves a file), then raise KeyboardInterrupt here.
-
-    A KeyboardInterrupt raised inside a Python callback that Blender calls (a render engine's,
-    the add-on's depsgraph handler) is printed by Blender as a traceback, and Blender goes on
-    to the end anyway: the signal is lost. Noting it and raising it once Blender has returned
-    gives the caller's one-line handling instead. (The UI bake's Esc test failed in 5 of 18
-    runs while frame_set ran outside this, 0 of 10 inside; later a race of the test itself was
-    found that can fail it too: that count mixes both. CI once caught Ctrl-C inside Cycles'
-    ``version_update`` handler while the batch bake opened its .blend.) Outside the main
-    thread (no signal handlers there), or where a handler was not set from Python (Blender's
-    own, which could not be put back), it does nothing.
-    """
-    if (threading.current_thread() is not threading.main_thread()
-            or any(signal.getsignal(sig) is None for sig in STOPPING)):
-        yield
-        return
-    noted = []
-    previous = {sig: signal.signal(sig, lambda signum, _frame: noted.append(signum))
-                for sig in STOPPING}
-    try:
-        yield
-    finally:
-        for sig, handler in previous.items():
-            signal.signal(sig, handler)
-    if noted:
-        raise KeyboardInterrupt(signal.Signals(noted[0]).name)
-
-
 def run_compositor(scene, view_layer=None) -> None:
     """Render (or, with no unmuted Render Layers node, only composite) the current frame."""
     kwargs = {"write_still": False, "scene": scene.name}
     if view_layer is not None:
         kwargs["layer"] = view_layer.name
-    with signals_after_render():
+    with signals.held_during_blender():
         result = bpy.ops.render.render(**kwargs)
     if "CANCELLED" in result:
         raise RuntimeError(f"Scene '{scene.name}': render was cancelled by Blender")
@@ -205,7 +169,7 @@ def render_passes(scene, directory, slots, *, view_layer=None, kept=()) -> dict[
     os.makedirs(directory, exist_ok=True)
     # a new Render Layers node has Blender call the engine's Python (its passes): a Ctrl-C
     # raised there was dropped and the node came without them ('pass not available')
-    with signals_after_render(), isolated_compositor(scene) as tree:
+    with signals.held_during_blender(), isolated_compositor(scene) as tree:
         rl = tree.nodes.new("CompositorNodeRLayers")
         rl.scene = scene
         rl.layer = view_layer.name

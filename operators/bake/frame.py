@@ -19,7 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .. import compositor, export, files, render
+from .. import compositor, export, files, render, signals
 from . import interrupts, passes, subpixel, world_pass
 from .options import BakeInputError, engine_model, unique_names
 
@@ -144,8 +144,8 @@ def bake_frame(job: BakeJob, frame: int, tick, commit):
     scene, options = job.scene, job.options
     work = job.work_root / f"{frame:04d}"
     # frame_set and the evaluated depsgraph run the add-on's depsgraph handler, where Blender
-    # would print and drop a KeyboardInterrupt (render.signals_after_render)
-    with render.signals_after_render():
+    # would print and drop a KeyboardInterrupt (signals.held_during_blender)
+    with signals.held_during_blender():
         scene.frame_set(frame)
         desc = describe(scene, with_world=world_pass.wanted(options))
     world_skip = world_pass.skip_reason(options, desc)

@@ -13,7 +13,7 @@ from contextlib import contextmanager
 
 import bpy
 
-from .. import compat, render
+from .. import compat, signals
 
 #: (group, the datablock of the scene holding the settings, setting names); restored in
 #: reverse order (samples before the engine that reads them)
@@ -108,7 +108,7 @@ def scene_state(scene):
     try:
         yield
     finally:
-        with render.signals_after_render():  # a Ctrl-C here cannot leave it half restored
+        with signals.held_during_blender():  # a Ctrl-C here cannot leave it half restored
             restore(scene, snap)
 
 

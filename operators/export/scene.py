@@ -14,7 +14,7 @@ import re
 import bpy
 
 from ...softshadow_addon.scene import FORMAT, VERSION, parse_scene
-from .. import render
+from .. import signals
 from .checks import ExportError
 from .lights import light_entry
 from .primitives import MAX_PRIMITIVES, Seen, primitive_entries, seen_object
@@ -156,7 +156,7 @@ def _depsgraph_for(scene, depsgraph):
     if depsgraph is not None:
         return depsgraph
     if bpy.context.scene == scene:
-        with render.signals_after_render():   # it runs the depsgraph handlers
+        with signals.held_during_blender():   # it runs the depsgraph handlers
             return bpy.context.evaluated_depsgraph_get()
     return scene.view_layers[0].depsgraph
 

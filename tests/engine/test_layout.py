@@ -269,7 +269,7 @@ LAYOUT = {
     "operators": {"__init__", "cli", "cli_commands", "cli_farm", "compat", "compare_operator",
                   "compare_panel", "compositor",
                   "compositor_link", "compositor_operators", "files",
-                  "generated", "kinds", "primitives", "properties", "render", "standins",
+                  "generated", "kinds", "primitives", "properties", "render", "signals", "standins",
                   "ui"},
     "operators/bake": {"__init__", "child", "child_bake", "child_boot", "claims", "frame",
                        "interrupts", "manifest", "modal", "operator", "options", "passes",
@@ -290,7 +290,8 @@ LAYOUT = {
 # of lower layers, so data and calls flow one way. cli reaches the commands of layer 7 by name
 # (cli.COMMAND_MODULES), the one sanctioned reach upwards.
 OPERATOR_LAYERS = (
-    {"compat", "kinds", "files", "report"},      # no Blender state: shims, tables, files, metrics
+    {"compat", "kinds", "files", "report",
+     "signals"},                                 # no Blender state: shims, tables, files, metrics
     {"render", "export"},                        # passes and EXRs; the scene as the engine's JSON
     {"compositor", "generated", "standins"},     # node groups; generated meshes; stand-ins
     {"compositor_link"},                         # a bake linked into the scene's compositor
