@@ -242,7 +242,7 @@ def maybe_inside(kind, rel, r, y):
     d = [yc[k] - mid[k] for k in range(3)]
     out = dot_of(d, d) > (big * (1.0 + 1e-9) + 1e-12) ** 2
     if kind == "triangle":
-        nrm = np.cross(rel[1] - rel[0], rel[2] - rel[0])
+        nrm = np.array(cross_of(rel[1] - rel[0], rel[2] - rel[0]))   # np.cross, cheaper
         nn = float(np.sqrt(nrm @ nrm))
         if nn > 0:      # in columns, not (n, 3) @ (3,): a threaded BLAS call on a shared CPU
             unit = nrm / nn

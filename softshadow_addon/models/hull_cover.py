@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..vectors import cross_of
 from . import hull_cells
 from .hull import point_phi
 from .hull_bound import SMALLEST, cell_reach, classify
@@ -150,11 +151,11 @@ def _plane(c):
     d1, d2 (b1 = (y - c0) . d1, b2 = (y - c0) . d2 for y in the plane), or None if degenerate."""
     e1 = c[1][0] - c[0][0]
     e2 = c[2][0] - c[0][0]
-    nrm = np.cross(e1, e2)
+    nrm = np.array(cross_of(e1, e2))      # np.cross's arithmetic, without its 30 us per call
     nn = float(nrm @ nrm)
     if nn <= 1e-24 * max(float(e1 @ e1) * float(e2 @ e2), _TINY):
         return None
-    return nrm, np.cross(e2, nrm) / nn, np.cross(nrm, e1) / nn
+    return nrm, np.array(cross_of(e2, nrm)) / nn, np.array(cross_of(nrm, e1)) / nn
 
 
 def triangle_cover(cells, c, r):
