@@ -174,6 +174,10 @@ def test_sigint_or_sigterm_to_the_launcher_stops_the_bake_cleanly(tmp_path, run_
 
 
 DELAYS = (0.0, 0.1, 0.3, 0.5, 0.7, 0.9, 1.3)
+#: frames enough that the bake outlasts the last delay: 1-3 took 1.47 s in all on a quiet
+#: machine (5.0), and CI once saw the Ctrl-C at 1.3 s come after the bake had ended (exit 0);
+#: 1-50 take about 6 s, and each run is stopped at its Ctrl-C anyway
+STARTUP_FRAMES = "1-50"
 
 
 def test_ctrl_c_at_any_moment_prints_one_line_and_no_traceback(tmp_path, run_env, happened):
@@ -182,10 +186,11 @@ def test_ctrl_c_at_any_moment_prints_one_line_and_no_traceback(tmp_path, run_env
     tmp, env = run_env
     seen = []
     for delay in DELAYS:
-        proc = _start(_argv(tmp_path / f"out{delay}", frames="1-3"), env)
+        proc = _start(_argv(tmp_path / f"out{delay}", frames=STARTUP_FRAMES), env)
         try:
             _wait_until_the_launcher_runs(proc.pid)
             time.sleep(delay)
+            assert proc.poll() is None, f"the bake ended before the Ctrl-C at {delay} s"
             os.killpg(proc.pid, signal.SIGINT)
             out, err = proc.communicate(timeout=120)
         finally:
