@@ -180,10 +180,11 @@ def _eevee_main(scene, options, lights, work, view_layer):
     {light index: its contribution}); with the world pass also the world alone (every light
     hidden; emission taken out), under the key "world"."""
     slots = [render.IMAGE] + _data_slots(options, not positions_render_needed(options))
-    keep = _kept(options, slots)
-    main = render.render_passes(scene, work / "main", slots, view_layer=view_layer, kept=keep)
-    emission = has_emission(scene)
-    kept = bool(keep) and not emission     # with emission the lights' files are written anew
+    kept_main = _kept(options, slots)
+    main = render.render_passes(scene, work / "main", slots, view_layer=view_layer,
+                                kept=kept_main)
+    emits = has_emission(scene)
+    kept = bool(kept_main) and not emits     # with emission the lights' files are written anew
     all_lights = [o for o in scene.objects if o.type == "LIGHT" and not o.hide_render]
     world, scene.world = scene.world, None
     contrib = {}
@@ -197,7 +198,7 @@ def _eevee_main(scene, options, lights, work, view_layer):
         scene.world = world
         contrib["world"] = _render_image(scene, work / "world", view_layer, kept)
         scene.world = None
-    if emission:  # emission is in every light-alone render: take it out once
+    if emits:  # emission is in every light-alone render: take it out once
         for other in all_lights:
             other.hide_render = True
         emission = render.read_exr(_render_image(scene, work / "emission", view_layer,

@@ -175,7 +175,7 @@ def test_sigint_or_sigterm_to_the_launcher_stops_the_bake_cleanly(tmp_path, run_
 
 DELAYS = (0.0, 0.1, 0.3, 0.5, 0.7, 0.9, 1.3)
 #: frames enough that the bake outlasts the last delay: 1-3 took 1.47 s in all on a quiet
-#: machine (5.0), and CI once saw the Ctrl-C at 1.3 s come after the bake had ended (exit 0);
+#: machine (5.0), and a clean-clone run saw the Ctrl-C at 1.3 s come after it had ended (exit 0);
 #: 1-50 take about 6 s, and each run is stopped at its Ctrl-C anyway
 STARTUP_FRAMES = "1-50"
 
